@@ -1,0 +1,61 @@
+"""The ``stepsafe`` command line.
+
+Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
+``run(args) -> int``. Those modules keep heavy imports (cvxpy, mujoco, viser) inside ``run`` so
+``stepsafe --help`` stays fast. Any :class:`controllers.errors.StepsafeError` becomes one line on
+stderr and exit code 2; argparse usage errors also exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# (group, name) -> module. A group of None is a top-level command.
+COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {}
+
+GROUPS = {
+    "paper": "reproduce a figure of the paper",
+    "bench": "measure speed (figures as ratios against a baseline measured in the same run)",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="stepsafe",
+        description="Safety-critical footstep planning for bipedal robots with discrete-time CBFs.",
+    )
+    top = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    groups: dict[str, argparse._SubParsersAction] = {}
+    for (group, name), (module_name, help_text) in COMMANDS.items():
+        if group is None:
+            sub = top.add_parser(name, help=help_text, description=help_text)
+        else:
+            if group not in groups:
+                gp = top.add_parser(group, help=GROUPS[group], description=GROUPS[group])
+                groups[group] = gp.add_subparsers(dest="subcommand", metavar="WHAT", required=True)
+            sub = groups[group].add_parser(name, help=help_text, description=help_text)
+        module = importlib.import_module(module_name)
+        module.add_arguments(sub)
+        sub.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from controllers.errors import StepsafeError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except StepsafeError as exc:
+        print(f"stepsafe: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("stepsafe: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

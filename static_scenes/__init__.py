@@ -1,0 +1,1 @@
+"""Shipped scenario files (TOML). Located at run time through ``importlib.resources``."""

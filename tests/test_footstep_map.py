@@ -1,0 +1,48 @@
+"""The footstep map's linearization against finite differences of its nonlinear form."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.errors import ParameterError
+from robot.footstep_map import Footstep, FootstepMap
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+@pytest.mark.parametrize("heading", [0.0, 0.7, -2.5])
+def test_affine_matches_central_differences(side, heading):
+    fmap = FootstepMap(step_length=0.12, step_width=0.2, heading_gain=1.1, heading_bias=0.01)
+    step = Footstep(0.3, -0.2, heading, side)
+    for dphi0 in (0.0, 0.2):
+        c, g = fmap.affine(step, dphi0)
+        eps = 1e-6
+        fd = (fmap.next(step, dphi0 + eps).position - fmap.next(step, dphi0 - eps).position) / (
+            2 * eps
+        )
+        np.testing.assert_allclose(g, fd, atol=1e-8)
+        np.testing.assert_allclose(c + g * dphi0, fmap.next(step, dphi0).position, atol=1e-12)
+
+
+def test_next_alternates_sides_and_lands_on_the_correct_side():
+    fmap = FootstepMap()
+    left = Footstep(0.0, 0.1, 0.0, "left")
+    right = fmap.next(left, 0.0)
+    assert right.side == "right"
+    assert right.y == pytest.approx(0.1 - fmap.step_width)
+    assert right.x == pytest.approx(fmap.step_length)
+    assert fmap.next(right, 0.0).y == pytest.approx(0.1)
+
+
+def test_stop_steps_in_place_and_holds_heading():
+    fmap = FootstepMap()
+    step = Footstep(1.0, 2.0, math.pi / 2, "right")
+    nxt = fmap.next(step, 0.3, stop=True)
+    assert nxt.heading == step.heading
+    assert nxt.x == pytest.approx(1.0 - fmap.step_width)
+    assert nxt.y == pytest.approx(2.0)
+
+
+def test_bad_parameter_is_named():
+    with pytest.raises(ParameterError, match=r"^FootstepMap.step_time = -1.0: must be > 0$"):
+        FootstepMap(step_time=-1.0)
