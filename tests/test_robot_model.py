@@ -1,0 +1,68 @@
+"""The MJCF model: 21 DOF, 15 servos, exact leg IK, and it stands on its own."""
+
+import math
+from importlib.resources import files
+
+import mujoco
+import numpy as np
+
+from robot.gait import Gait
+from robot.leg_ik import leg_ik
+
+
+def _model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(str(files("robot") / "biped.xml"))
+
+
+def test_model_has_21_dof_and_15_actuators():
+    m = _model()
+    assert m.nv == 21
+    assert m.nq == 22  # the free joint's quaternion
+    assert m.nu == 15
+    assert 30.0 <= float(m.body_mass.sum()) <= 40.0
+    assert all(m.jnt_limited[1:])
+
+
+def test_leg_ik_inverts_mujoco_forward_kinematics():
+    m = _model()
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        d.qpos[:] = 0.0
+        d.qpos[:3] = (0.1, -0.2, 0.8)
+        quat = rng.normal(size=4)
+        d.qpos[3:7] = quat / np.linalg.norm(quat)
+        legs = rng.uniform([-0.5, -0.3, -1.0, 0.2, -0.7, -0.3], [0.5, 0.3, 0.5, 1.8, 0.7, 0.3])
+        d.qpos[16:22] = legs
+        mujoco.mj_kinematics(m, d)
+        got = leg_ik(
+            d.xpos[m.body("right_hip_yaw_link").id],
+            d.xmat[m.body("pelvis").id].reshape(3, 3),
+            d.xpos[m.body("right_foot").id],
+            d.xmat[m.body("right_foot").id].reshape(3, 3),
+            0.38,
+            0.38,
+        )
+        np.testing.assert_allclose(got, legs, atol=1e-9)
+
+
+def test_it_stands_for_two_seconds():
+    m = _model()
+    d = mujoco.MjData(m)
+    gait = Gait(m)
+    gait.reset(0.0, 0.0, 0.0)
+    q = gait._pose(gait.preview.state[0], warm=True)
+    d.qpos[:3] = gait.pelvis_target[0]
+    d.qpos[3] = 1.0
+    d.qpos[7:] = q
+    d.ctrl[:] = q
+    mujoco.mj_kinematics(m, d)
+    d.qpos[2] -= min(
+        d.site_xpos[m.site("left_sole").id][2], d.site_xpos[m.site("right_sole").id][2]
+    )
+    start = d.qpos[:3].copy()
+    mujoco.mj_step(m, d, nstep=2000)
+    assert np.linalg.norm(d.qpos[:3] - start) < 0.02
+    w, x, y, z = d.qpos[3:7]
+    tilt = math.acos(min(1.0, 1 - 2 * (x * x + y * y)))
+    assert tilt < 0.05
