@@ -28,3 +28,5 @@ class Fallback(StrEnum):
     """No fallback: the input is the program's solution (status is optimal)."""
     MAX_BARRIER_MARGIN = "max_barrier_margin"
     """The input within the bounds that maximizes the barrier margin (least violation)."""
+    CLOSEST_TO_ZERO = "closest_to_zero"
+    """No barrier to protect: the input within the bounds closest to zero."""

@@ -1,0 +1,363 @@
+"""Solver paths for the CBF-CLF program (14) / (17), all on the same :class:`CbfClfProgram`.
+
+* :class:`CvxpyDppSolver`: cvxpy + Clarabel, compiled once with Parameters (DPP), re-solved
+  per step by assigning parameter values.
+* :class:`CvxpyRebuiltSolver`: the same program rebuilt from constants every step (baseline).
+* :class:`ClarabelSolver`: the program handed to Clarabel's own API as a second-order cone
+  program, skipping cvxpy.
+* :class:`NlpSolver`: scipy SLSQP on the barrier's *raw* condition (the reciprocal barrier's
+  eq. (13) as the paper solves it, a nonlinear program).
+* :class:`Exact1DSolver`: for a scalar input, the exact minimizer by a safeguarded Newton method
+  on the derivative of the convex 1-D objective (see :func:`minimize_scalar_program`).
+
+Each solver returns a :class:`RawSolution`; :func:`controllers.cbf_clf.finish` turns it into a
+result (fallback, residuals). cvxpy, clarabel and scipy.optimize are imported lazily.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from controllers.dcbf import ExponentialCBF
+from controllers.results import Status
+
+if TYPE_CHECKING:
+    from controllers.cbf_clf import CbfClfProgram
+
+Array = np.ndarray
+# Constraint violation accepted from a solver that reports an inaccurate optimum.
+FEAS_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class RawSolution:
+    """A solver's answer before fallback: status, input (shape (m,), None unless optimal)."""
+
+    status: Status
+    u: Array | None
+    message: str = ""
+
+
+def _feasible(program: CbfClfProgram, u: Array, tol: float = FEAS_TOL) -> bool:
+    in_box = bool(np.all(u >= program.u_min - tol) and np.all(u <= program.u_max + tol))
+    return in_box and (program.cbf is None or program.cbf.value(u) <= tol)
+
+
+def _certified_infeasible(program: CbfClfProgram) -> bool:
+    """True iff no input in the box satisfies the barrier row (it is affine: check its best)."""
+    return program.cbf is not None and program.cbf.value(program.max_margin_input()) > 0
+
+
+def _from_cvxpy(problem, u, program: CbfClfProgram) -> RawSolution:
+    import cvxpy as cp
+
+    status = problem.status
+    if status == cp.OPTIMAL:
+        return RawSolution(Status.OPTIMAL, np.asarray(u.value, float).reshape(-1), status)
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return RawSolution(Status.INFEASIBLE, None, status)
+    if status == cp.OPTIMAL_INACCURATE and u.value is not None:
+        u_val = np.asarray(u.value, float).reshape(-1)
+        if _feasible(program, u_val):
+            return RawSolution(Status.OPTIMAL, u_val, status)
+    return RawSolution(Status.SOLVER_FAILURE, None, str(status))
+
+
+def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max):
+    """Program (14) in cvxpy: ``|L u|^2 + q.u + r <= d`` keeps DPP with L a Parameter."""
+    u, d = cp.Variable(m), cp.Variable()
+    constraints = [cp.sum_squares(L @ u) + q @ u + r <= d, u >= u_min, u <= u_max]
+    if qb is not None:
+        constraints.append(qb @ u + rb <= 0)
+    objective = cp.Minimize(cp.sum_squares(u) + p * cp.square(d))
+    return cp.Problem(objective, constraints), u
+
+
+class CvxpyDppSolver:
+    """cvxpy + Clarabel, compiled once per problem structure; parameters assigned per step."""
+
+    def __init__(self, *, n: int, m: int) -> None:
+        self.n, self.m = n, m
+        self._built: dict[bool, tuple] = {}
+
+    def _build(self, has_cbf: bool, k: int):
+        import cvxpy as cp
+
+        m = self.m
+        par = {
+            "L": cp.Parameter((k, m)),
+            "q": cp.Parameter(m),
+            "r": cp.Parameter(),
+            "p": cp.Parameter(nonneg=True),
+            "u_min": cp.Parameter(m),
+            "u_max": cp.Parameter(m),
+        }
+        if has_cbf:
+            par["qb"], par["rb"] = cp.Parameter(m), cp.Parameter()
+        problem, u = _formulate(
+            cp, m, par["L"], par["q"], par["r"], par.get("qb"), par.get("rb"), par["p"],
+            par["u_min"], par["u_max"],
+        )  # fmt: skip
+        assert problem.is_dcp(dpp=True)
+        return problem, u, par
+
+    def solve(self, program: CbfClfProgram) -> RawSolution:
+        import cvxpy as cp
+
+        has_cbf = program.cbf is not None
+        if has_cbf not in self._built:
+            self._built[has_cbf] = self._build(has_cbf, program.clf.L.shape[0])
+        problem, u, par = self._built[has_cbf]
+        par["L"].value = program.clf.L
+        par["q"].value = program.clf.q
+        par["r"].value = program.clf.r
+        par["p"].value = program.p
+        par["u_min"].value = program.u_min
+        par["u_max"].value = program.u_max
+        if has_cbf:
+            par["qb"].value = program.cbf.q
+            par["rb"].value = program.cbf.r
+        try:
+            problem.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            return RawSolution(Status.SOLVER_FAILURE, None, str(exc))
+        return _from_cvxpy(problem, u, program)
+
+
+class CvxpyRebuiltSolver:
+    """cvxpy + Clarabel with the problem rebuilt from constants every step (the baseline)."""
+
+    def __init__(self, *, n: int, m: int) -> None:
+        self.n, self.m = n, m
+
+    def solve(self, program: CbfClfProgram) -> RawSolution:
+        import cvxpy as cp
+
+        cbf = program.cbf
+        problem, u = _formulate(
+            cp, self.m, program.clf.L, program.clf.q, program.clf.r,
+            None if cbf is None else cbf.q, None if cbf is None else cbf.r,
+            program.p, program.u_min, program.u_max,
+        )  # fmt: skip
+        try:
+            problem.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            return RawSolution(Status.SOLVER_FAILURE, None, str(exc))
+        return _from_cvxpy(problem, u, program)
+
+
+class ClarabelSolver:
+    """Program (14) as a second-order cone program for Clarabel's API, z = (u, d).
+
+    The CLF row ``|L u|^2 <= t`` with ``t = d - q.u - r`` is the rotated cone written as the
+    standard cone ``|(t - 1, 2 L u)| <= t + 1``; box and barrier rows go to the nonnegative cone.
+    """
+
+    def __init__(self, *, n: int, m: int) -> None:
+        import clarabel
+        import scipy.sparse as sp
+
+        self.n, self.m = n, m
+        self._clarabel, self._sp = clarabel, sp
+        self._settings = clarabel.DefaultSettings()
+        self._settings.verbose = False
+
+    def solve(self, program: CbfClfProgram) -> RawSolution:
+        clarabel, sp = self._clarabel, self._sp
+        m = self.m
+        L, q, r = program.clf.L, program.clf.q, program.clf.r
+        k = L.shape[0]
+        eye = np.hstack([np.eye(m), np.zeros((m, 1))])
+        rows = [eye, -eye]
+        b = [program.u_max, -program.u_min]
+        if program.cbf is not None:
+            rows.append(np.append(program.cbf.q, 0.0)[None, :])
+            b.append([-program.cbf.r])
+        n_lin = sum(len(bi) for bi in b)
+        clf_row = np.append(q, -1.0)[None, :]
+        rows += [clf_row, clf_row, np.hstack([-2.0 * L, np.zeros((k, 1))])]
+        b += [[1.0 - r], [-1.0 - r], np.zeros(k)]
+        A = sp.csc_matrix(np.vstack(rows))
+        P = sp.csc_matrix(np.diag(np.append(np.full(m, 2.0), 2.0 * program.p)))
+        cones = [clarabel.NonnegativeConeT(n_lin), clarabel.SecondOrderConeT(k + 2)]
+        try:
+            solver = clarabel.DefaultSolver(
+                P, np.zeros(m + 1), A, np.concatenate(b), cones, self._settings
+            )
+            sol = solver.solve()
+        except Exception as exc:  # Clarabel raises plain exceptions from Rust
+            return RawSolution(Status.SOLVER_FAILURE, None, str(exc))
+        status = str(sol.status)
+        u = np.asarray(sol.x[:m], float)
+        if status == "Solved":
+            return RawSolution(Status.OPTIMAL, u, status)
+        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+            return RawSolution(Status.INFEASIBLE, None, status)
+        if status.startswith("Almost") and _feasible(program, u):
+            return RawSolution(Status.OPTIMAL, u, status)
+        return RawSolution(Status.SOLVER_FAILURE, None, status)
+
+
+class NlpSolver:
+    """scipy SLSQP on program (14) with the barrier's raw condition (eq. 13 for reciprocal).
+
+    Outside the barrier's domain (``h_{k+1}`` below half the admissible bound) ``1/h_{k+1}`` is
+    continued by its tangent, which keeps the constraint C^1 and violated there, so SLSQP never
+    mistakes ``h_{k+1} < 0`` (where the raw ``1/h`` is negative) for a safe step.
+    """
+
+    def __init__(self, *, n: int, m: int, ftol: float = 1e-12, maxiter: int = 200) -> None:
+        self.n, self.m = n, m
+        self.ftol, self.maxiter = ftol, maxiter
+
+    def solve(self, program: CbfClfProgram) -> RawSolution:
+        from scipy.optimize import minimize
+
+        m, p = self.m, program.p
+        L, q, r = program.clf.L, program.clf.q, program.clf.r
+        Q = L.T @ L
+        constraints = [
+            {
+                "type": "ineq",
+                "fun": lambda z: z[m] - (z[:m] @ Q @ z[:m] + q @ z[:m] + r),
+                "jac": lambda z: np.append(-(2.0 * Q @ z[:m] + q), 1.0),
+            }
+        ]
+        if program.cbf is not None:
+            constraints.append(self._barrier_constraint(program))
+        u0 = np.clip(0.0, program.u_min, program.u_max)
+        z0 = np.append(u0, program.relaxation(u0))
+        bounds = [(lo, hi) for lo, hi in zip(program.u_min, program.u_max, strict=True)]
+        # SLSQP stalls ("positive directional derivative") on costs of order 1e5, which a large
+        # relaxation d reaches easily: scale the cost by its value at the start.
+        s = 1.0 / (1.0 + program.objective(u0, z0[m]))
+        res = minimize(
+            lambda z: s * (z[:m] @ z[:m] + p * z[m] ** 2),
+            z0,
+            jac=lambda z: s * np.append(2.0 * z[:m], 2.0 * p * z[m]),
+            bounds=[*bounds, (None, None)],
+            constraints=constraints,
+            method="SLSQP",
+            options={"ftol": self.ftol, "maxiter": self.maxiter},
+        )
+        u = np.asarray(res.x[:m], float)
+        if res.success and program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6):
+            return RawSolution(Status.OPTIMAL, u, res.message)
+        if _certified_infeasible(program):
+            return RawSolution(Status.INFEASIBLE, None, res.message)
+        return RawSolution(Status.SOLVER_FAILURE, None, res.message)
+
+    def _barrier_constraint(self, program: CbfClfProgram) -> dict:
+        m = self.m
+        if isinstance(program.barrier, ExponentialCBF):
+            qb, rb = program.cbf.q, program.cbf.r
+            return {
+                "type": "ineq",
+                "fun": lambda z: -(qb @ z[:m] + rb),
+                "jac": lambda z: np.append(-qb, 0.0),
+            }
+        a, b = program.h_next.q, program.h_next.r
+        h, gamma = program.h, program.barrier.gamma
+        c = 1.0 / h + gamma * h  # raw (13): 1/h_{k+1} <= c
+        e0 = 0.5 / c
+
+        def inv(hn: float) -> tuple[float, float]:
+            if hn >= e0:
+                return 1.0 / hn, -1.0 / hn**2
+            return 1.0 / e0 - (hn - e0) / e0**2, -1.0 / e0**2
+
+        def fun(z):
+            return c - inv(a @ z[:m] + b)[0]
+
+        def jac(z):
+            return np.append(-inv(a @ z[:m] + b)[1] * a, 0.0)
+
+        return {"type": "ineq", "fun": fun, "jac": jac}
+
+
+def minimize_scalar_program(
+    a2: float, b1: float, c0: float, p: float, lo: float, hi: float
+) -> float:
+    """argmin over ``lo <= u <= hi`` of ``phi(u) = u^2 + p max(0, a2 u^2 + b1 u + c0)^2``.
+
+    ``a2 >= 0``, so ``c(u) = a2 u^2 + b1 u + c0`` is convex, ``max(0, c)^2`` is convex and C^1,
+    and ``phi`` is strictly convex: ``phi'`` is increasing and continuous, and the minimizer is an
+    end point or the unique root of ``phi'``, found by Newton steps safeguarded by bisection to
+    machine precision.
+    """
+
+    def dphi(u: float) -> tuple[float, float]:
+        c = (a2 * u + b1) * u + c0
+        if c <= 0.0:
+            return 2.0 * u, 2.0
+        dc = 2.0 * a2 * u + b1
+        return 2.0 * u + 2.0 * p * c * dc, 2.0 + 2.0 * p * (dc * dc + 2.0 * a2 * c)
+
+    g_lo, _ = dphi(lo)
+    if g_lo >= 0.0:
+        return lo
+    g_hi, _ = dphi(hi)
+    if g_hi <= 0.0:
+        return hi
+    u = min(max(0.0, lo), hi)
+    for _ in range(200):
+        g, dg = dphi(u)
+        if g == 0.0:
+            return u
+        if g > 0.0:
+            hi = u
+        else:
+            lo = u
+        step = u - g / dg
+        u_new = step if lo < step < hi else 0.5 * (lo + hi)
+        if abs(u_new - u) <= 4e-16 * max(1.0, abs(u)) or hi - lo <= 4e-16 * max(1.0, abs(u)):
+            return u_new
+        u = u_new
+    return u
+
+
+class Exact1DSolver:
+    """The exact minimizer of program (14) for a scalar input (m = 1).
+
+    The barrier row and the box leave an interval ``[lo, hi]`` of inputs (empty: infeasible);
+    eliminating ``d = max(0, clf(u))`` leaves the convex 1-D problem of
+    :func:`minimize_scalar_program`.
+    """
+
+    def __init__(self, *, n: int, m: int) -> None:
+        from controllers.errors import check
+
+        check(m == 1, "m", m, "the exact 1-D solver needs a scalar input (m = 1)")
+        self.n, self.m = n, m
+
+    def solve(self, program: CbfClfProgram) -> RawSolution:
+        lo, hi = float(program.u_min[0]), float(program.u_max[0])
+        if program.cbf is not None:
+            qb, rb = float(program.cbf.q[0]), program.cbf.r
+            if qb > 0.0:
+                hi = min(hi, -rb / qb)
+            elif qb < 0.0:
+                lo = max(lo, -rb / qb)
+            elif rb > 0.0:
+                return RawSolution(Status.INFEASIBLE, None, "barrier row 0 u + r <= 0 with r > 0")
+            if lo > hi:
+                return RawSolution(Status.INFEASIBLE, None, f"empty interval [{lo:.6g}, {hi:.6g}]")
+        L = program.clf.L[:, 0]
+        a2 = float(L @ L)
+        u = minimize_scalar_program(a2, float(program.clf.q[0]), program.clf.r, program.p, lo, hi)
+        if not math.isfinite(u):
+            return RawSolution(Status.SOLVER_FAILURE, None, "non-finite minimizer")
+        return RawSolution(Status.OPTIMAL, np.array([u]), "exact")
+
+
+SOLVERS = {
+    "dpp": CvxpyDppSolver,
+    "rebuilt": CvxpyRebuiltSolver,
+    "clarabel": ClarabelSolver,
+    "nlp": NlpSolver,
+    "exact": Exact1DSolver,
+}
