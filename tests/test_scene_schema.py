@@ -1,0 +1,218 @@
+"""The schema validator: exact messages, defaults, and agreement with the JSON Schema it emits."""
+
+import copy
+import json
+import math
+
+import pytest
+
+from app.scene_schema import SCENE, SceneError, json_schema, validate
+
+MINIMAL = {"steps": 5, "path": {"kind": "line"}}
+
+
+def full_doc() -> dict:
+    return {
+        "name": "t",
+        "steps": 5,
+        "path": {"kind": "sine", "amplitude": 0.5},
+        "obstacles": [
+            {"center": [1.0, 0.0], "semi_axes": [0.2, 0.3]},
+            {
+                "center": [2.0, 1.0],
+                "semi_axes": [0.2, 0.3],
+                "motion": {"kind": "waypoints", "points": [[2.0, 1.0], [2.0, -1.0]], "speed": 0.1},
+            },
+            {
+                "center": [3.0, 1.0],
+                "semi_axes": [0.2, 0.2],
+                "motion": {"kind": "constant_velocity", "velocity": [0.0, -0.1]},
+            },
+            {"center": [4.0, 1.0], "semi_axes": [0.2, 0.2]},
+        ],
+    }
+
+
+def error_of(doc, source="crowd.toml") -> str:
+    with pytest.raises(SceneError) as info:
+        validate(doc, SCENE, source=source)
+    return str(info.value)
+
+
+def test_defaults_are_filled_in():
+    out = validate(MINIMAL, SCENE, source="x.toml")
+    assert out["planner"] == {
+        "gamma": 0.3,
+        "c3": 0.1,
+        "p": 10.0,
+        "dphi_max": 0.3,
+        "margin": 0.0,
+        "solver": "exact",
+    }
+    assert out["robot"] == {"x": 0.0, "y": 0.0, "heading": 0.0, "side": "left"}
+    assert out["obstacles"] == []
+    assert out["model"] == "step"
+    assert "duration" not in out
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda d: d["obstacles"][3]["semi_axes"].__setitem__(1, -0.2),
+            "crowd.toml: obstacles[3].semi_axes[1] = -0.2: must be > 0",
+        ),
+        (
+            lambda d: d["obstacles"][0].__setitem__("colour", "red"),
+            "crowd.toml: obstacles[0].colour: unknown key "
+            "(allowed: name, center, semi_axes, yaw, motion)",
+        ),
+        (
+            lambda d: d["obstacles"][1]["motion"].__setitem__("kind", "teleport"),
+            'crowd.toml: obstacles[1].motion.kind = "teleport": '
+            'must be one of "static", "constant_velocity", "waypoints"',
+        ),
+        (
+            lambda d: d["obstacles"][1]["motion"].__setitem__("speed", 0),
+            "crowd.toml: obstacles[1].motion.speed = 0: must be > 0",
+        ),
+        (
+            lambda d: d["obstacles"][2]["motion"].__setitem__("velocity", [1.0]),
+            "crowd.toml: obstacles[2].motion.velocity = [1.0]: must have exactly 2 items",
+        ),
+        (
+            lambda d: d["obstacles"][0].__setitem__("center", [math.nan, 0.0]),
+            "crowd.toml: obstacles[0].center[0] = nan: must be a finite number",
+        ),
+        (
+            lambda d: d["obstacles"][0].__setitem__("yaw", math.inf),
+            "crowd.toml: obstacles[0].yaw = inf: must be a finite number",
+        ),
+        (
+            lambda d: d["obstacles"][0].pop("center"),
+            "crowd.toml: obstacles[0].center: missing required key (centre [x, y] at t = 0 [m])",
+        ),
+        (
+            lambda d: d.__setitem__("path", {"kind": "points", "points": [[0.0, 0.0]]}),
+            "crowd.toml: path.points = [[0.0, 0.0]]: must have at least 2 items",
+        ),
+        (
+            lambda d: d["path"].pop("kind"),
+            'crowd.toml: path.kind: missing required key (must be one of "line", "sine", "points")',
+        ),
+        (
+            lambda d: d.__setitem__("steps", 2.5),
+            "crowd.toml: steps = 2.5: must be an integer, not a number",
+        ),
+        (
+            lambda d: d.__setitem__("steps", True),
+            "crowd.toml: steps = true: must be an integer, not a boolean",
+        ),
+        (
+            lambda d: d.__setitem__("duration", 3.0),
+            "crowd.toml: <root>: exactly one of steps or duration is required "
+            "(found steps, duration)",
+        ),
+        (
+            lambda d: d.pop("steps"),
+            "crowd.toml: <root>: exactly one of steps or duration is required (found neither)",
+        ),
+        (
+            lambda d: d.__setitem__("model", "hexapod"),
+            'crowd.toml: model = "hexapod": must be one of "step", "mujoco"',
+        ),
+        (
+            lambda d: d.__setitem__("planner", {"gamma": 1.5}),
+            "crowd.toml: planner.gamma = 1.5: must be <= 1",
+        ),
+        (
+            lambda d: d.__setitem__("robot", [0, 0]),
+            "crowd.toml: robot = [0, 0]: must be a table, not an array",
+        ),
+        (
+            lambda d: d["obstacles"][0].__setitem__("center", [1e5, 0.0]),
+            "crowd.toml: obstacles[0].center[0] = 100000.0: must be <= 10000",
+        ),
+    ],
+)
+def test_error_messages_word_for_word(edit, message):
+    doc = full_doc()
+    edit(doc)
+    assert error_of(doc) == message
+
+
+def test_full_document_is_valid_and_normalization_is_idempotent():
+    once = validate(full_doc(), SCENE, source="x.toml")
+    assert validate(copy.deepcopy(once), SCENE, source="x.toml") == once
+
+
+def _walk_numbers(schema, path=()):
+    """Yield (field path, JSON Schema node) for every number or integer property."""
+    if schema.get("type") in ("number", "integer"):
+        yield path, schema
+    for key, sub in schema.get("properties", {}).items():
+        yield from _walk_numbers(sub, (*path, key))
+
+
+def _set(doc, path, value):
+    for key in path[:-1]:
+        doc = doc.setdefault(key, {})
+    doc[path[-1]] = value
+
+
+def test_json_schema_bounds_are_the_validators_bounds():
+    """Every numeric bound the JSON Schema states, the validator enforces, at the boundary."""
+    schema = json_schema(SCENE, title="t")
+    json.dumps(schema)  # serializable
+    checked = 0
+    for path, node in _walk_numbers(schema):
+        if path[0] in ("steps", "duration"):
+            base = {"path": {"kind": "line"}}
+            if path[0] == "steps":
+                base["steps"] = 1
+            else:
+                base["duration"] = 1.0
+        else:
+            base = copy.deepcopy(MINIMAL)
+        for key, inside, outside in (
+            ("minimum", lambda b: b, lambda b: b - 1e-9 * max(1, abs(b)) - 1e-12),
+            ("maximum", lambda b: b, lambda b: b + 1e-9 * max(1, abs(b)) + 1e-12),
+            ("exclusiveMinimum", lambda b: b + 1e-6, lambda b: b),
+            ("exclusiveMaximum", lambda b: b - 1e-6, lambda b: b),
+        ):
+            if key not in node:
+                continue
+            b = node[key]
+            if node["type"] == "integer":
+                good, bad = int(b), int(b) - 1 if key == "minimum" else int(b) + 1
+            else:
+                good, bad = inside(b), outside(b)
+            doc = copy.deepcopy(base)
+            _set(doc, path, good)
+            validate(doc, SCENE, source="x.toml")
+            doc = copy.deepcopy(base)
+            _set(doc, path, bad)
+            with pytest.raises(SceneError, match=r"must be [<>]"):
+                validate(doc, SCENE, source="x.toml")
+            checked += 1
+    assert checked >= 20
+
+
+def test_json_schema_required_and_closed_tables_match_the_validator():
+    schema = json_schema(SCENE, title="t")
+    assert schema["additionalProperties"] is False
+    assert schema["required"] == ["path"]
+    assert schema["allOf"] == [{"oneOf": [{"required": ["steps"]}, {"required": ["duration"]}]}]
+    obstacle = schema["properties"]["obstacles"]["items"]
+    assert obstacle["required"] == ["center", "semi_axes"]
+    for key in obstacle["required"]:
+        doc = full_doc()
+        doc["obstacles"][0].pop(key)
+        assert "missing required key" in error_of(doc)
+    for key in obstacle["properties"]:
+        doc = full_doc()
+        doc["obstacles"][0].pop(key, None)
+        if key not in obstacle["required"]:
+            validate(doc, SCENE, source="x.toml")
+    kinds = [v["properties"]["kind"]["const"] for v in schema["properties"]["path"]["oneOf"]]
+    assert kinds == ["line", "sine", "points"]
