@@ -14,11 +14,16 @@ import sys
 from collections.abc import Sequence
 
 # (group, name) -> module. A group of None is a top-level command.
-COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {}
+COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
+    (None, "play"): ("app.play", "run a scene headless: trace (CSV/JSON), plot and summary"),
+    ("scene", "check"): ("app.scene_check", "validate scene files against the schema"),
+    ("scene", "schema"): ("app.scene_schema_cmd", "print the JSON Schema of scene files"),
+}
 
 GROUPS = {
     "paper": "reproduce a figure of the paper",
     "bench": "measure speed (figures as ratios against a baseline measured in the same run)",
+    "scene": "validate scene files and print their schema",
 }
 
 
