@@ -94,7 +94,10 @@ class QuadraticCLF:
         P = 0.5 * (P + P.T)
         eig_min = float(np.linalg.eigvalsh(P)[0])
         check(
-            eig_min > 0, "P", self.P, f"expected positive definite (min eigenvalue {eig_min:.3g})"
+            eig_min > 0,
+            "min eigenvalue of P",
+            round(eig_min, 6),
+            "expected > 0 (P must be positive definite)",
         )
         check(np.isfinite(self.c3) and self.c3 > 0, "c3", self.c3, "expected c3 > 0")
         object.__setattr__(self, "P", P)
