@@ -472,11 +472,13 @@ SCENE = Table(
             default={},
             fields={
                 "gamma": Num(doc="barrier decay rate gamma (eq. 30) [-]", default=0.3, gt=0, le=1),
-                "c3": Num(doc="CLF decay c3 (eq. 28) [-]", default=0.1, gt=0.0, le=1e3),
+                "c3": Num(doc="CLF decay c3 (eq. 28) [-]", default=0.1, ge=0.0, le=1.0),
                 "p": Num(doc="weight p of the CLF slack d (eq. 30) [-]", default=10.0, gt=0.0),
                 "dphi_max": Num(doc="heading change bound [rad]", default=0.3, gt=0.0, le=3.2),
                 "margin": Num(doc="extra safety margin [m]", default=0.0, ge=0.0, le=100.0),
-                "solver": Str(doc="QCQP solver", choices=("exact", "cvxpy"), default="exact"),
+                "solver": Str(
+                    doc="eq. 30 solver", choices=("exact", "cvxpy", "clarabel"), default="exact"
+                ),
             },
         ),
         "footstep_map": Table(

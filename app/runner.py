@@ -1,0 +1,320 @@
+"""Run a scene: the planner decides each step, a :class:`Walker` walks it, a trace records it.
+
+Two walkers serve the same planner code:
+
+- :class:`StepWalker`: the footstep map itself is the plant (fast; sweeps and previews), with
+  optional Gaussian footstep noise from the scene's seed;
+- :class:`BipedWalker`: the MuJoCo biped through its stride controller (``Biped.command`` +
+  ``tick``), checked for collisions at every simulation tick.
+
+Collisions are judged against the *uninflated* obstacles at their pose at the time of the check:
+on the step model each footstep at its touchdown; on the biped every foot corner and the pelvis
+(``Biped.collision_points()``) at every tick of every swing. So the paper's Remark 14 ("the
+robot does not strike any obstacles during the swing phase") is measured, not assumed.
+
+:class:`Session` is steppable (one touchdown per :meth:`Session.step`) for the web app;
+:func:`run_scenario` drives it to the end, keeping the partial trace on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from app.clearance import distance_lower_bound, ellipse_signed_distance
+from app.scene import Scene, scene_to_document
+from app.trace import Trace, TraceRow
+from controllers.errors import check
+from controllers.obstacles import Obstacle
+from controllers.planner import NavigationPlanner
+from robot.footstep_map import Footstep, FootstepMap
+
+
+class CollisionMonitor:
+    """Tracks, over one swing, the smallest signed distance of any robot point to any
+    uninflated obstacle at its pose at the time of each check, and whether one was inside."""
+
+    def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
+        self.obstacles = obstacles
+        self.start_swing()
+
+    def start_swing(self) -> None:
+        self.clearance = math.inf
+        self.collision = False
+
+    def observe(self, points: np.ndarray, t: float) -> None:
+        """Check (M, 2) robot points [m] against every obstacle at time ``t`` [s]."""
+        pts = np.atleast_2d(points)
+        for obstacle in self.obstacles:
+            e = obstacle.ellipse_at(t)
+            if bool(e.contains(pts).any()):
+                self.collision = True
+            # Exact distances cost ~64 halvings; skip points that cannot beat the minimum.
+            near = distance_lower_bound(pts, e.center, e.semi_axes) < self.clearance
+            if near.any():
+                d = ellipse_signed_distance(pts[near], e.center, e.semi_axes, e.yaw)
+                self.clearance = min(self.clearance, float(d.min()))
+
+
+@dataclass(frozen=True)
+class Landing:
+    """Where and when a swing ended, and what happened during it."""
+
+    footstep: Footstep
+    yaw: float
+    """foot yaw [rad]"""
+    time: float
+    """touchdown time [s]"""
+    fallen: bool = False
+
+
+class Walker(Protocol):
+    """What walks the planner's decisions: the footstep map or the MuJoCo biped."""
+
+    @property
+    def footstep_map(self) -> FootstepMap:
+        """The map the planner should plan with (eq. 25)."""
+        ...
+
+    def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
+        """Stand at ``start``; return the initial stance touchdown at t = 0."""
+        ...
+
+    def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
+        """Take one step with heading change ``dphi`` [rad] (``None``: step in place), reporting
+        robot points to ``monitor`` during the swing; return the next touchdown."""
+        ...
+
+
+class StepWalker:
+    """The footstep map as the plant: ``p_{k+1} = P~(p_k, dphi)`` (eq. 25) plus optional noise.
+
+    Args:
+        footstep_map: the plant's map (also the one the planner plans with).
+        noise: std of isotropic Gaussian noise added to each footstep [m].
+        seed: seed of that noise.
+    """
+
+    def __init__(self, footstep_map: FootstepMap, *, noise: float = 0.0, seed: int = 0) -> None:
+        check(math.isfinite(noise) and noise >= 0.0, "StepWalker noise", noise, "must be >= 0")
+        self._map = footstep_map
+        self.noise = noise
+        self.rng = np.random.default_rng(seed)
+        self.step: Footstep | None = None
+        self.time = 0.0
+
+    @property
+    def footstep_map(self) -> FootstepMap:
+        return self._map
+
+    def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
+        self.step, self.time = start, 0.0
+        monitor.observe(start.position, 0.0)
+        return Landing(start, start.heading, 0.0)
+
+    def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
+        assert self.step is not None, "reset() first"
+        nxt = self._map.next(self.step, 0.0 if dphi is None else dphi, stop=dphi is None)
+        if self.noise > 0.0:
+            dx, dy = self.rng.normal(0.0, self.noise, 2)
+            nxt = Footstep(nxt.x + float(dx), nxt.y + float(dy), nxt.heading, nxt.side)
+        self.step = nxt
+        self.time += self._map.step_time
+        monitor.observe(nxt.position, self.time)
+        return Landing(nxt, nxt.heading, self.time)
+
+
+class BipedWalker:
+    """The MuJoCo biped through its stride controller, checked at every tick.
+
+    Args:
+        biped: a :class:`robot.biped.Biped`; one with default options is made when omitted.
+        max_step_time: give up a swing (and report a fall) after this long [s].
+    """
+
+    def __init__(self, biped: object | None = None, *, max_step_time: float = 5.0) -> None:
+        if biped is None:
+            from robot.biped import Biped
+
+            biped = Biped()
+        self.biped = biped
+        self.max_step_time = max_step_time
+
+    @property
+    def footstep_map(self) -> FootstepMap:
+        return self.biped.footstep_map
+
+    def _landing(self, td: object) -> Landing:
+        return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
+
+    def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
+        first = self.biped.reset(x=start.x, y=start.y, heading=start.heading)
+        monitor.observe(self.biped.collision_points(), float(self.biped.time))
+        return Landing(first, first.heading, float(self.biped.time))
+
+    def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
+        b = self.biped
+        t0 = float(b.time)
+        b.command(dphi)
+        while True:
+            td = b.tick()
+            monitor.observe(b.collision_points(), float(b.time))
+            if td is not None:
+                return self._landing(td)
+            if b.fallen or float(b.time) - t0 > self.max_step_time:
+                pts = b.collision_points()
+                x, y = (float(v) for v in pts.mean(axis=0))
+                last = Footstep(x, y, float("nan"), "left")
+                return Landing(last, float("nan"), float(b.time), True)
+
+
+def make_walker(scene: Scene, model: str | None = None) -> Walker:
+    """The walker for ``model`` (default: the scene's)."""
+    model = model or scene.model
+    if model == "mujoco":
+        return BipedWalker()
+    check(model == "step", "model", model, 'must be "step" or "mujoco"')
+    return StepWalker(scene.footstep_map, noise=scene.footstep_noise, seed=scene.seed)
+
+
+def _status_text(value: object) -> str:
+    return str(getattr(value, "value", value)) if value is not None else ""
+
+
+class Session:
+    """One run of a scene, advanced one touchdown at a time (:meth:`step`).
+
+    Row ``k`` of :attr:`trace` is touchdown ``k`` and the planner's decision taken at it. The
+    run is :attr:`done` when the step count or duration is reached, the path's end is reached,
+    or the biped fell.
+
+    Args:
+        scene: what to run.
+        model: ``"step"`` or ``"mujoco"`` (default: the scene's).
+        walker: a ready walker (overrides ``model``'s default one).
+        steps: run this many touchdowns instead of the scene's length.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        model: str | None = None,
+        walker: Walker | None = None,
+        steps: int | None = None,
+    ) -> None:
+        check(steps is None or steps >= 1, "steps", steps, "must be >= 1")
+        self.scene = scene
+        self.model = model or scene.model
+        self.walker = walker if walker is not None else make_walker(scene, self.model)
+        self.max_steps = steps if steps is not None else scene.steps
+        self.duration = None if steps is not None else scene.duration
+        self.planner = NavigationPlanner(
+            scene.planner,
+            footstep_map=self.walker.footstep_map,
+            path=scene.path,
+            obstacles=scene.obstacles,
+        )
+        self.tracker = scene.path.tracker()
+        self.monitor = CollisionMonitor(scene.obstacles)
+        self.trace = Trace(
+            scene=scene_to_document(scene),
+            model=self.model,
+            obstacle_names=tuple(o.name for o in scene.obstacles),
+        )
+        self.landing = self.walker.reset(scene.start, self.monitor)
+        self.done = False
+
+    @property
+    def total_steps(self) -> int | None:
+        """Planned number of rows, when known in advance (for progress bars)."""
+        if self.max_steps is not None:
+            return self.max_steps
+        if self.duration is not None:
+            return int(self.duration / self.walker.footstep_map.step_time) + 1
+        return None
+
+    def _barriers(self, point: np.ndarray, t: float) -> np.ndarray:
+        """(K,) B_i(p_k) of the obstacles inflated as the planner inflates them (eq. 29)."""
+        total = float(self.planner.inflation["total"])
+        return np.array(
+            [float(o.ellipse_at(t).inflated(total).barrier(point)) for o in self.scene.obstacles]
+        )
+
+    def step(self) -> TraceRow:
+        """Record the current touchdown and the decision taken at it; walk it unless done."""
+        check(not self.done, "Session.step", "done", "the run is over")
+        land, k = self.landing, len(self.trace.rows)
+        step = land.footstep
+        decision = None
+        if not land.fallen:
+            decision = self.planner.decide(step, land.time)
+        centre = self.walker.footstep_map.centre(step) if not land.fallen else step.position
+        cross = float(self.tracker.update(centre).error)
+        barriers = self._barriers(step.position, land.time) if not land.fallen else np.zeros(0)
+        i_min = int(np.argmin(barriers)) if len(barriers) else None
+        row = TraceRow(
+            step=k,
+            time=land.time,
+            side=step.side,
+            x=step.x,
+            y=step.y,
+            yaw=land.yaw,
+            heading=step.heading,
+            cross_track=cross,
+            dphi=None if decision is None else float(decision.dphi),
+            d=None if decision is None else float(decision.d),
+            V=None if decision is None else float(decision.V),
+            min_barrier=None if i_min is None else float(barriers[i_min]),
+            min_barrier_obstacle=i_min,
+            barriers=tuple(float(b) for b in barriers),
+            status="" if decision is None else _status_text(decision.status),
+            fallback="" if decision is None else _status_text(decision.fallback or "none"),
+            stop=bool(decision is not None and decision.stop),
+            clearance=self.monitor.clearance if math.isfinite(self.monitor.clearance) else None,
+            collision=self.monitor.collision,
+            fallen=land.fallen,
+            solve_time=None if decision is None else float(decision.solve_time),
+        )
+        self.trace.append(row)
+        reached = bool(decision is not None and decision.reached_end) or self.tracker.reached_end
+        self.trace.reached_end = reached
+        self.done = (
+            land.fallen
+            or reached
+            or (self.max_steps is not None and k + 1 >= self.max_steps)
+            or (self.duration is not None and land.time >= self.duration)
+        )
+        if not self.done:
+            self.monitor.start_swing()
+            assert decision is not None
+            self.landing = self.walker.walk(None if decision.stop else decision.dphi, self.monitor)
+        return row
+
+
+def run_scenario(
+    scene: Scene,
+    *,
+    model: str | None = None,
+    steps: int | None = None,
+    walker: Walker | None = None,
+    on_step: Callable[[TraceRow], None] | None = None,
+) -> Trace:
+    """Run ``scene`` to its end and return the trace.
+
+    On Ctrl-C the trace so far is returned with ``interrupted = True`` (every row in it is
+    complete), so the caller can still write it.
+    """
+    session = Session(scene, model=model, walker=walker, steps=steps)
+    try:
+        while not session.done:
+            row = session.step()
+            if on_step is not None:
+                on_step(row)
+    except KeyboardInterrupt:
+        session.trace.interrupted = True
+    return session.trace
