@@ -1,0 +1,89 @@
+"""The ellipse D-CBF rows (paper eqs. 29-30), for many obstacles at once.
+
+For an obstacle with shape ``M`` and centre ``x0``, ``B(p) = (p - x0)^T M (p - x0) - 1``
+(eq. 29). With the next footstep linearized as ``p_{k+1} = c + g dphi`` (eq. 26),
+
+    B(p_{k+1}) = (g^T M g) dphi^2 + 2 g^T M (c - x0) dphi + (c - x0)^T M (c - x0) - 1,
+
+a convex quadratic in ``dphi``; the exponential D-CBF condition is
+``B(p_{k+1}) >= (1 - gamma) B(p_k)``. A moving obstacle gives a time-varying barrier: the left
+side uses its centre at the next touchdown ``t + step_time``, the right side its centre now.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+
+from controllers.errors import check
+from controllers.nav_clf import centre_affine
+from controllers.nav_problem import BarrierRows
+from controllers.obstacles import Obstacle
+from robot.footstep_map import Footstep, FootstepMap
+
+
+class EllipseBarrier:
+    """The D-CBF rows of K elliptic obstacles (already inflated), vectorized over K.
+
+    Args:
+        obstacles: the K obstacles whose ellipses the footsteps must stay out of.
+        gamma: decay rate in (0, 1] of the exponential D-CBF [-].
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle],
+        *,
+        gamma: float,
+        point: Literal["foot", "centre"] = "foot",
+    ) -> None:
+        check(math.isfinite(gamma) and 0.0 < gamma <= 1.0, "gamma", gamma, "in (0, 1]")
+        check(point in ("foot", "centre"), "point", point, "'foot' or 'centre'")
+        self.point = point
+        self.obstacles = tuple(obstacles)
+        self.gamma = float(gamma)
+        m = np.array([o.ellipse.matrix for o in self.obstacles]).reshape(-1, 2, 2)
+        self._m11, self._m12, self._m22 = m[:, 0, 0].copy(), m[:, 0, 1].copy(), m[:, 1, 1].copy()
+        self._centres0 = np.array([o.ellipse.center for o in self.obstacles]).reshape(-1, 2)
+        self._moving = [i for i, o in enumerate(self.obstacles) if o.moving]
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    def centres(self, t: float) -> np.ndarray:
+        """(K, 2) obstacle centres at time ``t`` [s] [m]."""
+        if not self._moving:
+            return self._centres0
+        out = self._centres0.copy()
+        for i in self._moving:
+            out[i] = self.obstacles[i].center_at(t)
+        return out
+
+    def values(self, points: np.ndarray, t: float) -> np.ndarray:
+        """(K,) ``B_i(p_i)`` for one (2,) point or (K, 2) points [m] at time ``t`` [s]."""
+        q = np.asarray(points, dtype=float) - self.centres(t)
+        qx, qy = q[..., 0], q[..., 1]
+        return self._m11 * qx * qx + 2.0 * self._m12 * qx * qy + self._m22 * qy * qy - 1.0
+
+    def where(self, step: Footstep, fmap: FootstepMap) -> np.ndarray:
+        """(2,) the point of a footstep the barrier is evaluated at [m]."""
+        return step.position if self.point == "foot" else fmap.centre(step)
+
+    def rows(self, step: Footstep, fmap: FootstepMap, t: float, dphi0: float = 0.0) -> BarrierRows:
+        """D-CBF rows at stance ``step`` and time ``t`` [s], footstep linearized about ``dphi0``."""
+        if self.point == "foot":
+            c, g = fmap.affine(step, dphi0)
+        else:
+            c, g = centre_affine(fmap, step, dphi0)
+        q = c - self.centres(t + fmap.step_time)
+        qx, qy = q[:, 0], q[:, 1]
+        gx, gy = float(g[0]), float(g[1])
+        m11, m12, m22 = self._m11, self._m12, self._m22
+        alpha = m11 * (gx * gx) + m12 * (2.0 * gx * gy) + m22 * (gy * gy)
+        beta = 2.0 * ((m11 * gx + m12 * gy) * qx + (m12 * gx + m22 * gy) * qy)
+        delta = m11 * qx * qx + 2.0 * m12 * qx * qy + m22 * qy * qy - 1.0
+        rhs = (1.0 - self.gamma) * self.values(self.where(step, fmap), t)
+        return BarrierRows(alpha, beta, delta, rhs)

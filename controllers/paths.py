@@ -1,0 +1,358 @@
+"""Desired paths and the path error the D-CLF drives to zero (paper Section IV-D, eq. 27).
+
+Two kinds of path:
+
+* :class:`FunctionPath` is the paper's ``p_y = zeta(p_x)`` (a line or a sinusoid) with the
+  vertical error ``e = p_y - zeta(p_x)`` of eq. 27.
+* :class:`PolylinePath` is a path someone drew: a polyline, or a cubic spline through the
+  points, open or closed, that may turn back on itself. Its error is the signed cross-track
+  distance (positive on the left of the direction of travel), matching the sign of eq. 27
+  for a path running along ``+x``.
+
+Both end. ``path.tracker()`` gives a stateful :class:`PathTracker` that follows the progress
+along the path (arc length [m]) and only searches a window around it, so a robot near a
+U-turn or a loop's crossing keeps its branch; ``tracker.reached_end`` says when it is done.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple, Protocol
+
+import numpy as np
+
+from controllers.errors import check
+
+_SPLINE_SAMPLES = 24  # vertices per drawn segment when a spline is flattened to a polyline
+
+
+class PathPoint(NamedTuple):
+    """The path error at one point.
+
+    Attributes:
+        error: signed error [m] (eq. 27; cross-track distance, + on the left).
+        gradient: (2,) derivative of ``error`` with respect to the point [-].
+        progress: arc length of the closest path point [m] (unwrapped for closed paths).
+        closest: (2,) the path point the error is measured to [m].
+    """
+
+    error: float
+    gradient: np.ndarray
+    progress: float
+    closest: np.ndarray
+
+
+class PathTracker(Protocol):
+    """Stateful progress along a path (what :meth:`FunctionPath.tracker` etc. return)."""
+
+    progress: float | None
+
+    def locate(self, point: np.ndarray) -> PathPoint:
+        """The error at a (2,) point [m] given the current progress; changes nothing."""
+        ...
+
+    def update(self, point: np.ndarray) -> PathPoint:
+        """:meth:`locate` and move the progress there."""
+        ...
+
+    @property
+    def reached_end(self) -> bool: ...
+
+    def reset(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class FunctionPath:
+    """The paper's path ``p_y = zeta(p_x)`` for ``x_start <= p_x <= x_end`` (eq. 27).
+
+    ``kind="line"``: ``zeta(x) = slope x + offset``; ``kind="sine"``:
+    ``zeta(x) = slope x + offset + amplitude sin(2 pi x / wavelength + phase)``. Lengths [m],
+    phase [rad]. The path ends at ``x_end``.
+    """
+
+    kind: Literal["line", "sine"]
+    slope: float = 0.0
+    offset: float = 0.0
+    amplitude: float = 0.0
+    wavelength: float = 4.0
+    phase: float = 0.0
+    x_start: float = 0.0
+    x_end: float = 10.0
+
+    def __post_init__(self) -> None:
+        check(self.kind in ("line", "sine"), "FunctionPath.kind", self.kind, "'line' or 'sine'")
+        for name in ("slope", "offset", "amplitude", "wavelength", "phase", "x_start", "x_end"):
+            value = getattr(self, name)
+            check(math.isfinite(value), f"FunctionPath.{name}", value, "must be finite")
+        check(self.wavelength > 0.0, "FunctionPath.wavelength", self.wavelength, "must be > 0")
+        check(self.x_end > self.x_start, "FunctionPath.x_end", self.x_end, "must be > x_start")
+
+    def zeta(self, x: np.ndarray | float) -> np.ndarray:
+        """Desired ``p_y`` at ``p_x = x`` [m]."""
+        x = np.asarray(x, dtype=float)
+        y = self.slope * x + self.offset
+        if self.kind == "sine":
+            y = y + self.amplitude * np.sin(2.0 * math.pi * x / self.wavelength + self.phase)
+        return y
+
+    def dzeta(self, x: np.ndarray | float) -> np.ndarray:
+        """``d zeta / d x`` at ``x`` [-]."""
+        x = np.asarray(x, dtype=float)
+        dy = np.full_like(x, self.slope)
+        if self.kind == "sine":
+            k = 2.0 * math.pi / self.wavelength
+            dy = dy + self.amplitude * k * np.cos(k * x + self.phase)
+        return dy
+
+    def sample(self, n: int) -> np.ndarray:
+        """(n, 2) points along the path [m], for drawing."""
+        check(n >= 2, "FunctionPath.sample n", n, "must be >= 2")
+        x = np.linspace(self.x_start, self.x_end, n)
+        return np.column_stack((x, self.zeta(x)))
+
+    @property
+    def _arc(self) -> tuple[np.ndarray, np.ndarray]:
+        x = np.linspace(self.x_start, self.x_end, 4097)
+        ds = np.hypot(np.diff(x), np.diff(self.zeta(x)))
+        return x, np.concatenate(([0.0], np.cumsum(ds)))
+
+    @property
+    def length(self) -> float:
+        """Arc length from ``x_start`` to ``x_end`` [m]."""
+        return float(self._arc[1][-1])
+
+    def tracker(self) -> FunctionTracker:
+        return FunctionTracker(self)
+
+
+class FunctionTracker:
+    """Progress along a :class:`FunctionPath`; the path is a graph, so no branch can be confused."""
+
+    def __init__(self, path: FunctionPath) -> None:
+        self.path = path
+        self._x, self._s = path._arc
+        self.progress: float | None = None
+
+    def locate(self, point: np.ndarray) -> PathPoint:
+        """Error ``e = p_y - zeta(p_x)`` (eq. 27) and its gradient ``(-zeta'(p_x), 1)``."""
+        x, y = float(point[0]), float(point[1])
+        z = float(self.path.zeta(x))
+        grad = np.array([-float(self.path.dzeta(x)), 1.0])
+        s = float(np.interp(x, self._x, self._s))
+        return PathPoint(y - z, grad, s, np.array([x, z]))
+
+    def update(self, point: np.ndarray) -> PathPoint:
+        out = self.locate(point)
+        self.progress = out.progress
+        self._last_x = float(point[0])
+        return out
+
+    @property
+    def reached_end(self) -> bool:
+        return self.progress is not None and self._last_x >= self.path.x_end
+
+    def reset(self) -> None:
+        self.progress = None
+
+
+def _dedupe(points: np.ndarray, closed: bool) -> np.ndarray:
+    keep = np.concatenate(([True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12))
+    points = points[keep]
+    if closed and len(points) > 1 and np.linalg.norm(points[-1] - points[0]) <= 1e-12:
+        points = points[:-1]
+    return points
+
+
+@dataclass(frozen=True)
+class PolylinePath:
+    """A drawn path through ``points`` [m]: a polyline, or a cubic spline through the points.
+
+    ``closed=True`` joins the last point back to the first (a loop). Repeated consecutive
+    points are dropped (and a last point equal to the first when closed). The spline uses
+    chord-length parameters (periodic when closed, natural ends otherwise) and is flattened to
+    a fine polyline, which is what the error is measured against.
+    """
+
+    points: tuple[tuple[float, float], ...]
+    closed: bool = False
+    interpolation: Literal["linear", "spline"] = "linear"
+    _geometry: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        raw = np.asarray(self.points, dtype=float)
+        check(raw.ndim == 2 and raw.shape[1] == 2, "PolylinePath.points", self.points, "(N, 2)")
+        check(bool(np.all(np.isfinite(raw))), "PolylinePath.points", self.points, "finite")
+        check(
+            self.interpolation in ("linear", "spline"),
+            "PolylinePath.interpolation",
+            self.interpolation,
+            "'linear' or 'spline'",
+        )
+        object.__setattr__(self, "points", tuple(map(tuple, raw.tolist())))
+        pts = _dedupe(raw, self.closed)
+        need = 3 if self.closed else 2
+        check(
+            len(pts) >= need,
+            "PolylinePath.points",
+            self.points,
+            f"must hold at least {need} distinct points",
+        )
+        if self.interpolation == "spline":
+            pts = _spline_vertices(pts, self.closed)
+        verts = np.vstack((pts, pts[:1])) if self.closed else pts
+        start = verts[:-1]
+        delta = np.diff(verts, axis=0)
+        seg = np.linalg.norm(delta, axis=1)
+        s0 = np.concatenate(([0.0], np.cumsum(seg)[:-1]))
+        object.__setattr__(self, "_geometry", (verts, start, delta, seg, s0, s0[-1] + seg[-1]))
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(M, 2) vertices of the polyline the error is measured against [m] (closed: repeats
+        the first at the end)."""
+        return self._geometry[0]
+
+    @property
+    def length(self) -> float:
+        """Arc length [m] (one lap when closed)."""
+        return float(self._geometry[5])
+
+    def point_at(self, s: float | np.ndarray) -> np.ndarray:
+        """(..., 2) path point at arc length ``s`` [m] (wrapping when closed, clamped if open)."""
+        verts, _, _, _, s0, total = self._geometry
+        s = np.asarray(s, dtype=float)
+        s = np.mod(s, total) if self.closed else np.clip(s, 0.0, total)
+        knots = np.concatenate((s0, [total]))
+        return np.stack([np.interp(s, knots, verts[:, 0]), np.interp(s, knots, verts[:, 1])], -1)
+
+    def sample(self, n: int) -> np.ndarray:
+        """(n, 2) points evenly spaced in arc length [m], for drawing (closed: first = last)."""
+        check(n >= 2, "PolylinePath.sample n", n, "must be >= 2")
+        return self.point_at(np.linspace(0.0, self.length, n))
+
+    def tracker(
+        self, *, lookahead: float = 1.0, lookbehind: float = 0.25, laps: float | None = 1.0
+    ) -> PolylineTracker:
+        """A tracker searching ``[progress - lookbehind, progress + lookahead]`` [m]; a closed
+        path ends after ``laps`` laps from where it was first located (``None``: never)."""
+        return PolylineTracker(self, lookahead=lookahead, lookbehind=lookbehind, laps=laps)
+
+    def project(self, point: np.ndarray, s_lo: float, s_hi: float) -> PathPoint:
+        """Closest path point to ``point`` (2,) [m] with arc length in ``[s_lo, s_hi]`` [m].
+
+        For a closed path the window is in unwrapped arc length and must be shorter than a
+        lap. The sign of the error at a vertex uses the mean of the two segments' directions.
+        """
+        _, start, delta, seg, s0, total = self._geometry
+        m = len(seg)
+        if self.closed:
+            base = math.floor(s_lo / total) * total
+            idx = np.concatenate((np.arange(m), np.arange(m)))
+            offs = np.concatenate((np.full(m, base), np.full(m, base + total)))
+        else:
+            idx = np.arange(m)
+            offs = np.zeros(m)
+        lo_seg = s0[idx] + offs
+        hit = (lo_seg + seg[idx] >= s_lo) & (lo_seg <= s_hi)
+        if not np.any(hit):  # window beyond an open path's ends: clamp to them
+            hit = np.zeros(len(idx), bool)
+            hit[0 if s_hi < 0.0 else len(idx) - 1] = True
+            s_lo, s_hi = -math.inf, math.inf
+        idx, lo_seg = idx[hit], lo_seg[hit]
+        a, d, length = start[idx], delta[idx], seg[idx]
+        t = np.einsum("ij,ij->i", point - a, d) / length**2
+        t = np.clip(t, np.clip((s_lo - lo_seg) / length, 0.0, 1.0), 1.0)
+        t = np.minimum(t, np.clip((s_hi - lo_seg) / length, 0.0, 1.0))
+        q = a + t[:, None] * d
+        dist = np.linalg.norm(point - q, axis=1)
+        j = int(np.argmin(dist))
+        i, tj = int(idx[j]), float(t[j])
+        tangent = d[j] / length[j]
+        neighbour = i - 1 if tj <= 0.0 else i + 1 if tj >= 1.0 else None
+        if neighbour is not None and (self.closed or 0 <= neighbour < m):
+            mean = tangent + delta[neighbour % m] / seg[neighbour % m]
+            if np.linalg.norm(mean) > 1e-9:  # a full U-turn vertex keeps its own direction
+                tangent = mean / np.linalg.norm(mean)
+        r = point - q[j]
+        side = tangent[0] * r[1] - tangent[1] * r[0]
+        if dist[j] > 1e-12:
+            sign = 1.0 if side >= 0.0 else -1.0
+            grad = sign * r / dist[j]
+        else:
+            sign, grad = 1.0, np.array([-tangent[1], tangent[0]])
+        return PathPoint(sign * float(dist[j]), grad, float(lo_seg[j] + tj * length[j]), q[j])
+
+
+def _spline_vertices(points: np.ndarray, closed: bool) -> np.ndarray:
+    from scipy.interpolate import CubicSpline
+
+    knots = np.vstack((points, points[:1])) if closed else points
+    u = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(knots, axis=0), axis=1))))
+    spline = CubicSpline(u, knots, bc_type="periodic" if closed else "natural", axis=0)
+    fine = np.linspace(0.0, u[-1], (len(knots) - 1) * _SPLINE_SAMPLES + 1)
+    out = spline(fine)
+    return _dedupe(out[:-1] if closed else out, closed)
+
+
+class PolylineTracker:
+    """Arc-length progress along a :class:`PolylinePath` (see :meth:`PolylinePath.tracker`).
+
+    The first :meth:`update` searches the whole path (the robot may start anywhere); later
+    ones search only a window around the progress, so the closest point never jumps to
+    another branch of a path that turns back or crosses itself.
+    """
+
+    def __init__(
+        self,
+        path: PolylinePath,
+        *,
+        lookahead: float = 1.0,
+        lookbehind: float = 0.25,
+        laps: float | None = 1.0,
+    ) -> None:
+        check(lookahead > 0.0, "PolylineTracker.lookahead", lookahead, "must be > 0")
+        check(lookbehind >= 0.0, "PolylineTracker.lookbehind", lookbehind, "must be >= 0")
+        if path.closed:
+            check(
+                lookahead + lookbehind < path.length,
+                "PolylineTracker.lookahead + lookbehind",
+                lookahead + lookbehind,
+                f"must be shorter than the loop ({path.length:.3f} m)",
+            )
+        check(laps is None or laps > 0.0, "PolylineTracker.laps", laps, "must be > 0 or None")
+        self.path = path
+        self.lookahead = lookahead
+        self.lookbehind = lookbehind
+        self.laps = laps
+        self.progress: float | None = None
+        self.start: float | None = None
+
+    def _window(self) -> tuple[float, float]:
+        if self.progress is None:
+            return 0.0, self.path.length * (1.0 - 1e-12 if self.path.closed else 1.0)
+        return self.progress - self.lookbehind, self.progress + self.lookahead
+
+    def locate(self, point: np.ndarray) -> PathPoint:
+        return self.path.project(np.asarray(point, dtype=float), *self._window())
+
+    def update(self, point: np.ndarray) -> PathPoint:
+        out = self.locate(point)
+        if self.start is None:
+            self.start = out.progress
+        self.progress = out.progress
+        return out
+
+    @property
+    def reached_end(self) -> bool:
+        if self.progress is None:
+            return False
+        if not self.path.closed:
+            return self.progress >= self.path.length - 1e-9
+        if self.laps is None:
+            return False
+        return self.progress - self.start >= self.laps * self.path.length - 1e-9
+
+    def reset(self) -> None:
+        self.progress = None
+        self.start = None

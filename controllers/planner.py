@@ -1,0 +1,450 @@
+"""The step-to-step navigation planner: D-CLF path following with ellipse D-CBFs (eq. 30).
+
+At each touchdown :meth:`NavigationPlanner.decide` builds the program of
+:mod:`controllers.nav_problem` (CLF row from the path tracker, one barrier row per inflated
+obstacle) and solves it exactly (:mod:`controllers.nav_exact`) or with a reference solver. The
+footstep map is linearized in ``dphi`` (eq. 26), so the solution is checked on the footstep
+map itself and, if a barrier fails there, the rows are re-linearized about the solution and the
+program solved again (``PlannerConfig.relinearize`` times at most). When no heading passes,
+the status is ``infeasible`` and a named fallback is applied, first ``"stop"`` (step in place,
+if that footstep satisfies every barrier row) and otherwise ``"max_min_barrier"``: of the
+headings on a grid over the box and stepping in place, the one whose next footstep has the
+largest smallest barrier value ``min_i B_i(p_{k+1})`` on the footstep map (it violates a row:
+there is no choice satisfying them all).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from controllers.errors import check
+from controllers.nav_barrier import EllipseBarrier
+from controllers.nav_clf import PathClf
+from controllers.nav_problem import NavProblem, NavSolution
+from controllers.obstacles import Obstacle
+from controllers.paths import FunctionPath, PolylinePath
+from controllers.results import Status
+from robot.footstep_map import Footstep, FootstepMap
+
+FOOT_SIZE = (0.24, 0.13)
+"""Foot sole length x width [m] of the biped's box feet."""
+FOOT_RADIUS = 0.5 * math.hypot(*FOOT_SIZE)
+"""Half-diagonal of the sole [m]: a disc of this radius about the footstep covers the foot."""
+
+_FALLBACK_GRID = 121  # headings tried by the "max_min_barrier" fallback
+_VERIFY_TOL = 1e-9  # accepted violation of a barrier row on the footstep map (relative)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Parameters of eq. 30 and of the planner around it.
+
+    Attributes:
+        gamma: D-CBF decay rate in (0, 1] [-].
+        c3: D-CLF decrease rate in [0, 1] [-].
+        p: weight of the CLF slack ``d`` [-].
+        dphi_max: heading-change bound per step [rad] (Remark 9).
+        margin: extra user safety margin added to the obstacle inflation [m].
+        solver: ``"exact"`` (global, :mod:`controllers.nav_exact`), ``"cvxpy"`` (tangent rows,
+            :mod:`controllers.nav_cvxpy`) or ``"clarabel"`` (the same, clarabel directly).
+        footprint: radius covering the foot about the footstep point [m].
+        barrier_point: where on a footstep the barriers are evaluated: ``"centre"`` (the
+            walking centre line, obstacles then grown by another ``step_width / 2`` so the feet
+            stay out) or ``"foot"`` (the stance foot itself, eq. 29 as in the paper).
+        relinearize: how many times at most the barrier rows are re-linearized about the
+            solution when it fails a barrier on the (nonlinear) footstep map.
+    """
+
+    gamma: float = 0.3
+    c3: float = 0.1
+    p: float = 10.0
+    dphi_max: float = 0.3
+    margin: float = 0.0
+    solver: Literal["exact", "cvxpy", "clarabel"] = "exact"
+    footprint: float = FOOT_RADIUS
+    barrier_point: Literal["centre", "foot"] = "centre"
+    relinearize: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("gamma", "c3", "p", "dphi_max", "margin", "footprint"):
+            value = getattr(self, name)
+            check(math.isfinite(value), f"PlannerConfig.{name}", value, "must be finite")
+        check(0.0 < self.gamma <= 1.0, "PlannerConfig.gamma", self.gamma, "must be in (0, 1]")
+        check(0.0 <= self.c3 <= 1.0, "PlannerConfig.c3", self.c3, "must be in [0, 1]")
+        check(self.p > 0.0, "PlannerConfig.p", self.p, "must be > 0")
+        check(self.dphi_max > 0.0, "PlannerConfig.dphi_max", self.dphi_max, "must be > 0")
+        check(self.margin >= 0.0, "PlannerConfig.margin", self.margin, "must be >= 0")
+        check(self.footprint >= 0.0, "PlannerConfig.footprint", self.footprint, "must be >= 0")
+        check(
+            self.solver in ("exact", "cvxpy", "clarabel"),
+            "PlannerConfig.solver",
+            self.solver,
+            "'exact', 'cvxpy' or 'clarabel'",
+        )
+        check(
+            self.barrier_point in ("centre", "foot"),
+            "PlannerConfig.barrier_point",
+            self.barrier_point,
+            "'centre' or 'foot'",
+        )
+        check(
+            isinstance(self.relinearize, int) and self.relinearize >= 0,
+            "PlannerConfig.relinearize",
+            self.relinearize,
+            "must be an int >= 0",
+        )
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The planner's answer at one touchdown.
+
+    Attributes:
+        dphi: commanded heading change [rad] (0 when stepping in place).
+        d: CLF slack [m^2] (NaN when stepping in place).
+        V: Lyapunov value ``e_k^2`` at this step [m^2].
+        barriers: (K,) ``B_i`` of the next footstep w.r.t. the inflated obstacles at the next
+            touchdown time (eq. 29) [-].
+        active: (K,) bool, barrier rows active at the solver's solution.
+        status: what the solver found (after checking on the footstep map).
+        fallback: ``None``, ``"stop"`` or ``"max_min_barrier"``.
+        stop: step in place.
+        solve_time: solver wall time, all re-linearizations included [s].
+        reached_end: the path's end has been reached (then ``stop`` is True).
+        next_step: the next footstep the footstep map predicts for this decision.
+        error: path error ``e_k`` at the centre line [m].
+        progress: arc length reached along the path [m].
+        iterations: solves done (1 + re-linearizations; 0 if none).
+    """
+
+    dphi: float
+    d: float
+    V: float
+    barriers: np.ndarray
+    active: np.ndarray
+    status: Status
+    fallback: str | None
+    stop: bool
+    solve_time: float
+    reached_end: bool
+    next_step: Footstep
+    error: float = math.nan
+    progress: float = math.nan
+    iterations: int = 0
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == Status.OPTIMAL
+
+
+Path = FunctionPath | PolylinePath
+
+
+class NavigationPlanner:
+    """Stateful planner: holds the path tracker, the inflated obstacles and the solver.
+
+    Args:
+        config: parameters.
+        footstep_map: the map predicting touchdowns (eq. 25/26).
+        path: the desired path.
+        obstacles: the obstacles (as given; the planner inflates them, see :attr:`inflation`).
+    """
+
+    def __init__(
+        self,
+        config: PlannerConfig,
+        *,
+        footstep_map: FootstepMap,
+        path: Path,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> None:
+        check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
+        check(isinstance(footstep_map, FootstepMap), "footstep_map", footstep_map, "FootstepMap")
+        self.footstep_map = footstep_map
+        self.config = config
+        self.set_path(path)
+        self.set_obstacles(obstacles)
+        self.set_config(config)
+
+    # --- state ---------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the progress along the path."""
+        self._tracker.reset()
+
+    def set_path(self, path: Path) -> None:
+        check(
+            isinstance(path, FunctionPath | PolylinePath),
+            "path",
+            path,
+            "a FunctionPath or PolylinePath",
+        )
+        self.path = path
+        self._tracker = path.tracker()
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        obstacles = tuple(obstacles)
+        for i, o in enumerate(obstacles):
+            check(isinstance(o, Obstacle), f"obstacles[{i}]", o, "an Obstacle")
+        self.obstacles = obstacles
+        self._rebuild()
+
+    def set_config(self, config: PlannerConfig) -> None:
+        check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
+        self.config = config
+        self._clf = PathClf(config.c3)
+        self._solver = _make_solver(config.solver)
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        r = self.inflation["total"]
+        self.inflated_obstacles = tuple(
+            replace(o, ellipse=o.ellipse.inflated(r)) for o in self.obstacles
+        )
+        if self.config.barrier_point == "centre":
+            # the feet are within step_width / 2 of the centre point: contain that disc too
+            w = 0.5 * self.footstep_map.step_width
+            grown = tuple(
+                replace(o, ellipse=o.ellipse.inflated(w)) for o in self.inflated_obstacles
+            )
+        else:
+            grown = self.inflated_obstacles
+        self._barrier = EllipseBarrier(
+            grown, gamma=self.config.gamma, point=self.config.barrier_point
+        )
+
+    @property
+    def inflation(self) -> dict[str, float]:
+        """How much every obstacle is grown [m]: foot footprint + footstep-map error bound +
+        user margin (the ellipse is then made to contain the Minkowski sum with that disc).
+
+        These are the :attr:`inflated_obstacles` the footsteps stay out of. With
+        ``barrier_point="centre"`` the barriers are then taken on those grown again by
+        ``"centre_offset"`` (half the step width; not part of ``"total"``).
+        """
+        parts = {
+            "footprint": self.config.footprint,
+            "map_error": self.footstep_map.error_bound,
+            "margin": self.config.margin,
+        }
+        out = {**parts, "total": sum(parts.values())}
+        if self.config.barrier_point == "centre":
+            out["centre_offset"] = 0.5 * self.footstep_map.step_width
+        return out
+
+    @property
+    def tracker(self):
+        return self._tracker
+
+    # --- the program -----------------------------------------------------------------------
+    def build_problem(self, step: Footstep, time: float, dphi0: float = 0.0) -> NavProblem:
+        """Eq. 30 at stance ``step`` and time ``time`` [s], footstep linearized about ``dphi0``.
+
+        Uses the tracker's current progress (``decide`` updates it first).
+        """
+        fmap = self.footstep_map
+        return NavProblem(
+            clf=self._clf.rows(step, fmap, self._tracker),
+            barrier=self._barrier.rows(step, fmap, time, dphi0),
+            dphi_max=self.config.dphi_max,
+            p=self.config.p,
+        )
+
+    def true_margins(self, step: Footstep, time: float, dphi: float) -> np.ndarray:
+        """(K,) D-CBF margins ``B_i(p_{k+1}) - (1 - gamma) B_i(p_k)`` on the footstep map."""
+        fmap, bar = self.footstep_map, self._barrier
+        nxt = bar.where(fmap.next(step, dphi), fmap)
+        now = bar.values(bar.where(step, fmap), time)
+        return bar.values(nxt, time + fmap.step_time) - (1.0 - bar.gamma) * now
+
+    def decide(self, step: Footstep, time: float) -> Decision:
+        """The heading change for the step starting at touchdown ``step``, time ``time`` [s]."""
+        check(math.isfinite(time), "time", time, "must be finite")
+        here = self._tracker.update(self.footstep_map.centre(step))
+        common = {"V": here.error**2, "error": here.error, "progress": here.progress}
+        if self._tracker.reached_end:
+            nxt = self.footstep_map.next(step, 0.0, stop=True)
+            return self._decision(
+                nxt,
+                time,
+                0.0,
+                math.nan,
+                None,
+                Status.OPTIMAL,
+                None,
+                True,
+                0.0,
+                0,
+                reached_end=True,
+                **common,
+            )
+        problem = self.build_problem(step, time)
+        sol, solve_time, iterations = None, 0.0, 0
+        for _ in range(self.config.relinearize + 1):
+            sol = self._solver(problem)
+            solve_time += sol.solve_time
+            iterations += 1
+            if sol.status != Status.OPTIMAL:
+                break
+            margins = self.true_margins(step, time, sol.dphi)
+            rhs = problem.barrier.rhs
+            if not len(margins) or margins.min() >= -_VERIFY_TOL * (1.0 + np.abs(rhs).max()):
+                nxt = self.footstep_map.next(step, sol.dphi)
+                return self._decision(
+                    nxt,
+                    time,
+                    sol.dphi,
+                    sol.d,
+                    sol.active,
+                    sol.status,
+                    None,
+                    False,
+                    solve_time,
+                    iterations,
+                    **common,
+                )
+            problem = self.build_problem(step, time, dphi0=sol.dphi)
+        status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
+        return self._fallback(step, time, problem, status, solve_time, iterations, common)
+
+    def _fallback(self, step, time, problem, status, solve_time, iterations, common) -> Decision:
+        fmap = self.footstep_map
+        nxt = fmap.next(step, 0.0, stop=True)
+        bar = self._barrier
+        now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
+        later = time + fmap.step_time
+        if not len(bar) or (bar.values(bar.where(nxt, fmap), later) - now).min() >= 0.0:
+            return self._decision(
+                nxt,
+                time,
+                0.0,
+                math.nan,
+                None,
+                status,
+                "stop",
+                True,
+                solve_time,
+                iterations,
+                **common,
+            )
+        grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
+        points = _next_points(fmap, step, grid, bar.where)  # (G, 2)
+        points = np.vstack((points, bar.where(nxt, fmap)))  # stepping in place is a candidate
+        values = np.stack([bar.values(p, later) for p in points])  # (G + 1, K)
+        best = int(np.argmax(values.min(axis=1)))
+        if best == len(grid):
+            return self._decision(
+                nxt,
+                time,
+                0.0,
+                math.nan,
+                None,
+                status,
+                "max_min_barrier",
+                True,
+                solve_time,
+                iterations,
+                **common,
+            )
+        dphi = float(grid[best])
+        d = max(float(problem.clf_value(dphi)), 0.0)
+        nxt = fmap.next(step, dphi)
+        return self._decision(
+            nxt,
+            time,
+            dphi,
+            d,
+            None,
+            status,
+            "max_min_barrier",
+            False,
+            solve_time,
+            iterations,
+            **common,
+        )
+
+    def _decision(
+        self,
+        nxt,
+        time,
+        dphi,
+        d,
+        active,
+        status,
+        fallback,
+        stop,
+        solve_time,
+        iterations,
+        *,
+        reached_end=False,
+        **common,
+    ) -> Decision:
+        barriers = self._barrier.values(nxt.position, time + self.footstep_map.step_time)
+        return Decision(
+            dphi=float(dphi),
+            d=float(d),
+            barriers=np.atleast_1d(barriers),
+            active=np.zeros(len(self._barrier), bool) if active is None else active,
+            status=status,
+            fallback=fallback,
+            stop=stop,
+            solve_time=solve_time,
+            reached_end=reached_end,
+            next_step=nxt,
+            iterations=iterations,
+            **common,
+        )
+
+    def preview(self, step: Footstep, time: float, n: int) -> list[Footstep]:
+        """Up to ``n`` footsteps planned ahead on the footstep map (fewer if the path ends);
+        the planner's own state (the tracker) is left as it was."""
+        check(n >= 0, "preview n", n, "must be >= 0")
+        saved = copy.deepcopy(self._tracker)
+        out: list[Footstep] = []
+        try:
+            for _ in range(n):
+                dec = self.decide(step, time)
+                if dec.reached_end:
+                    break
+                step, time = dec.next_step, time + self.footstep_map.step_time
+                out.append(step)
+        finally:
+            self._tracker = saved
+        return out
+
+
+def _next_points(fmap: FootstepMap, step: Footstep, dphis: np.ndarray, where) -> np.ndarray:
+    """(G, 2) barrier points of the next footstep on the footstep map for (G,) ``dphis``.
+
+    Both the foot and the centre point are the stance foot plus an offset fixed in the new
+    heading's frame, so one reference step gives them all.
+    """
+    ref = fmap.next(step, 0.0)
+    phi0 = ref.heading
+    c, s = math.cos(phi0), math.sin(phi0)
+    d = where(ref, fmap) - step.position
+    offset = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])  # in the heading frame
+    phi = phi0 + fmap.heading_gain * dphis
+    cp, sp = np.cos(phi), np.sin(phi)
+    return step.position + np.column_stack(
+        (cp * offset[0] - sp * offset[1], sp * offset[0] + cp * offset[1])
+    )
+
+
+def _make_solver(name: str) -> Callable[[NavProblem], NavSolution]:
+    if name == "exact":
+        from controllers.nav_exact import solve
+
+        return solve
+    if name == "cvxpy":
+        from controllers.nav_cvxpy import CvxpySolver
+
+        return CvxpySolver()
+    from controllers.nav_clarabel import ClarabelSolver
+
+    return ClarabelSolver()
