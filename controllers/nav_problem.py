@@ -107,3 +107,15 @@ def failed(problem: NavProblem, status: Status, solve_time: float) -> NavSolutio
     """A solution carrying no input (infeasible or solver failure)."""
     nan = float("nan")
     return NavSolution(nan, nan, nan, status, np.zeros(problem.n_barriers, bool), solve_time)
+
+
+def tangent_rows(problem: NavProblem, dphi0: float) -> tuple[np.ndarray, np.ndarray]:
+    """Tangents of the D-CBF rows at ``dphi0`` [rad]: ``slope_i dphi >= bound_i``, (K,) each.
+
+    Each ``B_i`` is convex in ``dphi``, so it lies above its tangent and the tangent row is an
+    inner (safe) approximation of the true row: whatever satisfies it satisfies the row.
+    """
+    a, b, c, rhs = problem.barrier
+    slope = 2.0 * a * dphi0 + b
+    value = (a * dphi0 + b) * dphi0 + c - rhs
+    return slope, slope * dphi0 - value
