@@ -31,7 +31,7 @@ from app.trace import Trace, TraceRow
 from controllers.errors import check
 from controllers.obstacles import Obstacle
 from controllers.planner import NavigationPlanner
-from robot.footstep_map import Footstep, FootstepMap
+from robot.footstep_map import Footstep, FootstepMap, other_side
 
 
 class CollisionMonitor:
@@ -152,7 +152,10 @@ class BipedWalker:
         return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
-        first = self.biped.reset(x=start.x, y=start.y, heading=start.heading)
+        # The biped stands with its feet either side of a centre point and always starts on
+        # the left foot: keep the scene's walking centre and heading.
+        x, y = self.biped.footstep_map.centre(start)
+        first = self.biped.reset(x=float(x), y=float(y), heading=start.heading)
         monitor.observe(self.biped.collision_points(), float(self.biped.time))
         return Landing(first, first.heading, float(self.biped.time))
 
@@ -166,10 +169,10 @@ class BipedWalker:
             if td is not None:
                 return self._landing(td)
             if b.fallen or float(b.time) - t0 > self.max_step_time:
-                pts = b.collision_points()
-                x, y = (float(v) for v in pts.mean(axis=0))
-                last = Footstep(x, y, float("nan"), "left")
-                return Landing(last, float("nan"), float(b.time), True)
+                x, y = (float(v) for v in b.collision_points()[-1])  # the pelvis
+                last = b.last_touchdown.footstep
+                where = Footstep(x, y, last.heading, other_side(last.side))
+                return Landing(where, float("nan"), float(b.time), True)
 
 
 def make_walker(scene: Scene, model: str | None = None) -> Walker:
