@@ -28,14 +28,15 @@ def bezier(tau: float | np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 
 def bezier_rate(tau: float | np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """``d y^d / d tau``: a Bezier of degree M - 1 with coefficients ``M (alpha_{i+1} - alpha_i)``."""
+    """``d y^d / d tau``: degree M - 1, coefficients ``M (alpha_{i+1} - alpha_i)``."""
     alpha = np.asarray(alpha, dtype=float)
     degree = alpha.shape[0] - 1
     return bezier(tau, degree * np.diff(alpha, axis=0))
 
 
 def fit_bezier(tau: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
-    """Least-squares coefficients ``alpha`` (degree + 1, ...) of samples ``y`` (N, ...) at ``tau``."""
+    """Least-squares coefficients ``alpha`` (degree + 1, ...) of samples ``y`` (N, ...) at
+    ``tau`` (N,)."""
     basis = bernstein(np.asarray(tau, dtype=float), degree)
     y = np.asarray(y, dtype=float)
     flat = y.reshape(y.shape[0], -1)
@@ -49,6 +50,28 @@ _END_SHAPE = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
 
 
 def end_of_step(tau: float | np.ndarray, beta: np.ndarray | float) -> np.ndarray:
-    """``y^b(tau, beta)`` of eq. 22: 0 at ``tau = 0``, ``beta`` at ``tau = 1``, flat at both ends."""
+    """``y^b(tau, beta)`` of eq. 22: 0 at ``tau = 0``, ``beta`` at ``tau = 1``, flat at both
+    ends; shape ``(*tau.shape, *beta.shape)``."""
     s = bezier(tau, _END_SHAPE)
     return np.multiply.outer(s, np.asarray(beta, dtype=float))
+
+
+def end_of_step_scalar(tau: float) -> float:
+    """The shape of ``y^b`` for ``beta = 1`` at a scalar ``tau`` (the gait's fast path) [-].
+
+    Equal to ``bezier(tau, (0, 0, 0, 1, 1, 1))`` = 10 t^3 - 15 t^4 + 6 t^5.
+    """
+    t = min(1.0, max(0.0, tau))
+    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+# The swing-foot lift 16 (t (1 - t))^2 is the degree-4 Bezier with alpha = (0, 0, 16/6, 0, 0):
+# b_2(t) = 6 t^2 (1 - t)^2. Apex 1 at t = 1/2, zero height and slope at lift-off and touchdown.
+LIFT_ALPHA = np.array([0.0, 0.0, 16.0 / 6.0, 0.0, 0.0])
+
+
+def lift_scalar(tau: float) -> float:
+    """Swing height profile ``bezier(tau, LIFT_ALPHA)`` at a scalar ``tau`` [-]."""
+    t = min(1.0, max(0.0, tau))
+    u = t * (1.0 - t)
+    return 16.0 * u * u

@@ -17,6 +17,9 @@ committed; the later ones the preview needs are assumed to continue the last com
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -24,9 +27,9 @@ import mujoco
 import numpy as np
 
 from controllers.errors import check
-from robot.bezier import bezier, end_of_step
+from robot.bezier import end_of_step_scalar, lift_scalar
 from robot.footstep_map import Side, other_side
-from robot.leg_ik import leg_ik, rot_z
+from robot.leg_ik import leg_ik_level
 from robot.zmp_preview import PreviewConfig, ZmpPreview
 
 THIGH = 0.38  # [m], robot/biped.xml
@@ -56,6 +59,8 @@ class GaitConfig:
         control_dt: pattern + IK period [s] (a multiple of the physics step).
         horizon: ZMP preview horizon [s].
         max_turn: largest heading change per step the gait accepts [rad].
+        roll_feedback: stance-ankle roll correction per rad of measured pelvis roll [-].
+        pitch_feedback: stance-ankle pitch correction per rad of measured pelvis pitch [-].
     """
 
     step_length: float = 0.10
@@ -68,6 +73,8 @@ class GaitConfig:
     control_dt: float = 0.005
     horizon: float = 1.6
     max_turn: float = 0.4
+    roll_feedback: float = 0.5
+    pitch_feedback: float = 0.25
 
     def __post_init__(self) -> None:
         for name in ("single_support", "double_support", "start_time", "control_dt", "horizon"):
@@ -97,6 +104,9 @@ class GaitConfig:
             self.swing_height,
             "must be in (0, 0.15]",
         )
+        for name in ("roll_feedback", "pitch_feedback"):
+            v = getattr(self, name)
+            check(0 <= v <= 0.8, f"GaitConfig.{name}", v, "must be in [0, 0.8] (1 fell)")
         check(0 < self.max_turn <= 0.6, "GaitConfig.max_turn", self.max_turn, "must be in (0, 0.6]")
 
     @property
@@ -117,10 +127,6 @@ class PlannedStep:
     stop: bool = False
 
 
-# Swing height 16 h (u (1 - u))^2 as a degree-4 Bezier: u^2 (1 - u)^2 = b_2(u) / 6.
-_LIFT = np.array([0.0, 0.0, 16.0 / 6.0, 0.0, 0.0])
-
-
 class Gait:
     """Pattern generator and IK: joint targets for the servos, one control tick at a time."""
 
@@ -135,6 +141,7 @@ class Gait:
             PreviewConfig(dt=cfg.control_dt, com_height=self._nominal_com_z, horizon=cfg.horizon)
         )
         self._sample = np.arange(self.preview.n_preview + 1) * cfg.control_dt
+        self._ref = np.empty((self.preview.n_preview + 1, 2))
 
     # -- schedule --------------------------------------------------------------------------
     def reset(self, x: float, y: float, heading: float) -> PlannedStep:
@@ -154,20 +161,19 @@ class Gait:
         self.steps: list[PlannedStep] = [left]  # steps[k]: stance k; steps[k+1] committed
         self.k = 0
         self.preview.reset(np.array([x, y]))
-        self._com_offset = np.zeros(2)
-        self.commit(self.nominal_next(0.0), stop=False)
+        self._com_offset = (0.0, 0.0)
+        self.commit(self.nominal_next(0.0), stop=False, turn=0.0)
         self._pose(np.array([x, y]), warm=True)
         return left
 
-    def nominal_next(self, turn: float | None, base: PlannedStep | None = None) -> PlannedStep:
-        """The next footstep after ``base`` (default: the current stance) turning by ``turn``.
-
-        ``turn=None`` steps in place: same yaw, beside the stance foot.
-        """
+    def nominal_next(
+        self, turn: float, base: PlannedStep | None = None, *, stop: bool = False
+    ) -> PlannedStep:
+        """The next footstep after ``base`` (default: the current stance), yaw turned by ``turn``
+        [rad]; ``stop=True`` lands beside the stance foot (stepping in place)."""
         cfg = self.config
         base = base or self.steps[self.k]
-        stop = turn is None
-        yaw = base.yaw + (0.0 if stop else turn)
+        yaw = base.yaw + turn
         lateral = -cfg.step_width if base.side == "left" else cfg.step_width
         forward = 0.0 if stop else cfg.step_length
         c, s = math.cos(yaw), math.sin(yaw)
@@ -180,46 +186,74 @@ class Gait:
             stop,
         )
 
-    def commit(self, step: PlannedStep, *, stop: bool) -> None:
-        """Fix footstep k+1 (the foot about to swing) and assume the rest for the preview."""
+    def commit(self, step: PlannedStep, *, stop: bool, turn: float = 0.0) -> None:
+        """Fix footstep k+1 (the foot about to swing); the preview assumes the later steps
+        repeat ``turn`` [rad] (or step in place when ``stop``)."""
         del self.steps[self.k + 1 :]
         step.time = self.steps[self.k].time + self.config.step_time
         self.steps.append(step)
         self.stopped = stop
-        if not stop:
-            self.last_turn = wrap(step.yaw - self.steps[self.k].yaw)
+        self.last_turn = 0.0 if stop else turn
+        self._knots = self._zmp_knots(self._assumed())
+
+    def swing_started(self) -> bool:
+        """Whether the foot of footstep k+1 has left the ground (its footstep is then fixed)."""
+        return self.time >= self.steps[self.k].time + self.config.double_support
+
+    _STATE = ("time", "last_turn", "stopped", "k", "_com_offset", "_knots", "pelvis_target")
+
+    def get_state(self) -> dict:
+        """A copy of everything :meth:`tick` changes (for save/restore around rollouts)."""
+        state = {name: copy.deepcopy(getattr(self, name)) for name in self._STATE}
+        state["steps"] = [dataclasses.replace(st) for st in self.steps]
+        state["preview"] = (self.preview.state.copy(), self.preview.error_sum.copy())
+        return state
+
+    def set_state(self, state: dict) -> None:
+        for name in self._STATE:
+            setattr(self, name, copy.deepcopy(state[name]))
+        self.steps = [dataclasses.replace(st) for st in state["steps"]]
+        self.preview.state = state["preview"][0].copy()
+        self.preview.error_sum = state["preview"][1].copy()
 
     def _assumed(self) -> list[PlannedStep]:
         """Committed steps plus assumed ones covering the preview horizon."""
         out = self.steps[self.k :]
-        horizon_end = self.time + self.config.horizon + self.config.step_time
-        turn = None if self.stopped else self.last_turn
+        horizon_end = self.time + self.config.horizon + 2.0 * self.config.step_time
         while out[-1].time < horizon_end:
-            out.append(self.nominal_next(turn, out[-1]))
+            out.append(self.nominal_next(self.last_turn, out[-1], stop=self.stopped))
         return out
 
-    def _zmp_reference(self, steps: list[PlannedStep]) -> np.ndarray:
-        """(N + 1, 2) ZMP reference at the preview samples [m] (vectorized interpolation).
+    def _zmp_knots(self, steps: list[PlannedStep]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Knots (times [s], x [m], y [m]) of the piecewise-linear ZMP reference.
 
-        Knots: the ZMP rests on stance sole j from ``t_j + T_ds`` to ``t_{j+1}`` and moves
-        linearly to sole j+1 during the next double support; before the first step it moves from
-        between the feet to the first stance sole over ``start_time``.
+        The ZMP rests on stance sole j from ``t_j + T_ds`` to ``t_{j+1}`` and moves linearly to
+        sole j+1 during the next double support; before the first step it moves from between
+        the feet to the first stance sole over ``start_time``.
         """
         tds = self.config.double_support
         first = steps[0]
         if self.k == 0:
             times = [0.0, first.time + tds]
-            pts = [self.start_mid, (first.x, first.y)]
+            pts = [tuple(self.start_mid), (first.x, first.y)]
         else:
             prev = self.steps[self.k - 1]
             times = [first.time, first.time + tds]
             pts = [(prev.x, prev.y), (first.x, first.y)]
-        for a, b in zip(steps[:-1], steps[1:], strict=True):
+        for a, b in itertools.pairwise(steps):
             times += [b.time, b.time + tds]
             pts += [(a.x, a.y), (b.x, b.y)]
         knots = np.asarray(pts, dtype=float)
+        return np.asarray(times), knots[:, 0].copy(), knots[:, 1].copy()
+
+    def zmp_reference(self) -> np.ndarray:
+        """(N + 1, 2) ZMP reference at the preview samples from now [m] (vectorized)."""
+        times, xs, ys = self._knots
         t = self.time + self._sample
-        return np.stack([np.interp(t, times, knots[:, 0]), np.interp(t, times, knots[:, 1])], 1)
+        out = self._ref
+        out[:, 0] = np.interp(t, times, xs)
+        out[:, 1] = np.interp(t, times, ys)
+        return out
 
     # -- one control tick ------------------------------------------------------------------
     def tick(self) -> tuple[np.ndarray, bool]:
@@ -231,50 +265,56 @@ class Gait:
         if self.time >= self.steps[self.k + 1].time - 1e-9:
             self.k += 1
             touched = True
-            self.commit(
-                self.nominal_next(None if self.stopped else self.last_turn), stop=self.stopped
-            )
-        steps = self._assumed()
-        ref = self._zmp_reference(steps)
-        state = self.preview.step(ref)
+            step = self.nominal_next(self.last_turn, stop=self.stopped)
+            self.commit(step, stop=self.stopped, turn=self.last_turn)
+        state = self.preview.step(self.zmp_reference())
         return self._pose(state[0], warm=False), touched
 
-    def feet(self) -> dict[Side, tuple[np.ndarray, float]]:
-        """Desired sole pose of each foot now: ((3,) position [m], yaw [rad])."""
+    def feet(self) -> dict[Side, tuple[float, float, float, float]]:
+        """Desired sole pose of each foot now: (x, y, z [m], yaw [rad])."""
         cfg = self.config
         stance = self.steps[self.k]
         target = self.steps[self.k + 1]
-        lift = stance.time + cfg.double_support
         prev = self.steps[self.k - 1] if self.k > 0 else self.start_right
-        out = {stance.side: (np.array([stance.x, stance.y, 0.0]), stance.yaw)}
-        tau = (self.time - lift) / cfg.single_support
+        out = {stance.side: (stance.x, stance.y, 0.0, stance.yaw)}
+        tau = (self.time - stance.time - cfg.double_support) / cfg.single_support
         if tau <= 0.0:
-            out[target.side] = (np.array([prev.x, prev.y, 0.0]), prev.yaw)
+            out[target.side] = (prev.x, prev.y, 0.0, prev.yaw)
             return out
-        start = np.array([prev.x, prev.y, wrap(prev.yaw - target.yaw) + target.yaw])
-        beta = np.array([target.x, target.y, target.yaw]) - start
-        xyyaw = start + end_of_step(tau, beta)
-        z = cfg.swing_height * float(bezier(tau, _LIFT))
-        out[target.side] = (np.array([xyyaw[0], xyyaw[1], z]), float(xyyaw[2]))
+        # Swing outputs y^d + y^b (eq. 22): from the lift-off pose, the end-of-step term carries
+        # the foot to the committed footstep (position and yaw).
+        start_yaw = target.yaw + wrap(prev.yaw - target.yaw)
+        s = end_of_step_scalar(tau)
+        out[target.side] = (
+            prev.x + s * (target.x - prev.x),
+            prev.y + s * (target.y - prev.y),
+            cfg.swing_height * lift_scalar(tau),
+            start_yaw + s * (target.yaw - start_yaw),
+        )
         return out
 
     def _pose(self, com: np.ndarray, *, warm: bool) -> np.ndarray:
         cfg = self.config
         feet = self.feet()
-        (pl, yl), (pr, yr) = feet["left"], feet["right"]
-        yaw = yl + wrap(yr - yl) / 2
-        rp = rot_z(yaw)
-        iterations = 3 if warm else 1
-        for _ in range(iterations):
-            pelvis = np.array([*(com + self._com_offset), cfg.pelvis_height])
-            q = np.zeros(15)
-            for i, (side, (p, fy)) in enumerate((("left", feet["left"]), ("right", feet["right"]))):
-                hip_off = HIP_OFFSET if side == "left" else HIP_OFFSET * np.array([1, -1, 1])
-                rf = rot_z(fy)
-                q[3 + 6 * i : 9 + 6 * i] = leg_ik(
-                    pelvis + rp @ hip_off, rp, p + rf @ SOLE_TO_ANKLE, rf, THIGH, SHANK
-                )
-            self._com_offset = pelvis[:2] - self._com_of(pelvis, yaw, q)
+        left, right = feet["left"], feet["right"]
+        yaw = left[3] + wrap(right[3] - left[3]) / 2
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        q = np.zeros(15)
+        for _ in range(3 if warm else 1):
+            px = float(com[0]) + self._com_offset[0]
+            py = float(com[1]) + self._com_offset[1]
+            pz = cfg.pelvis_height
+            for i, (sign, foot) in enumerate(((1.0, left), (-1.0, right))):
+                hx, hy, hz = HIP_OFFSET[0], sign * HIP_OFFSET[1], HIP_OFFSET[2]
+                hip = (px + cy * hx - sy * hy, py + sy * hx + cy * hy, pz + hz)
+                fx, fy, fz, fyaw = foot
+                cf, sf = math.cos(fyaw), math.sin(fyaw)
+                ax, ay, az = SOLE_TO_ANKLE
+                ankle = (fx + cf * ax - sf * ay, fy + sf * ax + cf * ay, fz + az)
+                q[3 + 6 * i : 9 + 6 * i] = leg_ik_level(hip, yaw, ankle, fyaw, THIGH, SHANK)
+            pelvis = np.array([px, py, pz])
+            com_now = self._com_of(pelvis, yaw, q)
+            self._com_offset = (px - com_now[0], py - com_now[1])
         self.pelvis_target = (pelvis, yaw)
         return q
 

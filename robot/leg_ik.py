@@ -65,3 +65,30 @@ def leg_ik(
     hip_roll = math.atan2(m[2, 1], math.hypot(m[0, 1], m[1, 1]))
     hip_pitch = math.atan2(-m[2, 0], m[2, 2])
     return np.array([hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll])
+
+
+def leg_ik_level(
+    hip: tuple[float, float, float],
+    pelvis_yaw: float,
+    ankle: tuple[float, float, float],
+    foot_yaw: float,
+    thigh: float,
+    shank: float,
+) -> tuple[float, float, float, float, float, float]:
+    """:func:`leg_ik` for a level pelvis and a flat foot (both rotate about z only) [rad].
+
+    Then ``Rz(q1) Rx(q2) Ry(q3) = Rz(foot_yaw - pelvis_yaw) Rx(-q6) Ry(-(q4 + q5))``, so the hip
+    angles follow from the ankle angles without any matrix: the gait's fast path (a few us).
+    """
+    dx, dy, dz = hip[0] - ankle[0], hip[1] - ankle[1], hip[2] - ankle[2]
+    c, s = math.cos(foot_yaw), math.sin(foot_yaw)
+    rx, ry, rz = c * dx + s * dy, -s * dx + c * dy, dz
+    length2 = rx * rx + ry * ry + rz * rz
+    cos_knee = (length2 - thigh * thigh - shank * shank) / (2.0 * thigh * shank)
+    knee = math.acos(min(1.0, max(-1.0, cos_knee)))
+    ankle_roll = math.atan2(ry, rz)
+    psi = math.atan2(rx, math.sqrt(ry * ry + rz * rz))
+    gamma = math.atan2(-thigh * math.sin(knee), thigh * math.cos(knee) + shank)
+    ankle_pitch = gamma - psi
+    hip_yaw = (foot_yaw - pelvis_yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return (hip_yaw, -ankle_roll, -(knee + ankle_pitch), knee, ankle_pitch, ankle_roll)

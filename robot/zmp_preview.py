@@ -56,7 +56,7 @@ class ZmpPreview:
         self.A = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
         self.B = np.array([dt**3 / 6, dt * dt / 2, dt])
         self.C = np.array([1.0, 0.0, -cfg.com_height / GRAVITY])
-        self.n_preview = int(round(cfg.horizon / dt))
+        self.n_preview = round(cfg.horizon / dt)
         # Augmented system in increments: (e_k, dx_k) with e = p - p^ref.
         At = np.zeros((4, 4))
         At[0, 0] = 1.0

@@ -63,6 +63,6 @@ def test_it_stands_for_two_seconds():
     start = d.qpos[:3].copy()
     mujoco.mj_step(m, d, nstep=2000)
     assert np.linalg.norm(d.qpos[:3] - start) < 0.02
-    w, x, y, z = d.qpos[3:7]
+    x, y = d.qpos[4:6]
     tilt = math.acos(min(1.0, 1 - 2 * (x * x + y * y)))
     assert tilt < 0.05

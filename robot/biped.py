@@ -1,0 +1,286 @@
+"""The public robot: a MuJoCo biped walking footstep by footstep on heading commands.
+
+``Biped`` couples the continuous-time gait (robot.gait: ZMP preview, swing virtual constraints,
+IK, MuJoCo position servos) with the discrete-time stride controller (robot.stride, eq. 24) at
+the Poincare section, touchdown. At touchdown k the caller's heading change ``dphi_k`` sets
+footstep k+1, the foot that starts to swing after the double support; only that footstep is
+committed (the ZMP preview assumes the rest repeat the command). Physics always moves the robot:
+nothing sets the base or the feet kinematically after :meth:`Biped.reset`.
+
+``model`` and ``data`` are exposed read-only (a viewer copies poses from them); a tick is a few
+physics steps plus one pattern/IK update and never blocks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib.resources import files
+
+import mujoco
+import numpy as np
+
+from controllers.errors import check
+from robot.footstep_map import Footstep, FootstepMap, Side
+from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
+from robot.identified import load_identified
+from robot.stride import StrideConfig, StrideController, StrideModel
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    """Footstep k landed: its foot ``side`` is the new stance foot.
+
+    Attributes:
+        side: the foot that just landed.
+        x, y: its sole centre [m] (measured).
+        yaw: its yaw [rad] (measured).
+        heading: the measured walking heading [rad] (the landed foot's yaw, unwrapped).
+        time: simulation time [s].
+        step_index: k.
+    """
+
+    side: Side
+    x: float
+    y: float
+    yaw: float
+    heading: float
+    time: float
+    step_index: int
+
+    @property
+    def footstep(self) -> Footstep:
+        return Footstep(self.x, self.y, self.heading, self.side)
+
+
+def model_path() -> str:
+    """Path of the shipped MJCF, robot/biped.xml."""
+    return str(files("robot") / "biped.xml")
+
+
+class Biped:
+    """The simulated biped; see the module docstring for the step semantics."""
+
+    def __init__(
+        self,
+        *,
+        gait: GaitConfig | None = None,
+        stride: StrideConfig | None = None,
+        stride_model: StrideModel | None = None,
+        footstep_map: FootstepMap | None = None,
+        fall_height: float = 0.55,
+    ) -> None:
+        check(
+            0.2 <= fall_height <= 0.75, "Biped.fall_height", fall_height, "must be in [0.2, 0.75]"
+        )
+        self.model = mujoco.MjModel.from_xml_path(model_path())
+        self.data = mujoco.MjData(self.model)
+        self.gait = Gait(self.model, gait)
+        n_sub = self.gait.config.control_dt / self.model.opt.timestep
+        check(
+            abs(n_sub - round(n_sub)) < 1e-9 and round(n_sub) >= 1,
+            "GaitConfig.control_dt",
+            self.gait.config.control_dt,
+            f"must be a multiple of the physics timestep {self.model.opt.timestep}",
+        )
+        self._n_sub = round(n_sub)
+        identified = load_identified()
+        self.stride = StrideController(
+            stride_model or (identified.stride if identified else None), stride
+        )
+        if footstep_map is None:
+            footstep_map = identified.footstep_map if identified else self.kinematic_map()
+        self.footstep_map = footstep_map
+        self.fall_height = fall_height
+        m = self.model
+        self._pelvis = m.body("pelvis").id
+        self._foot_body = {s: m.body(f"{s}_foot").id for s in ("left", "right")}
+        self._foot_geom = {s: m.geom(f"{s}_foot").id for s in ("left", "right")}
+        self._sole_site = {s: m.site(f"{s}_sole").id for s in ("left", "right")}
+        corners = [(sx, sy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]
+        self._corners = np.array(corners) * np.array([*SOLE_HALF, 0.0])
+        self._push_until = -1.0
+        self.reset()
+
+    def kinematic_map(self) -> FootstepMap:
+        """The nominal gait's footstep map (before identification)."""
+        cfg = self.gait.config
+        return FootstepMap(
+            step_length=cfg.step_length, step_width=cfg.step_width, step_time=cfg.step_time
+        )
+
+    # -- episode -------------------------------------------------------------------------------
+    def reset(self, x: float = 0.0, y: float = 0.0, heading: float = 0.0) -> Footstep:
+        """Stand at (x, y) [m] facing ``heading`` [rad]; returns the initial stance footstep
+        (the left foot; the right foot swings first)."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self.gait.reset(x, y, heading)
+        q = self.gait._pose(self.gait.preview.state[0], warm=True)
+        pelvis, yaw = self.gait.pelvis_target
+        d.qpos[:3] = pelvis
+        d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        d.qpos[7:] = q
+        d.ctrl[:] = q
+        mujoco.mj_kinematics(m, d)
+        # Rest the soles on the floor (0.2 mm penetration) so the first contact is quiet.
+        d.qpos[2] -= min(d.site_xpos[i][2] for i in self._sole_site.values()) + 2e-4
+        mujoco.mj_forward(m, d)
+        self.stride.reset(heading)
+        self._command: float | None = 0.0
+        self._desired_next = heading
+        self.fallen = False
+        self.step_index = 0
+        self._heading = heading
+        self._push_until = -1.0
+        d.xfrc_applied[:] = 0.0
+        self._commit()
+        self.last_touchdown = self._measure("left", heading)
+        return self.last_touchdown.footstep
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return float(self.data.time)
+
+    # -- commands ------------------------------------------------------------------------------
+    def command(self, dphi: float | None) -> None:
+        """Heading change [rad] for the next uncommitted footstep; ``None`` steps in place.
+
+        Before the swing foot lifts (double support after a touchdown) it sets the footstep
+        about to swing; later it applies from the next touchdown on. It persists until changed.
+        """
+        if dphi is not None:
+            check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+        self._command = dphi
+        if not self.gait.swing_started():
+            self._commit()
+
+    def _commit(self) -> None:
+        """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""
+        limit = self.gait.config.max_turn
+        stop = self._command is None
+        dphi = 0.0 if stop else min(limit, max(-limit, float(self._command)))
+        beta = self.stride.beta()
+        step = self.gait.nominal_next(dphi + beta, stop=stop)
+        self.gait.commit(step, stop=stop, turn=dphi)
+        self._desired_next = self.stride.desired + dphi
+
+    def walk_step(self, dphi: float | None) -> Touchdown | None:
+        """Command ``dphi`` [rad] (``None``: step in place) and simulate until the next
+        touchdown; returns it, or ``None`` if the robot fell."""
+        self.command(dphi)
+        limit = 4 * round(self.gait.config.step_time / self.gait.config.control_dt) + 200
+        for _ in range(limit):
+            td = self.tick()
+            if td is not None:
+                return td
+            if self.fallen:
+                return None
+        raise AssertionError("no touchdown within four step periods")  # pragma: no cover
+
+    def push(self, force: tuple[float, float, float], duration: float = 0.2) -> None:
+        """Apply ``force`` (3,) [N] at the pelvis for ``duration`` [s] (physics, world frame)."""
+        check(duration > 0, "duration", duration, "must be > 0")
+        self.data.xfrc_applied[self._pelvis, :3] = force
+        self._push_until = self.time + duration
+
+    # -- simulation ----------------------------------------------------------------------------
+    def tick(self) -> Touchdown | None:
+        """One control tick: pattern + IK update, then ``control_dt`` of physics. Returns the
+        touchdown that happened in this tick, if any."""
+        m, d = self.model, self.data
+        if self.fallen:
+            mujoco.mj_step(m, d, nstep=self._n_sub)
+            return None
+        q, touched = self.gait.tick()
+        self._attitude_feedback(q)
+        d.ctrl[:] = q
+        mujoco.mj_step(m, d, nstep=self._n_sub)
+        if self._push_until >= 0 and d.time >= self._push_until - 1e-9:
+            d.xfrc_applied[self._pelvis] = 0.0
+            self._push_until = -1.0
+        if d.xpos[self._pelvis, 2] < self.fall_height or d.xmat[self._pelvis, 8] < 0.77:
+            self.fallen = True
+            return None
+        if not touched:
+            return None
+        self.step_index += 1
+        side = self.gait.steps[self.gait.k].side
+        td = self._measure(side, self._desired_next)
+        self.stride.touchdown(td.heading, self._desired_next)
+        self.last_touchdown = td
+        self._commit()
+        return td
+
+    def _attitude_feedback(self, q: np.ndarray) -> None:
+        """Tilt the stance ankle(s) against the measured pelvis roll and pitch.
+
+        Open loop the servo-tracked robot rocks onto the outer edge of the stance sole (2-3 deg)
+        and the swing foot lands yawed by +-0.04 rad alternately; half of the roll fed back to
+        the stance ankle keeps the sole flat (gain 1 fell).
+        """
+        cfg = self.gait.config
+        rot = self.data.xmat[self._pelvis]
+        yaw = self.gait.pelvis_target[1]
+        c, s = math.cos(yaw), math.sin(yaw)
+        up_forward = c * rot[2] + s * rot[5]  # pelvis z axis in the heading frame
+        up_left = -s * rot[2] + c * rot[5]
+        roll = -math.asin(max(-1.0, min(1.0, up_left)))
+        pitch = math.asin(max(-1.0, min(1.0, up_forward)))
+        stance = self.gait.steps[self.gait.k].side
+        sides = (stance,) if self.gait.swing_started() else ("left", "right")
+        for side in sides:
+            o = 3 if side == "left" else 9
+            q[o + 5] -= cfg.roll_feedback * roll
+            q[o + 4] -= cfg.pitch_feedback * pitch
+
+    def _measure(self, side: Side, near: float) -> Touchdown:
+        d = self.data
+        sole = d.site_xpos[self._sole_site[side]]
+        rot = d.xmat[self._foot_body[side]]
+        yaw = math.atan2(rot[3], rot[0])
+        heading = near + wrap(yaw - near)  # unwrapped next to the desired heading
+        self._heading = heading
+        return Touchdown(
+            side, float(sole[0]), float(sole[1]), yaw, heading, self.time, self.step_index
+        )
+
+    def collision_points(self) -> np.ndarray:
+        """(9, 2) xy [m] of the 4 sole corners of each foot and of the pelvis, now."""
+        d = self.data
+        pts = []
+        for side in ("left", "right"):
+            g = self._foot_geom[side]
+            rot = d.geom_xmat[g].reshape(3, 3)
+            pts.append(d.geom_xpos[g][:2] + (self._corners @ rot.T)[:, :2])
+        pts.append(d.xpos[self._pelvis][None, :2])
+        return np.concatenate(pts).copy()
+
+    # -- save / restore (finite differences of the simulation) --------------------------------
+    def get_state(self) -> tuple:
+        """Everything a rollout changes: MuJoCo state and the controllers' state."""
+        m, d = self.model, self.data
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        buf = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, buf, spec)
+        return (
+            buf,
+            self.gait.get_state(),
+            self.stride.state(),
+            (self._command, self._desired_next, self.fallen, self.step_index, self._heading),
+            self.last_touchdown,
+            self._push_until,
+        )
+
+    def set_state(self, state: tuple) -> None:
+        """Restore a :meth:`get_state` snapshot (bit-identical rollouts follow)."""
+        m, d = self.model, self.data
+        buf, gait, stride, misc, last, push = state
+        mujoco.mj_setState(m, d, buf, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d)
+        self.gait.set_state(gait)
+        self.stride.set_state(stride)
+        self._command, self._desired_next, self.fallen, self.step_index, self._heading = misc
+        self.last_touchdown = last
+        self._push_until = push
