@@ -220,11 +220,12 @@ class NlpSolver:
         m, p = self.m, program.p
         L, q, r = program.clf.L, program.clf.q, program.clf.r
         Q = L.T @ L
+        sc = 1.0 / (1.0 + abs(r))  # the CLF row's terms cancel at the optimum: scale it to O(1)
         constraints = [
             {
                 "type": "ineq",
-                "fun": lambda z: z[m] - (z[:m] @ Q @ z[:m] + q @ z[:m] + r),
-                "jac": lambda z: np.append(-(2.0 * Q @ z[:m] + q), 1.0),
+                "fun": lambda z: sc * (z[m] - (z[:m] @ Q @ z[:m] + q @ z[:m] + r)),
+                "jac": lambda z: sc * np.append(-(2.0 * Q @ z[:m] + q), 1.0),
             }
         ]
         if program.cbf is not None:
@@ -233,23 +234,33 @@ class NlpSolver:
         z0 = np.append(u0, program.relaxation(u0))
         bounds = [(lo, hi) for lo, hi in zip(program.u_min, program.u_max, strict=True)]
         # SLSQP stalls ("positive directional derivative") on costs of order 1e5, which a large
-        # relaxation d reaches easily: scale the cost by its value at the start.
-        s = 1.0 / (1.0 + program.objective(u0, z0[m]))
-        res = minimize(
-            lambda z: s * (z[:m] @ z[:m] + p * z[m] ** 2),
-            z0,
-            jac=lambda z: s * np.append(2.0 * z[:m], 2.0 * p * z[m]),
-            bounds=[*bounds, (None, None)],
-            constraints=constraints,
-            method="SLSQP",
-            options={"ftol": self.ftol, "maxiter": self.maxiter},
-        )
-        u = np.asarray(res.x[:m], float)
-        if res.success and program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6):
-            return RawSolution(Status.OPTIMAL, u, res.message)
+        # relaxation d reaches easily, and its ftol is absolute: scale the cost by its value at
+        # the start, then restart once from the answer with the cost scaled by its value there.
+        best, message = None, ""
+        for _ in range(3):
+            s = 1.0 / (1.0 + program.objective(z0[:m], z0[m]))
+            res = minimize(
+                lambda z, s=s: s * (z[:m] @ z[:m] + p * z[m] ** 2),
+                z0,
+                jac=lambda z, s=s: s * np.append(2.0 * z[:m], 2.0 * p * z[m]),
+                bounds=[*bounds, (None, None)],
+                constraints=constraints,
+                method="SLSQP",
+                options={"ftol": self.ftol, "maxiter": self.maxiter},
+            )
+            message = res.message
+            u = np.asarray(res.x[:m], float)
+            ok = program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6)
+            if not (res.success and ok):
+                break
+            if best is not None and np.allclose(u, best, rtol=1e-10, atol=1e-12):
+                break
+            best, z0 = u, res.x
+        if best is not None:
+            return RawSolution(Status.OPTIMAL, best, message)
         if _certified_infeasible(program):
-            return RawSolution(Status.INFEASIBLE, None, res.message)
-        return RawSolution(Status.SOLVER_FAILURE, None, res.message)
+            return RawSolution(Status.INFEASIBLE, None, message)
+        return RawSolution(Status.SOLVER_FAILURE, None, message)
 
     def _barrier_constraint(self, program: CbfClfProgram) -> dict:
         m = self.m

@@ -105,12 +105,15 @@ class QuadraticCLF:
 
     @classmethod
     def from_dare(
-        cls, A: Array, D: Array, *, Q: Array | None = None, R: float = 1.0, c3: float
+        cls, A: Array, D: Array, *, Q: Array | None = None, R: float | Array = 1.0, c3: float
     ) -> QuadraticCLF:
-        """CLF with P from the DARE of (A, D); ``Q`` defaults to the identity."""
+        """CLF with P from the DARE of (A, D); ``Q`` defaults to I, a scalar ``R`` means R I."""
         A = np.asarray(A, float)
-        Q = np.eye(A.shape[0]) if Q is None else Q
-        return cls(dare_matrix(A, D, Q, np.atleast_2d(R)), c3)
+        D = np.asarray(D, float).reshape(A.shape[0], -1)
+        Q = np.eye(A.shape[0]) if Q is None else np.asarray(Q, float)
+        R = np.asarray(R, float)
+        R = R * np.eye(D.shape[1]) if R.ndim == 0 else R
+        return cls(dare_matrix(A, D, Q, R), c3)
 
     def value(self, x: Array) -> float:
         """V(x) = x^T P x."""
