@@ -23,8 +23,8 @@ def ellipse_signed_distance(
     p = np.atleast_2d(np.asarray(points, dtype=float)) - np.asarray(center, dtype=float)
     c, s = np.cos(yaw), np.sin(yaw)
     # Rotate into the ellipse frame; a tiny offset keeps points on an axis off the degenerate
-    # branch of F (the distance moves by far less than a micrometre).
-    q = np.abs(np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], axis=1)) + 1e-12
+    # branch of F (the distance moves by about a nanometre).
+    q = np.abs(np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], axis=1)) + 1e-9
     a2 = np.asarray(semi_axes, dtype=float) ** 2
     a = np.sqrt(a2)
     lo = np.full(len(q), -a2.min())

@@ -1,0 +1,157 @@
+"""The scenario runner: shipped scenes stay collision-free, runs are deterministic, collisions
+and clearances are measured correctly, and an interrupted run keeps a valid trace."""
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from app.clearance import distance_lower_bound, ellipse_signed_distance
+from app.runner import CollisionMonitor, Session, StepWalker, run_scenario
+from app.scene import load_scene, loads_scene, shipped_scenes
+from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
+from robot.footstep_map import Footstep, FootstepMap
+
+
+@pytest.mark.parametrize("name", shipped_scenes())
+def test_shipped_scene_runs_without_collision_on_the_footstep_map(name):
+    trace = run_scenario(load_scene(name), model="step")
+    s = trace.summary()
+    assert s["collisions"] == 0
+    assert s["falls"] == 0
+    assert s["steps"] >= 2
+    # The safety margin the planner keeps: every footstep outside the inflated obstacles.
+    assert all(r.min_barrier is None or r.min_barrier >= -1e-9 for r in trace.rows)
+
+
+def test_same_scene_and_seed_give_byte_identical_traces():
+    scene = load_scene("crowd").with_(footstep_noise=0.01, seed=7, steps=40)
+    a, b = run_scenario(scene), run_scenario(scene)
+    assert a.to_csv() == b.to_csv()
+    assert a.to_json() == b.to_json()
+    other = run_scenario(scene.with_(seed=8))
+    assert other.to_csv() != a.to_csv()  # the seed really drives the noise
+
+
+def test_trace_csv_and_json_agree_and_hold_the_scene():
+    trace = run_scenario(load_scene("fig7b"), model="step", steps=15)
+    rows = list(csv.DictReader(io.StringIO(trace.to_csv())))
+    doc = json.loads(trace.to_json())
+    assert len(rows) == len(doc["rows"]) == 15
+    assert doc["scene"]["name"] == "fig7b"
+    assert doc["summary"]["steps"] == 15
+    assert "solve_time" not in rows[0] and "solve_time" not in doc["summary"]
+    for r, j in zip(rows, doc["rows"], strict=True):
+        assert float(r["x"]) == j["x"] and r["side"] == j["side"]
+        assert len(j["barriers"]) == 3
+        if j["min_barrier"] is not None:
+            assert j["min_barrier"] == min(j["barriers"])
+            assert int(r["min_barrier_obstacle"]) == int(np.argmin(j["barriers"]))
+    timed = json.loads(trace.to_json(timings=True))
+    assert all(r["solve_time"] > 0 for r in timed["rows"])
+
+
+def test_rows_follow_the_footstep_map():
+    """On the step model with no noise, touchdown k+1 is the map's prediction from row k."""
+    scene = load_scene("fig7a")
+    trace = run_scenario(scene, model="step", steps=30)
+    fmap = scene.footstep_map
+    for r0, r1 in zip(trace.rows, trace.rows[1:], strict=False):
+        step = Footstep(r0.x, r0.y, r0.heading, r0.side)
+        nxt = fmap.next(step, r0.dphi, stop=r0.stop)
+        assert (r1.x, r1.y, r1.side) == pytest.approx((nxt.x, nxt.y, nxt.side), abs=1e-12)
+        assert r1.time == pytest.approx(r0.time + fmap.step_time)
+
+
+def test_signed_distance_matches_brute_force():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        c = tuple(rng.uniform(-2, 2, 2))
+        axes = tuple(rng.uniform(0.1, 1.5, 2))
+        yaw = float(rng.uniform(-3, 3))
+        e = Ellipse(c, axes, yaw)
+        boundary = e.sample(20000)
+        pts = rng.uniform(-4, 4, (30, 2))
+        brute = np.min(np.linalg.norm(pts[:, None] - boundary[None], axis=2), axis=1)
+        sign = np.where(e.contains(pts), -1.0, 1.0)
+        got = ellipse_signed_distance(pts, c, axes, yaw)
+        np.testing.assert_allclose(got, sign * brute, atol=2e-3 * max(axes))
+        assert np.all(distance_lower_bound(pts, c, axes) <= got + 1e-12)
+
+
+def test_collision_monitor_uses_the_obstacle_pose_at_each_time():
+    moving = Obstacle(Ellipse((0.0, 2.0), (0.3, 0.3)), ConstantVelocity((0.0, -1.0)))
+    monitor = CollisionMonitor((moving,))
+    monitor.observe(np.array([[0.0, 0.0]]), 0.0)
+    assert not monitor.collision and monitor.clearance == pytest.approx(1.7)
+    monitor.observe(np.array([[0.0, 0.0]]), 2.0)  # the obstacle has arrived
+    assert monitor.collision and monitor.clearance == pytest.approx(-0.3, abs=1e-6)
+    monitor.start_swing()
+    assert not monitor.collision and math.isinf(monitor.clearance)
+
+
+class _Blind:
+    """A walker that ignores the planner and walks straight (to provoke a collision)."""
+
+    def __init__(self):
+        self.inner = StepWalker(FootstepMap())
+
+    @property
+    def footstep_map(self):
+        return self.inner.footstep_map
+
+    def reset(self, start, monitor):
+        return self.inner.reset(start, monitor)
+
+    def walk(self, dphi, monitor):
+        return self.inner.walk(0.0, monitor)
+
+
+def test_a_footstep_inside_an_uninflated_obstacle_counts_as_a_collision():
+    scene = loads_scene(
+        'steps = 30\n[robot]\ny = 0.1\n[path]\nkind = "line"\n'
+        "[[obstacles]]\ncenter = [1.5, 0.1]\nsemi_axes = [0.3, 0.3]\n"
+    )
+    trace = run_scenario(scene, walker=_Blind())
+    hits = [r for r in trace.rows if r.collision]
+    assert len(hits) >= 3
+    for r in trace.rows:  # a collision exactly when the footstep is inside the 0.3 m disc
+        assert r.collision == ((r.x - 1.5) ** 2 + (r.y - 0.1) ** 2 < 0.09)
+    assert trace.summary()["collisions"] == len(hits)
+    assert trace.summary()["min_clearance_m"] < 0
+
+
+def test_interrupted_run_keeps_complete_rows():
+    scene = load_scene("fig5").with_(model="step")
+    seen = []
+
+    def stop_after_five(row):
+        seen.append(row)
+        if len(seen) == 5:
+            raise KeyboardInterrupt
+
+    trace = run_scenario(scene, on_step=stop_after_five)
+    assert trace.interrupted and len(trace.rows) == 5
+    doc = json.loads(trace.to_json())
+    assert doc["summary"]["interrupted"] is True and len(doc["rows"]) == 5
+    assert len(list(csv.DictReader(io.StringIO(trace.to_csv())))) == 5
+
+
+def test_session_is_steppable_and_stops_at_its_length():
+    session = Session(load_scene("corridor"), model="step", steps=4)
+    rows = []
+    while not session.done:
+        rows.append(session.step())
+    assert [r.step for r in rows] == [0, 1, 2, 3]
+    with pytest.raises(Exception, match="the run is over"):
+        session.step()
+
+
+def test_duration_limits_simulated_time():
+    scene = load_scene("fig5").with_(model="step", duration=3.0)
+    trace = run_scenario(scene)
+    times = [r.time for r in trace.rows]
+    assert times[-1] >= 3.0 and times[-2] < 3.0

@@ -1,0 +1,43 @@
+"""The paper's scenes for a few steps on the MuJoCo biped: no collision, no fall, and the
+collision check really runs at every simulation tick."""
+
+import itertools
+
+import pytest
+
+from app.runner import BipedWalker, CollisionMonitor, run_scenario
+from app.scene import load_scene
+
+pytest.importorskip("mujoco")
+
+
+class CountingMonitor(CollisionMonitor):
+    def __init__(self, obstacles):
+        super().__init__(obstacles)
+        self.calls = 0
+
+    def observe(self, points, t):
+        self.calls += 1
+        assert points.shape == (9, 2)
+        super().observe(points, t)
+
+
+@pytest.mark.parametrize("name", ["fig5", "fig7a", "fig7b", "fig8"])
+def test_paper_scene_on_the_biped(name):
+    trace = run_scenario(load_scene(name), model="mujoco", steps=12)
+    s = trace.summary()
+    assert s["steps"] == 12 and s["falls"] == 0 and s["collisions"] == 0
+    assert all(r.status == "optimal" or r.fallback != "" for r in trace.rows)
+    times = [r.time for r in trace.rows]
+    assert all(b > a for a, b in itertools.pairwise(times))
+
+
+def test_biped_walker_checks_every_tick():
+    walker = BipedWalker()
+    scene = load_scene("fig8")
+    monitor = CountingMonitor(scene.obstacles)
+    walker.reset(scene.start, monitor)
+    t0 = walker.biped.time
+    landing = walker.walk(0.0, monitor)
+    ticks = round((landing.time - t0) / walker.biped.gait.config.control_dt)
+    assert monitor.calls == 1 + ticks and ticks > 10
