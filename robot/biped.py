@@ -35,7 +35,8 @@ class Touchdown:
         side: the foot that just landed.
         x, y: its sole centre [m] (measured).
         yaw: its yaw [rad] (measured).
-        heading: the measured walking heading [rad] (the landed foot's yaw, unwrapped).
+        heading: the measured walking heading [rad]: the landed foot's yaw less the gait's
+            left/right yaw offset, unwrapped.
         time: simulation time [s].
         step_index: k.
     """
@@ -240,7 +241,9 @@ class Biped:
         sole = d.site_xpos[self._sole_site[side]]
         rot = d.xmat[self._foot_body[side]]
         yaw = math.atan2(rot[3], rot[0])
-        heading = near + wrap(yaw - near)  # unwrapped next to the desired heading
+        offset = self.stride.model.side_offset
+        walking = yaw - (offset if side == "left" else -offset)
+        heading = near + wrap(walking - near)  # unwrapped next to the desired heading
         self._heading = heading
         return Touchdown(
             side, float(sole[0]), float(sole[1]), yaw, heading, self.time, self.step_index

@@ -59,16 +59,19 @@ class StrideModel:
         a: d e_{k+1} / d e_k [-].
         b: d e_{k+1} / d beta_k [-].
         c: e_{k+1} at e_k = beta_k = 0 [rad] (the turning bias the sum state removes).
+        side_offset: landed-foot yaw minus walking heading on left touchdowns at the periodic
+            gait (minus it on right ones) [rad]: the period-two fixed point ``x*``.
         source: how the numbers were obtained.
     """
 
     a: float = 1.0
     b: float = 1.0
     c: float = 0.0
+    side_offset: float = 0.0
     source: str = "nominal"
 
     def __post_init__(self) -> None:
-        for name in ("a", "b", "c"):
+        for name in ("a", "b", "c", "side_offset"):
             v = getattr(self, name)
             check(math.isfinite(v), f"StrideModel.{name}", v, "must be finite")
         check(abs(self.b) > 1e-3, "StrideModel.b", self.b, "must be nonzero (beta must act)")

@@ -1,0 +1,217 @@
+"""Identification from the closed-loop simulation: stride model (eq. 23) and footstep map (26).
+
+* :func:`linearize_stride_map`: ``a = d e_{k+1}/d e_k`` by rotating the whole MuJoCo state about
+  the stance sole by +-eps (a physical heading perturbation), ``b = d e_{k+1}/d beta_k`` by
+  forcing the landing-yaw offset to +-eps; both central differences of one simulated step from
+  a saved state (mj_getState/mj_setState; rollouts are deterministic). The period-two offset of
+  the landed foot's yaw (left vs right) is the fixed point ``x*`` of eq. 24 per side.
+* :func:`identify_footstep_map`: ``heading_gain`` by central differences of the closed loop in
+  the commanded ``dphi``; ``heading_bias``, ``step_length``, ``step_width`` and ``step_time`` by
+  least-squares fits over a run under random commands; ``error_bound`` is the largest distance
+  between predicted and simulated footsteps over that run and a second, independent one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from robot.biped import Biped, Touchdown
+from robot.footstep_map import FootstepMap
+from robot.identified import Identified
+from robot.stride import StrideModel
+
+
+def _rotate_state(biped: Biped, angle: float, centre: np.ndarray) -> None:
+    """Rotate the robot's physical state by ``angle`` [rad] about the vertical through
+    ``centre`` (2,) [m]: base position, orientation and linear velocity (world frame)."""
+    d = biped.data
+    c, s = math.cos(angle), math.sin(angle)
+    rel = d.qpos[:2] - centre
+    d.qpos[0] = centre[0] + c * rel[0] - s * rel[1]
+    d.qpos[1] = centre[1] + s * rel[0] + c * rel[1]
+    w, x, y, z = d.qpos[3:7]
+    hw, hz = math.cos(angle / 2), math.sin(angle / 2)  # q_rot = (hw, 0, 0, hz); q' = q_rot q
+    d.qpos[3:7] = (hw * w - hz * z, hw * x - hz * y, hw * y + hz * x, hw * z + hz * w)
+    vx, vy = d.qvel[0], d.qvel[1]
+    d.qvel[0], d.qvel[1] = c * vx - s * vy, s * vx + c * vy  # angular qvel[3:6] is local
+    import mujoco
+
+    mujoco.mj_forward(biped.model, d)
+
+
+def _one_step_error(biped: Biped, state: tuple, *, beta: float, rotate: float) -> float:
+    """e_{k+1} after one step of the open-loop map P(x_k, beta_k) from ``state``."""
+    biped.set_state(state)
+    biped.stride.forced_beta = beta
+    if rotate:
+        td = biped.last_touchdown
+        _rotate_state(biped, rotate, np.array([td.x, td.y]))
+    biped.command(0.0)  # recommit footstep k+1 with the forced beta (still double support)
+    td = biped.walk_step(0.0)
+    if td is None:
+        raise RuntimeError("the robot fell during a finite-difference rollout")
+    return biped.stride.error
+
+
+def side_offset(biped: Biped, *, steps: int = 16, warmup: int = 6) -> float:
+    """Half the left-minus-right landing-yaw difference of the open-loop periodic gait [rad].
+
+    With a linear heading drift plus +-o alternating, ``e_k - (e_{k-1} + e_{k+1}) / 2`` is
+    ``2 o`` on left touchdowns and ``-2 o`` on right ones.
+    """
+    biped.reset()
+    biped.stride.forced_beta = 0.0
+    yaws, signs = [], []
+    for _ in range(warmup + steps):
+        td = biped.walk_step(0.0)
+        yaws.append(td.yaw)
+        signs.append(1.0 if td.side == "left" else -1.0)
+    e = np.unwrap(np.array(yaws[warmup - 1 :]))
+    second = e[1:-1] - 0.5 * (e[:-2] + e[2:])
+    return float(np.mean(np.array(signs[warmup:-1]) * second) / 2.0)
+
+
+def linearize_stride_map(
+    biped: Biped, *, eps: float = 0.02, warmup: int = 8
+) -> tuple[float, float, float]:
+    """Central differences ``(a, b, c)`` of ``e_{k+1} = a e_k + b beta_k + c`` (eq. 23),
+    about the touchdown after ``warmup`` straight closed-loop steps. Restores nothing: the
+    biped is left mid-rollout (call ``reset`` after)."""
+    biped.reset()
+    for _ in range(warmup):
+        biped.walk_step(0.0)
+    state = biped.get_state()
+    e_k = biped.stride.error
+    b = (
+        _one_step_error(biped, state, beta=eps, rotate=0.0)
+        - _one_step_error(biped, state, beta=-eps, rotate=0.0)
+    ) / (2 * eps)
+    a = (
+        _one_step_error(biped, state, beta=0.0, rotate=eps)
+        - _one_step_error(biped, state, beta=0.0, rotate=-eps)
+    ) / (2 * eps)
+    c = _one_step_error(biped, state, beta=0.0, rotate=0.0) - a * e_k
+    return float(a), float(b), float(c)
+
+
+def identify_stride_model(biped: Biped, *, eps: float = 0.02) -> StrideModel:
+    """The stride model (eq. 23) with the per-side fixed point, from the simulation."""
+    offset = side_offset(biped)
+    biped.stride.model = replace(biped.stride.model, side_offset=offset)
+    a, b, c = linearize_stride_map(biped, eps=eps)
+    return StrideModel(a=a, b=b, c=c, side_offset=offset, source=f"central differences eps={eps}")
+
+
+def run_commands(biped: Biped, dphis: np.ndarray) -> list[Touchdown]:
+    """Touchdowns (len(dphis) + 1, starting with the initial stance) under the commands."""
+    tds = [biped.last_touchdown]
+    for dphi in dphis:
+        td = biped.walk_step(float(dphi))
+        if td is None:
+            raise RuntimeError(f"the robot fell at step {len(tds)}")
+        tds.append(td)
+    return tds
+
+
+def random_commands(steps: int, seed: int, *, bound: float = 0.3) -> np.ndarray:
+    """(steps,) heading changes uniform in [-bound, bound] [rad] from a fixed seed."""
+    return np.random.default_rng(seed).uniform(-bound, bound, steps)
+
+
+def prediction_errors(fmap: FootstepMap, tds: list[Touchdown], dphis: np.ndarray) -> np.ndarray:
+    """(N,) distances [m] between each simulated footstep and the map's one-step prediction."""
+    errs = [
+        np.linalg.norm(fmap.next(a.footstep, float(u)).position - b.footstep.position)
+        for a, b, u in zip(tds[:-1], tds[1:], dphis, strict=True)
+    ]
+    return np.array(errs)
+
+
+def error_summary(errors: np.ndarray) -> dict[str, float]:
+    """Mean, 99th percentile and max of prediction errors [m]."""
+    return {
+        "mean": float(np.mean(errors)),
+        "p99": float(np.percentile(errors, 99)),
+        "max": float(np.max(errors)),
+    }
+
+
+def heading_gain(biped: Biped, tds_states: list[tuple], *, eps: float = 0.05) -> float:
+    """Mean central difference d(heading_{k+1}) / d(dphi_k) of the closed loop [-]."""
+    gains = []
+    for state in tds_states:
+        out = []
+        for sign in (1.0, -1.0):
+            biped.set_state(state)
+            td = biped.walk_step(sign * eps)
+            out.append(td.heading)
+        gains.append((out[0] - out[1]) / (2 * eps))
+    return float(np.mean(gains))
+
+
+def identify_footstep_map(
+    biped: Biped, *, steps: int = 200, seed: int = 0, validation_seed: int = 1, fd_points: int = 8
+) -> tuple[FootstepMap, dict]:
+    """Fit the footstep map (eq. 26) to the closed loop under random commands."""
+    dphis = random_commands(steps, seed)
+    biped.reset()
+    tds = [biped.last_touchdown]
+    snapshots = []
+    every = max(1, steps // fd_points)
+    for k, dphi in enumerate(dphis):
+        if k % every == every // 2 and len(snapshots) < fd_points:
+            biped.command(float(dphi))
+            snapshots.append((biped.get_state(), k))
+        tds.extend(run_commands(biped, dphis[k : k + 1])[1:])
+    gain = heading_gain(biped, [s for s, _ in snapshots])
+    skip = 2  # the first steps start from standing
+    head = np.array([td.heading for td in tds])
+    bias = float(np.mean(head[skip + 1 :] - head[skip:-1] - gain * dphis[skip:]))
+    local = []
+    for a, b in zip(tds[skip:-1], tds[skip + 1 :], strict=True):
+        c, s = math.cos(b.heading), math.sin(b.heading)
+        dx, dy = b.x - a.x, b.y - a.y
+        lateral = -s * dx + c * dy
+        local.append((c * dx + s * dy, lateral if a.side == "right" else -lateral))
+    local = np.array(local)
+    times = np.array([td.time for td in tds[skip:]])
+    fmap = FootstepMap(
+        step_length=float(np.mean(local[:, 0])),
+        step_width=float(np.mean(local[:, 1])),
+        heading_gain=gain,
+        heading_bias=bias,
+        step_time=float(np.mean(np.diff(times))),
+        source="identified",
+    )
+    fit_err = prediction_errors(fmap, tds[skip:], dphis[skip:])
+    val_dphis = random_commands(steps, validation_seed)
+    biped.reset()
+    val_tds = run_commands(biped, val_dphis)
+    val_err = prediction_errors(fmap, val_tds[skip:], val_dphis[skip:])
+    bound = float(max(fit_err.max(), val_err.max()))
+    record = {
+        "steps": steps,
+        "seed": seed,
+        "validation_seed": validation_seed,
+        "dphi_range": 0.3,
+        "fd_points": len(snapshots),
+        "fit_error": error_summary(fit_err),
+        "validation_error": error_summary(val_err),
+    }
+    source = f"identified: {steps} random steps seed {seed}, validated on seed {validation_seed}"
+    return fmap.with_(error_bound=bound, source=source), record
+
+
+def identify(*, steps: int = 200, eps: float = 0.02) -> Identified:
+    """Run the whole identification (stride model, then the footstep map under it)."""
+    probe = Biped()
+    stride = identify_stride_model(probe, eps=eps)
+    biped = Biped(stride_model=stride)
+    fmap, record = identify_footstep_map(biped, steps=steps)
+    record["stride_eps"] = eps
+    record["dlqr_gain"] = biped.stride.K.ravel().tolist()
+    record["closed_loop_spectral_radius"] = biped.stride.spectral_radius
+    return Identified(fmap, stride, record)
