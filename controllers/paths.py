@@ -16,6 +16,7 @@ U-turn or a loop's crossing keeps its branch; ``tracker.reached_end`` says when 
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple, Protocol
@@ -232,11 +233,22 @@ class PolylinePath:
         return self.point_at(np.linspace(0.0, self.length, n))
 
     def tracker(
-        self, *, lookahead: float = 1.0, lookbehind: float = 0.25, laps: float | None = 1.0
+        self,
+        *,
+        lookahead: float = 1.0,
+        lookbehind: float = 0.25,
+        laps: float | None = 1.0,
+        start: float | None = 0.0,
     ) -> PolylineTracker:
-        """A tracker searching ``[progress - lookbehind, progress + lookahead]`` [m]; a closed
-        path ends after ``laps`` laps from where it was first located (``None``: never)."""
-        return PolylineTracker(self, lookahead=lookahead, lookbehind=lookbehind, laps=laps)
+        """A tracker searching ``[progress - lookbehind, progress + lookahead]`` [m].
+
+        The progress starts at arc length ``start`` [m] (``None``: wherever the first point is
+        closest, over the whole path). A closed path ends after ``laps`` laps from where it was
+        first located (``None``: never).
+        """
+        return PolylineTracker(
+            self, lookahead=lookahead, lookbehind=lookbehind, laps=laps, start=start
+        )
 
     def project(self, point: np.ndarray, s_lo: float, s_hi: float) -> PathPoint:
         """Closest path point to ``point`` (2,) [m] with arc length in ``[s_lo, s_hi]`` [m].
@@ -290,7 +302,10 @@ def _spline_vertices(points: np.ndarray, closed: bool) -> np.ndarray:
     knots = np.vstack((points, points[:1])) if closed else points
     u = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(knots, axis=0), axis=1))))
     spline = CubicSpline(u, knots, bc_type="periodic" if closed else "natural", axis=0)
-    fine = np.linspace(0.0, u[-1], (len(knots) - 1) * _SPLINE_SAMPLES + 1)
+    fine = np.concatenate(
+        [np.linspace(u0, u1, _SPLINE_SAMPLES, endpoint=False) for u0, u1 in itertools.pairwise(u)]
+        + [u[-1:]]
+    )  # the knots themselves are vertices: the path passes through the drawn points
     out = spline(fine)
     return _dedupe(out[:-1] if closed else out, closed)
 
@@ -298,9 +313,9 @@ def _spline_vertices(points: np.ndarray, closed: bool) -> np.ndarray:
 class PolylineTracker:
     """Arc-length progress along a :class:`PolylinePath` (see :meth:`PolylinePath.tracker`).
 
-    The first :meth:`update` searches the whole path (the robot may start anywhere); later
-    ones search only a window around the progress, so the closest point never jumps to
-    another branch of a path that turns back or crosses itself.
+    Every search covers only a window around the progress (initially ``start``), so the
+    closest point never jumps to another branch of a path that turns back or crosses itself.
+    A robot starting away from ``start`` drags the window along (``lookahead`` per update).
     """
 
     def __init__(
@@ -310,7 +325,9 @@ class PolylineTracker:
         lookahead: float = 1.0,
         lookbehind: float = 0.25,
         laps: float | None = 1.0,
+        start: float | None = 0.0,
     ) -> None:
+        check(start is None or math.isfinite(start), "PolylineTracker.start", start, "finite")
         check(lookahead > 0.0, "PolylineTracker.lookahead", lookahead, "must be > 0")
         check(lookbehind >= 0.0, "PolylineTracker.lookbehind", lookbehind, "must be >= 0")
         if path.closed:
@@ -325,13 +342,15 @@ class PolylineTracker:
         self.lookahead = lookahead
         self.lookbehind = lookbehind
         self.laps = laps
+        self.initial = start
         self.progress: float | None = None
         self.start: float | None = None
 
     def _window(self) -> tuple[float, float]:
-        if self.progress is None:
+        centre = self.progress if self.progress is not None else self.initial
+        if centre is None:
             return 0.0, self.path.length * (1.0 - 1e-12 if self.path.closed else 1.0)
-        return self.progress - self.lookbehind, self.progress + self.lookahead
+        return centre - self.lookbehind, centre + self.lookahead
 
     def locate(self, point: np.ndarray) -> PathPoint:
         return self.path.project(np.asarray(point, dtype=float), *self._window())
