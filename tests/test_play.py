@@ -1,0 +1,142 @@
+"""``stepsafe play`` and ``stepsafe scene``: files written, exit codes, one-line errors, quiet
+output when piped, and Ctrl-C keeping a valid partial trace."""
+
+import csv
+import io
+import json
+import shutil
+
+import pytest
+
+from app.cli import main
+from app.progress import Progress
+from app.runner import Session
+
+
+def run_cli(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_play_writes_trace_plot_and_summary(tmp_path, capsys):
+    code, out, err = run_cli(
+        capsys,
+        "play",
+        "fig7b",
+        "--model",
+        "step",
+        "--steps",
+        "20",
+        "--out",
+        str(tmp_path / "a"),
+        "--json",
+    )
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["steps"] == 20 and summary["collisions"] == 0 and summary["model"] == "step"
+    assert set(summary["solve_time"]) == {"p50_ms", "p90_ms", "p99_ms", "max_ms"}
+    files = {p.name for p in (tmp_path / "a").iterdir()}
+    assert files == {"trace.csv", "trace.json", "timings.csv", "summary.json", "run.png"}
+    assert (tmp_path / "a" / "run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "a" / "trace.csv").read_text())))
+    assert len(rows) == 20
+    timings = list(csv.DictReader(io.StringIO((tmp_path / "a" / "timings.csv").read_text())))
+    assert [int(r["step"]) for r in timings] == list(range(20))
+    assert err == ""  # piped: no progress bar
+
+
+def test_play_twice_gives_byte_identical_trace_files(tmp_path, capsys):
+    for d in ("a", "b"):
+        code, _, _ = run_cli(
+            capsys, "play", "crowd", "--steps", "30", "--no-plot", "--out", str(tmp_path / d)
+        )
+        assert code == 0
+    for name in ("trace.csv", "trace.json"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+def test_play_folder_prints_one_table(tmp_path, capsys):
+    for name in ("fig5", "corridor"):
+        shutil.copy(f"static_scenes/{name}.toml", tmp_path / f"{name}.toml")
+    code, out, _ = run_cli(capsys, "play", str(tmp_path), "--model", "step", "--steps", "10")
+    assert code == 0
+    lines = out.strip().splitlines()
+    assert lines[0].split()[:4] == ["scene", "model", "steps", "end"]
+    assert [line.split()[0] for line in lines[1:]] == ["corridor", "fig5"]
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (None, "stepsafe: error: missing.toml: no such file\n"),
+        (
+            "steps = [\n",
+            "stepsafe: error: missing.toml: invalid TOML: Invalid value (at end of document)\n",
+        ),
+        (
+            'steps = 3\n[path]\nkind = "line"\n'
+            "[[obstacles]]\ncenter = [0, 0]\nsemi_axes = [1, 1]\n",
+            "stepsafe: error: missing.toml: robot = [0.0, 0.0]: must not start inside "
+            "obstacles[0]\n",
+        ),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, monkeypatch, capsys, content, message):
+    monkeypatch.chdir(tmp_path)
+    if content is not None:
+        (tmp_path / "missing.toml").write_text(content)
+    code, out, err = run_cli(capsys, "play", "missing.toml")
+    assert (code, out, err) == (2, "", message)
+
+
+def test_ctrl_c_keeps_the_trace_so_far(tmp_path, monkeypatch, capsys):
+    real_step = Session.step
+
+    def step(self):
+        if len(self.trace.rows) == 7:
+            raise KeyboardInterrupt
+        return real_step(self)
+
+    monkeypatch.setattr(Session, "step", step)
+    out_dir = tmp_path / "cut"
+    code, _, err = run_cli(capsys, "play", "fig5", "--model", "step", "--out", str(out_dir))
+    assert code == 130
+    assert err == f"stepsafe: interrupted after 7 steps; the trace so far is in {out_dir}\n"
+    doc = json.loads((out_dir / "trace.json").read_text())
+    assert len(doc["rows"]) == 7 and doc["summary"]["interrupted"] is True
+    assert len(list(csv.DictReader(io.StringIO((out_dir / "trace.csv").read_text())))) == 7
+
+
+def test_scene_check_and_schema(tmp_path, capsys):
+    code, out, _ = run_cli(capsys, "scene", "check", "static_scenes/fig8.toml")
+    assert (code, out) == (0, "static_scenes/fig8.toml: ok (1 obstacles, 60 steps, model mujoco)\n")
+    bad = tmp_path / "crowd.toml"
+    bad.write_text(
+        'steps = 3\n[path]\nkind = "line"\n[[obstacles]]\ncenter = [5, 0]\n'
+        "semi_axes = [0.3, -0.2]\n"
+    )
+    code, out, err = run_cli(capsys, "scene", "check", str(bad))
+    assert code == 2
+    assert err == f"stepsafe: error: {bad}: obstacles[0].semi_axes[1] = -0.2: must be > 0\n"
+    code, out, _ = run_cli(capsys, "scene", "schema")
+    schema = json.loads(out)
+    assert code == 0 and schema["title"] == "stepsafe scene"
+    assert schema["properties"]["obstacles"]["items"]["additionalProperties"] is False
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_bar_draws_only_on_a_terminal():
+    tty, pipe = _Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        bar = Progress(10, label="x", stream=stream, hz=1e9)
+        for i in range(1, 11):
+            bar.update(i)
+        bar.close()
+    assert pipe.getvalue() == ""
+    assert "10/10 steps" in tty.getvalue() and "ETA" in tty.getvalue()
+    assert Progress(10, stream=tty).line(now=None).startswith("[")
