@@ -18,6 +18,9 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     (None, "play"): ("app.play", "run a scene headless: trace (CSV/JSON), plot and summary"),
     ("scene", "check"): ("app.scene_check", "validate scene files against the schema"),
     ("scene", "schema"): ("app.scene_schema_cmd", "print the JSON Schema of scene files"),
+    ("paper", "fig5"): ("app.figures.fig5", "Fig. 5: sinusoidal path, D-CLF only"),
+    ("paper", "fig7"): ("app.figures.fig7", "Fig. 7: straight and sinusoidal paths, obstacles"),
+    ("paper", "fig8"): ("app.figures.fig8", "Fig. 8: a moving obstacle crossing the path"),
 }
 
 GROUPS = {
