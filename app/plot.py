@@ -143,3 +143,18 @@ def plot_snapshots(
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def plot_topdown(
+    scene: Scene, trace: Trace, out: str | Path, *, inflation: float = 0.0, title: str = ""
+) -> Path:
+    """Write the top-down view alone (the paper's Figs. 5 and 7): path, obstacles, footsteps."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    draw_scene(ax, scene, trace, inflation=inflation)
+    ax.legend(loc="best", fontsize=7)
+    ax.set_title(title or scene.name)
+    out = Path(out)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,45 @@
+"""``stepsafe paper fig8``: a moving obstacle crossing the path; snapshots at several steps.
+
+Runs the shipped scene ``fig8`` (eq. 30 with a time-varying barrier) on the MuJoCo biped (or
+``--model step``) and writes ``fig8.png`` (one panel per snapshot: the footsteps so far and the
+obstacle where it is at that step), ``fig8_track.png`` (the whole run with the obstacle's swept
+track), the trace in ``fig8/`` and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from app.figures.paper_scene import add_arguments as _add
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    _add(parser)
+    parser.add_argument("--snapshots", type=int, default=6, help="number of panels (6)")
+
+
+def snapshot_steps(trace, n: int) -> list[int]:
+    """``n`` steps to show: evenly spread, always including the closest approach."""
+    last = len(trace.rows) - 1
+    picks = set(np.linspace(0, last, max(n - 1, 1)).round().astype(int).tolist())
+    clear = [(r.clearance if r.clearance is not None else np.inf) for r in trace.rows]
+    picks.add(int(np.argmin(clear)))
+    return sorted(picks)[:n] if len(picks) > n else sorted(picks)
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.figures.paper_scene import report, run_scene
+    from app.plot import plot_snapshots, plot_topdown
+
+    scene, trace, session, summary = run_scene("fig8", args, args.out)
+    inflation = summary["inflation_m"]
+    steps = snapshot_steps(trace, args.snapshots)
+    title = f"Fig. 8: moving obstacle ({session.model} model)"
+    plot_snapshots(
+        scene, trace, args.out / "fig8.png", steps=steps, inflation=inflation, title=title
+    )
+    plot_topdown(scene, trace, args.out / "fig8_track.png", inflation=inflation, title=title)
+    summary["snapshot_steps"] = steps
+    return report({"fig8": summary}, args, args.out)
