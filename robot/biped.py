@@ -222,11 +222,14 @@ class Biped:
         the stance ankle keeps the sole flat (gain 1 fell).
         """
         cfg = self.gait.config
-        rot = self.data.xmat[self._pelvis]
+        # From qpos, not xmat: after mj_step xmat is one physics step old, and a restored
+        # state must give the same feedback as the original run.
+        w, x, y, z = self.data.qpos[3:7]
+        up_x, up_y = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x)  # pelvis z axis (world)
         yaw = self.gait.pelvis_target[1]
         c, s = math.cos(yaw), math.sin(yaw)
-        up_forward = c * rot[2] + s * rot[5]  # pelvis z axis in the heading frame
-        up_left = -s * rot[2] + c * rot[5]
+        up_forward = c * up_x + s * up_y  # in the heading frame
+        up_left = -s * up_x + c * up_y
         roll = -math.asin(max(-1.0, min(1.0, up_left)))
         pitch = math.asin(max(-1.0, min(1.0, up_forward)))
         stance = self.gait.steps[self.gait.k].side

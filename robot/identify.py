@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 
 from robot.biped import Biped, Touchdown
@@ -37,8 +38,6 @@ def _rotate_state(biped: Biped, angle: float, centre: np.ndarray) -> None:
     d.qpos[3:7] = (hw * w - hz * z, hw * x - hz * y, hw * y + hz * x, hw * z + hz * w)
     vx, vy = d.qvel[0], d.qvel[1]
     d.qvel[0], d.qvel[1] = c * vx - s * vy, s * vx + c * vy  # angular qvel[3:6] is local
-    import mujoco
-
     mujoco.mj_forward(biped.model, d)
 
 

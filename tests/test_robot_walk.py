@@ -1,0 +1,157 @@
+"""The closed-loop biped: walking, turning, stopping, the stride controller and the footstep map.
+
+Every run is deterministic (MuJoCo with fixed commands), so the bounds below are margins over
+measured values, stated in each test.
+"""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from robot.biped import Biped, Touchdown
+from robot.footstep_map import FootstepMap
+from robot.identified import load_identified
+from robot.identify import (
+    identify_footstep_map,
+    linearize_stride_map,
+    prediction_errors,
+    random_commands,
+    run_commands,
+)
+from robot.stride import StrideController
+
+
+@pytest.fixture(scope="module")
+def biped() -> Biped:
+    return Biped()
+
+
+def test_walks_30_steps_straight_to_the_expected_place(biped):
+    first = biped.reset()
+    assert first.side == "left"
+    tds = run_commands(biped, np.zeros(30))
+    assert not biped.fallen
+    last = tds[-1]
+    assert last.step_index == 30 and last.side == "left"
+    # 30 steps of the nominal 0.10 m: the footstep lands within 0.25 m of x = 3 m (measured
+    # 3.13 m: the robot overshoots its plan a little) and within 0.1 m of the start line.
+    assert abs(last.x - 3.0) < 0.25
+    assert abs(last.y - first.y) < 0.1
+    assert abs(last.heading) < 0.05
+    assert all(0.04 < b.x - a.x < 0.16 for a, b in itertools.pairwise(tds[1:]))
+
+
+def test_touchdowns_alternate_feet_at_the_step_period(biped):
+    biped.reset()
+    tds = run_commands(biped, np.zeros(6))
+    assert [td.side for td in tds] == ["left", "right"] * 3 + ["left"]
+    np.testing.assert_allclose(np.diff([td.time for td in tds[1:]]), 0.45, atol=1e-6)
+    assert isinstance(tds[1], Touchdown)
+    assert tds[1].footstep.side == "right"
+
+
+@pytest.mark.parametrize("dphi", [0.2, -0.1])
+def test_turns_by_the_commanded_amount(biped, dphi):
+    start = biped.reset()
+    tds = run_commands(biped, np.full(20, dphi))
+    assert not biped.fallen
+    # After the first steps the DLQR keeps the measured heading within 0.04 rad of the desired
+    # one at every touchdown (measured worst 0.02 rad).
+    for k, td in enumerate(tds[3:], start=3):
+        assert abs(td.heading - (start.heading + k * dphi)) < 0.04
+    assert abs(tds[-1].heading - 20 * dphi) < 0.04
+
+
+def test_without_the_heading_loop_the_robot_does_not_turn_as_commanded(biped):
+    biped.reset()
+    biped.stride.forced_beta = 0.0  # open loop: the stride controller is off
+    tds = run_commands(biped, np.full(20, 0.3))
+    biped.stride.forced_beta = None
+    assert abs(tds[-1].heading - 6.0) > 0.04
+
+
+def test_dlqr_closed_loop_is_schur_stable():
+    shipped = load_identified()
+    assert shipped is not None
+    ctrl = StrideController(shipped.stride)
+    eig = np.linalg.eigvals(shipped.stride.A - shipped.stride.B @ ctrl.K)
+    assert np.all(np.abs(eig) < 1.0)
+    assert ctrl.spectral_radius < 0.9
+
+
+def test_finite_difference_jacobians_agree_for_two_step_sizes(biped):
+    a1, b1, _ = linearize_stride_map(biped, eps=0.02)
+    a2, b2, _ = linearize_stride_map(biped, eps=0.05)
+    assert a1 == pytest.approx(a2, abs=0.03)
+    assert b1 == pytest.approx(b2, abs=0.03)
+    # Heading is rotation invariant physics and beta sets the landing yaw: both near 1.
+    assert 0.9 < a1 < 1.1 and 0.9 < b1 < 1.1
+
+
+def test_rollouts_from_a_saved_state_are_bit_identical(biped):
+    biped.reset()
+    run_commands(biped, [0.1, 0.1])
+    state = biped.get_state()
+    one = run_commands(biped, [0.2, -0.1])
+    biped.set_state(state)
+    two = run_commands(biped, [0.2, -0.1])
+    assert one == two
+
+
+def test_stops_in_place_and_restarts(biped):
+    biped.reset()
+    run_commands(biped, np.full(6, 0.1))
+    before = biped.last_touchdown
+    stops = []
+    for _ in range(6):
+        td = biped.walk_step(None)
+        assert td is not None
+        stops.append(td)
+    # Stepping in place: no step moves more than 4 cm along the heading, nor turns.
+    for a, b in zip([before, *stops[:-1]], stops, strict=True):
+        forward = math.cos(a.heading) * (b.x - a.x) + math.sin(a.heading) * (b.y - a.y)
+        assert abs(forward) < 0.04
+        assert abs(b.heading - a.heading) < 0.03
+    restart = run_commands(biped, np.zeros(8))
+    assert not biped.fallen
+    moved = math.hypot(restart[-1].x - stops[-1].x, restart[-1].y - stops[-1].y)
+    assert moved > 0.6
+
+
+def test_tick_api_reports_touchdowns(biped):
+    biped.reset()
+    biped.command(0.1)
+    seen = []
+    for _ in range(round(2.0 / biped.gait.config.control_dt)):
+        td = biped.tick()
+        if td is not None:
+            seen.append(td)
+    assert [td.time for td in seen] == pytest.approx([0.85, 1.30, 1.75])
+    assert seen[-1].heading == pytest.approx(0.3, abs=0.04)
+    pts = biped.collision_points()
+    assert pts.shape == (9, 2)
+
+
+def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
+    fmap = biped.footstep_map
+    assert fmap.source.startswith("identified")
+    dphis = random_commands(40, seed=7)
+    biped.reset()
+    tds = run_commands(biped, dphis)
+    errors = prediction_errors(fmap, tds[2:], dphis[2:])
+    assert errors.max() < fmap.error_bound + 0.005
+    # and the identified map beats the purely kinematic one
+    kin = FootstepMap(step_length=0.1, step_width=0.2)
+    assert errors.mean() < prediction_errors(kin, tds[2:], dphis[2:]).mean()
+
+
+def test_reidentification_agrees_with_the_shipped_map(biped):
+    shipped = biped.footstep_map
+    fmap, _ = identify_footstep_map(biped, steps=40, fd_points=2)
+    assert fmap.step_length == pytest.approx(shipped.step_length, abs=0.005)
+    assert fmap.step_width == pytest.approx(shipped.step_width, abs=0.005)
+    assert fmap.heading_gain == pytest.approx(shipped.heading_gain, abs=0.05)
+    assert fmap.heading_bias == pytest.approx(shipped.heading_bias, abs=0.01)
+    assert fmap.step_time == pytest.approx(shipped.step_time, abs=1e-6)
