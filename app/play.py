@@ -89,7 +89,7 @@ def _fmt(value: object) -> str:
 
 
 TABLE = [
-    ("scene", "scene", 12),
+    ("scene", "scene", 14),
     ("model", "model", 6),
     ("steps", "steps", 5),
     ("end", "reached_end", 5),

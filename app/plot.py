@@ -112,6 +112,19 @@ def plot_run(
     return out
 
 
+def _extent(scene: Scene, trace: Trace, pad: float = 0.4) -> tuple[tuple, tuple]:
+    """x and y limits [m] holding the path, the footsteps and the obstacles over the run."""
+    pts = [scene.path.sample(200)]
+    pts.append(np.array([(r.x, r.y) for r in trace.rows]).reshape(-1, 2))
+    t_end = trace.rows[-1].time if trace.rows else 0.0
+    for o in scene.obstacles:
+        for t in np.linspace(0.0, t_end, 50):
+            pts.append(o.ellipse_at(float(t)).sample(16))
+    allp = np.vstack(pts)
+    lo, hi = allp.min(axis=0) - pad, allp.max(axis=0) + pad
+    return (lo[0], hi[0]), (lo[1], hi[1])
+
+
 def plot_snapshots(
     scene: Scene,
     trace: Trace,
@@ -130,11 +143,14 @@ def plot_snapshots(
     fig, axes = plt.subplots(
         rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False, constrained_layout=True
     )
-    path = scene.path.sample(2)
+    (x0, x1), (y0, y1) = _extent(scene, trace)
     for ax, k in zip(axes.flat, steps, strict=False):
         draw_scene(ax, scene, trace, upto=k, inflation=inflation)
         ax.set_title(f"k = {k}, t = {trace.rows[min(k, len(trace.rows) - 1)].time:.1f} s")
-        ax.set_xlim(path[0, 0] - 0.5, path[-1, 0] + 0.5)
+        # The same window in every panel, so the obstacle's motion reads from panel to panel.
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     if title:
