@@ -33,7 +33,6 @@ class ClarabelSolver:
 
         cl = self._clarabel
         e0, e1, bound, _ = problem.clf
-        bound = max(bound, 0.0)
         slope, r = tangent_rows(problem, dphi0)
         k = len(slope)
         a = np.zeros((k + 5, 2))

@@ -39,24 +39,59 @@ def centre_affine(
     return centre - g * dphi0, g
 
 
+def wrap(angle: float) -> float:
+    """``angle`` [rad] wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
 @dataclass(frozen=True)
 class PathClf:
-    """D-CLF row for path following: ``dV + c3 V <= d`` with ``V = e^2`` (eq. 28, relaxed as
-    in eq. 30). ``c3`` in [0, 1] is the required decrease rate [-]."""
+    """D-CLF row for path following: ``dV + c3 V <= d`` (eq. 28, relaxed as in eq. 30).
+
+    ``V = e^2 + heading_weight * psi^2``, ``psi`` the heading error to the path's direction of
+    travel [rad]. ``heading_weight = 0`` is the paper's ``V = e^2``; a positive weight
+    [m^2/rad^2] keeps authority when the robot walks across the path, where turning does not
+    change ``e_{k+1}`` to first order and the paper's CLF cannot steer it back (see
+    docs/fidelity.md).
+
+    Attributes:
+        c3: required decrease rate in [0, 1] [-].
+        heading_weight: weight of the heading error [m^2/rad^2].
+    """
 
     c3: float = 0.1
+    heading_weight: float = 0.0
 
     def __post_init__(self) -> None:
         check(math.isfinite(self.c3) and 0.0 <= self.c3 <= 1.0, "PathClf.c3", self.c3, "in [0, 1]")
+        check(
+            math.isfinite(self.heading_weight) and self.heading_weight >= 0.0,
+            "PathClf.heading_weight",
+            self.heading_weight,
+            "must be finite and >= 0",
+        )
 
     def rows(self, step: Footstep, fmap: FootstepMap, tracker: PathTracker) -> ClfRow:
-        """The row at stance ``step``; ``tracker`` must already be updated to this step."""
+        """The row at stance ``step``; ``tracker`` must already be updated to this step.
+
+        ``V_{k+1}(dphi) = (e0 + e1 dphi)^2 + w (psi0 + G dphi)^2`` is one square plus a
+        constant, which is what :class:`ClfRow` holds.
+        """
         now = tracker.locate(fmap.centre(step))
         c, g = centre_affine(fmap, step)
         nxt = tracker.locate(c)
-        return ClfRow(
-            e0=float(nxt.error),
-            e1=float(nxt.gradient @ g),
-            bound=(1.0 - self.c3) * now.error**2,
-            error=float(now.error),
-        )
+        e0, e1 = float(nxt.error), float(nxt.gradient @ g)
+        v_now = now.error**2
+        w = self.heading_weight
+        if w == 0.0:
+            return ClfRow(e0, e1, (1.0 - self.c3) * v_now, float(now.error))
+        psi_now = wrap(step.heading - now.heading)
+        psi0 = wrap(step.heading + fmap.heading_bias - nxt.heading)
+        gain = fmap.heading_gain
+        v_now += w * psi_now**2
+        a = e1 * e1 + w * gain * gain  # V_{k+1} = a x^2 + b x + cc
+        b = 2.0 * (e0 * e1 + w * psi0 * gain)
+        cc = e0 * e0 + w * psi0 * psi0
+        root = math.sqrt(a)
+        bound = (1.0 - self.c3) * v_now - (cc - b * b / (4.0 * a))
+        return ClfRow(b / (2.0 * root), root, bound, float(now.error))

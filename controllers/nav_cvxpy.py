@@ -35,7 +35,7 @@ class CvxpySolver:
 
             x, d = cp.Variable(), cp.Variable()
             e0, e1 = cp.Parameter(), cp.Parameter()
-            bound, p, dmax = cp.Parameter(nonneg=True), cp.Parameter(nonneg=True), cp.Parameter()
+            bound, p, dmax = cp.Parameter(), cp.Parameter(nonneg=True), cp.Parameter()
             cons = [cp.square(e0 + e1 * x) - bound <= d, x <= dmax, -x <= dmax]
             slope = cp.Parameter(k) if k else None
             rows = cp.Parameter(k) if k else None
@@ -51,7 +51,7 @@ class CvxpySolver:
         k = problem.n_barriers
         prob, x, _, (e0, e1, bound, p, dmax, slope, rows) = self.program(k)
         e0.value, e1.value = problem.clf.e0, problem.clf.e1
-        bound.value, p.value, dmax.value = max(problem.clf.bound, 0.0), problem.p, problem.dphi_max
+        bound.value, p.value, dmax.value = problem.clf.bound, problem.p, problem.dphi_max
         at = clf_minimizer(problem)
         best = None
         for _ in range(self.relinearize + 1):

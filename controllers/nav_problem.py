@@ -24,13 +24,17 @@ from controllers.results import Status
 
 
 class ClfRow(NamedTuple):
-    """The D-CLF row with ``V = e^2``: ``dV + c3 V = (e0 + e1 dphi)^2 - bound`` (eq. 28).
+    """The D-CLF row: ``dV + c3 V = (e0 + e1 dphi)^2 - bound`` (eq. 28).
+
+    With ``V = e^2`` (the paper's): ``e0``, ``e1`` are the next error linearized in dphi [m],
+    [m/rad], and ``bound = (1 - c3) e_k^2`` [m^2]. With a heading term in ``V`` the next
+    ``V`` is still one square plus a constant, folded into ``bound`` (which may then be < 0).
 
     Attributes:
-        e0: predicted next error at ``dphi = 0`` [m] (``e_{k+1}`` linearized in dphi).
+        e0: the square's value at ``dphi = 0`` [m].
         e1: its slope [m/rad].
-        bound: ``(1 - c3) e_k^2`` [m^2].
-        error: the current error ``e_k`` [m].
+        bound: ``(1 - c3) V_k`` minus the constant part of ``V_{k+1}`` [m^2].
+        error: the current path error ``e_k`` [m].
     """
 
     e0: float

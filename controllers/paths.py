@@ -36,12 +36,14 @@ class PathPoint(NamedTuple):
         gradient: (2,) derivative of ``error`` with respect to the point [-].
         progress: arc length of the closest path point [m] (unwrapped for closed paths).
         closest: (2,) the path point the error is measured to [m].
+        heading: direction of travel of the path there [rad].
     """
 
     error: float
     gradient: np.ndarray
     progress: float
     closest: np.ndarray
+    heading: float
 
 
 class PathTracker(Protocol):
@@ -141,7 +143,7 @@ class FunctionTracker:
         z = float(self.path.zeta(x))
         grad = np.array([-float(self.path.dzeta(x)), 1.0])
         s = float(np.interp(x, self._x, self._s))
-        return PathPoint(y - z, grad, s, np.array([x, z]))
+        return PathPoint(y - z, grad, s, np.array([x, z]), math.atan2(-grad[0], 1.0))
 
     def update(self, point: np.ndarray) -> PathPoint:
         out = self.locate(point)
@@ -293,7 +295,13 @@ class PolylinePath:
             grad = sign * r / dist[j]
         else:
             sign, grad = 1.0, np.array([-tangent[1], tangent[0]])
-        return PathPoint(sign * float(dist[j]), grad, float(lo_seg[j] + tj * length[j]), q[j])
+        return PathPoint(
+            sign * float(dist[j]),
+            grad,
+            float(lo_seg[j] + tj * length[j]),
+            q[j],
+            math.atan2(tangent[1], tangent[0]),
+        )
 
 
 def _spline_vertices(points: np.ndarray, closed: bool) -> np.ndarray:

@@ -50,6 +50,8 @@ class PlannerConfig:
         c3: D-CLF decrease rate in [0, 1] [-].
         p: weight of the CLF slack ``d`` [-].
         dphi_max: heading-change bound per step [rad] (Remark 9).
+        heading_weight: weight [m^2/rad^2] of the heading error in ``V = e^2 + w psi^2``; 0 is
+            the paper's ``V = e^2`` (see :class:`controllers.nav_clf.PathClf`).
         margin: extra user safety margin added to the obstacle inflation [m].
         solver: ``"exact"`` (global, :mod:`controllers.nav_exact`), ``"cvxpy"`` (tangent rows,
             :mod:`controllers.nav_cvxpy`) or ``"clarabel"`` (the same, clarabel directly).
@@ -66,13 +68,14 @@ class PlannerConfig:
     p: float = 10.0
     dphi_max: float = 0.3
     margin: float = 0.0
+    heading_weight: float = 0.01
     solver: Literal["exact", "cvxpy", "clarabel"] = "exact"
     footprint: float = FOOT_RADIUS
     barrier_point: Literal["centre", "foot"] = "centre"
     relinearize: int = 4
 
     def __post_init__(self) -> None:
-        for name in ("gamma", "c3", "p", "dphi_max", "margin", "footprint"):
+        for name in ("gamma", "c3", "p", "dphi_max", "margin", "footprint", "heading_weight"):
             value = getattr(self, name)
             check(math.isfinite(value), f"PlannerConfig.{name}", value, "must be finite")
         check(0.0 < self.gamma <= 1.0, "PlannerConfig.gamma", self.gamma, "must be in (0, 1]")
@@ -80,6 +83,12 @@ class PlannerConfig:
         check(self.p > 0.0, "PlannerConfig.p", self.p, "must be > 0")
         check(self.dphi_max > 0.0, "PlannerConfig.dphi_max", self.dphi_max, "must be > 0")
         check(self.margin >= 0.0, "PlannerConfig.margin", self.margin, "must be >= 0")
+        check(
+            self.heading_weight >= 0.0,
+            "PlannerConfig.heading_weight",
+            self.heading_weight,
+            "must be >= 0",
+        )
         check(self.footprint >= 0.0, "PlannerConfig.footprint", self.footprint, "must be >= 0")
         check(
             self.solver in ("exact", "cvxpy", "clarabel"),
@@ -197,7 +206,7 @@ class NavigationPlanner:
     def set_config(self, config: PlannerConfig) -> None:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
         self.config = config
-        self._clf = PathClf(config.c3)
+        self._clf = PathClf(config.c3, heading_weight=config.heading_weight)
         self._solver = _make_solver(config.solver)
         self._rebuild()
 
