@@ -67,14 +67,21 @@ def _from_cvxpy(problem, u, program: CbfClfProgram) -> RawSolution:
     return RawSolution(Status.SOLVER_FAILURE, None, str(status))
 
 
-def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max):
-    """Program (14) in cvxpy: ``|L u|^2 + q.u + r <= d`` keeps DPP with L a Parameter."""
+def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max, *, with_clf: bool = True):
+    """Program (14) in cvxpy: ``|L u|^2 + q.u + r <= d`` keeps DPP with L a Parameter.
+
+    With ``p = 0`` the relaxation is free and the CLF row vacuous; it is left out
+    (``with_clf=False``) because a free, costless ``d`` leaves interior-point methods unbounded.
+    """
     u, d = cp.Variable(m), cp.Variable()
-    constraints = [cp.sum_squares(L @ u) + q @ u + r <= d, u >= u_min, u <= u_max]
+    constraints = [u >= u_min, u <= u_max]
+    cost = cp.sum_squares(u)
+    if with_clf:
+        constraints.append(cp.sum_squares(L @ u) + q @ u + r <= d)
+        cost = cost + p * cp.square(d)
     if qb is not None:
         constraints.append(qb @ u + rb <= 0)
-    objective = cp.Minimize(cp.sum_squares(u) + p * cp.square(d))
-    return cp.Problem(objective, constraints), u
+    return cp.Problem(cp.Minimize(cost), constraints), u
 
 
 class CvxpyDppSolver:
@@ -82,9 +89,9 @@ class CvxpyDppSolver:
 
     def __init__(self, *, n: int, m: int) -> None:
         self.n, self.m = n, m
-        self._built: dict[bool, tuple] = {}
+        self._built: dict[tuple[bool, bool], tuple] = {}
 
-    def _build(self, has_cbf: bool, k: int):
+    def _build(self, has_cbf: bool, with_clf: bool, k: int):
         import cvxpy as cp
 
         m = self.m
@@ -100,7 +107,7 @@ class CvxpyDppSolver:
             par["qb"], par["rb"] = cp.Parameter(m), cp.Parameter()
         problem, u = _formulate(
             cp, m, par["L"], par["q"], par["r"], par.get("qb"), par.get("rb"), par["p"],
-            par["u_min"], par["u_max"],
+            par["u_min"], par["u_max"], with_clf=with_clf,
         )  # fmt: skip
         assert problem.is_dcp(dpp=True)
         return problem, u, par
@@ -108,14 +115,16 @@ class CvxpyDppSolver:
     def solve(self, program: CbfClfProgram) -> RawSolution:
         import cvxpy as cp
 
-        has_cbf = program.cbf is not None
-        if has_cbf not in self._built:
-            self._built[has_cbf] = self._build(has_cbf, program.clf.L.shape[0])
-        problem, u, par = self._built[has_cbf]
-        par["L"].value = program.clf.L
-        par["q"].value = program.clf.q
-        par["r"].value = program.clf.r
-        par["p"].value = program.p
+        key = (program.cbf is not None, program.p > 0)
+        if key not in self._built:
+            self._built[key] = self._build(*key, program.clf.L.shape[0])
+        problem, u, par = self._built[key]
+        has_cbf, with_clf = key
+        if with_clf:
+            par["L"].value = program.clf.L
+            par["q"].value = program.clf.q
+            par["r"].value = program.clf.r
+            par["p"].value = program.p
         par["u_min"].value = program.u_min
         par["u_max"].value = program.u_max
         if has_cbf:
@@ -141,7 +150,7 @@ class CvxpyRebuiltSolver:
         problem, u = _formulate(
             cp, self.m, program.clf.L, program.clf.q, program.clf.r,
             None if cbf is None else cbf.q, None if cbf is None else cbf.r,
-            program.p, program.u_min, program.u_max,
+            program.p, program.u_min, program.u_max, with_clf=program.p > 0,
         )  # fmt: skip
         try:
             problem.solve(solver=cp.CLARABEL)
@@ -178,12 +187,14 @@ class ClarabelSolver:
             rows.append(np.append(program.cbf.q, 0.0)[None, :])
             b.append([-program.cbf.r])
         n_lin = sum(len(bi) for bi in b)
-        clf_row = np.append(q, -1.0)[None, :]
-        rows += [clf_row, clf_row, np.hstack([-2.0 * L, np.zeros((k, 1))])]
-        b += [[1.0 - r], [-1.0 - r], np.zeros(k)]
+        cones = [clarabel.NonnegativeConeT(n_lin)]
+        if program.p > 0:  # with p = 0 the CLF row is vacuous (d is free and costless)
+            clf_row = np.append(q, -1.0)[None, :]
+            rows += [clf_row, clf_row, np.hstack([-2.0 * L, np.zeros((k, 1))])]
+            b += [[1.0 - r], [-1.0 - r], np.zeros(k)]
+            cones.append(clarabel.SecondOrderConeT(k + 2))
         A = sp.csc_matrix(np.vstack(rows))
         P = sp.csc_matrix(np.diag(np.append(np.full(m, 2.0), 2.0 * program.p)))
-        cones = [clarabel.NonnegativeConeT(n_lin), clarabel.SecondOrderConeT(k + 2)]
         try:
             solver = clarabel.DefaultSolver(
                 P, np.zeros(m + 1), A, np.concatenate(b), cones, self._settings
@@ -221,41 +232,52 @@ class NlpSolver:
         L, q, r = program.clf.L, program.clf.q, program.clf.r
         Q = L.T @ L
         sc = 1.0 / (1.0 + abs(r))  # the CLF row's terms cancel at the optimum: scale it to O(1)
-        constraints = [
-            {
-                "type": "ineq",
-                "fun": lambda z: sc * (z[m] - (z[:m] @ Q @ z[:m] + q @ z[:m] + r)),
-                "jac": lambda z: sc * np.append(-(2.0 * Q @ z[:m] + q), 1.0),
-            }
-        ]
+        constraints = []
+        if p > 0:  # with p = 0 the CLF row is vacuous (d is free and costless)
+            constraints.append(
+                {
+                    "type": "ineq",
+                    "fun": lambda z: sc * (z[m] - (z[:m] @ Q @ z[:m] + q @ z[:m] + r)),
+                    "jac": lambda z: sc * np.append(-(2.0 * Q @ z[:m] + q), 1.0),
+                }
+            )
         if program.cbf is not None:
             constraints.append(self._barrier_constraint(program))
-        u0 = np.clip(0.0, program.u_min, program.u_max)
-        z0 = np.append(u0, program.relaxation(u0))
         bounds = [(lo, hi) for lo, hi in zip(program.u_min, program.u_max, strict=True)]
-        # SLSQP stalls ("positive directional derivative") on costs of order 1e5, which a large
-        # relaxation d reaches easily, and its ftol is absolute: scale the cost by its value at
-        # the start, then restart once from the answer with the cost scaled by its value there.
-        best, message = None, ""
-        for _ in range(3):
-            s = 1.0 / (1.0 + program.objective(z0[:m], z0[m]))
-            res = minimize(
-                lambda z, s=s: s * (z[:m] @ z[:m] + p * z[m] ** 2),
-                z0,
-                jac=lambda z, s=s: s * np.append(2.0 * z[:m], 2.0 * p * z[m]),
-                bounds=[*bounds, (None, None)],
-                constraints=constraints,
-                method="SLSQP",
-                options={"ftol": self.ftol, "maxiter": self.maxiter},
-            )
-            message = res.message
-            u = np.asarray(res.x[:m], float)
-            ok = program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6)
-            if not (res.success and ok):
-                break
-            if best is not None and np.allclose(u, best, rtol=1e-10, atol=1e-12):
-                break
-            best, z0 = u, res.x
+        best, best_cost, message = None, np.inf, ""
+        # Two starts: the input closest to zero, and the one maximizing h_{k+1} (feasible
+        # whenever anything is).
+        for u0 in (np.clip(0.0, program.u_min, program.u_max), program.max_margin_input()):
+            z = np.append(u0, program.relaxation(u0))
+            # SLSQP stalls on costs of order 1e5, which a large relaxation d reaches easily, and
+            # its ftol is absolute: scale the cost by its value at the start, then restart from
+            # the answer with the cost scaled by its value there, until the answer repeats.
+            for _ in range(3):
+                s = 1.0 / (1.0 + program.objective(z[:m], z[m]))
+                res = minimize(
+                    lambda z, s=s: s * (z[:m] @ z[:m] + p * z[m] ** 2),
+                    z,
+                    jac=lambda z, s=s: s * np.append(2.0 * z[:m], 2.0 * p * z[m]),
+                    bounds=[*bounds, (None, None)],
+                    constraints=constraints,
+                    method="SLSQP",
+                    options={"ftol": self.ftol, "maxiter": self.maxiter},
+                )
+                message = res.message
+                u = np.asarray(res.x[:m], float)
+                ok = program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6)
+                # Exit mode 8 ("positive directional derivative in line search") is SLSQP
+                # failing to improve a point, typically one already optimal to rounding; the
+                # second start and the agreement tests guard against accepting a poor one.
+                if not (res.status in (0, 8) and ok):
+                    break
+                cost = program.objective(u, program.relaxation(u))
+                repeat = np.allclose(res.x, z, rtol=1e-10, atol=1e-12)
+                if cost < best_cost:
+                    best, best_cost = u, cost
+                z = res.x
+                if repeat:
+                    break
         if best is not None:
             return RawSolution(Status.OPTIMAL, best, message)
         if _certified_infeasible(program):

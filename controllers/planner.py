@@ -226,6 +226,7 @@ class NavigationPlanner:
         self._barrier = EllipseBarrier(
             grown, gamma=self.config.gamma, point=self.config.barrier_point
         )
+        self._footsteps = EllipseBarrier(self.inflated_obstacles, gamma=self.config.gamma)
 
     @property
     def inflation(self) -> dict[str, float]:
@@ -262,6 +263,13 @@ class NavigationPlanner:
             barrier=self._barrier.rows(step, fmap, time, dphi0),
             dphi_max=self.config.dphi_max,
             p=self.config.p,
+        )
+
+    def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
+        """(K,) ``B_i`` of the barriers the planner enforces, at ``step``'s barrier point
+        (its centre-line point or the foot, per ``barrier_point``) and time ``time`` [s]."""
+        return np.atleast_1d(
+            self._barrier.values(self._barrier.where(step, self.footstep_map), time)
         )
 
     def true_margins(self, step: Footstep, time: float, dphi: float) -> np.ndarray:
@@ -393,7 +401,7 @@ class NavigationPlanner:
         reached_end=False,
         **common,
     ) -> Decision:
-        barriers = self._barrier.values(nxt.position, time + self.footstep_map.step_time)
+        barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
         return Decision(
             dphi=float(dphi),
             d=float(d),
