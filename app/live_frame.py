@@ -1,0 +1,201 @@
+"""What the live session shows: trace rows built tick by tick, and frames of copied state.
+
+A :class:`Frame` is taken by the simulation thread under its lock and holds only copies
+(numpy arrays, frozen dataclasses), so the renderer can draw it while the loop goes on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from app.trace import TraceRow
+from controllers.obstacles import Obstacle
+from controllers.planner import Decision
+from robot.footstep_map import Footstep
+
+if TYPE_CHECKING:
+    from app.live import LiveSession
+
+HISTORY = 120
+"""Steps kept for the live plot of the barriers and V."""
+
+
+def _text(value: object) -> str:
+    return str(getattr(value, "value", value)) if value is not None else ""
+
+
+def build_row(
+    live: LiveSession,
+    step: Footstep,
+    yaw: float,
+    t: float,
+    decision: Decision | None,
+    fallen: bool,
+) -> TraceRow:
+    """Trace row of touchdown ``step`` at ``t`` [s] and the decision taken at it, with the
+    same fields and meaning as :class:`app.runner.Session` rows (``stepsafe play``)."""
+    k = len(live.trace.rows)
+    fmap = live.biped.footstep_map
+    centre = step.position if fallen else fmap.centre(step)
+    cross = float(live.tracker.update(centre).error)
+    total = float(live.planner.inflation["total"])
+    barriers = np.zeros(0)
+    if not fallen:
+        barriers = np.array(
+            [
+                float(o.ellipse_at(t).inflated(total).barrier(step.position))
+                for o in live.planner.obstacles
+            ]
+        )
+    i_min = int(np.argmin(barriers)) if len(barriers) else None
+    mon = live.monitor
+    return TraceRow(
+        step=k,
+        time=float(t),
+        side=step.side,
+        x=float(step.x),
+        y=float(step.y),
+        yaw=float(yaw),
+        heading=float(step.heading),
+        cross_track=cross,
+        dphi=None if decision is None else float(decision.dphi),
+        d=None if decision is None else float(decision.d),
+        V=None if decision is None else float(decision.V),
+        min_barrier=None if i_min is None else float(barriers[i_min]),
+        min_barrier_obstacle=i_min,
+        barriers=tuple(float(b) for b in barriers),
+        status="" if decision is None else _text(decision.status),
+        fallback="" if decision is None else _text(decision.fallback or "none"),
+        stop=bool(decision is not None and decision.stop),
+        clearance=mon.clearance if math.isfinite(mon.clearance) else None,
+        collision=mon.collision,
+        fallen=fallen,
+        solve_time=None if decision is None else float(decision.solve_time),
+    )
+
+
+@dataclass(frozen=True)
+class Status:
+    """The status panel's numbers (units: [s], [rad], [m])."""
+
+    step: int
+    time: float
+    playing: bool
+    speed: float
+    dphi: float | None
+    solver_status: str
+    solve_time: float | None
+    fallback: str
+    min_barrier: float | None
+    clearance: float | None
+    min_clearance: float | None
+    collisions: int
+    fallen: bool
+    reached_end: bool
+    infeasible: bool
+    lagging: bool
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Copies of everything drawn at one instant.
+
+    Attributes:
+        version: increases with every frame.
+        edit_stamp: ``perf_counter`` time at which the newest edit applied in this frame was
+            submitted (None if none was): the renderer measures edit-to-preview latency from it.
+        xpos, xquat: (nbody, 3) [m] and (nbody, 4) wxyz body poses.
+        obstacles: the obstacles (pose at t = 0 plus motion).
+        centres: (K, 2) obstacle centres now [m].
+        inflation: how much the planner grows the obstacles [m].
+        path: (M, 2) the desired path, sampled [m].
+        path_points: the drawn points of a drawn path (else empty) [m].
+        footsteps: (S, 3) x, y [m], yaw [rad] of the footsteps taken.
+        sides: (S,) True for left footsteps.
+        chosen: the footstep the planner chose at the last touchdown.
+        preview: (N, 3) x, y, heading of the planned next footsteps.
+        history: (H, 3) step, min barrier, V of the last steps.
+        messages: (id, level, text) of recent messages.
+    """
+
+    version: int
+    edit_stamp: float | None
+    xpos: np.ndarray
+    xquat: np.ndarray
+    obstacles: tuple[Obstacle, ...]
+    centres: np.ndarray
+    inflation: float
+    path: np.ndarray
+    path_points: np.ndarray
+    footsteps: np.ndarray
+    sides: np.ndarray
+    chosen: Footstep | None
+    preview: np.ndarray
+    history: np.ndarray
+    status: Status
+    messages: tuple[tuple[int, str, str], ...]
+    config: dict
+
+    @staticmethod
+    def capture(live: LiveSession, version: int, stamp: float | None, messages) -> Frame:
+        """Copy the session's state (call with its lock held)."""
+        b, planner, rows = live.biped, live.planner, live.trace.rows
+        t = b.time
+        obstacles = tuple(planner.obstacles)
+        centres = np.array([o.center_at(t) for o in obstacles]).reshape(-1, 2)
+        path = planner.path
+        n = max(64, int(path.length / 0.05)) if hasattr(path, "length") else 200
+        pts = np.asarray(getattr(path, "points", ()), dtype=float).reshape(-1, 2)
+        last = rows[-1] if rows else None
+        dec = live.decision
+        hist = [
+            (
+                r.step,
+                np.nan if r.min_barrier is None else r.min_barrier,
+                np.nan if r.V is None else r.V,
+            )
+            for r in rows[-HISTORY:]
+        ]
+        clear = [r.clearance for r in rows if r.clearance is not None]
+        status = Status(
+            step=len(rows) - 1,
+            time=t,
+            playing=live.playing,
+            speed=live.speed,
+            dphi=None if dec is None else float(dec.dphi),
+            solver_status="" if last is None else last.status,
+            solve_time=None if dec is None else float(dec.solve_time),
+            fallback="" if last is None else last.fallback,
+            min_barrier=None if last is None else last.min_barrier,
+            clearance=None if last is None else last.clearance,
+            min_clearance=min(clear) if clear else None,
+            collisions=sum(r.collision for r in rows),
+            fallen=live.fallen,
+            reached_end=live.reached_end,
+            infeasible=bool(dec is not None and not dec.feasible),
+            lagging=bool(getattr(live, "lagging", False)),
+        )
+        cfg = planner.config
+        return Frame(
+            version=version,
+            edit_stamp=stamp,
+            xpos=b.data.xpos.copy(),
+            xquat=b.data.xquat.copy(),
+            obstacles=obstacles,
+            centres=centres,
+            inflation=float(planner.inflation["total"]),
+            path=np.asarray(path.sample(n), dtype=float),
+            path_points=pts,
+            footsteps=np.array([(r.x, r.y, r.yaw) for r in rows]).reshape(-1, 3),
+            sides=np.array([r.side == "left" for r in rows], dtype=bool),
+            chosen=None if dec is None else dec.next_step,
+            preview=np.array([(s.x, s.y, s.heading) for s in live.preview]).reshape(-1, 3),
+            history=np.array(hist, dtype=float).reshape(-1, 3),
+            status=status,
+            messages=messages,
+            config={"gamma": cfg.gamma, "c3": cfg.c3, "p": cfg.p, "dphi_max": cfg.dphi_max},
+        )
