@@ -22,6 +22,7 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     ("paper", "fig7"): ("app.figures.fig7", "Fig. 7: straight and sinusoidal paths, obstacles"),
     ("paper", "fig8"): ("app.figures.fig8", "Fig. 8: a moving obstacle crossing the path"),
     (None, "robot"): ("app.robot_cmd", "identify the biped's stride model and footstep map"),
+    ("bench", "robot"): ("app.benches.robot", "biped endurance, tracking, map error, speed, pushes"),
 }
 
 GROUPS = {

@@ -13,6 +13,7 @@ physics steps plus one pattern/IK update and never blocks.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from importlib.resources import files
@@ -136,7 +137,10 @@ class Biped:
         self._push_until = -1.0
         d.xfrc_applied[:] = 0.0
         self._commit()
-        self.last_touchdown = self._measure("left", heading)
+        # The initial stance is where the robot was put: its walking heading is the given one.
+        first = self._measure("left", heading)
+        self.last_touchdown = dataclasses.replace(first, heading=heading)
+        self._heading = heading
         return self.last_touchdown.footstep
 
     @property

@@ -15,11 +15,13 @@
   <compiler angle="radian" autolimits="true" inertiafromgeom="true"/>
 
   <!--
-    1 ms step with implicitfast: the position servos' stiffness and damping are integrated
-    implicitly, which keeps kp = 1000 stable with stiff contacts. Pyramidal cone (the default) and
-    the Newton solver converge in a few iterations for four-corner box contacts.
+    2 ms step with implicitfast: the position servos' stiffness and damping are integrated
+    implicitly, which keeps kp = 3000 stable with stiff contacts; the contact time constant
+    (solref 0.005 s) stays above twice the step, as MuJoCo requires for stable contacts. 1 ms
+    walks the same (same heading and footstep errors) at half the speed. Pyramidal cone (the
+    default) and the Newton solver converge in a few iterations for four-corner box contacts.
   -->
-  <option timestep="0.001" integrator="implicitfast" cone="pyramidal" solver="Newton"
+  <option timestep="0.002" integrator="implicitfast" cone="pyramidal" solver="Newton"
           iterations="50" ls_iterations="20"/>
 
   <default>
@@ -38,7 +40,9 @@
           rgba="0.7 0.7 0.75 1"/>
     <!--
       Built-in position servos: MuJoCo integrates their gains implicitly. Explicit high-gain PD
-      torques computed in Python go unstable with contacts; kp <= 300 droops and falls.
+      torques computed in Python go unstable with contacts; kp = 1000 drooped enough (0.03-0.1
+      rad) for this 38 kg robot to rock onto the sole edge and fall within 4 s; kp = 3000 with
+      kv = 100 (damping ratio ~0.6 on the leg inertia) walks.
     -->
     <position kp="3000" kv="100" forcerange="-250 250"/>
     <default class="foot">

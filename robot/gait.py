@@ -56,7 +56,8 @@ class GaitConfig:
         start_time: initial double support before the first swing [s].
         pelvis_height: pelvis height above the floor [m].
         swing_height: swing-foot apex above the floor [m].
-        control_dt: pattern + IK period [s] (a multiple of the physics step).
+        control_dt: pattern + IK period [s] (a multiple of the physics step; 100 Hz keeps the
+            stack within 2x the cost of bare physics, 200 Hz walks the same).
         horizon: ZMP preview horizon [s].
         max_turn: largest heading change per step the gait accepts [rad].
         roll_feedback: stance-ankle roll correction per rad of measured pelvis roll [-].
@@ -70,7 +71,7 @@ class GaitConfig:
     start_time: float = 0.5
     pelvis_height: float = 0.80
     swing_height: float = 0.05
-    control_dt: float = 0.005
+    control_dt: float = 0.01
     horizon: float = 1.6
     max_turn: float = 0.4
     roll_feedback: float = 0.5

@@ -74,25 +74,32 @@ def side_offset(biped: Biped, *, steps: int = 16, warmup: int = 6) -> float:
 
 
 def linearize_stride_map(
-    biped: Biped, *, eps: float = 0.02, warmup: int = 8
+    biped: Biped, *, eps: float = 0.02, warmup: int = 8, points: int = 6
 ) -> tuple[float, float, float]:
-    """Central differences ``(a, b, c)`` of ``e_{k+1} = a e_k + b beta_k + c`` (eq. 23),
-    about the touchdown after ``warmup`` straight closed-loop steps. Restores nothing: the
-    biped is left mid-rollout (call ``reset`` after)."""
+    """Central differences ``(a, b, c)`` of ``e_{k+1} = a e_k + b beta_k + c`` (eq. 23).
+
+    Taken about each of ``points`` consecutive touchdowns (both feet) after ``warmup``
+    straight closed-loop steps and averaged: one step's difference varies by ~0.03 with the
+    contact events, the average by less. Leaves the biped mid-walk (``reset`` it after).
+    """
     biped.reset()
     for _ in range(warmup):
         biped.walk_step(0.0)
-    state = biped.get_state()
-    e_k = biped.stride.error
-    b = (
-        _one_step_error(biped, state, beta=eps, rotate=0.0)
-        - _one_step_error(biped, state, beta=-eps, rotate=0.0)
-    ) / (2 * eps)
-    a = (
-        _one_step_error(biped, state, beta=0.0, rotate=eps)
-        - _one_step_error(biped, state, beta=0.0, rotate=-eps)
-    ) / (2 * eps)
-    c = _one_step_error(biped, state, beta=0.0, rotate=0.0) - a * e_k
+    rows = []
+    for _ in range(points):
+        state = biped.get_state()
+        e_k = biped.stride.error
+
+        def one(beta: float, rotate: float, state: tuple = state) -> float:
+            return _one_step_error(biped, state, beta=beta, rotate=rotate)
+
+        b = (one(eps, 0.0) - one(-eps, 0.0)) / (2 * eps)
+        a = (one(0.0, eps) - one(0.0, -eps)) / (2 * eps)
+        c = one(0.0, 0.0) - a * e_k
+        rows.append((a, b, c))
+        biped.set_state(state)
+        biped.walk_step(0.0)
+    a, b, c = np.mean(np.array(rows), axis=0)
     return float(a), float(b), float(c)
 
 
@@ -152,7 +159,12 @@ def heading_gain(biped: Biped, tds_states: list[tuple], *, eps: float = 0.05) ->
 
 
 def identify_footstep_map(
-    biped: Biped, *, steps: int = 200, seed: int = 0, validation_seed: int = 1, fd_points: int = 8
+    biped: Biped,
+    *,
+    steps: int = 200,
+    seed: int = 0,
+    validation_seeds: tuple[int, ...] = (1, 2, 3),
+    fd_points: int = 8,
 ) -> tuple[FootstepMap, dict]:
     """Fit the footstep map (eq. 26) to the closed loop under random commands."""
     dphis = random_commands(steps, seed)
@@ -185,28 +197,34 @@ def identify_footstep_map(
         step_time=float(np.mean(np.diff(times))),
         source="identified",
     )
-    fit_err = prediction_errors(fmap, tds[skip:], dphis[skip:])
-    val_dphis = random_commands(steps, validation_seed)
-    biped.reset()
-    val_tds = run_commands(biped, val_dphis)
-    val_err = prediction_errors(fmap, val_tds[skip:], val_dphis[skip:])
+    # The errors include the start-up steps (the planner uses those too), over the fitting run
+    # and independent validation runs.
+    fit_err = prediction_errors(fmap, tds, dphis)
+    val_err = []
+    for vseed in validation_seeds:
+        val_dphis = random_commands(steps, vseed)
+        biped.reset()
+        val_err.append(prediction_errors(fmap, run_commands(biped, val_dphis), val_dphis))
+    val_err = np.concatenate(val_err) if val_err else fit_err
     bound = float(max(fit_err.max(), val_err.max()))
     record = {
         "steps": steps,
         "seed": seed,
-        "validation_seed": validation_seed,
+        "validation_seeds": list(validation_seeds),
         "dphi_range": 0.3,
         "fd_points": len(snapshots),
         "fit_error": error_summary(fit_err),
         "validation_error": error_summary(val_err),
     }
-    source = f"identified: {steps} random steps seed {seed}, validated on seed {validation_seed}"
+    source = (
+        f"identified: {steps} random steps seed {seed}, validated on seeds {list(validation_seeds)}"
+    )
     return fmap.with_(error_bound=bound, source=source), record
 
 
 def identify(*, steps: int = 200, eps: float = 0.02) -> Identified:
     """Run the whole identification (stride model, then the footstep map under it)."""
-    probe = Biped()
+    probe = Biped(stride_model=StrideModel())  # independent of any previously shipped file
     stride = identify_stride_model(probe, eps=eps)
     biped = Biped(stride_model=stride)
     fmap, record = identify_footstep_map(biped, steps=steps)

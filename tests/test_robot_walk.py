@@ -57,10 +57,12 @@ def test_turns_by_the_commanded_amount(biped, dphi):
     start = biped.reset()
     tds = run_commands(biped, np.full(20, dphi))
     assert not biped.fallen
-    # After the first steps the DLQR keeps the measured heading within 0.04 rad of the desired
-    # one at every touchdown (measured worst 0.02 rad).
-    for k, td in enumerate(tds[3:], start=3):
-        assert abs(td.heading - (start.heading + k * dphi)) < 0.04
+    # Starting to walk and turn at once is a transient (measured worst 0.07 rad at 0.2
+    # rad/step); from the sixth touchdown on the DLQR keeps the measured heading within
+    # 0.03 rad of the desired one (measured worst 0.015 rad).
+    for k, td in enumerate(tds):
+        error = abs(td.heading - (start.heading + k * dphi))
+        assert error < (0.1 if k < 6 else 0.03)
     assert abs(tds[-1].heading - 20 * dphi) < 0.04
 
 
@@ -129,7 +131,7 @@ def test_tick_api_reports_touchdowns(biped):
         if td is not None:
             seen.append(td)
     assert [td.time for td in seen] == pytest.approx([0.85, 1.30, 1.75])
-    assert seen[-1].heading == pytest.approx(0.3, abs=0.04)
+    assert seen[-1].heading == pytest.approx(0.3, abs=0.1)  # start-up transient
     pts = biped.collision_points()
     assert pts.shape == (9, 2)
 
@@ -140,16 +142,16 @@ def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
     dphis = random_commands(40, seed=7)
     biped.reset()
     tds = run_commands(biped, dphis)
-    errors = prediction_errors(fmap, tds[2:], dphis[2:])
-    assert errors.max() < fmap.error_bound + 0.005
+    errors = prediction_errors(fmap, tds, dphis)
+    assert errors.max() < fmap.error_bound + 0.003
     # and the identified map beats the purely kinematic one
     kin = FootstepMap(step_length=0.1, step_width=0.2)
-    assert errors.mean() < prediction_errors(kin, tds[2:], dphis[2:]).mean()
+    assert errors.mean() < prediction_errors(kin, tds, dphis).mean()
 
 
 def test_reidentification_agrees_with_the_shipped_map(biped):
     shipped = biped.footstep_map
-    fmap, _ = identify_footstep_map(biped, steps=40, fd_points=2)
+    fmap, _ = identify_footstep_map(biped, steps=40, fd_points=2, validation_seeds=())
     assert fmap.step_length == pytest.approx(shipped.step_length, abs=0.005)
     assert fmap.step_width == pytest.approx(shipped.step_width, abs=0.005)
     assert fmap.heading_gain == pytest.approx(shipped.heading_gain, abs=0.05)

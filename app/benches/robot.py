@@ -1,0 +1,157 @@
+"""``stepsafe bench robot``: endurance, heading tracking, footstep-map error, speed and pushes.
+
+Walks the closed-loop biped for ``--minutes`` simulated minutes under random heading changes in
+[-0.3, 0.3] rad/step (fixed seed) and reports falls, the heading error at touchdown (RMS, max),
+the footstep map's one-step prediction error (mean, p99, max), and speed: the real-time factor
+of the whole robot stack and its cost as a ratio to bare ``mj_step`` measured in the same run.
+Then it pushes the pelvis (0.2 s, ``data.xfrc_applied``) sideways and forwards with growing
+impulses and reports the largest one survived in both directions of each axis.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+PUSH_IMPULSES = (4.0, 8.0, 12.0, 16.0, 20.0, 24.0, 28.0, 32.0)  # [N s]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--minutes", type=float, default=10.0, help="simulated minutes")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random commands")
+    parser.add_argument("--no-push", action="store_true", help="skip the push test")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _endurance(minutes: float, seed: int) -> dict:
+    import numpy as np
+
+    from robot.biped import Biped
+    from robot.identify import error_summary, prediction_errors
+
+    biped = Biped()
+    steps = max(4, round(minutes * 60.0 / biped.gait.config.step_time))
+    dphis = np.random.default_rng(seed).uniform(-0.3, 0.3, steps)
+    biped.reset()
+    tds, used, errors, falls = [biped.last_touchdown], [], [], 0
+    start = time.perf_counter()
+    for dphi in dphis:
+        td = biped.walk_step(float(dphi))
+        if td is None:  # count it, stand up again and carry on
+            falls += 1
+            biped.reset(biped.last_touchdown.x, biped.last_touchdown.y)
+            tds, used = [biped.last_touchdown], []
+            continue
+        tds.append(td)
+        used.append(dphi)
+        errors.append(biped.stride.error)
+    wall = time.perf_counter() - start
+    sim = biped.time if falls == 0 else steps * biped.gait.config.step_time
+    heading = np.array(errors[4:])
+    pred = prediction_errors(biped.footstep_map, tds[2:], np.array(used[2:]))
+    return {
+        "steps": int(steps),
+        "simulated_s": float(sim),
+        "falls": falls,
+        "heading_error_rms_rad": float(np.sqrt(np.mean(heading**2))),
+        "heading_error_max_rad": float(np.max(np.abs(heading))),
+        "footstep_error_m": error_summary(pred),
+        "footstep_error_bound_m": biped.footstep_map.error_bound,
+        "stack_wall_s": wall,
+        "physics_steps": round(sim / biped.model.opt.timestep),
+    }
+
+
+def _bare_physics(physics_steps: int) -> float:
+    """Wall time [s] of ``physics_steps`` bare mj_step calls of the standing biped."""
+    import mujoco
+
+    from robot.biped import Biped
+
+    biped = Biped()
+    m, d = biped.model, mujoco.MjData(biped.model)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = biped.data.qpos, biped.data.qvel, biped.data.ctrl
+    chunk = 1000
+    start = time.perf_counter()
+    done = 0
+    while done < physics_steps:
+        mujoco.mj_step(m, d, nstep=chunk)
+        done += chunk
+    return (time.perf_counter() - start) * physics_steps / done
+
+
+def _survives(direction: tuple[float, float], impulse: float) -> bool:
+    from robot.biped import Biped
+
+    biped = Biped()
+    biped.reset()
+    for _ in range(6):
+        biped.walk_step(0.0)
+    # push in the middle of single support, 0.2 s long
+    for _ in range(round((0.1 + 0.1) / biped.gait.config.control_dt)):
+        biped.tick()
+    force = impulse / 0.2
+    heading = biped.last_touchdown.heading
+    c, s = math.cos(heading), math.sin(heading)
+    fx, fy = direction
+    biped.push((force * (c * fx - s * fy), force * (s * fx + c * fy), 0.0), 0.2)
+    for _ in range(12):
+        if biped.walk_step(0.0) is None:
+            return False
+    return not biped.fallen
+
+
+def _pushes() -> dict:
+    out = {}
+    for name, dirs in (("lateral", ((0.0, 1.0), (0.0, -1.0))), ("forward", ((1.0, 0.0),))):
+        best = 0.0
+        for impulse in PUSH_IMPULSES:
+            if all(_survives(d, impulse) for d in dirs):
+                best = impulse
+            else:
+                break
+        out[f"{name}_survived_Ns"] = best
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from controllers.errors import check
+
+    check(args.minutes > 0, "--minutes", args.minutes, "must be > 0")
+    result = _endurance(args.minutes, args.seed)
+    bare = _bare_physics(result["physics_steps"])
+    result["bare_physics_wall_s"] = bare
+    result["realtime_factor"] = result["simulated_s"] / result["stack_wall_s"]
+    result["bare_realtime_factor"] = result["simulated_s"] / bare
+    result["stack_over_bare"] = result["stack_wall_s"] / bare
+    if not args.no_push:
+        result["push"] = _pushes()
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    fe = result["footstep_error_m"]
+    print(
+        f"walked {result['simulated_s']:.0f} s ({result['steps']} steps): falls {result['falls']}"
+    )
+    print(
+        f"heading error at touchdown: rms {result['heading_error_rms_rad']:.4f} rad, "
+        f"max {result['heading_error_max_rad']:.4f} rad"
+    )
+    print(
+        f"footstep map error: mean {1000 * fe['mean']:.1f} mm, p99 {1000 * fe['p99']:.1f} mm, "
+        f"max {1000 * fe['max']:.1f} mm "
+        f"(stored bound {1000 * result['footstep_error_bound_m']:.1f} mm)"
+    )
+    print(
+        f"speed: stack {result['realtime_factor']:.1f}x real time, bare mj_step "
+        f"{result['bare_realtime_factor']:.1f}x; stack / bare = {result['stack_over_bare']:.2f}"
+    )
+    if "push" in result:
+        p = result["push"]
+        print(
+            f"pushes (0.2 s at the pelvis): survives {p['lateral_survived_Ns']:.0f} N s sideways, "
+            f"{p['forward_survived_Ns']:.0f} N s forward"
+        )
+    return 0
