@@ -41,3 +41,10 @@ def test_biped_walker_checks_every_tick():
     landing = walker.walk(0.0, monitor)
     ticks = round((landing.time - t0) / walker.biped.gait.config.control_dt)
     assert monitor.calls == 1 + ticks and ticks > 10
+
+
+def test_biped_runs_are_byte_identical():
+    scene = load_scene("fig8")
+    a = run_scenario(scene, model="mujoco", steps=8)
+    b = run_scenario(scene, model="mujoco", steps=8)
+    assert a.to_csv() == b.to_csv() and a.to_json() == b.to_json()
