@@ -77,7 +77,8 @@ class Ellipse:
         ``S' = (1 + eps) S + (1 + 1/eps) r^2 I`` (``S = M^-1``) has
         ``h'(u)^2 = (1 + eps) h(u)^2 + (1 + 1/eps) r^2 >= (h(u) + r)^2`` for any ``eps > 0``.
         Both shapes share the axes, so ``a'^2 = (1 + eps) a^2 + (1 + 1/eps) r^2`` (same for b).
-        ``eps = r / min(a, b)`` makes it exact for circles.
+        ``eps`` is chosen to minimize the area ``a' b'`` (:func:`inflation_eps`); for a circle
+        that is ``eps = r / a`` and the result is exact.
         """
         check(
             math.isfinite(margin) and margin >= 0.0,
@@ -88,7 +89,7 @@ class Ellipse:
         if margin == 0.0:
             return self
         a, b = self.semi_axes
-        eps = margin / min(a, b)
+        eps = inflation_eps(a, b, margin)
         grow = (1.0 + 1.0 / eps) * margin**2
         axes = (math.sqrt((1.0 + eps) * a**2 + grow), math.sqrt((1.0 + eps) * b**2 + grow))
         return Ellipse(self.center, axes, self.yaw)
@@ -105,6 +106,37 @@ class Ellipse:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         x, y = a * np.cos(t), b * np.sin(t)
         return np.column_stack((c * x - s * y, s * x + c * y)) + np.asarray(self.center)
+
+
+def inflation_eps(a: float, b: float, r: float) -> float:
+    """The ``eps > 0`` minimizing the area of the inflated ellipse of :meth:`Ellipse.inflated`.
+
+    With ``t = log eps`` each factor ``(1 + eps) s^2 + (1 + 1/eps) r^2`` is a sum of
+    exponentials of ``t``, hence log-convex, so the area is unimodal in ``t``: golden section.
+    The minimizer lies between ``r / max(a, b)`` and ``r / min(a, b)``.
+    """
+    if a == b:
+        return r / a
+
+    def log_area(t: float) -> float:
+        e = math.exp(t)
+        grow = (1.0 + 1.0 / e) * r * r
+        return math.log((1.0 + e) * a * a + grow) + math.log((1.0 + e) * b * b + grow)
+
+    lo, hi = math.log(r / max(a, b)), math.log(r / min(a, b))
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = log_area(x1), log_area(x2)
+    for _ in range(40):
+        if f1 < f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - g * (hi - lo)
+            f1 = log_area(x1)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + g * (hi - lo)
+            f2 = log_area(x2)
+    return math.exp(0.5 * (lo + hi))
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
+from controllers.obstacles import (
+    ConstantVelocity,
+    Ellipse,
+    Obstacle,
+    Static,
+    Waypoints,
+    inflation_eps,
+)
 
 
 def offset_curve(e: Ellipse, r: float, n: int = 2000) -> np.ndarray:
@@ -56,6 +63,19 @@ def test_growing_the_semi_axes_is_not_enough_for_a_thin_ellipse():
     e, r = Ellipse((0.0, 0.0), (1.0, 0.05)), 0.3
     naive = Ellipse(e.center, (1.0 + r, 0.05 + r))
     assert np.any(naive.barrier(offset_curve(e, r)) > 1e-3)
+
+
+def test_inflation_eps_minimizes_the_area():
+    rng = np.random.default_rng(0)
+    t = np.linspace(-12.0, 12.0, 100_001)
+    for a, b, r in rng.uniform(0.01, 3.0, (200, 3)):
+        eps = np.exp(t)
+        area = ((1 + eps) * a * a + (1 + 1 / eps) * r * r) * (
+            (1 + eps) * b * b + (1 + 1 / eps) * r * r
+        )
+        e = Ellipse((0, 0), (a, b)).inflated(r)
+        assert e.semi_axes[0] * e.semi_axes[1] <= math.sqrt(area.min()) * (1 + 1e-9)
+        assert inflation_eps(a, b, r) > 0.0
 
 
 def test_inflating_a_circle_is_exact():

@@ -1,0 +1,212 @@
+"""NavigationPlanner decisions: path following, end, inflation, fallbacks, solvers, preview."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.errors import ParameterError
+from controllers.nav_exact import solve
+from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.paths import FunctionPath, PolylinePath
+from controllers.planner import FOOT_RADIUS, NavigationPlanner, PlannerConfig
+from controllers.results import Status
+from robot.footstep_map import Footstep, FootstepMap
+
+FMAP = FootstepMap()
+START = Footstep(0.0, 0.1, 0.0, "left")
+
+
+def walk(planner, step=START, n=200):
+    t, decisions = 0.0, []
+    for _ in range(n):
+        dec = planner.decide(step, t)
+        decisions.append(dec)
+        if dec.reached_end:
+            break
+        step, t = dec.next_step, t + planner.footstep_map.step_time
+    return decisions
+
+
+def test_straight_path_is_followed_without_turning_and_ends():
+    planner = NavigationPlanner(
+        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line", x_end=2.0)
+    )
+    decisions = walk(planner)
+    assert all(d.dphi == pytest.approx(0.0, abs=1e-12) for d in decisions[:-1])
+    assert all(abs(d.V) < 1e-20 for d in decisions)
+    end = decisions[-1]
+    assert end.reached_end and end.stop and end.fallback is None
+    assert end.next_step == FMAP.next(decisions[-2].next_step, 0.0, stop=True)
+    assert len(decisions) == 21  # 0.1 m steps, the centre line passes x = 2.0 at step 20
+
+
+def test_offset_start_converges_to_the_path():
+    path = FunctionPath("sine", amplitude=0.3, wavelength=3.0, x_end=6.0)
+    planner = NavigationPlanner(PlannerConfig(p=1e4), footstep_map=FMAP, path=path)
+    decisions = walk(planner, Footstep(0.0, 0.6, 0.0, "left"))
+    assert abs(decisions[0].error) == pytest.approx(0.5)
+    assert max(abs(d.error) for d in decisions[-20:]) < 0.1
+    assert all(abs(d.dphi) <= 0.3 + 1e-12 for d in decisions)
+    assert decisions[-1].reached_end
+
+
+def test_drawn_u_turn_is_followed_back():
+    path = PolylinePath(((0, 0), (2, 0), (2.0, 1.2), (0, 1.2)), interpolation="spline")
+    planner = NavigationPlanner(PlannerConfig(p=1e4), footstep_map=FMAP, path=path)
+    decisions = walk(planner, n=400)
+    assert decisions[-1].reached_end
+    assert max(abs(d.error) for d in decisions) < 0.4
+    assert decisions[-1].next_step.x < 0.3  # came back
+
+
+def test_inflation_is_reported_and_applied():
+    fmap = FMAP.with_(error_bound=0.02)
+    obstacle = Obstacle(Ellipse((2.0, 0.5), (0.3, 0.2), 0.4), name="rock")
+    config = PlannerConfig(margin=0.05)
+    planner = NavigationPlanner(
+        config, footstep_map=fmap, path=FunctionPath("line"), obstacles=[obstacle]
+    )
+    inf = planner.inflation
+    assert inf["footprint"] == pytest.approx(0.5 * math.hypot(0.24, 0.13)) == FOOT_RADIUS
+    assert inf["map_error"] == 0.02 and inf["margin"] == 0.05
+    assert inf["total"] == pytest.approx(FOOT_RADIUS + 0.07)
+    assert inf["centre_offset"] == pytest.approx(0.1)
+    assert planner.inflated_obstacles[0].ellipse == obstacle.ellipse.inflated(inf["total"])
+    assert planner.inflated_obstacles[0].name == "rock"
+    dec = planner.decide(START, 0.0)
+    expected = planner.inflated_obstacles[0].ellipse.barrier(dec.next_step.position)
+    assert dec.barriers[0] == pytest.approx(float(expected))
+
+
+def test_obstacle_on_the_path_is_avoided():
+    obstacle = Obstacle(Ellipse((1.5, 0.0), (0.25, 0.25)))
+    planner = NavigationPlanner(
+        PlannerConfig(p=1e4),
+        footstep_map=FMAP,
+        path=FunctionPath("line", x_end=3.5),
+        obstacles=[obstacle],
+    )
+    decisions = walk(planner, n=300)
+    assert decisions[-1].reached_end
+    assert any(d.active.any() for d in decisions)
+    for d in decisions:
+        if d.status == Status.OPTIMAL or d.fallback == "stop":
+            assert d.barriers[0] >= -1e-9
+    assert max(abs(d.error) for d in decisions) > 0.2  # it had to leave the path
+
+
+def test_no_heading_passes_then_stop_is_taken_and_recorded():
+    # straight into a wide wall right ahead: every heading in the box enters it
+    wall = Obstacle(Ellipse((0.6, 0.0), (0.05, 2.0)))
+    planner = NavigationPlanner(
+        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
+    )
+    dec = planner.decide(START, 0.0)
+    assert dec.status == Status.INFEASIBLE
+    assert solve(planner.build_problem(START, 0.0)).status == Status.INFEASIBLE
+    assert dec.fallback == "stop" and dec.stop and dec.dphi == 0.0
+    assert dec.next_step == FMAP.next(START, 0.0, stop=True)
+    assert not dec.active.any()
+
+
+def test_when_stepping_in_place_fails_too_the_max_min_barrier_heading_is_taken():
+    # an obstacle running at the robot: standing still does not satisfy the row either
+    runner = Obstacle(Ellipse((0.9, 0.0), (0.15, 0.15)), ConstantVelocity((-0.8, 0.0)))
+    planner = NavigationPlanner(
+        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[runner]
+    )
+    dec = planner.decide(START, 0.0)
+    assert dec.status == Status.INFEASIBLE and dec.fallback == "max_min_barrier"
+    # brute force over the same candidates: headings on the box and stepping in place
+    grid = np.linspace(-0.3, 0.3, 121)
+    cands = [FMAP.next(START, float(x)) for x in grid] + [FMAP.next(START, 0.0, stop=True)]
+    t1 = FMAP.step_time
+    best = max(float(planner.barrier_values(c, t1).min()) for c in cands)
+    assert float(planner.barrier_values(dec.next_step, t1).min()) == pytest.approx(best)
+
+
+@pytest.mark.parametrize("solver", ["cvxpy", "clarabel"])
+def test_reference_solvers_drive_the_planner_safely_and_agree_when_inactive(solver):
+    path = FunctionPath("sine", amplitude=0.4, x_end=4.0)
+    obstacles = [Obstacle(Ellipse((2.0, 0.1), (0.2, 0.3)))]
+    exact = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=path, obstacles=obstacles)
+    ref = NavigationPlanner(
+        PlannerConfig(solver=solver), footstep_map=FMAP, path=path, obstacles=obstacles
+    )
+    step, t = START, 0.0
+    for _ in range(60):
+        a, b = exact.decide(step, t), ref.decide(step, t)
+        if b.status == Status.OPTIMAL:
+            assert b.barriers.min() >= -1e-7
+        if a.status == Status.OPTIMAL and not a.active.any() and b.status == Status.OPTIMAL:
+            assert b.dphi == pytest.approx(a.dphi, abs=1e-5)
+        step, t = a.next_step, t + FMAP.step_time
+        ref.tracker.progress = exact.tracker.progress  # follow the exact planner's trajectory
+
+
+def test_linearization_is_checked_on_the_footstep_map():
+    # head-on at a round obstacle with large turns: the affine footstep of eq. 26 errs, a
+    # barrier fails on the footstep map and the rows are re-linearized about the solution
+    fmap = FootstepMap(step_length=0.125, step_width=0.25)
+    config = PlannerConfig(gamma=0.5, p=1.0, dphi_max=0.5)
+    obstacle = Obstacle(Ellipse((1.0, 0.0), (0.5, 0.5)))
+    planner = NavigationPlanner(
+        config, footstep_map=fmap, path=FunctionPath("line", x_end=3.0), obstacles=[obstacle]
+    )
+    step, t = Footstep(0.0, 0.0, 0.0, "left"), 0.0
+    relinearized = 0
+    for _ in range(40):
+        d = planner.decide(step, t)
+        if d.reached_end:
+            break
+        if d.status == Status.OPTIMAL:
+            margins = planner.true_margins(step, t, d.dphi)
+            assert margins.min() >= -1e-9
+            if d.iterations > 1:
+                relinearized += 1
+                first = solve(planner.build_problem(step, t))
+                assert planner.true_margins(step, t, first.dphi).min() < 0.0
+        step, t = d.next_step, t + fmap.step_time
+    assert relinearized > 0
+
+
+def test_preview_does_not_disturb_the_planner():
+    path = PolylinePath(((0, 0), (1, 0), (1.5, 1.0)), interpolation="spline")
+    planner = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=path)
+    fresh = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=path)
+    first = planner.decide(START, 0.0)
+    fresh.decide(START, 0.0)
+    ahead = planner.preview(first.next_step, 0.45, 8)
+    assert len(ahead) == 8
+    a, b = planner.decide(first.next_step, 0.45), fresh.decide(first.next_step, 0.45)
+    assert a.dphi == b.dphi and a.progress == b.progress
+    assert ahead[0] == a.next_step
+    assert len(planner.preview(START, 0.0, 500)) < 500  # the path ends
+
+
+def test_setters_and_reset():
+    planner = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"))
+    planner.decide(START, 0.0)
+    assert planner.tracker.progress is not None
+    planner.reset()
+    assert planner.tracker.progress is None
+    planner.set_obstacles([Obstacle(Ellipse((3.0, 0.0), (0.2, 0.2)))])
+    assert len(planner.decide(START, 0.0).barriers) == 1
+    planner.set_config(PlannerConfig(margin=0.1))
+    assert planner.inflation["margin"] == 0.1
+    planner.set_path(FunctionPath("line", offset=1.0))
+    assert planner.decide(START, 0.0).error == pytest.approx(-1.0)
+
+
+def test_bad_config_is_named():
+    with pytest.raises(ParameterError, match=r"^PlannerConfig.gamma = 0.0: must be in \(0, 1\]$"):
+        PlannerConfig(gamma=0.0)
+    with pytest.raises(ParameterError, match=r"^PlannerConfig.dphi_max = -0.1: must be > 0$"):
+        PlannerConfig(dphi_max=-0.1)
+    with pytest.raises(ParameterError, match=r"^PlannerConfig.solver = 'osqp': 'exact', "):
+        PlannerConfig(solver="osqp")
+    with pytest.raises(ParameterError, match=r"^obstacles\[0\] = 3: an Obstacle$"):
+        NavigationPlanner(
+            PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[3]
+        )
