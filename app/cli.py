@@ -21,6 +21,7 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     ("paper", "fig5"): ("app.figures.fig5", "Fig. 5: sinusoidal path, D-CLF only"),
     ("paper", "fig7"): ("app.figures.fig7", "Fig. 7: straight and sinusoidal paths, obstacles"),
     ("paper", "fig8"): ("app.figures.fig8", "Fig. 8: a moving obstacle crossing the path"),
+    ("paper", "fig4"): ("app.figures.fig4", "Fig. 4: the biped walking turns and a circle"),
     (None, "robot"): ("app.robot_cmd", "identify the biped's stride model and footstep map"),
     ("bench", "robot"): ("app.benches.robot", "biped endurance, tracking, map error, speed, pushes"),
 }
