@@ -211,8 +211,8 @@ def _to_toml(doc) -> str:
             return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
         if isinstance(v, list | tuple):
             return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, str):
-            return json.dumps(v)
+        if isinstance(v, str):  # JSON's escapes are TOML's, except DEL must be escaped
+            return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
         return repr(v)
 
     return "\n".join(f"{k} = {value(v)}" for k, v in doc.items()) + "\n"
