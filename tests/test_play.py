@@ -110,7 +110,7 @@ def test_ctrl_c_keeps_the_trace_so_far(tmp_path, monkeypatch, capsys):
 
 def test_scene_check_and_schema(tmp_path, capsys):
     code, out, _ = run_cli(capsys, "scene", "check", "static_scenes/fig8.toml")
-    assert (code, out) == (0, "static_scenes/fig8.toml: ok (1 obstacles, 60 steps, model mujoco)\n")
+    assert (code, out) == (0, "static_scenes/fig8.toml: ok (1 obstacles, 80 steps, model mujoco)\n")
     bad = tmp_path / "crowd.toml"
     bad.write_text(
         'steps = 3\n[path]\nkind = "line"\n[[obstacles]]\ncenter = [5, 0]\n'
@@ -140,3 +140,27 @@ def test_progress_bar_draws_only_on_a_terminal():
     assert pipe.getvalue() == ""
     assert "10/10 steps" in tty.getvalue() and "ETA" in tty.getvalue()
     assert Progress(10, stream=tty).line(now=None).startswith("[")
+
+
+@pytest.mark.parametrize(
+    ("fig", "pngs", "keys"),
+    [
+        ("fig5", {"fig5.png"}, ["fig5"]),
+        ("fig7", {"fig7a.png", "fig7b.png"}, ["fig7a", "fig7b"]),
+        ("fig8", {"fig8.png", "fig8_track.png"}, ["fig8"]),
+    ],
+)
+def test_paper_figures_write_pngs_traces_and_summary(tmp_path, capsys, fig, pngs, keys):
+    code, out, _ = run_cli(
+        capsys, "paper", fig, "--model", "step", "--steps", "25", "--out", str(tmp_path), "--json"
+    )
+    assert code == 0
+    summary = json.loads(out)
+    assert list(summary) == keys
+    for s in summary.values():
+        assert s["collisions"] == 0 and s["falls"] == 0 and s["steps"] <= 25
+        assert {"min_clearance_m", "path_rms_m", "infeasible_steps", "solve_time"} <= set(s)
+    assert pngs <= {p.name for p in tmp_path.iterdir()}
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    for key in keys:
+        assert (tmp_path / key / "trace.csv").exists()
