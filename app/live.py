@@ -129,15 +129,25 @@ class LiveSession:
 
     def apply_pending(self) -> int:
         """Apply every queued edit (the loop calls this; tests may too). Returns how many."""
-        n, stamp = 0, None
+        batch = []
+        while True:
+            try:
+                batch.append(self._edits.get_nowait())
+            except queue.Empty:
+                break
+        # A drag sends a move per mouse event: only the latest move of a run counts.
+        keep = [
+            item
+            for item, nxt in zip(batch, [*batch[1:], (None, 0.0)], strict=True)
+            if not (
+                isinstance(item[0], edits.MoveObstacle)
+                and isinstance(nxt[0], edits.MoveObstacle)
+                and nxt[0].index == item[0].index
+            )
+        ]
+        n, stamp = len(batch), (batch[0][1] if batch else None)  # the oldest: conservative
         with self._lock:
-            while True:
-                try:
-                    edit, stamp_i = self._edits.get_nowait()
-                except queue.Empty:
-                    break
-                n += 1
-                stamp = stamp_i
+            for edit, _ in keep:
                 try:
                     self._apply(edit)
                 except edits.EditError as exc:
@@ -317,6 +327,7 @@ class LiveSession:
     def _loop(self) -> None:
         period = 1.0 / self.frame_rate
         self.lagging = False
+        next_frame = time.perf_counter()
         while not self._stop.is_set():
             self.apply_pending()
             with self._lock:
@@ -329,7 +340,9 @@ class LiveSession:
                     self.report("error", f"simulation: {type(exc).__name__}: {exc} (paused)")
                 self._publish(stamp=None)
             # Sleep to the next frame, waking at once for an edit.
-            self._wake.wait(period if self.playing else 0.5)
+            now = time.perf_counter()
+            next_frame = max(next_frame + period, now)
+            self._wake.wait(next_frame - now if self.playing else 0.5)
             self._wake.clear()
 
     # --- frames and exports --------------------------------------------------------------------
