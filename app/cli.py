@@ -24,6 +24,7 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     ("paper", "fig4"): ("app.figures.fig4", "Fig. 4: the biped walking turns and a circle"),
     (None, "robot"): ("app.robot_cmd", "identify the biped's stride model and footstep map"),
     ("bench", "robot"): ("app.benches.robot", "biped endurance, tracking, map error, speed, pushes"),
+    ("bench", "planner"): ("app.benches.planner", "navigation solve time, exact vs cvxpy/clarabel"),
     (None, "serve"): ("app.serve", "the web app: edit a scenario live, the biped walks it"),
 }
 
