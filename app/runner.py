@@ -40,6 +40,10 @@ class CollisionMonitor:
 
     def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
         self.obstacles = obstacles
+        self.max_motion = 0.0
+        """largest displacement [m] of any robot point between two consecutive checks: a
+        penetration shallower than about half of it could fall between checks"""
+        self._last: np.ndarray | None = None
         self.start_swing()
 
     def start_swing(self) -> None:
@@ -49,6 +53,10 @@ class CollisionMonitor:
     def observe(self, points: np.ndarray, t: float) -> None:
         """Check (M, 2) robot points [m] against every obstacle at time ``t`` [s]."""
         pts = np.atleast_2d(points)
+        if self._last is not None and self._last.shape == pts.shape:
+            moved = float(np.linalg.norm(pts - self._last, axis=1).max())
+            self.max_motion = max(self.max_motion, moved)
+        self._last = pts.copy()
         for obstacle in self.obstacles:
             e = obstacle.ellipse_at(t)
             if bool(e.contains(pts).any()):
@@ -284,6 +292,8 @@ class Session:
             solve_time=None if decision is None else float(decision.solve_time),
         )
         self.trace.append(row)
+        if isinstance(self.walker, BipedWalker):  # the step model checks touchdowns only
+            self.trace.max_motion_between_checks = self.monitor.max_motion
         reached = bool(decision is not None and decision.reached_end) or self.tracker.reached_end
         self.trace.reached_end = reached
         self.done = (

@@ -113,6 +113,8 @@ class Trace:
     reached_end: bool = False
     interrupted: bool = False
     obstacle_names: tuple[str, ...] = ()
+    max_motion_between_checks: float | None = None
+    """largest displacement [m] of a robot point between two consecutive collision checks"""
 
     def append(self, row: TraceRow) -> None:
         self.rows.append(row)
@@ -139,6 +141,11 @@ class Trace:
             "infeasible_steps": sum(r.status not in ("", "optimal") for r in rows),
             "fallback_steps": sum(r.fallback not in ("", "none") for r in rows),
             "stop_steps": sum(r.stop for r in rows),
+            "max_motion_between_checks_m": (
+                None
+                if self.max_motion_between_checks is None
+                else _num(self.max_motion_between_checks)
+            ),
             "interrupted": self.interrupted,
         }
         if timings:

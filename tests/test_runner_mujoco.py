@@ -27,6 +27,11 @@ def test_paper_scene_on_the_biped(name):
     trace = run_scenario(load_scene(name), model="mujoco", steps=12)
     s = trace.summary()
     assert s["steps"] == 12 and s["falls"] == 0 and s["collisions"] == 0
+    # Points move in near-straight lines between 10 ms checks: with a clearance above half the
+    # largest motion between checks, no point can have dipped into an obstacle in between.
+    motion = s["max_motion_between_checks_m"]
+    assert 0.0 < motion < 0.05
+    assert s["min_clearance_m"] is None or s["min_clearance_m"] > motion / 2
     assert all(r.status == "optimal" or r.fallback != "" for r in trace.rows)
     times = [r.time for r in trace.rows]
     assert all(b > a for a, b in itertools.pairwise(times))

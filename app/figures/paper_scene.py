@@ -22,6 +22,7 @@ SUMMARY_KEYS = (
     "infeasible_steps",
     "fallback_steps",
     "stop_steps",
+    "max_motion_between_checks_m",
     "solve_time",
 )
 
