@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 from importlib.resources import files
 
@@ -102,6 +103,9 @@ class Biped:
         corners = [(sx, sy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]
         self._corners = np.array(corners) * np.array([*SOLE_HALF, 0.0])
         self._push_until = -1.0
+        # Wall time [s] spent inside mj_step, so benchmarks can compare the stack with the
+        # physics of the very same trajectory.
+        self.physics_wall = 0.0
         self.reset()
 
     def kinematic_map(self) -> FootstepMap:
@@ -201,7 +205,9 @@ class Biped:
         q, touched = self.gait.tick()
         self._attitude_feedback(q)
         d.ctrl[:] = q
+        start = time.perf_counter()
         mujoco.mj_step(m, d, nstep=self._n_sub)
+        self.physics_wall += time.perf_counter() - start
         if self._push_until >= 0 and d.time >= self._push_until - 1e-9:
             d.xfrc_applied[self._pelvis] = 0.0
             self._push_until = -1.0

@@ -137,6 +137,7 @@ class Gait:
         self._scratch = mujoco.MjData(model)
         self._mass = model.body_mass.copy()
         self._total_mass = float(self._mass.sum())
+        self._weights = self._mass / self._total_mass
         self._nominal_com_z = self._nominal_com_height()
         self.preview = ZmpPreview(
             PreviewConfig(dt=cfg.control_dt, com_height=self._nominal_com_z, horizon=cfg.horizon)
@@ -225,8 +226,8 @@ class Gait:
             out.append(self.nominal_next(self.last_turn, out[-1], stop=self.stopped))
         return out
 
-    def _zmp_knots(self, steps: list[PlannedStep]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Knots (times [s], x [m], y [m]) of the piecewise-linear ZMP reference.
+    def _zmp_knots(self, steps: list[PlannedStep]) -> tuple[np.ndarray, np.ndarray]:
+        """Knots (times [s], x + i y [m]) of the piecewise-linear ZMP reference.
 
         The ZMP rests on stance sole j from ``t_j + T_ds`` to ``t_{j+1}`` and moves linearly to
         sole j+1 during the next double support; before the first step it moves from between
@@ -245,15 +246,16 @@ class Gait:
             times += [b.time, b.time + tds]
             pts += [(a.x, a.y), (b.x, b.y)]
         knots = np.asarray(pts, dtype=float)
-        return np.asarray(times), knots[:, 0].copy(), knots[:, 1].copy()
+        # x + iy: one complex np.interp call does both axes
+        return np.asarray(times), knots[:, 0] + 1j * knots[:, 1]
 
     def zmp_reference(self) -> np.ndarray:
         """(N + 1, 2) ZMP reference at the preview samples from now [m] (vectorized)."""
-        times, xs, ys = self._knots
-        t = self.time + self._sample
+        times, xy = self._knots
+        z = np.interp(self.time + self._sample, times, xy)
         out = self._ref
-        out[:, 0] = np.interp(t, times, xs)
-        out[:, 1] = np.interp(t, times, ys)
+        out[:, 0] = z.real
+        out[:, 1] = z.imag
         return out
 
     # -- one control tick ------------------------------------------------------------------
@@ -300,32 +302,32 @@ class Gait:
         left, right = feet["left"], feet["right"]
         yaw = left[3] + wrap(right[3] - left[3]) / 2
         cy, sy = math.cos(yaw), math.sin(yaw)
-        q = np.zeros(15)
+        hx, hy, hz = HIP_OFFSET.tolist()
+        ax, ay, az = SOLE_TO_ANKLE.tolist()
+        cx, cyy = com.tolist()[:2]
+        pz = cfg.pelvis_height
         for _ in range(3 if warm else 1):
-            px = float(com[0]) + self._com_offset[0]
-            py = float(com[1]) + self._com_offset[1]
-            pz = cfg.pelvis_height
-            for i, (sign, foot) in enumerate(((1.0, left), (-1.0, right))):
-                hx, hy, hz = HIP_OFFSET[0], sign * HIP_OFFSET[1], HIP_OFFSET[2]
-                hip = (px + cy * hx - sy * hy, py + sy * hx + cy * hy, pz + hz)
-                fx, fy, fz, fyaw = foot
+            px = cx + self._com_offset[0]
+            py = cyy + self._com_offset[1]
+            q = [0.0, 0.0, 0.0]  # waist: torso upright over the pelvis
+            for sign, (fx, fy, fz, fyaw) in ((1.0, left), (-1.0, right)):
+                hip = (px + cy * hx - sy * sign * hy, py + sy * hx + cy * sign * hy, pz + hz)
                 cf, sf = math.cos(fyaw), math.sin(fyaw)
-                ax, ay, az = SOLE_TO_ANKLE
                 ankle = (fx + cf * ax - sf * ay, fy + sf * ax + cf * ay, fz + az)
-                q[3 + 6 * i : 9 + 6 * i] = leg_ik_level(hip, yaw, ankle, fyaw, THIGH, SHANK)
-            pelvis = np.array([px, py, pz])
-            com_now = self._com_of(pelvis, yaw, q)
-            self._com_offset = (px - com_now[0], py - com_now[1])
-        self.pelvis_target = (pelvis, yaw)
-        return q
+                q.extend(leg_ik_level(hip, yaw, ankle, fyaw, THIGH, SHANK))
+            qpos = [px, py, pz, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2), *q]
+            com_x, com_y = self._com_of(qpos)
+            self._com_offset = (px - com_x, py - com_y)
+        self.pelvis_target = (np.array([px, py, pz]), yaw)
+        return np.array(q)
 
-    def _com_of(self, pelvis: np.ndarray, yaw: float, q: np.ndarray) -> np.ndarray:
+    def _com_of(self, qpos: list[float]) -> tuple[float, float]:
+        """Whole-body CoM (x, y) [m] of the posture ``qpos`` (22,) by forward kinematics."""
         d = self._scratch
-        d.qpos[:3] = pelvis
-        d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-        d.qpos[7:] = q
+        d.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, d)
-        return (self._mass @ d.xipos[:, :2]) / self._total_mass
+        com = self._weights @ d.xipos
+        return float(com[0]), float(com[1])
 
     def _nominal_com_height(self) -> float:
         d = self._scratch

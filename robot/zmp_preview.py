@@ -99,11 +99,23 @@ class ZmpPreview:
 
         Returns the new (3, 2) state (CoM position, velocity, acceleration).
         """
-        self.error_sum += self.zmp() - zmp_ref[0]
-        u = (
-            -self.gain_integral * self.error_sum
-            - self.gain_state @ self.state
-            - self.gain_preview @ zmp_ref[1:]
+        # Scalar arithmetic on the 3 x 2 state: numpy's per-call overhead dominated here.
+        (c0, c1), (v0, v1), (a0, a1) = self.state.tolist()
+        h = self.C[2]
+        e0 = self.error_sum[0] + c0 + h * a0 - zmp_ref[0, 0]
+        e1 = self.error_sum[1] + c1 + h * a1 - zmp_ref[0, 1]
+        self.error_sum = np.array([e0, e1])
+        p0, p1 = (self.gain_preview @ zmp_ref[1:]).tolist()
+        gi, (gc, gv, ga) = self.gain_integral, self.gain_state.tolist()
+        u0 = -gi * e0 - gc * c0 - gv * v0 - ga * a0 - p0
+        u1 = -gi * e1 - gc * c1 - gv * v1 - ga * a1 - p1
+        dt = self.config.dt
+        b0, b1, b2 = dt**3 / 6, dt * dt / 2, dt
+        self.state = np.array(
+            [
+                [c0 + dt * v0 + b1 * a0 + b0 * u0, c1 + dt * v1 + b1 * a1 + b0 * u1],
+                [v0 + dt * a0 + b1 * u0, v1 + dt * a1 + b1 * u1],
+                [a0 + b2 * u0, a1 + b2 * u1],
+            ]
         )
-        self.state = self.A @ self.state + np.outer(self.B, u)
         return self.state

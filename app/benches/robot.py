@@ -3,7 +3,9 @@
 Walks the closed-loop biped for ``--minutes`` simulated minutes under random heading changes in
 [-0.3, 0.3] rad/step (fixed seed) and reports falls, the heading error at touchdown (RMS, max),
 the footstep map's one-step prediction error (mean, p99, max), and speed: the real-time factor
-of the whole robot stack and its cost as a ratio to bare ``mj_step`` measured in the same run.
+of the whole robot stack and its cost as a ratio to bare ``mj_step`` measured in the same run
+(a standing robot stepped with constant controls) and to the ``mj_step`` time inside the walk
+itself (walking contacts cost more than standing ones, so both are reported).
 Then it pushes the pelvis (0.2 s, ``data.xfrc_applied``) sideways and forwards with growing
 impulses and reports the largest one survived in both directions of each axis.
 """
@@ -35,6 +37,7 @@ def _endurance(minutes: float, seed: int) -> dict:
     steps = max(4, round(minutes * 60.0 / biped.gait.config.step_time))
     dphis = np.random.default_rng(seed).uniform(-0.3, 0.3, steps)
     biped.reset()
+    biped.physics_wall = 0.0
     tds, used, errors, falls = [biped.last_touchdown], [], [], 0
     start = time.perf_counter()
     for dphi in dphis:
@@ -60,6 +63,7 @@ def _endurance(minutes: float, seed: int) -> dict:
         "footstep_error_m": error_summary(pred),
         "footstep_error_bound_m": biped.footstep_map.error_bound,
         "stack_wall_s": wall,
+        "physics_in_stack_wall_s": biped.physics_wall,
         "physics_steps": round(sim / biped.model.opt.timestep),
     }
 
@@ -126,6 +130,8 @@ def run(args: argparse.Namespace) -> int:
     result["realtime_factor"] = result["simulated_s"] / result["stack_wall_s"]
     result["bare_realtime_factor"] = result["simulated_s"] / bare
     result["stack_over_bare"] = result["stack_wall_s"] / bare
+    # the same trajectory's own physics: mj_step timed inside the stack
+    result["stack_over_own_physics"] = result["stack_wall_s"] / result["physics_in_stack_wall_s"]
     if not args.no_push:
         result["push"] = _pushes()
     if args.json:
@@ -146,7 +152,9 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"speed: stack {result['realtime_factor']:.1f}x real time, bare mj_step "
-        f"{result['bare_realtime_factor']:.1f}x; stack / bare = {result['stack_over_bare']:.2f}"
+        f"{result['bare_realtime_factor']:.1f}x (standing); stack / bare = "
+        f"{result['stack_over_bare']:.2f}, stack / its own mj_step time = "
+        f"{result['stack_over_own_physics']:.2f}"
     )
     if "push" in result:
         p = result["push"]
