@@ -135,6 +135,8 @@ class LiveSession:
                 batch.append(self._edits.get_nowait())
             except queue.Empty:
                 break
+        if not batch:
+            return 0
         # A drag sends a move per mouse event: only the latest move of a run counts.
         keep = [
             item
@@ -145,7 +147,7 @@ class LiveSession:
                 and nxt[0].index == item[0].index
             )
         ]
-        n, stamp = len(batch), (batch[0][1] if batch else None)  # the oldest: conservative
+        stamp = batch[0][1]  # the oldest edit's: the conservative latency
         with self._lock:
             for edit, _ in keep:
                 try:
@@ -155,9 +157,8 @@ class LiveSession:
                 except Exception as exc:  # a bug must not kill the session
                     log.exception("edit %r failed", edit)
                     self.report("error", f"{type(exc).__name__}: {exc}")
-            if n:
-                self._publish(stamp=stamp)
-        return n
+            self._publish(stamp=stamp)
+        return len(batch)
 
     def _apply(self, edit: edits.Edit) -> None:
         t = self.biped.time
@@ -329,16 +330,18 @@ class LiveSession:
         self.lagging = False
         next_frame = time.perf_counter()
         while not self._stop.is_set():
-            self.apply_pending()
-            with self._lock:
-                try:
+            try:
+                self.apply_pending()
+                with self._lock:
                     if self.playing:
                         self._run_budget()
-                except Exception as exc:
-                    log.exception("simulation tick failed")
+                    self._publish(stamp=None)
+            except Exception as exc:  # keep the loop (and the app) alive
+                log.exception("simulation loop failed")
+                with self._lock:
                     self.playing = False
                     self.report("error", f"simulation: {type(exc).__name__}: {exc} (paused)")
-                self._publish(stamp=None)
+                    self._publish(stamp=None)
             # Sleep to the next frame, waking at once for an edit.
             now = time.perf_counter()
             next_frame = max(next_frame + period, now)
