@@ -17,7 +17,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from app.scene_schema import SCENE, SceneError, format_value, toml_string, validate
+from app.scene_format import SCENE
+from app.scene_schema import SceneError, format_value, toml_string, validate
 from controllers.errors import StepsafeError
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.paths import FunctionPath, PolylinePath

@@ -15,7 +15,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.scene_schema import SCENE, json_schema
+    from app.scene_format import SCENE
+    from app.scene_schema import json_schema
 
     json.dump(json_schema(SCENE, title="stepsafe scene"), sys.stdout, indent=args.indent)
     sys.stdout.write("\n")

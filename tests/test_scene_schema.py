@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from app.scene_schema import SCENE, SceneError, json_schema, validate
+from app.scene_format import SCENE
+from app.scene_schema import SceneError, json_schema, validate
 
 MINIMAL = {"steps": 5, "path": {"kind": "line"}}
 

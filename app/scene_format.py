@@ -1,0 +1,149 @@
+"""The scene file format: one :class:`~app.scene_schema.Table` describing every key.
+
+The validator (:func:`app.scene_schema.validate`) and ``stepsafe scene schema`` (the JSON
+Schema) both read :data:`SCENE`, so the documentation, the checks and the schema agree.
+Units are in each field's description.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from app.scene_schema import MISSING, Arr, Bool, Int, Num, Str, Table, Tagged, Vec2
+
+# Coordinates are bounded so that a typo (1e300) fails here rather than as an overflow mid-run.
+_COORD = 1.0e4
+
+
+def _xy(doc: str, default: Any = MISSING) -> Arr:
+    return Vec2(doc, default, ge=-_COORD, le=_COORD)
+
+
+def _point_list(doc: str, min_items: int) -> Arr:
+    return Arr(doc=doc, items=_xy("a point [x, y] [m]"), min_items=min_items, max_items=10_000)
+
+
+_FUNCTION_PATH = {
+    "slope": Num(doc="slope of the line part of zeta [-]", default=0.0, ge=-1e3, le=1e3),
+    "offset": Num(doc="zeta(0) of the line part [m]", default=0.0, ge=-_COORD, le=_COORD),
+    "x_start": Num(doc="where the path starts along x [m]", default=0.0, ge=-_COORD, le=_COORD),
+    "x_end": Num(doc="where the path ends along x [m]", default=10.0, ge=-_COORD, le=_COORD),
+}
+
+PATH = Tagged(
+    doc="the desired path: the paper's p_y = zeta(p_x) (line, sine) or a list of points",
+    variants={
+        "line": Table(doc="zeta(x) = slope * x + offset (eq. 27)", fields=dict(_FUNCTION_PATH)),
+        "sine": Table(
+            doc="zeta(x) = slope * x + offset + amplitude * sin(2 pi x / wavelength + phase)",
+            fields={
+                **_FUNCTION_PATH,
+                "amplitude": Num(doc="sine amplitude [m]", default=0.5, ge=-1e3, le=1e3),
+                "wavelength": Num(doc="sine wavelength [m]", default=4.0, gt=0.0, le=_COORD),
+                "phase": Num(doc="sine phase [rad]", default=0.0, ge=-1e3, le=1e3),
+            },
+        ),
+        "points": Table(
+            doc="a path drawn as points, followed by arc length",
+            fields={
+                "points": _point_list("the path's points [[x, y], ...] [m]", 2),
+                "closed": Bool(doc="join the last point to the first", default=False),
+                "interpolation": Str(
+                    doc="how to join the points", choices=("linear", "spline"), default="linear"
+                ),
+            },
+        ),
+    },
+)
+
+MOTION = Tagged(
+    doc="how the obstacle moves",
+    default={"kind": "static"},
+    variants={
+        "static": Table(doc="does not move"),
+        "constant_velocity": Table(
+            doc="moves at a constant velocity from its centre at t = 0",
+            fields={"velocity": Vec2("velocity [vx, vy] [m/s]", ge=-100.0, le=100.0)},
+        ),
+        "waypoints": Table(
+            doc="starts at points[0] and moves through the points at a constant speed",
+            fields={
+                "points": _point_list("waypoints [[x, y], ...] [m]", 2),
+                "speed": Num(doc="speed along the waypoints [m/s]", gt=0.0, le=100.0),
+                "loop": Bool(doc="go round again from the last point to the first", default=False),
+            },
+        ),
+    },
+)
+
+OBSTACLE = Table(
+    doc="an ellipse obstacle (eq. 29, with a rotation)",
+    fields={
+        "name": Str(doc="label shown in plots and traces", default="", max_length=200),
+        "center": _xy("centre [x, y] at t = 0 [m]"),
+        "semi_axes": Vec2("semi-axes [a, b] [m]", gt=0.0, le=_COORD),
+        "yaw": Num(doc="rotation of the a axis from x [rad]", default=0.0, ge=-1e3, le=1e3),
+        "motion": MOTION,
+    },
+)
+
+SCENE = Table(
+    doc="a stepsafe scenario: start, path, obstacles, planner parameters and the model to run",
+    one_of=(("steps", "duration"),),
+    fields={
+        "name": Str(doc="short name", default="", max_length=200),
+        "description": Str(doc="what the scene shows", default="", max_length=10_000),
+        "model": Str(
+            doc="what walks: the footstep map alone or the MuJoCo biped",
+            choices=("step", "mujoco"),
+            default="step",
+        ),
+        "steps": Int(doc="number of footsteps to run", ge=1, le=100_000),
+        "duration": Num(doc="simulated time to run [s]", gt=0.0, le=36_000.0),
+        "seed": Int(doc="random seed (footstep noise)", default=0, ge=0, le=2**32 - 1),
+        "footstep_noise": Num(
+            doc="std of Gaussian noise added to each footstep on the step model [m]",
+            default=0.0,
+            ge=0.0,
+            le=1.0,
+        ),
+        "robot": Table(
+            doc="the start: stance foot position, walking heading and stance side",
+            default={},
+            fields={
+                "x": Num(doc="stance foot x [m]", default=0.0, ge=-_COORD, le=_COORD),
+                "y": Num(doc="stance foot y [m]", default=0.0, ge=-_COORD, le=_COORD),
+                "heading": Num(doc="walking heading [rad]", default=0.0, ge=-1e3, le=1e3),
+                "side": Str(doc="stance foot", choices=("left", "right"), default="left"),
+            },
+        ),
+        "path": PATH,
+        "planner": Table(
+            doc="D-CBF/D-CLF planner parameters (eq. 30)",
+            default={},
+            fields={
+                "gamma": Num(doc="barrier decay rate gamma (eq. 30) [-]", default=0.3, gt=0, le=1),
+                "c3": Num(doc="CLF decay c3 (eq. 28) [-]", default=0.1, ge=0.0, le=1.0),
+                "p": Num(doc="weight p of the CLF slack d (eq. 30) [-]", default=10.0, gt=0.0),
+                "dphi_max": Num(doc="heading change bound [rad]", default=0.3, gt=0.0, le=3.2),
+                "margin": Num(doc="extra safety margin [m]", default=0.0, ge=0.0, le=100.0),
+                "solver": Str(
+                    doc="eq. 30 solver", choices=("exact", "cvxpy", "clarabel"), default="exact"
+                ),
+            },
+        ),
+        "footstep_map": Table(
+            doc="footstep map of the step model (the MuJoCo model identifies its own)",
+            default={},
+            fields={
+                "step_length": Num(doc="advance per step [m]", default=0.10, ge=0.0, le=10.0),
+                "step_width": Num(doc="lateral foot spacing [m]", default=0.20, ge=0.0, le=10.0),
+                "heading_gain": Num(doc="realized/commanded dphi [-]", default=1.0, gt=0, le=10),
+                "heading_bias": Num(doc="heading drift [rad/step]", default=0.0, ge=-1, le=1),
+                "step_time": Num(doc="time per step [s]", default=0.45, gt=0.0, le=100.0),
+                "error_bound": Num(doc="map error bound [m]", default=0.0, ge=0.0, le=10.0),
+            },
+        ),
+        "obstacles": Arr(doc="ellipse obstacles", default=[], items=OBSTACLE, max_items=1000),
+    },
+)
