@@ -5,12 +5,15 @@ import csv
 import io
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
 from app.cli import main
 from app.progress import Progress
 from app.runner import Session
+
+SCENES = Path(__file__).resolve().parent.parent / "static_scenes"
 
 
 def run_cli(capsys, *argv):
@@ -58,7 +61,7 @@ def test_play_twice_gives_byte_identical_trace_files(tmp_path, capsys):
 
 def test_play_folder_prints_one_table(tmp_path, capsys):
     for name in ("fig5", "corridor"):
-        shutil.copy(f"static_scenes/{name}.toml", tmp_path / f"{name}.toml")
+        shutil.copy(SCENES / f"{name}.toml", tmp_path / f"{name}.toml")
     code, out, _ = run_cli(capsys, "play", str(tmp_path), "--model", "step", "--steps", "10")
     assert code == 0
     lines = out.strip().splitlines()
@@ -109,8 +112,9 @@ def test_ctrl_c_keeps_the_trace_so_far(tmp_path, monkeypatch, capsys):
 
 
 def test_scene_check_and_schema(tmp_path, capsys):
-    code, out, _ = run_cli(capsys, "scene", "check", "static_scenes/fig8.toml")
-    assert (code, out) == (0, "static_scenes/fig8.toml: ok (1 obstacles, 80 steps, model mujoco)\n")
+    fig8 = str(SCENES / "fig8.toml")
+    code, out, _ = run_cli(capsys, "scene", "check", fig8)
+    assert (code, out) == (0, f"{fig8}: ok (1 obstacles, 80 steps, model mujoco)\n")
     bad = tmp_path / "crowd.toml"
     bad.write_text(
         'steps = 3\n[path]\nkind = "line"\n[[obstacles]]\ncenter = [5, 0]\n'
@@ -164,3 +168,53 @@ def test_paper_figures_write_pngs_traces_and_summary(tmp_path, capsys, fig, pngs
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
     for key in keys:
         assert (tmp_path / key / "trace.csv").exists()
+
+
+def test_real_sigint_keeps_a_valid_trace(tmp_path):
+    """A real Ctrl-C (SIGINT) mid-run, with stderr on a terminal so the progress bar shows."""
+    import os
+    import pty
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scene = tmp_path / "long.toml"  # a path too long to finish before the signal
+    text = (SCENES / "fig5.toml").read_text().replace("x_end = 8.0", "x_end = 9000.0")
+    scene.write_text(text)
+    out_dir = tmp_path / "cut"
+    cmd = [
+        sys.executable,
+        "-m",
+        "app",
+        "play",
+        str(scene),
+        "--model",
+        "step",
+        "--steps",
+        "100000",
+        "--no-plot",
+        "--out",
+        str(out_dir),
+    ]
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=slave)
+    os.close(slave)
+    seen, deadline = b"", time.monotonic() + 60
+    while b"steps/s" not in seen and time.monotonic() < deadline:
+        seen += os.read(master, 4096)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    tail = b""
+    try:
+        while chunk := os.read(master, 4096):
+            tail += chunk
+    except OSError:  # the pty reports EIO once the child has closed it
+        pass
+    os.close(master)
+    assert proc.returncode == 130
+    doc = json.loads((out_dir / "trace.json").read_text())
+    n = len(doc["rows"])
+    assert n > 0 and doc["summary"]["interrupted"] is True
+    assert f"interrupted after {n} steps; the trace so far is in {out_dir}".encode() in tail
+    assert len(list(csv.DictReader(io.StringIO((out_dir / "trace.csv").read_text())))) == n
