@@ -136,6 +136,8 @@ class LiveSession:
             except queue.Empty:
                 break
         if not batch:
+            if self._messages != list(self.frame().messages):
+                self._publish(stamp=None)  # a message reported from another thread
             return 0
         # A drag sends a move per mouse event: only the latest move of a run counts.
         keep = [
@@ -228,6 +230,7 @@ class LiveSession:
         with self._lock:
             mid = self._messages[-1][0] + 1 if self._messages else 1
             self._messages = [*self._messages[-19:], (mid, level, text)]
+        self._wake.set()
 
     # --- stepping ------------------------------------------------------------------------------
     def _touchdown(self, footstep: Footstep, yaw: float, t: float, fallen: bool = False) -> None:

@@ -152,7 +152,10 @@ class SceneView:
             # In the gizmo's frame, which carries the centre and the yaw.
             ring = Ellipse((0.0, 0.0), e.semi_axes).inflated(inflation).sample(64)
             self.server.scene.add_line_segments(
-                f"/obstacles/{i}/inflated", _loop_segments(ring, 0.01), colors=(255, 120, 0)
+                f"/obstacles/{i}/inflated",
+                _loop_segments(ring, 0.01),
+                colors=(255, 120, 0),
+                thickness=0.02,
             )
         if i in self.dragging:
             return  # the user owns this gizmo while dragging it
@@ -189,7 +192,7 @@ class SceneView:
         self._path_key = key
         p = np.column_stack((frame.path, np.full(len(frame.path), 0.005)))
         self.server.scene.add_line_segments(
-            "/path/line", np.stack((p[:-1], p[1:]), axis=1), colors=(20, 160, 60), line_width=3.0
+            "/path/line", np.stack((p[:-1], p[1:]), axis=1), colors=(20, 160, 60), thickness=0.03
         )
         pts = frame.path_points
         self.server.scene.add_point_cloud(
@@ -209,7 +212,10 @@ class SceneView:
         )
         if len(pts) >= 2:
             self.server.scene.add_line_segments(
-                "/sketch/line", np.stack((p3[:-1], p3[1:]), axis=1), colors=(250, 200, 0)
+                "/sketch/line",
+                np.stack((p3[:-1], p3[1:]), axis=1),
+                colors=(250, 200, 0),
+                thickness=0.03,
             )
         else:
             self.server.scene.remove_by_name("/sketch/line")

@@ -1,0 +1,228 @@
+"""The viser server on port 0: the GUI handles exist, their callbacks queue the edits they say,
+the page is served, websocket clients drive the session, and stopping frees the port."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+from viser._gui_handles import GuiEvent
+from viser._scene_handles import TransformControlsEvent
+
+from app.benches.ws_client import ViserClient
+from app.live import LiveSession
+from app.scene import shipped_scenes
+from app.serve import start_app
+from app.web import WebApp, default_scene, parse_points, scene_catalogue
+
+
+@pytest.fixture
+def app():
+    """Server + session + GUI, no threads: the test pumps edits and renders frames itself."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    live = LiveSession(default_scene(), preview=6)
+    web = WebApp(server, live)
+    yield server, live, web
+    server.stop()
+
+
+def click(handle) -> None:
+    """Fire a GUI handle's callbacks as a click or an edit from a browser would."""
+    for cb in handle._impl.update_cb:
+        cb(GuiEvent(client=None, client_id=None, target=handle))
+
+
+def pump(live: LiveSession, web: WebApp) -> None:
+    live.apply_pending()
+    web.render(live.frame())
+
+
+def test_handles_exist_and_the_scene_is_drawn(app):
+    _, live, web = app
+    pump(live, web)
+    for name in ("play", "pause", "step", "reset", "speed", "preview_n", "gamma", "c3", "p"):
+        assert getattr(web, name) is not None
+    assert len(web.view._gizmos) == 2
+    assert web.view.mirror.geom_count > 10
+    assert web.obstacle.options == ("0: pillar", "1: crossing")
+    assert "step / time" in web.status_md.content
+    assert web.frames_sent == 1
+
+
+def test_run_buttons_do_what_they_say(app):
+    _, live, web = app
+    click(web.play)
+    pump(live, web)
+    assert live.playing
+    click(web.pause)
+    pump(live, web)
+    assert not live.playing
+    click(web.step)
+    pump(live, web)
+    live.advance(5.0)
+    assert len(live.trace.rows) == 2 and not live.playing
+    click(web.reset)
+    pump(live, web)
+    assert len(live.trace.rows) == 1
+
+
+def test_sliders_set_parameters_speed_and_preview(app):
+    _, live, web = app
+    web.gamma.value = 0.55  # assigning fires the callbacks, as a browser edit does
+    web.dphi_max.value = 0.2
+    web.speed.value = 2.5
+    web.preview_n.value = 3
+    pump(live, web)
+    assert live.planner.config.gamma == 0.55 and live.planner.config.dphi_max == 0.2
+    assert live.speed == 2.5
+    assert len(live.frame().preview) == 3
+    # Syncing the GUI from the session's state does not echo edits back.
+    assert live._edits.empty()
+
+
+def test_gizmo_drag_moves_the_obstacle_and_refreshes_the_preview(app):
+    _, live, web = app
+    pump(live, web)
+    before = live.frame().preview.copy()
+    g = web.view._gizmos[0]
+    for phase, x in (("start", 0.9), ("update", 1.0), ("end", 1.1)):
+        g.position = (x, 0.15, 0.0)
+        for cb in g._impl_aux.update_cb:
+            cb(TransformControlsEvent(client=None, client_id=None, target=g, phase=phase))
+    pump(live, web)
+    assert live.frame().centres[0] == pytest.approx([1.1, 0.15])
+    assert not np.allclose(live.frame().preview, before)
+    assert web.view.dragging == set()
+    assert web.latencies  # the edit's frame was flushed
+
+
+def test_obstacle_panel_edits_and_refusals(app):
+    _, live, web = app
+    pump(live, web)
+    web.obstacle.value = "1: crossing"
+    web.axis_a.value = 0.45
+    pump(live, web)
+    assert live.planner.obstacles[1].ellipse.semi_axes == (0.45, 0.3)
+    web.axis_b.value = -1.0
+    pump(live, web)
+    assert live.planner.obstacles[1].ellipse.semi_axes == (0.45, 0.3)
+    assert "semi-axes = (0.45, -1.0): must both be > 0" in web.messages_md.content
+    web.vel.value = (0.2, 0.0)
+    pump(live, web)
+    assert live.planner.obstacles[1].motion.velocity == (0.2, 0.0)
+    click(web.delete_obstacle)
+    pump(live, web)
+    assert [o.name for o in live.planner.obstacles] == ["pillar"]
+    assert web.obstacle.options == ("0: pillar",)
+
+
+def test_clicking_the_ground_draws_a_path_and_adds_obstacles(app):
+    _, live, web = app
+    click(web.draw_path)
+    for x, y in ((0.0, 0.1), (1.5, 0.1), (2.0, 1.0)):
+        web.ground_click((x, y - 3.0, 3.0), (0.0, 3.0, -3.0))  # a ray down onto (x, y)
+    drawn = np.array([(0.0, 0.1), (1.5, 0.1), (2.0, 1.0)])
+    assert np.array(parse_points(web.points.value)) == pytest.approx(drawn, abs=0.006)
+    click(web.finish_path)
+    pump(live, web)
+    assert np.array(live.planner.path.points) == pytest.approx(drawn)
+    click(web.add_obstacle)
+    web.ground_click((3.0, 3.0, 2.0), (0.0, 0.0, -1.0))
+    pump(live, web)
+    assert live.planner.obstacles[-1].center_at(0.0) == pytest.approx([3.0, 3.0])
+    # A one-point path is refused and the old path kept.
+    click(web.draw_path)
+    web.ground_click((5.0, 5.0, 2.0), (0.0, 0.0, -1.0))
+    click(web.finish_path)
+    pump(live, web)
+    assert len(live.planner.path.points) == 3
+    assert "must hold at least 2 distinct points" in web.messages_md.content
+
+
+def test_edited_points_text_applies_and_bad_text_is_refused(app):
+    _, live, web = app
+    web.points.value = "0, 0.1; 2, 0.1; 3, -1"
+    click(web.apply_points)
+    pump(live, web)
+    assert live.planner.path.points == ((0.0, 0.1), (2.0, 0.1), (3.0, -1.0))
+    web.points.value = "0, 0.1; oops"
+    click(web.apply_points)
+    pump(live, web)
+    assert "path point 2 = 'oops': expected 'x, y'" in web.messages_md.content
+
+
+def test_downloads_are_the_session_exports(app):
+    _, live, web = app
+    click(web.csv)
+    assert web.last_download == ("trace.csv", live.trace_csv().encode())
+    click(web.json)
+    assert web.last_download[0] == "trace.json"
+    click(web.toml)
+    assert web.last_download == ("scene.toml", live.scene_toml().encode())
+
+
+def test_picker_lists_only_shipped_scenes_and_the_user_folder(app, tmp_path):
+    (tmp_path / "mine.toml").write_text(default_scene_text())
+    (tmp_path / "notes.txt").write_text("x")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "deep.toml").write_text(default_scene_text())
+    labels = list(scene_catalogue(tmp_path))
+    assert labels == ["playground (default)", *shipped_scenes(), "user: mine.toml"]
+    _, live, web = app
+    web.picker.value = "fig8"
+    click(web.load)
+    pump(live, web)
+    assert live.scene.name == "fig8" and len(live.planner.obstacles) == 1
+    assert len(web.view._gizmos) == 1
+
+
+def default_scene_text() -> str:
+    return (Path(__file__).parents[1] / "app" / "default_scene.toml").read_text()
+
+
+def test_served_page_websocket_tabs_and_port_freed():
+    served = start_app(port=0, playing=False, preview=4)
+    port = served.port
+    try:
+        html = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10).read()
+        assert b"<html" in html.lower()
+        uuid = served.web.play._impl.uuid
+
+        async def two_tabs() -> tuple[ViserClient, ViserClient]:
+            a, b = ViserClient(f"ws://127.0.0.1:{port}"), ViserClient(f"ws://127.0.0.1:{port}")
+            await a.connect()
+            await b.connect()
+            await asyncio.gather(a.receive_for(1.0), b.receive_for(1.0))
+            await a.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}})
+            await a.send(
+                {
+                    "type": "TransformControlsUpdateMessage",
+                    "name": "/obstacles/0",
+                    "wxyz": (1.0, 0.0, 0.0, 0.0),
+                    "position": (1.2, 0.3, 0.0),
+                }
+            )
+            b.seen.clear()
+            await asyncio.gather(a.receive_for(1.5), b.receive_for(1.5))
+            await a.close()
+            await b.close()
+            return a, b
+
+        a, b = asyncio.run(two_tabs())
+        assert served.live.playing  # tab a pressed Play
+        assert served.live.frame().centres[0] == pytest.approx([1.2, 0.3], abs=1e-9)
+        assert "/preview" in b.seen and "/robot/body1" in b.seen  # tab b watched it
+        assert a.packets > 5 and b.packets > 5
+    finally:
+        served.stop()
+    with socket.socket() as s:
+        # As a restarted server would: reusable despite closed connections in TIME_WAIT, but
+        # only if nothing listens there any more.
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        s.bind(("127.0.0.1", port))
+        s.listen()
