@@ -11,6 +11,7 @@ max), O(K log K).
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -18,7 +19,7 @@ import numpy as np
 from controllers.nav_problem import NavProblem, NavSolution, failed
 from controllers.results import Status
 
-_NUDGE = 1e-10  # candidates move this far [rad] (relative) out of the forbidden intervals
+_NUDGE = 1e-10  # candidates move this far [rad] out of the forbidden intervals
 
 
 def clf_minimizer(problem: NavProblem) -> float:
@@ -68,20 +69,34 @@ def solve(problem: NavProblem) -> NavSolution:
     a, b, delta, rhs = problem.barrier
     c = delta - rhs
     x = clf_minimizer(problem)
-    if len(a) and float(((a * x + b) * x + c).min()) < 0.0:
-        x = _closest_feasible(problem, x, c)
-    if x is None:
-        return failed(problem, Status.INFEASIBLE, time.perf_counter() - t0)
-    margins = (a * x + b) * x + c
-    d = max(float(problem.clf_value(x)), 0.0)
+    if len(a):
+        margins = (a * x + b) * x + c
+        if margins.min() < 0.0:
+            x = _closest_feasible(problem, x, c)
+            if x is None:
+                return failed(problem, Status.INFEASIBLE, time.perf_counter() - t0)
+            margins = (a * x + b) * x + c
+        active = margins <= 1e-9 * (1.0 + np.abs(rhs))
+    else:
+        active = np.zeros(0, bool)
+    j, d = _objective(problem, x)
     return NavSolution(
         dphi=x,
         d=d,
-        objective=x * x + problem.p * d * d,
+        objective=j,
         status=Status.OPTIMAL,
-        active=margins <= 1e-9 * (1.0 + np.abs(rhs)),
+        active=active,
         solve_time=time.perf_counter() - t0,
     )
+
+
+def _objective(problem: NavProblem, x: float) -> tuple[float, float]:
+    """``(J(x), d(x))`` in plain floats (the numpy form costs more than the solve)."""
+    e0, e1, bound, _ = problem.clf
+    u = e0 + e1 * x
+    d = u * u - bound
+    d = d if d > 0.0 else 0.0
+    return x * x + problem.p * d * d, d
 
 
 def forbidden_intervals(
@@ -90,34 +105,41 @@ def forbidden_intervals(
     """Open intervals ``(lo, hi)`` where ``a x^2 + b x + c < 0`` (``a > 0``), sorted by ``lo``.
 
     Rows with no real roots forbid nothing and are dropped. Roots by the cancellation-free
-    formula ``q = -(b + sign(b) sqrt(disc)) / 2``, roots ``q / a`` and ``c / q``.
+    formula ``q = -(b + sign(b) sqrt(disc)) / 2``, roots ``q / a`` and ``c / q`` (``q != 0``
+    since ``disc > 0``). Both ends move out by ``_NUDGE`` so that they are feasible.
     """
     disc = b * b - 4.0 * a * c
     keep = disc > 0.0
-    a, b, c, disc = a[keep], b[keep], c[keep], disc[keep]
+    if not keep.all():
+        a, b, c, disc = a[keep], b[keep], c[keep], disc[keep]
     q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
-    r1 = q / a
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r2 = np.where(q != 0.0, c / q, -r1)
-    lo, hi = np.minimum(r1, r2), np.maximum(r1, r2)
+    r1, r2 = q / a, c / q
+    lo = np.minimum(r1, r2)
     order = np.argsort(lo)
-    lo, hi = lo[order], hi[order]
-    return lo - _NUDGE * (1.0 + np.abs(lo)), hi + _NUDGE * (1.0 + np.abs(hi))
+    return lo[order] - _NUDGE, np.maximum(r1, r2)[order] + _NUDGE
 
 
 def _closest_feasible(problem: NavProblem, x: float, c: np.ndarray) -> float | None:
-    """The better (by ``J``) of the two feasible points bracketing ``x``, or None."""
+    """The better (by ``J``) of the two feasible points bracketing ``x``, or None.
+
+    The merged forbidden interval covering ``x`` runs from the start of its group of
+    overlapping intervals to the running maximum of their ends at the group's last member.
+    """
     m = problem.dphi_max
     lo, hi = forbidden_intervals(problem.barrier.alpha, problem.barrier.beta, c)
-    reach = np.maximum.accumulate(hi)  # merged groups: a new one starts where lo >= reach so far
-    n = int(np.searchsorted(lo, x, side="left"))
+    reach = np.maximum.accumulate(hi)
+    n = int(np.searchsorted(lo, x, side="left"))  # lo[:n] < x
     if n == 0 or reach[n - 1] <= x:  # x only looked infeasible by rounding at a root
         return x
-    starts = np.flatnonzero(np.concatenate(([True], lo[1:] >= reach[:-1])))
-    g = int(np.searchsorted(starts, n - 1, side="right")) - 1
-    left = float(lo[starts[g]])
-    right = float(reach[starts[g + 1] - 1] if g + 1 < len(starts) else reach[-1])
-    inside = [v for v in (left, right) if -m <= v <= m]
-    if not inside:
-        return None
-    return min(inside, key=lambda v: float(problem.objective(v)))
+    gaps = lo[1:] >= reach[:-1]  # gaps[j - 1]: interval j starts a new group
+    after = gaps[n - 1 :]
+    end = n - 1 + int(after.argmax()) if after.any() else len(lo) - 1
+    before = gaps[: n - 1][::-1]
+    start = n - 1 - int(before.argmax()) if before.any() else 0
+    best, best_j = None, math.inf
+    for v in (float(lo[start]), float(reach[end])):
+        if -m <= v <= m:
+            j = _objective(problem, v)[0]
+            if j < best_j:
+                best, best_j = v, j
+    return best
