@@ -99,10 +99,10 @@ def plot_run(
         mid.axhline(0.0, color="k", lw=0.6)
         mid.set_yscale("symlog", linthresh=1.0)
         mid.legend(fontsize=7, loc="best")
-    mid.set_ylabel("B_i(p_k) (inflated)")
+    mid.set_ylabel("B_i (enforced)")
     v = np.array([np.nan if r.V is None else r.V for r in trace.rows])
     bot.plot(k, v, color="tab:purple", lw=1)
-    bot.set_ylabel("V = e^2 [m^2]")
+    bot.set_ylabel("V [m^2]")
     bot.set_xlabel("step k")
     for ax in (mid, bot):
         ax.grid(True, lw=0.3)

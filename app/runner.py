@@ -249,13 +249,6 @@ class Session:
             return int(self.duration / self.walker.footstep_map.step_time) + 1
         return None
 
-    def _barriers(self, point: np.ndarray, t: float) -> np.ndarray:
-        """(K,) B_i(p_k) of the obstacles inflated as the planner inflates them (eq. 29)."""
-        total = float(self.planner.inflation["total"])
-        return np.array(
-            [float(o.ellipse_at(t).inflated(total).barrier(point)) for o in self.scene.obstacles]
-        )
-
     def step(self) -> TraceRow:
         """Record the current touchdown and the decision taken at it; walk it unless done."""
         check(not self.done, "Session.step", "done", "the run is over")
@@ -266,7 +259,9 @@ class Session:
             decision = self.planner.decide(step, land.time)
         centre = self.walker.footstep_map.centre(step) if not land.fallen else step.position
         cross = float(self.tracker.update(centre).error)
-        barriers = self._barriers(step.position, land.time) if not land.fallen else np.zeros(0)
+        # The barriers the planner enforces (eq. 29 on its inflated obstacles, at its barrier
+        # point), at the obstacles' pose at this touchdown.
+        barriers = np.zeros(0) if land.fallen else self.planner.barrier_values(step, land.time)
         i_min = int(np.argmin(barriers)) if len(barriers) else None
         row = TraceRow(
             step=k,

@@ -211,6 +211,9 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
         "p": float(c.p),
         "dphi_max": float(c.dphi_max),
         "margin": float(c.margin),
+        "heading_weight": float(c.heading_weight),
+        "footprint": float(c.footprint),
+        "barrier_point": c.barrier_point,
         "solver": c.solver,
     }
     m = scene.footstep_map

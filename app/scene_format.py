@@ -10,6 +10,13 @@ from __future__ import annotations
 from typing import Any
 
 from app.scene_schema import MISSING, Arr, Bool, Int, Num, Str, Table, Tagged, Vec2
+from controllers.planner import PlannerConfig
+from robot.footstep_map import FootstepMap
+
+# Defaults come from the planner's and the map's own, so a scene that omits a key runs exactly
+# what the library would.
+_PC = PlannerConfig()
+_FM = FootstepMap()
 
 # Coordinates are bounded so that a typo (1e300) fails here rather than as an overflow mid-run.
 _COORD = 1.0e4
@@ -122,13 +129,36 @@ SCENE = Table(
             doc="D-CBF/D-CLF planner parameters (eq. 30)",
             default={},
             fields={
-                "gamma": Num(doc="barrier decay rate gamma (eq. 30) [-]", default=0.3, gt=0, le=1),
-                "c3": Num(doc="CLF decay c3 (eq. 28) [-]", default=0.1, ge=0.0, le=1.0),
-                "p": Num(doc="weight p of the CLF slack d (eq. 30) [-]", default=10.0, gt=0.0),
-                "dphi_max": Num(doc="heading change bound [rad]", default=0.3, gt=0.0, le=3.2),
-                "margin": Num(doc="extra safety margin [m]", default=0.0, ge=0.0, le=100.0),
+                "gamma": Num(
+                    doc="barrier decay rate gamma (eq. 30) [-]", default=_PC.gamma, gt=0, le=1
+                ),
+                "c3": Num(doc="CLF decay c3 (eq. 28) [-]", default=_PC.c3, ge=0.0, le=1.0),
+                "p": Num(doc="weight p of the CLF slack d (eq. 30) [-]", default=_PC.p, gt=0.0),
+                "dphi_max": Num(
+                    doc="heading change bound [rad]", default=_PC.dphi_max, gt=0.0, le=3.2
+                ),
+                "margin": Num(doc="extra safety margin [m]", default=_PC.margin, ge=0.0, le=100.0),
+                "heading_weight": Num(
+                    doc="weight of the heading error in V = e^2 + w psi^2 (0: the paper's V = e^2) "
+                    "[m^2/rad^2]",
+                    default=_PC.heading_weight,
+                    ge=0.0,
+                    le=1e3,
+                ),
+                "footprint": Num(
+                    doc="radius covering a foot about its footstep point [m]",
+                    default=_PC.footprint,
+                    ge=0.0,
+                    le=10.0,
+                ),
+                "barrier_point": Str(
+                    doc='where the barriers are taken: "centre" (walking centre line, obstacles '
+                    'grown by half the step width) or "foot" (eq. 29 at the stance foot)',
+                    choices=("centre", "foot"),
+                    default=_PC.barrier_point,
+                ),
                 "solver": Str(
-                    doc="eq. 30 solver", choices=("exact", "cvxpy", "clarabel"), default="exact"
+                    doc="eq. 30 solver", choices=("exact", "cvxpy", "clarabel"), default=_PC.solver
                 ),
             },
         ),
@@ -136,12 +166,22 @@ SCENE = Table(
             doc="footstep map of the step model (the MuJoCo model identifies its own)",
             default={},
             fields={
-                "step_length": Num(doc="advance per step [m]", default=0.10, ge=0.0, le=10.0),
-                "step_width": Num(doc="lateral foot spacing [m]", default=0.20, ge=0.0, le=10.0),
-                "heading_gain": Num(doc="realized/commanded dphi [-]", default=1.0, gt=0, le=10),
-                "heading_bias": Num(doc="heading drift [rad/step]", default=0.0, ge=-1, le=1),
-                "step_time": Num(doc="time per step [s]", default=0.45, gt=0.0, le=100.0),
-                "error_bound": Num(doc="map error bound [m]", default=0.0, ge=0.0, le=10.0),
+                "step_length": Num(
+                    doc="advance per step [m]", default=_FM.step_length, ge=0.0, le=10.0
+                ),
+                "step_width": Num(
+                    doc="lateral foot spacing [m]", default=_FM.step_width, ge=0.0, le=10.0
+                ),
+                "heading_gain": Num(
+                    doc="realized/commanded dphi [-]", default=_FM.heading_gain, gt=0, le=10
+                ),
+                "heading_bias": Num(
+                    doc="heading drift [rad/step]", default=_FM.heading_bias, ge=-1, le=1
+                ),
+                "step_time": Num(doc="time per step [s]", default=_FM.step_time, gt=0.0, le=100.0),
+                "error_bound": Num(
+                    doc="map error bound [m]", default=_FM.error_bound, ge=0.0, le=10.0
+                ),
             },
         ),
         "obstacles": Arr(doc="ellipse obstacles", default=[], items=OBSTACLE, max_items=1000),

@@ -46,9 +46,10 @@ class TraceRow:
     d: float | None
     """CLF slack d of eq. 30 [-]"""
     V: float | None
-    """CLF value V(e_k) [m^2]"""
+    """CLF value V_k (e_k^2, plus heading_weight times the squared heading error) [m^2]"""
     min_barrier: float | None
-    """smallest B_i(p_k) over obstacles inflated as the planner sees them (eq. 29) [-]"""
+    """smallest B_i(p_k) of the barriers the planner enforces (eq. 29 on its inflated
+    obstacles, at its barrier point) [-]"""
     min_barrier_obstacle: int | None
     """index of the obstacle with the smallest barrier value"""
     barriers: tuple[float, ...]

@@ -136,7 +136,8 @@ def test_waypoints_must_start_at_the_centre():
 def test_unknown_nested_key():
     text = BASE + "[planner]\ngama = 0.3\n"
     assert error_of(text) == (
-        "bad.toml: planner.gama: unknown key (allowed: gamma, c3, p, dphi_max, margin, solver)"
+        "bad.toml: planner.gama: unknown key (allowed: gamma, c3, p, dphi_max, margin, "
+        "heading_weight, footprint, barrier_point, solver)"
     )
 
 

@@ -8,6 +8,8 @@ import pytest
 
 from app.scene_format import SCENE
 from app.scene_schema import SceneError, json_schema, validate
+from controllers.planner import PlannerConfig
+from robot.footstep_map import FootstepMap
 
 MINIMAL = {"steps": 5, "path": {"kind": "line"}}
 
@@ -42,14 +44,21 @@ def error_of(doc, source="crowd.toml") -> str:
 
 def test_defaults_are_filled_in():
     out = validate(MINIMAL, SCENE, source="x.toml")
-    assert out["planner"] == {
-        "gamma": 0.3,
-        "c3": 0.1,
-        "p": 10.0,
-        "dphi_max": 0.3,
-        "margin": 0.0,
-        "solver": "exact",
-    }
+    assert list(out["planner"]) == [
+        "gamma",
+        "c3",
+        "p",
+        "dphi_max",
+        "margin",
+        "heading_weight",
+        "footprint",
+        "barrier_point",
+        "solver",
+    ]
+    defaults = PlannerConfig()  # the schema's defaults are the planner's own
+    assert out["planner"] == {k: getattr(defaults, k) for k in out["planner"]}
+    fmap = FootstepMap()
+    assert out["footstep_map"] == {k: getattr(fmap, k) for k in out["footstep_map"]}
     assert out["robot"] == {"x": 0.0, "y": 0.0, "heading": 0.0, "side": "left"}
     assert out["obstacles"] == []
     assert out["model"] == "step"
