@@ -139,6 +139,7 @@ class Biped:
         self.step_index = 0
         self._heading = heading
         self._push_until = -1.0
+        self._foot_shift = (0.0, 0.0)
         d.xfrc_applied[:] = 0.0
         self._commit()
         # The initial stance is where the robot was put: its walking heading is the given one.
@@ -172,6 +173,8 @@ class Biped:
         dphi = 0.0 if stop else min(limit, max(-limit, float(self._command)))
         beta = self.stride.beta()
         step = self.gait.nominal_next(dphi + beta, stop=stop)
+        step.x += self._foot_shift[0]
+        step.y += self._foot_shift[1]
         self.gait.commit(step, stop=stop, turn=dphi)
         self._desired_next = self.stride.desired + dphi
 
@@ -221,8 +224,67 @@ class Biped:
         td = self._measure(side, self._desired_next)
         self.stride.touchdown(td.heading, self._desired_next)
         self.last_touchdown = td
+        self._capture_point_feedback(td)
         self._commit()
         return td
+
+    def capture_point_error(self, td: Touchdown) -> np.ndarray:
+        """Measured minus planned capture point ``xi = c + c' / omega`` relative to the stance
+        foot at touchdown, in the stance heading frame with y mirrored on right touchdowns
+        (so both sides share one nominal value) [m], (2,); and the CoM position and velocity
+        errors in the same frame, (2,) [m] and (2,) [m/s]."""
+        m, d = self.model, self.data
+        mujoco.mj_subtreeVel(m, d)
+        com = d.subtree_com[self._pelvis]
+        vel = d.subtree_linvel[self._pelvis]
+        plan = self.gait.steps[self.gait.k]
+        pre = self.gait.preview
+        omega = math.sqrt(9.81 / pre.config.com_height)
+        ch, sh = math.cos(td.heading), math.sin(td.heading)
+        cp, sp = math.cos(plan.yaw), math.sin(plan.yaw)
+        mx, my = com[0] - td.x, com[1] - td.y
+        px, py = pre.state[0, 0] - plan.x, pre.state[0, 1] - plan.y
+        dc = np.array(
+            [ch * mx + sh * my - (cp * px + sp * py), -sh * mx + ch * my - (-sp * px + cp * py)]
+        )
+        vx, vy = vel[0], vel[1]
+        qx, qy = pre.state[1, 0], pre.state[1, 1]
+        dv = np.array(
+            [ch * vx + sh * vy - (cp * qx + sp * qy), -sh * vx + ch * vy - (-sp * qx + cp * qy)]
+        )
+        mirror = np.array([1.0, 1.0 if td.side == "left" else -1.0])
+        return (dc + dv / omega) * mirror, dc * mirror, dv * mirror
+
+    def _capture_point_feedback(self, td: Touchdown) -> None:
+        """Soft touchdown correction for pushes.
+
+        The capture-point error (less the gait's nominal one, ``StrideModel.capture_offset``)
+        beyond a dead band shifts footstep k+1 by ``foothold_gain`` times it, and the preview's
+        CoM state moves ``state_blend`` of the way to the measured one. The dead band keeps
+        undisturbed walking (and so the footstep map) untouched.
+        """
+        cfg = self.stride.config
+        self._foot_shift = (0.0, 0.0)
+        if cfg.foothold_gain == 0.0 and cfg.state_blend == 0.0:
+            return
+        dxi, dc, dv = self.capture_point_error(td)
+        dxi = dxi - np.array(self.stride.model.capture_offset)
+        norm = float(np.linalg.norm(dxi))
+        if norm <= cfg.dead_band:
+            return
+        scale = (norm - cfg.dead_band) / norm
+        mirror = 1.0 if td.side == "left" else -1.0
+        plan = self.gait.steps[self.gait.k]
+        cp, sp = math.cos(plan.yaw), math.sin(plan.yaw)
+
+        def to_plan(v: np.ndarray) -> np.ndarray:
+            x, y = float(v[0]), float(v[1]) * mirror
+            return np.array([cp * x - sp * y, sp * x + cp * y])
+
+        self._foot_shift = tuple((cfg.foothold_gain * scale * to_plan(dxi)).tolist())
+        pre = self.gait.preview
+        pre.state[0] += cfg.state_blend * scale * to_plan(dc)
+        pre.state[1] += cfg.state_blend * scale * to_plan(dv)
 
     def _attitude_feedback(self, q: np.ndarray) -> None:
         """Tilt the stance ankle(s) against the measured pelvis roll and pitch.
@@ -284,7 +346,14 @@ class Biped:
             buf,
             self.gait.get_state(),
             self.stride.state(),
-            (self._command, self._desired_next, self.fallen, self.step_index, self._heading),
+            (
+                self._command,
+                self._desired_next,
+                self.fallen,
+                self.step_index,
+                self._heading,
+                self._foot_shift,
+            ),
             self.last_touchdown,
             self._push_until,
         )
@@ -297,6 +366,13 @@ class Biped:
         mujoco.mj_forward(m, d)
         self.gait.set_state(gait)
         self.stride.set_state(stride)
-        self._command, self._desired_next, self.fallen, self.step_index, self._heading = misc
+        (
+            self._command,
+            self._desired_next,
+            self.fallen,
+            self.step_index,
+            self._heading,
+            self._foot_shift,
+        ) = misc
         self.last_touchdown = last
         self._push_until = push

@@ -38,9 +38,10 @@ def load_identified(path: Path | None = None) -> Identified | None:
         return None
     try:
         raw = json.loads(path.read_text())
-        return Identified(
-            FootstepMap(**raw["footstep_map"]), StrideModel(**raw["stride"]), raw["record"]
-        )
+        stride = dict(raw["stride"])
+        if "capture_offset" in stride:
+            stride["capture_offset"] = tuple(stride["capture_offset"])
+        return Identified(FootstepMap(**raw["footstep_map"]), StrideModel(**stride), raw["record"])
     except (KeyError, TypeError, ValueError) as exc:
         raise StepsafeError(f"{path}: not an identification file ({exc})") from exc
 

@@ -22,7 +22,7 @@ import numpy as np
 from robot.biped import Biped, Touchdown
 from robot.footstep_map import FootstepMap
 from robot.identified import Identified
-from robot.stride import StrideModel
+from robot.stride import StrideConfig, StrideModel
 
 
 def _rotate_state(biped: Biped, angle: float, centre: np.ndarray) -> None:
@@ -103,12 +103,37 @@ def linearize_stride_map(
     return float(a), float(b), float(c)
 
 
+def capture_offset(biped: Biped, *, steps: int = 60, seed: int = 3) -> tuple[float, float]:
+    """Mean capture-point error at touchdown of the undisturbed closed loop under random
+    commands (the push correction's zero), (x, y) [m]; skips the first 4 steps."""
+    biped.reset()
+    errors = []
+    for dphi in random_commands(steps, seed):
+        td = biped.walk_step(float(dphi))
+        if td is None:
+            raise RuntimeError("the robot fell while measuring the capture-point offset")
+        errors.append(biped.capture_point_error(td)[0])
+    mean = np.mean(np.array(errors[4:]), axis=0)
+    return float(mean[0]), float(mean[1])
+
+
 def identify_stride_model(biped: Biped, *, eps: float = 0.02) -> StrideModel:
-    """The stride model (eq. 23) with the per-side fixed point, from the simulation."""
+    """The stride model (eq. 23) with the per-side fixed point and the nominal capture-point
+    error, from the simulation. ``biped`` should have the push correction off (it is measured
+    here); see :func:`identify`."""
     offset = side_offset(biped)
     biped.stride.model = replace(biped.stride.model, side_offset=offset)
     a, b, c = linearize_stride_map(biped, eps=eps)
-    return StrideModel(a=a, b=b, c=c, side_offset=offset, source=f"central differences eps={eps}")
+    biped.stride.model = replace(biped.stride.model, a=a, b=b, c=c)
+    capture = capture_offset(biped)
+    return StrideModel(
+        a=a,
+        b=b,
+        c=c,
+        side_offset=offset,
+        capture_offset=capture,
+        source=f"central differences eps={eps}",
+    )
 
 
 def run_commands(biped: Biped, dphis: np.ndarray) -> list[Touchdown]:
@@ -224,7 +249,9 @@ def identify_footstep_map(
 
 def identify(*, steps: int = 200, eps: float = 0.02) -> Identified:
     """Run the whole identification (stride model, then the footstep map under it)."""
-    probe = Biped(stride_model=StrideModel())  # independent of any previously shipped file
+    # Independent of any previously shipped file, and with the push correction off while its
+    # zero (the nominal capture-point error) is measured.
+    probe = Biped(stride_model=StrideModel(), stride=StrideConfig(foothold_gain=0, state_blend=0))
     stride = identify_stride_model(probe, eps=eps)
     biped = Biped(stride_model=stride)
     fmap, record = identify_footstep_map(biped, steps=steps)

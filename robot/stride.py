@@ -37,6 +37,9 @@ class StrideConfig:
         r_beta: weight on the landing-yaw offset ``beta``.
         max_beta: saturation of ``|beta|`` [rad].
         max_sum: anti-windup bound on ``|s|`` [rad].
+        foothold_gain: next-footstep shift per metre of capture-point error at touchdown [-].
+        state_blend: fraction of the CoM state error the preview adopts at touchdown [-].
+        dead_band: capture-point error below which neither correction acts [m].
     """
 
     q_error: float = 1.0
@@ -44,11 +47,23 @@ class StrideConfig:
     r_beta: float = 0.5
     max_beta: float = 0.25
     max_sum: float = 2.0
+    foothold_gain: float = 0.5
+    state_blend: float = 0.5
+    dead_band: float = 0.03
 
     def __post_init__(self) -> None:
         for name in ("q_error", "q_sum", "r_beta", "max_beta", "max_sum"):
             v = getattr(self, name)
             check(math.isfinite(v) and v > 0, f"StrideConfig.{name}", v, "must be finite and > 0")
+        check(
+            0 <= self.dead_band <= 0.2,
+            "StrideConfig.dead_band",
+            self.dead_band,
+            "must be in [0, 0.2]",
+        )
+        for name in ("foothold_gain", "state_blend"):
+            v = getattr(self, name)
+            check(0 <= v <= 1, f"StrideConfig.{name}", v, "must be in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -59,6 +74,8 @@ class StrideModel:
         a: d e_{k+1} / d e_k [-].
         b: d e_{k+1} / d beta_k [-].
         c: e_{k+1} at e_k = beta_k = 0 [rad] (the turning bias the sum state removes).
+        capture_offset: nominal capture-point error at touchdown (stance heading frame, y
+            mirrored on right touchdowns) of the undisturbed gait [m].
         side_offset: landed-foot yaw minus walking heading on left touchdowns at the periodic
             gait (minus it on right ones) [rad]: the period-two fixed point ``x*``.
         source: how the numbers were obtained.
@@ -68,6 +85,7 @@ class StrideModel:
     b: float = 1.0
     c: float = 0.0
     side_offset: float = 0.0
+    capture_offset: tuple[float, float] = (0.0, 0.0)
     source: str = "nominal"
 
     def __post_init__(self) -> None:
@@ -75,6 +93,12 @@ class StrideModel:
             v = getattr(self, name)
             check(math.isfinite(v), f"StrideModel.{name}", v, "must be finite")
         check(abs(self.b) > 1e-3, "StrideModel.b", self.b, "must be nonzero (beta must act)")
+        check(
+            len(self.capture_offset) == 2 and all(math.isfinite(v) for v in self.capture_offset),
+            "StrideModel.capture_offset",
+            self.capture_offset,
+            "must be two finite numbers [m]",
+        )
 
     @property
     def A(self) -> np.ndarray:  # noqa: N802

@@ -157,3 +157,34 @@ def test_reidentification_agrees_with_the_shipped_map(biped):
     assert fmap.heading_gain == pytest.approx(shipped.heading_gain, abs=0.05)
     assert fmap.heading_bias == pytest.approx(shipped.heading_bias, abs=0.01)
     assert fmap.step_time == pytest.approx(shipped.step_time, abs=1e-6)
+
+
+def _pushed(impulse: float, direction: tuple[float, float]) -> bool:
+    """Whether the robot survives a 0.2 s pelvis push of ``impulse`` [N s] mid-swing."""
+    biped = Biped()
+    biped.reset()
+    run_commands(biped, np.zeros(6))
+    for _ in range(20):
+        biped.tick()
+    force = impulse / 0.2
+    biped.push((force * direction[0], force * direction[1], 0.0), 0.2)
+    return all(biped.walk_step(0.0) is not None for _ in range(10))
+
+
+def test_push_correction_is_idle_when_undisturbed(biped):
+    biped.reset()
+    shifts = []
+    for dphi in random_commands(30, seed=5):
+        biped.walk_step(float(dphi))
+        shifts.append(biped._foot_shift)
+    # the dead band keeps the capture-point correction off in normal walking
+    assert sum(1 for s in shifts[4:] if s != (0.0, 0.0)) <= 1
+
+
+def test_survives_moderate_pushes_and_a_large_one_still_fells_it():
+    # bench robot measures the largest survived impulse; here: 12 N s sideways (both ways)
+    # and forward survive, 40 N s sideways does not (so the test can fail).
+    assert _pushed(12.0, (0.0, 1.0))
+    assert _pushed(12.0, (0.0, -1.0))
+    assert _pushed(12.0, (1.0, 0.0))
+    assert not _pushed(40.0, (0.0, 1.0))
