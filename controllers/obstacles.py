@@ -12,7 +12,7 @@ pose at time ``t`` [s]. The yaw and semi-axes never change; only the centre move
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -174,7 +174,6 @@ class Waypoints:
     points: tuple[tuple[float, float], ...]
     speed: float
     loop: bool = False
-    _table: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         pts = tuple(_pair(p, f"Waypoints.points[{i}]") for i, p in enumerate(self.points))
@@ -186,9 +185,12 @@ class Waypoints:
             self.speed,
             "must be finite and >= 0",
         )
-        route = np.array((*pts, pts[0]) if self.loop else pts)
+
+    @cached_property
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        route = np.array((*self.points, self.points[0]) if self.loop else self.points)
         lengths = np.linalg.norm(np.diff(route, axis=0), axis=1)
-        object.__setattr__(self, "_table", (route, np.concatenate(([0.0], np.cumsum(lengths)))))
+        return route, np.concatenate(([0.0], np.cumsum(lengths)))
 
     @property
     def route_length(self) -> float:

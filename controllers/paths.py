@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal, NamedTuple, Protocol
 
 import numpy as np
@@ -114,7 +115,7 @@ class FunctionPath:
         x = np.linspace(self.x_start, self.x_end, n)
         return np.column_stack((x, self.zeta(x)))
 
-    @property
+    @cached_property
     def _arc(self) -> tuple[np.ndarray, np.ndarray]:
         x = np.linspace(self.x_start, self.x_end, 4097)
         ds = np.hypot(np.diff(x), np.diff(self.zeta(x)))
@@ -180,7 +181,6 @@ class PolylinePath:
     points: tuple[tuple[float, float], ...]
     closed: bool = False
     interpolation: Literal["linear", "spline"] = "linear"
-    _geometry: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         raw = np.asarray(self.points, dtype=float)
@@ -201,6 +201,11 @@ class PolylinePath:
             self.points,
             f"must hold at least {need} distinct points",
         )
+        _ = self._geometry  # build (and fail) at construction
+
+    @cached_property
+    def _geometry(self) -> tuple:
+        pts = _dedupe(np.asarray(self.points, dtype=float), self.closed)
         if self.interpolation == "spline":
             pts = _spline_vertices(pts, self.closed)
         verts = np.vstack((pts, pts[:1])) if self.closed else pts
@@ -208,7 +213,7 @@ class PolylinePath:
         delta = np.diff(verts, axis=0)
         seg = np.linalg.norm(delta, axis=1)
         s0 = np.concatenate(([0.0], np.cumsum(seg)[:-1]))
-        object.__setattr__(self, "_geometry", (verts, start, delta, seg, s0, s0[-1] + seg[-1]))
+        return verts, start, delta, seg, s0, s0[-1] + seg[-1]
 
     @property
     def vertices(self) -> np.ndarray:
