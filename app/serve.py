@@ -76,8 +76,8 @@ def start_app(
     live = LiveSession(scene or default_scene(), speed=speed, preview=preview)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     try:
-        server.initial_camera.position = (-2.5, -3.5, 3.0)
-        server.initial_camera.look_at = (2.0, 0.0, 0.4)
+        server.initial_camera.position = (0.5, -4.5, 4.0)
+        server.initial_camera.look_at = (2.5, 0.3, 0.3)
         web = WebApp(server, live, user_dir=user_dir)
         if playing:
             from app.edits import Play

@@ -22,6 +22,7 @@ from controllers.planner import FOOT_SIZE
 
 OBSTACLE_HEIGHT = 0.6  # [m] drawn height of the obstacle cylinders
 _FOOT_H = 0.01  # [m] drawn thickness of footstep markers
+_MARK = 0.35  # footstep markers are this fraction of the sole
 
 
 def yaw_quat(yaw: float | np.ndarray) -> np.ndarray:
@@ -36,8 +37,10 @@ def quat_yaw(wxyz: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _foot_mesh(rgb: tuple[int, int, int]) -> trimesh.Trimesh:
-    mesh = trimesh.creation.box(extents=(FOOT_SIZE[0], FOOT_SIZE[1], _FOOT_H))
+def _foot_mesh(rgb: tuple[int, int, int], size: float = 1.0) -> trimesh.Trimesh:
+    """A footstep marker: the sole, or ``size`` of it (steps are shorter than the sole, so
+    full-size markers of successive footsteps would merge into a stripe)."""
+    mesh = trimesh.creation.box(extents=(size * FOOT_SIZE[0], size * FOOT_SIZE[1], _FOOT_H))
     mesh.visual.face_colors = (*rgb, 255)
     return mesh
 
@@ -108,10 +111,10 @@ class SceneView:
         scene.add_grid("/ground", width=20.0, height=20.0, cell_size=0.5, position=(5.0, 0.0, 0.0))
         self.mirror = ModelMirror(scene, model, root="/robot")
         self._taken = {
-            True: _Batch(scene, "/footsteps/left", _foot_mesh((60, 110, 220))),
-            False: _Batch(scene, "/footsteps/right", _foot_mesh((220, 80, 60))),
+            True: _Batch(scene, "/footsteps/left", _foot_mesh((60, 110, 220), _MARK)),
+            False: _Batch(scene, "/footsteps/right", _foot_mesh((220, 80, 60), _MARK)),
         }
-        self._preview = _Batch(scene, "/preview", _foot_mesh((120, 200, 120)))
+        self._preview = _Batch(scene, "/preview", _foot_mesh((40, 200, 90), _MARK))
         self._chosen = scene.add_mesh_trimesh(
             "/chosen", _foot_mesh((255, 170, 0)), visible=False, scale=(1.0, 1.0, 2.0)
         )
@@ -190,7 +193,7 @@ class SceneView:
         if key == self._path_key:
             return
         self._path_key = key
-        p = np.column_stack((frame.path, np.full(len(frame.path), 0.005)))
+        p = np.column_stack((frame.path, np.full(len(frame.path), 0.015)))
         self.server.scene.add_line_segments(
             "/path/line", np.stack((p[:-1], p[1:]), axis=1), colors=(20, 160, 60), thickness=0.03
         )

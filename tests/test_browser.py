@@ -1,0 +1,66 @@
+"""End to end in a real headless browser: Debian's chromium driven by Python playwright.
+
+Loads the page, sees the canvas, presses Play, and checks on the server side that the session
+walked; the screenshot it saves is the README's (docs/screenshot.png). Skipped, with the
+reason, where /usr/bin/chromium is absent (``.ci/run`` installs it).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+SCREENSHOT = Path(__file__).parents[1] / "docs" / "screenshot.png"
+FLAGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
+
+pytestmark = pytest.mark.skipif(
+    not CHROMIUM.exists(), reason=f"{CHROMIUM} is absent (.ci/run installs Debian's chromium)"
+)
+
+
+def wait_until(condition, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+def test_page_loads_play_walks_and_screenshot(tmp_path):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    from app.serve import start_app
+
+    served = start_app(port=0, playing=False, preview=10)
+    try:
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=FLAGS)
+            try:
+                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.goto(served.url("127.0.0.1"))
+                page.wait_for_selector("canvas", timeout=30_000)
+                assert served.server.get_clients()  # the page connected
+                rows = len(served.live.trace.rows)
+                page.get_by_role("button", name="Play", exact=True).click(timeout=30_000)
+                assert wait_until(lambda: served.live.playing, 10.0)
+                assert wait_until(lambda: len(served.live.trace.rows) >= rows + 6, 30.0)
+                assert served.live.biped.time > 2.0 and not served.live.fallen
+                page.wait_for_timeout(500)
+                SCREENSHOT.parent.mkdir(exist_ok=True)
+                page.screenshot(path=str(SCREENSHOT))
+            finally:
+                browser.close()
+    finally:
+        served.stop()
+    assert SCREENSHOT.stat().st_size > 10_000
