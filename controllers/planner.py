@@ -25,7 +25,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.nav_barrier import EllipseBarrier
-from controllers.nav_clf import PathClf
+from controllers.nav_clf import PathClf, wrap
 from controllers.nav_problem import NavProblem, NavSolution
 from controllers.obstacles import Obstacle
 from controllers.paths import FunctionPath, PolylinePath
@@ -117,7 +117,7 @@ class Decision:
     Attributes:
         dphi: commanded heading change [rad] (0 when stepping in place).
         d: CLF slack [m^2] (NaN when stepping in place).
-        V: Lyapunov value ``e_k^2`` at this step [m^2].
+        V: Lyapunov value ``V_k = e_k^2 + heading_weight psi_k^2`` at this step [m^2].
         barriers: (K,) ``B_i`` of the next footstep w.r.t. the inflated obstacles at the next
             touchdown time (eq. 29) [-].
         active: (K,) bool, barrier rows active at the solver's solution.
@@ -283,7 +283,9 @@ class NavigationPlanner:
         """The heading change for the step starting at touchdown ``step``, time ``time`` [s]."""
         check(math.isfinite(time), "time", time, "must be finite")
         here = self._tracker.update(self.footstep_map.centre(step))
-        common = {"V": here.error**2, "error": here.error, "progress": here.progress}
+        psi = wrap(step.heading - here.heading)
+        v = here.error**2 + self.config.heading_weight * psi**2
+        common = {"V": v, "error": here.error, "progress": here.progress}
         if self._tracker.reached_end:
             nxt = self.footstep_map.next(step, 0.0, stop=True)
             return self._decision(

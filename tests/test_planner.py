@@ -210,3 +210,21 @@ def test_bad_config_is_named():
         NavigationPlanner(
             PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[3]
         )
+
+
+def test_v_is_the_clf_value_with_its_heading_term():
+    config = PlannerConfig(heading_weight=0.04)
+    planner = NavigationPlanner(config, footstep_map=FMAP, path=FunctionPath("line", offset=-0.2))
+    step = Footstep(0.0, 0.1, 0.3, "left")
+    dec = planner.decide(step, 0.0)
+    e = FMAP.centre(step)[1] + 0.2
+    assert dec.error == pytest.approx(e)
+    v_now = dec.V
+    assert v_now == pytest.approx(e**2 + 0.04 * 0.3**2)
+    # and the row's decrease condition is what the solver saw: dV + c3 V = clf(dphi)
+    problem = planner.build_problem(step, 0.0)
+    nxt = FMAP.next(step, dec.dphi)
+    tr = planner.tracker
+    e1 = tr.locate(FMAP.centre(nxt)).error
+    v1 = e1**2 + 0.04 * (nxt.heading - 0.0) ** 2
+    assert float(problem.clf_value(dec.dphi)) == pytest.approx(v1 - 0.9 * v_now, abs=1e-4)
