@@ -282,28 +282,20 @@ class NavigationPlanner:
     def decide(self, step: Footstep, time: float) -> Decision:
         """The heading change for the step starting at touchdown ``step``, time ``time`` [s]."""
         check(math.isfinite(time), "time", time, "must be finite")
-        here = self._tracker.update(self.footstep_map.centre(step))
+        fmap = self.footstep_map
+        here = self._tracker.update(fmap.centre(step))
         psi = wrap(step.heading - here.heading)
-        v = here.error**2 + self.config.heading_weight * psi**2
-        common = {"V": v, "error": here.error, "progress": here.progress}
+        common = {
+            "V": here.error**2 + self.config.heading_weight * psi**2,
+            "error": here.error,
+            "progress": here.progress,
+        }
         if self._tracker.reached_end:
-            nxt = self.footstep_map.next(step, 0.0, stop=True)
             return self._decision(
-                nxt,
-                time,
-                0.0,
-                math.nan,
-                None,
-                Status.OPTIMAL,
-                None,
-                True,
-                0.0,
-                0,
-                reached_end=True,
-                **common,
+                fmap.next(step, 0.0, stop=True), time, stop=True, reached_end=True, **common
             )
         problem = self.build_problem(step, time)
-        sol, solve_time, iterations = None, 0.0, 0
+        solve_time, iterations = 0.0, 0
         for _ in range(self.config.relinearize + 1):
             sol = self._solver(problem)
             solve_time += sol.solve_time
@@ -311,97 +303,73 @@ class NavigationPlanner:
             if sol.status != Status.OPTIMAL:
                 break
             margins = self.true_margins(step, time, sol.dphi)
-            rhs = problem.barrier.rhs
-            if not len(margins) or margins.min() >= -_VERIFY_TOL * (1.0 + np.abs(rhs).max()):
-                nxt = self.footstep_map.next(step, sol.dphi)
+            tol = _VERIFY_TOL * (1.0 + np.abs(problem.barrier.rhs).max()) if len(margins) else 0
+            if not len(margins) or margins.min() >= -tol:
                 return self._decision(
-                    nxt,
+                    fmap.next(step, sol.dphi),
                     time,
-                    sol.dphi,
-                    sol.d,
-                    sol.active,
-                    sol.status,
-                    None,
-                    False,
-                    solve_time,
-                    iterations,
+                    dphi=sol.dphi,
+                    d=sol.d,
+                    active=sol.active,
+                    solve_time=solve_time,
+                    iterations=iterations,
                     **common,
                 )
-            problem = self.build_problem(step, time, dphi0=sol.dphi)
+            # the affine footstep (eq. 26) erred: linearize about this solution and re-solve
+            problem = replace(problem, barrier=self._barrier.rows(step, fmap, time, sol.dphi))
         status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
         return self._fallback(step, time, problem, status, solve_time, iterations, common)
 
-    def _fallback(self, step, time, problem, status, solve_time, iterations, common) -> Decision:
-        fmap = self.footstep_map
-        nxt = fmap.next(step, 0.0, stop=True)
-        bar = self._barrier
+    def _fallback(
+        self,
+        step: Footstep,
+        time: float,
+        problem: NavProblem,
+        status: Status,
+        solve_time: float,
+        iterations: int,
+        common: dict,
+    ) -> Decision:
+        """``"stop"`` if stepping in place satisfies every row, else ``"max_min_barrier"``."""
+        fmap, bar = self.footstep_map, self._barrier
+        report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
+        stay = fmap.next(step, 0.0, stop=True)
         now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
         later = time + fmap.step_time
-        if not len(bar) or (bar.values(bar.where(nxt, fmap), later) - now).min() >= 0.0:
-            return self._decision(
-                nxt,
-                time,
-                0.0,
-                math.nan,
-                None,
-                status,
-                "stop",
-                True,
-                solve_time,
-                iterations,
-                **common,
-            )
+        if not len(bar) or (bar.values(bar.where(stay, fmap), later) - now).min() >= 0.0:
+            return self._decision(stay, time, stop=True, fallback="stop", **report)
         grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
         points = _next_points(fmap, step, grid, bar.where)  # (G, 2)
-        points = np.vstack((points, bar.where(nxt, fmap)))  # stepping in place is a candidate
+        points = np.vstack((points, bar.where(stay, fmap)))  # stepping in place is a candidate
         values = np.stack([bar.values(p, later) for p in points])  # (G + 1, K)
         best = int(np.argmax(values.min(axis=1)))
         if best == len(grid):
-            return self._decision(
-                nxt,
-                time,
-                0.0,
-                math.nan,
-                None,
-                status,
-                "max_min_barrier",
-                True,
-                solve_time,
-                iterations,
-                **common,
-            )
+            return self._decision(stay, time, stop=True, fallback="max_min_barrier", **report)
         dphi = float(grid[best])
-        d = max(float(problem.clf_value(dphi)), 0.0)
-        nxt = fmap.next(step, dphi)
         return self._decision(
-            nxt,
+            fmap.next(step, dphi),
             time,
-            dphi,
-            d,
-            None,
-            status,
-            "max_min_barrier",
-            False,
-            solve_time,
-            iterations,
-            **common,
+            dphi=dphi,
+            d=max(float(problem.clf_value(dphi)), 0.0),
+            fallback="max_min_barrier",
+            **report,
         )
 
     def _decision(
         self,
-        nxt,
-        time,
-        dphi,
-        d,
-        active,
-        status,
-        fallback,
-        stop,
-        solve_time,
-        iterations,
+        nxt: Footstep,
+        time: float,
         *,
-        reached_end=False,
-        **common,
+        dphi: float = 0.0,
+        d: float = math.nan,
+        active: np.ndarray | None = None,
+        status: Status = Status.OPTIMAL,
+        fallback: str | None = None,
+        stop: bool = False,
+        solve_time: float = 0.0,
+        iterations: int = 0,
+        reached_end: bool = False,
+        **common: float,
     ) -> Decision:
         barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
         return Decision(
