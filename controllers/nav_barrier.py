@@ -68,6 +68,27 @@ class EllipseBarrier:
         qx, qy = q[..., 0], q[..., 1]
         return self._m11 * qx * qx + 2.0 * self._m12 * qx * qy + self._m22 * qy * qy - 1.0
 
+    def values_grid(self, points: np.ndarray, t: float) -> np.ndarray:
+        """(G, K) ``B_i`` of each of (G, 2) points [m] for every obstacle at time ``t`` [s]."""
+        q = np.asarray(points, dtype=float)[:, None, :] - self.centres(t)[None]
+        qx, qy = q[..., 0], q[..., 1]
+        return self._m11 * qx * qx + 2.0 * self._m12 * qx * qy + self._m22 * qy * qy - 1.0
+
+    def next_points(self, step: Footstep, fmap: FootstepMap, dphis: np.ndarray) -> np.ndarray:
+        """(G, 2) barrier points of the next footstep on the (nonlinear) footstep map for
+        each of (G,) ``dphis`` [rad].
+
+        The foot and the centre point are both the stance foot plus an offset fixed in the
+        new heading's frame, so one reference step gives them all.
+        """
+        ref = fmap.next(step, 0.0)
+        c, s = math.cos(ref.heading), math.sin(ref.heading)
+        d = self.where(ref, fmap) - step.position
+        ox, oy = c * d[0] + s * d[1], -s * d[0] + c * d[1]  # in the heading frame
+        phi = ref.heading + fmap.heading_gain * np.asarray(dphis, dtype=float)
+        cp, sp = np.cos(phi), np.sin(phi)
+        return step.position + np.column_stack((cp * ox - sp * oy, sp * ox + cp * oy))
+
     def where(self, step: Footstep, fmap: FootstepMap) -> np.ndarray:
         """(2,) the point of a footstep the barrier is evaluated at [m]."""
         return step.position if self.point == "foot" else fmap.centre(step)

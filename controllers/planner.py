@@ -339,10 +339,8 @@ class NavigationPlanner:
         if not len(bar) or (bar.values(bar.where(stay, fmap), later) - now).min() >= 0.0:
             return self._decision(stay, time, stop=True, fallback="stop", **report)
         grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
-        points = _next_points(fmap, step, grid, bar.where)  # (G, 2)
-        points = np.vstack((points, bar.where(stay, fmap)))  # stepping in place is a candidate
-        values = np.stack([bar.values(p, later) for p in points])  # (G + 1, K)
-        best = int(np.argmax(values.min(axis=1)))
+        points = np.vstack((bar.next_points(step, fmap, grid), bar.where(stay, fmap)))
+        best = int(np.argmax(bar.values_grid(points, later).min(axis=1)))  # in place: the last
         if best == len(grid):
             return self._decision(stay, time, stop=True, fallback="max_min_barrier", **report)
         dphi = float(grid[best])
@@ -403,24 +401,6 @@ class NavigationPlanner:
         finally:
             self._tracker = saved
         return out
-
-
-def _next_points(fmap: FootstepMap, step: Footstep, dphis: np.ndarray, where) -> np.ndarray:
-    """(G, 2) barrier points of the next footstep on the footstep map for (G,) ``dphis``.
-
-    Both the foot and the centre point are the stance foot plus an offset fixed in the new
-    heading's frame, so one reference step gives them all.
-    """
-    ref = fmap.next(step, 0.0)
-    phi0 = ref.heading
-    c, s = math.cos(phi0), math.sin(phi0)
-    d = where(ref, fmap) - step.position
-    offset = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])  # in the heading frame
-    phi = phi0 + fmap.heading_gain * dphis
-    cp, sp = np.cos(phi), np.sin(phi)
-    return step.position + np.column_stack(
-        (cp * offset[0] - sp * offset[1], sp * offset[0] + cp * offset[1])
-    )
 
 
 def _make_solver(name: str) -> Callable[[NavProblem], NavSolution]:

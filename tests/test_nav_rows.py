@@ -102,3 +102,16 @@ def test_bad_rows_parameters_are_named():
     with pytest.raises(ParameterError, match=r"^PathClf.c3 = 1.5: in \[0, 1\]$"):
         PathClf(c3=1.5)
     assert math.isfinite(EllipseBarrier([], gamma=0.5).values(np.zeros(2), 0.0).sum())
+
+
+@pytest.mark.parametrize("point", ["foot", "centre"])
+def test_next_points_and_grid_values_match_the_footstep_map(point):
+    obstacles = [Obstacle(Ellipse((0.6, 0.1), (0.3, 0.1), 0.3)), Obstacle(Ellipse((1, 1), (1, 2)))]
+    bar = EllipseBarrier(obstacles, gamma=0.5, point=point)
+    step = STEPS[0]
+    dphis = np.linspace(-0.4, 0.4, 9)
+    pts = bar.next_points(step, FMAP, dphis)
+    expected = [bar.where(FMAP.next(step, float(x)), FMAP) for x in dphis]
+    np.testing.assert_allclose(pts, expected, atol=1e-12)
+    grid = bar.values_grid(pts, 0.3)
+    np.testing.assert_allclose(grid, [bar.values(p, 0.3) for p in pts], atol=1e-12)
