@@ -2,10 +2,11 @@
 collision check really runs at every simulation tick."""
 
 import itertools
+import json
 
 import pytest
 
-from app.runner import BipedWalker, CollisionMonitor, run_scenario
+from app.runner import BipedWalker, CollisionMonitor, Session, run_scenario
 from app.scene import load_scene
 
 pytest.importorskip("mujoco")
@@ -53,3 +54,18 @@ def test_biped_runs_are_byte_identical():
     a = run_scenario(scene, model="mujoco", steps=8)
     b = run_scenario(scene, model="mujoco", steps=8)
     assert a.to_csv() == b.to_csv() and a.to_json() == b.to_json()
+
+
+def test_a_fall_ends_the_run_with_a_fallen_row():
+    walker = BipedWalker()
+    session = Session(load_scene("fig5"), walker=walker, steps=30)
+    while not session.done:
+        row = session.step()
+        if row.step == 3:  # a hard sideways shove during the next swing
+            walker.biped.push((0.0, 600.0, 0.0), 0.3)
+    last = session.trace.rows[-1]
+    assert last.fallen and last.dphi is None and last.status == ""
+    assert not any(r.fallen for r in session.trace.rows[:-1])
+    s = session.trace.summary()
+    assert s["falls"] == 1 and s["steps"] < 30 and not s["reached_end"]
+    json.loads(session.trace.to_json())  # still valid JSON (no NaN)
