@@ -60,6 +60,11 @@
     </default>
   </default>
 
+  <!-- offscreen framebuffer for rendered figures (stepsafe paper fig4) -->
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+  </visual>
+
   <asset>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512"
              rgb1="0.85 0.85 0.85" rgb2="0.75 0.75 0.75"/>
@@ -73,7 +78,7 @@
 
     <body name="pelvis" pos="0 0 0.80">
       <freejoint name="root"/>
-      <geom name="pelvis" class="trunk" type="box" size="0.09 0.13 0.05" mass="7"/>
+      <geom name="pelvis" class="trunk" type="box" size="0.09 0.13 0.05" mass="7" rgba="0.2 0.4 0.7 1"/>
 
       <body name="waist_yaw_link" pos="0 0 0.06">
         <joint name="waist_yaw" axis="0 0 1" range="-0.8 0.8"/>
@@ -84,7 +89,7 @@
           <body name="torso">
             <joint name="waist_pitch" axis="0 1 0" range="-0.6 0.6"/>
             <geom name="torso" class="trunk" type="box" size="0.08 0.13 0.13" pos="0 0 0.15"
-                  mass="9"/>
+                  mass="9" rgba="0.85 0.45 0.15 1"/>
             <geom name="head" class="trunk" type="sphere" size="0.06" pos="0 0 0.34" mass="1"/>
           </body>
         </body>

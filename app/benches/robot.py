@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _endurance(minutes: float, seed: int) -> dict:
+    """Walk under random commands; time the stack and, interleaved after every footstep, as
+    many bare ``mj_step`` calls of a standing copy of the robot (so both see the same load)."""
+    import mujoco
     import numpy as np
 
     from robot.biped import Biped
@@ -37,11 +40,20 @@ def _endurance(minutes: float, seed: int) -> dict:
     steps = max(4, round(minutes * 60.0 / biped.gait.config.step_time))
     dphis = np.random.default_rng(seed).uniform(-0.3, 0.3, steps)
     biped.reset()
+    m, bare = biped.model, mujoco.MjData(biped.model)
+    bare.qpos[:], bare.ctrl[:] = biped.data.qpos, biped.data.ctrl
+    mujoco.mj_forward(m, bare)
+    n_bare = round(biped.gait.config.step_time / m.opt.timestep)
     biped.physics_wall = 0.0
     tds, used, errors, falls = [biped.last_touchdown], [], [], 0
-    start = time.perf_counter()
+    wall = bare_wall = 0.0
     for dphi in dphis:
+        start = time.perf_counter()
         td = biped.walk_step(float(dphi))
+        wall += time.perf_counter() - start
+        start = time.perf_counter()
+        mujoco.mj_step(m, bare, nstep=n_bare)
+        bare_wall += time.perf_counter() - start
         if td is None:  # count it, stand up again and carry on
             falls += 1
             biped.reset(biped.last_touchdown.x, biped.last_touchdown.y)
@@ -50,7 +62,6 @@ def _endurance(minutes: float, seed: int) -> dict:
         tds.append(td)
         used.append(dphi)
         errors.append(biped.stride.error)
-    wall = time.perf_counter() - start
     sim = biped.time if falls == 0 else steps * biped.gait.config.step_time
     heading = np.array(errors[4:])
     pred = prediction_errors(biped.footstep_map, tds[2:], np.array(used[2:]))
@@ -64,26 +75,9 @@ def _endurance(minutes: float, seed: int) -> dict:
         "footstep_error_bound_m": biped.footstep_map.error_bound,
         "stack_wall_s": wall,
         "physics_in_stack_wall_s": biped.physics_wall,
-        "physics_steps": round(sim / biped.model.opt.timestep),
+        # bare physics for the same simulated time, interleaved with the walk
+        "bare_physics_wall_s": bare_wall * sim / (steps * n_bare * m.opt.timestep),
     }
-
-
-def _bare_physics(physics_steps: int) -> float:
-    """Wall time [s] of ``physics_steps`` bare mj_step calls of the standing biped."""
-    import mujoco
-
-    from robot.biped import Biped
-
-    biped = Biped()
-    m, d = biped.model, mujoco.MjData(biped.model)
-    d.qpos[:], d.qvel[:], d.ctrl[:] = biped.data.qpos, biped.data.qvel, biped.data.ctrl
-    chunk = 1000
-    start = time.perf_counter()
-    done = 0
-    while done < physics_steps:
-        mujoco.mj_step(m, d, nstep=chunk)
-        done += chunk
-    return (time.perf_counter() - start) * physics_steps / done
 
 
 def _survives(direction: tuple[float, float], impulse: float) -> bool:
@@ -125,8 +119,7 @@ def run(args: argparse.Namespace) -> int:
 
     check(args.minutes > 0, "--minutes", args.minutes, "must be > 0")
     result = _endurance(args.minutes, args.seed)
-    bare = _bare_physics(result["physics_steps"])
-    result["bare_physics_wall_s"] = bare
+    bare = result["bare_physics_wall_s"]
     result["realtime_factor"] = result["simulated_s"] / result["stack_wall_s"]
     result["bare_realtime_factor"] = result["simulated_s"] / bare
     result["stack_over_bare"] = result["stack_wall_s"] / bare

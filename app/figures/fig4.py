@@ -4,7 +4,9 @@ Walks the MuJoCo biped under the stride-to-stride controller (eq. 24) with const
 changes of 0, +-0.05 and +-0.1 rad/step and around a circle (2 pi / 48 rad/step), and writes
 
 * ``fig4a.png``: the pelvis paths of the constant-command walks (paper Fig. 4a),
-* ``fig4b.png``: top-down footsteps of the circle walk (the paper shows rendered snapshots),
+* ``fig4b.png``: top-down footsteps of the circle walk,
+* ``fig4b_snapshots.png``: rendered snapshots of the circle walk composited into one image, as
+  in the paper (MuJoCo's offscreen renderer through EGL; skipped with a note if unavailable),
 * ``fig4_paths.csv`` (pelvis at 50 Hz) and ``fig4_footsteps.csv`` (touchdowns),
 * ``summary.json``, also printed (``--json`` prints it as JSON).
 """
@@ -28,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
-def _walk(biped, dphi: float, steps: int, name: str, paths: list, feet: list) -> dict:
+def _walk(biped, dphi: float, steps: int, name: str, paths: list, feet: list, frames=None) -> dict:
     biped.reset()
     desired = biped.last_touchdown.heading
     errors, falls = [], 0
@@ -51,6 +53,8 @@ def _walk(biped, dphi: float, steps: int, name: str, paths: list, feet: list) ->
             break
         feet.append((name, td, desired))
         errors.append(td.heading - desired)
+        if frames is not None:
+            frames(td.step_index)
     settled = [abs(e) for e in errors[5:]] or [0.0]
     last = feet[-1][1]
     return {
@@ -65,6 +69,48 @@ def _walk(biped, dphi: float, steps: int, name: str, paths: list, feet: list) ->
     }
 
 
+class _Snapshots:
+    """Offscreen renders of the walk every ``every`` steps, composited into one picture."""
+
+    def __init__(self, biped, *, every: int) -> None:
+        self.biped, self.every, self.images, self.error = biped, every, [], None
+        try:
+            import mujoco
+
+            self.renderer = mujoco.Renderer(biped.model, 600, 800)
+            self.camera = mujoco.MjvCamera()
+        except Exception as exc:  # no OpenGL here: the figure is optional
+            self.renderer, self.error = None, f"{type(exc).__name__}: {exc}"
+
+    def __call__(self, step: int) -> None:
+        if self.renderer is None or step % self.every:
+            return
+        self.images.append(self._render())
+
+    def _render(self):
+        cam = self.camera
+        cam.lookat[:] = (0.0, 0.85, 0.3)
+        cam.distance, cam.azimuth, cam.elevation = 4.6, -90.0, -58.0
+        self.renderer.update_scene(self.biped.data, camera=cam)
+        return self.renderer.render().copy()
+
+    def save(self, path: Path) -> str:
+        """Composite: per pixel, the frame farthest from the median (the floor) wins."""
+        if self.renderer is None or not self.images:
+            return f"skipped ({self.error or 'no frames'})"
+        import matplotlib.pyplot as plt
+        import numpy as np
+
+        stack = np.stack(self.images).astype(float)  # (F, H, W, 3)
+        median = np.median(stack, axis=0)
+        pick = np.abs(stack - median).sum(axis=-1).argmax(axis=0)  # (H, W)
+        h, w = pick.shape
+        composite = stack[pick, np.arange(h)[:, None], np.arange(w)[None, :]]
+        plt.imsave(path, composite.astype(np.uint8))
+        self.renderer.close()
+        return f"{len(self.images)} frames"
+
+
 def _circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]:
     """Least-squares circle (cx, cy, r) through points (Kasa fit) [m]."""
     import numpy as np
@@ -77,9 +123,13 @@ def _circle_fit(points: list[tuple[float, float]]) -> tuple[float, float, float]
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+
     import matplotlib
 
     matplotlib.use("Agg")
+    # MuJoCo's offscreen renderer needs a GL backend chosen before mujoco is imported.
+    os.environ.setdefault("MUJOCO_GL", "egl")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
 
@@ -98,7 +148,9 @@ def run(args: argparse.Namespace) -> int:
         name = f"dphi={dphi:+.2f}"
         summary[name] = _walk(biped, dphi, args.steps, name, paths, feet)
     circle = 2 * math.pi / CIRCLE_STEPS
-    summary["circle"] = _walk(biped, circle, CIRCLE_STEPS, "circle", paths, feet)
+    snapshots = _Snapshots(biped, every=CIRCLE_STEPS // 8)
+    summary["circle"] = _walk(biped, circle, CIRCLE_STEPS, "circle", paths, feet, snapshots)
+    summary["circle"]["snapshots"] = snapshots.save(out / "fig4b_snapshots.png")
     circle_feet = [(td.x, td.y) for n, td, _ in feet if n == "circle"]
     cx, cy, r = _circle_fit(circle_feet[2:])
     summary["circle"]["fitted_radius_m"] = r
