@@ -26,7 +26,7 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     ("bench", "robot"): ("app.benches.robot", "biped endurance, tracking, map error, speed, pushes"),
     ("bench", "planner"): ("app.benches.planner", "navigation solve time, exact vs cvxpy/clarabel"),
     (None, "serve"): ("app.serve", "the web app: edit a scenario live, the biped walks it"),
-    ("bench", "server"): ("app.benches.server", "web app: real-time ratio, update rate, edit latency"),
+    ("bench", "server"): ("app.benches.server", "web app: real time, update rate, edit latency"),
 }
 
 GROUPS = {
