@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from controllers.errors import check
 from controllers.obstacles import Obstacle
 from controllers.planner import NavigationPlanner
 from robot.footstep_map import Footstep, FootstepMap, other_side
+
+if TYPE_CHECKING:  # mujoco is imported only when a biped is made
+    from robot.biped import Biped, Touchdown
 
 
 class CollisionMonitor:
@@ -83,6 +86,9 @@ class Landing:
 class Walker(Protocol):
     """What walks the planner's decisions: the footstep map or the MuJoCo biped."""
 
+    name: str
+    """model name recorded in the trace (``"step"``, ``"mujoco"``)"""
+
     @property
     def footstep_map(self) -> FootstepMap:
         """The map the planner should plan with (eq. 25)."""
@@ -106,6 +112,8 @@ class StepWalker:
         noise: std of isotropic Gaussian noise added to each footstep [m].
         seed: seed of that noise.
     """
+
+    name = "step"
 
     def __init__(self, footstep_map: FootstepMap, *, noise: float = 0.0, seed: int = 0) -> None:
         check(math.isfinite(noise) and noise >= 0.0, "StepWalker noise", noise, "must be >= 0")
@@ -144,7 +152,9 @@ class BipedWalker:
         max_step_time: give up a swing (and report a fall) after this long [s].
     """
 
-    def __init__(self, biped: object | None = None, *, max_step_time: float = 5.0) -> None:
+    name = "mujoco"
+
+    def __init__(self, biped: Biped | None = None, *, max_step_time: float = 5.0) -> None:
         if biped is None:
             from robot.biped import Biped
 
@@ -156,7 +166,7 @@ class BipedWalker:
     def footstep_map(self) -> FootstepMap:
         return self.biped.footstep_map
 
-    def _landing(self, td: object) -> Landing:
+    def _landing(self, td: Touchdown) -> Landing:
         return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
@@ -220,6 +230,8 @@ class Session:
     ) -> None:
         check(steps is None or steps >= 1, "steps", steps, "must be >= 1")
         self.scene = scene
+        if walker is not None:
+            model = model or getattr(walker, "name", scene.model)
         self.model = model or scene.model
         self.walker = walker if walker is not None else make_walker(scene, self.model)
         self.max_steps = steps if steps is not None else scene.steps

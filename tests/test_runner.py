@@ -96,6 +96,8 @@ def test_collision_monitor_uses_the_obstacle_pose_at_each_time():
 class _Blind:
     """A walker that ignores the planner and walks straight (to provoke a collision)."""
 
+    name = "blind"
+
     def __init__(self):
         self.inner = StepWalker(FootstepMap())
 
@@ -121,6 +123,7 @@ def test_a_footstep_inside_an_uninflated_obstacle_counts_as_a_collision():
     for r in trace.rows:  # a collision exactly when the footstep is inside the 0.3 m disc
         assert r.collision == ((r.x - 1.5) ** 2 + (r.y - 0.1) ** 2 < 0.09)
     assert trace.summary()["collisions"] == len(hits)
+    assert trace.model == "blind"
     assert trace.summary()["min_clearance_m"] < 0
 
 
