@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from app.figures.paper_scene import add_arguments as _add
 
 
@@ -22,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def snapshot_steps(trace, n: int) -> list[int]:
     """``n`` steps to show: evenly spread, always including the closest approach."""
+    import numpy as np
+
     last = len(trace.rows) - 1
     picks = set(np.linspace(0, last, max(n - 1, 1)).round().astype(int).tolist())
     clear = [(r.clearance if r.clearance is not None else np.inf) for r in trace.rows]
