@@ -26,6 +26,7 @@ from app.live import LiveSession
 from app.live_frame import Frame
 from app.scene import Scene, load_scene, load_shipped, shipped_scenes
 from app.web_scene import SceneView, quat_yaw
+from controllers.errors import StepsafeError
 
 log = logging.getLogger("stepsafe.web")
 
@@ -190,7 +191,7 @@ class WebApp:
                 return
             try:
                 self.live.submit(make())
-            except edits.EditError as exc:
+            except StepsafeError as exc:  # a bad value, or a scene file that does not load
                 self.live.report("warning", str(exc))
             except Exception as exc:
                 log.exception("GUI callback failed")
@@ -281,7 +282,7 @@ class WebApp:
     def _download(self, event, name: str, make: Callable[[], str]) -> None:
         try:
             content = make().encode("utf-8")
-        except edits.EditError as exc:
+        except StepsafeError as exc:
             self.live.report("warning", str(exc))
             return
         self.last_download = (name, content)
@@ -380,6 +381,9 @@ class WebApp:
         if not new:
             return
         self._seen_message = new[-1][0]
+        if any(level != "info" for _, level, _ in new):
+            # A refused edit leaves the widget showing the refused value: show the state again.
+            self._last_obstacles, self._last_config = (), {}
         from app.web_status import messages_markdown
 
         self.messages_md.content = messages_markdown(frame.messages)

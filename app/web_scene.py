@@ -144,7 +144,7 @@ class SceneView:
 
     def _draw_obstacle(self, i: int, o: Obstacle, centre: np.ndarray, inflation: float) -> None:
         e = o.ellipse
-        shape = (e.semi_axes, e.yaw, inflation)
+        shape = (e.semi_axes, inflation, o.moving)
         g = self._gizmos[i]
         if self._shapes[i] != shape:
             self._shapes[i] = shape

@@ -4,7 +4,11 @@ the page is served, websocket clients drive the session, and stopping frees the 
 from __future__ import annotations
 
 import asyncio
+import re
+import signal
 import socket
+import subprocess
+import sys
 import urllib.request
 from pathlib import Path
 
@@ -226,3 +230,44 @@ def test_served_page_websocket_tabs_and_port_freed():
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         s.bind(("127.0.0.1", port))
         s.listen()
+
+
+def _serve(*args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "app", "serve", "--port", "0", "--paused", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_serve_prints_the_url_warns_on_all_interfaces_and_stops_on_ctrl_c():
+    proc = _serve("--host", "0.0.0.0")
+    try:
+        line = ""
+        while "open http" not in line:
+            line = proc.stdout.readline()
+            assert line, proc.stderr.read()
+        url = re.search(r"http://[\d.]+:\d+", line).group(0)
+        assert url.startswith("http://127.0.0.1:")
+        assert urllib.request.urlopen(url, timeout=10).status == 200
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0
+    assert "stepsafe serve: stopped" in out
+    assert "warning: bound to all interfaces (0.0.0.0)" in err
+    assert "Traceback" not in err
+    with pytest.raises(OSError):
+        urllib.request.urlopen(url, timeout=2)
+
+
+def test_serve_refuses_a_bad_scene_in_one_line(tmp_path):
+    proc = _serve(str(tmp_path / "missing.toml"))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert (
+        err.strip().splitlines()[-1]
+        == f"stepsafe: error: {tmp_path / 'missing.toml'}: no such file"
+    )
