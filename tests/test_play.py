@@ -218,3 +218,22 @@ def test_real_sigint_keeps_a_valid_trace(tmp_path):
     assert n > 0 and doc["summary"]["interrupted"] is True
     assert f"interrupted after {n} steps; the trace so far is in {out_dir}".encode() in tail
     assert len(list(csv.DictReader(io.StringIO((out_dir / "trace.csv").read_text())))) == n
+
+
+def test_ctrl_c_during_a_paper_figure_keeps_the_trace(tmp_path, monkeypatch, capsys):
+    real_step = Session.step
+
+    def step(self):
+        if len(self.trace.rows) == 4:
+            raise KeyboardInterrupt
+        return real_step(self)
+
+    monkeypatch.setattr(Session, "step", step)
+    with pytest.raises(SystemExit) as info:
+        main(["paper", "fig5", "--model", "step", "--out", str(tmp_path)])
+    assert info.value.code == 130
+    err = capsys.readouterr().err
+    assert (
+        err == f"stepsafe: interrupted after 4 steps; the trace so far is in {tmp_path / 'fig5'}\n"
+    )
+    assert len(json.loads((tmp_path / "fig5" / "trace.json").read_text())["rows"]) == 4

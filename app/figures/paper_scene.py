@@ -52,9 +52,18 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> tuple[Any, Any,
         while not session.done:
             session.step()
             bar.update(len(session.trace.rows))
+    except KeyboardInterrupt:
+        session.trace.interrupted = True
     finally:
         bar.close()
     session.trace.write(out / name)
+    if session.trace.interrupted:
+        n = len(session.trace.rows)
+        print(
+            f"stepsafe: interrupted after {n} steps; the trace so far is in {out / name}",
+            file=sys.stderr,
+        )
+        raise SystemExit(130)
     summary = {k: session.trace.summary()[k] for k in SUMMARY_KEYS}
     summary["model"] = session.model
     summary["inflation_m"] = float(session.planner.inflation["total"])
