@@ -64,7 +64,18 @@ def _from_cvxpy(problem, u, program: CbfClfProgram) -> RawSolution:
         u_val = np.asarray(u.value, float).reshape(-1)
         if _feasible(program, u_val):
             return RawSolution(Status.OPTIMAL, u_val, status)
-    return RawSolution(Status.SOLVER_FAILURE, None, str(status))
+    return _failure(program, str(status))
+
+
+def _failure(program: CbfClfProgram, message: str) -> RawSolution:
+    """A solver gave up: report infeasible if the box and barrier row certify it, else failure.
+
+    Interior-point methods can hit their iteration limit on infeasible programs instead of
+    detecting infeasibility; for one affine row the certificate is exact and cheap.
+    """
+    if _certified_infeasible(program):
+        return RawSolution(Status.INFEASIBLE, None, f"{message} (certified infeasible)")
+    return RawSolution(Status.SOLVER_FAILURE, None, message)
 
 
 def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max, *, with_clf: bool = True):
@@ -133,7 +144,7 @@ class CvxpyDppSolver:
         try:
             problem.solve(solver=cp.CLARABEL)
         except cp.error.SolverError as exc:
-            return RawSolution(Status.SOLVER_FAILURE, None, str(exc))
+            return _failure(program, str(exc))
         return _from_cvxpy(problem, u, program)
 
 
@@ -155,7 +166,7 @@ class CvxpyRebuiltSolver:
         try:
             problem.solve(solver=cp.CLARABEL)
         except cp.error.SolverError as exc:
-            return RawSolution(Status.SOLVER_FAILURE, None, str(exc))
+            return _failure(program, str(exc))
         return _from_cvxpy(problem, u, program)
 
 
@@ -201,7 +212,7 @@ class ClarabelSolver:
             )
             sol = solver.solve()
         except Exception as exc:  # Clarabel raises plain exceptions from Rust
-            return RawSolution(Status.SOLVER_FAILURE, None, str(exc))
+            return _failure(program, str(exc))
         status = str(sol.status)
         u = np.asarray(sol.x[:m], float)
         if status == "Solved":
@@ -210,7 +221,7 @@ class ClarabelSolver:
             return RawSolution(Status.INFEASIBLE, None, status)
         if status.startswith("Almost") and _feasible(program, u):
             return RawSolution(Status.OPTIMAL, u, status)
-        return RawSolution(Status.SOLVER_FAILURE, None, status)
+        return _failure(program, status)
 
 
 class NlpSolver:
@@ -280,9 +291,7 @@ class NlpSolver:
                     break
         if best is not None:
             return RawSolution(Status.OPTIMAL, best, message)
-        if _certified_infeasible(program):
-            return RawSolution(Status.INFEASIBLE, None, message)
-        return RawSolution(Status.SOLVER_FAILURE, None, message)
+        return _failure(program, message)
 
     def _barrier_constraint(self, program: CbfClfProgram) -> dict:
         m = self.m
