@@ -18,7 +18,7 @@ import numpy as np
 from controllers.errors import ParameterError, StepsafeError
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.paths import PolylinePath
-from controllers.planner import PlannerConfig
+from controllers.planner import FOOT_SIZE, PlannerConfig
 
 
 class EditError(StepsafeError):
@@ -226,11 +226,26 @@ def new_obstacle(edit: AddObstacle, t: float, count: int) -> Obstacle:
     return Obstacle(Ellipse((float(edit.x), float(edit.y)), (edit.a, edit.b)), name=name)
 
 
-def refuse_if_on_robot(obstacle: Obstacle, t: float, robot_points: np.ndarray) -> None:
-    """Refuse an obstacle whose ellipse at time ``t`` [s] covers any robot point (M, 2) [m]."""
-    if bool(obstacle.ellipse_at(t).contains(np.atleast_2d(robot_points)).any()):
-        label = f' "{obstacle.name}"' if obstacle.name else ""
+def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
+    """(4, 2) corners [m] of a sole centred at ``(x, y)`` [m] and yawed by ``yaw`` [rad]."""
+    half = 0.5 * np.array(FOOT_SIZE)
+    local = np.array([(sx, sy) for sx in (-1, 1) for sy in (-1, 1)]) * half
+    c, s = math.cos(yaw), math.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def refuse_if_on_robot(
+    obstacle: Obstacle, t: float, robot_points: np.ndarray, next_sole: np.ndarray | None = None
+) -> None:
+    """Refuse an obstacle whose ellipse at time ``t`` [s] covers any robot point (M, 2) [m],
+    or a corner (4, 2) [m] of the committed next footstep's sole: no decision can step away
+    from either any more (the D-CBF needs the robot in the safe set when it decides)."""
+    e = obstacle.ellipse_at(t)
+    label = f' "{obstacle.name}"' if obstacle.name else ""
+    if bool(e.contains(np.atleast_2d(robot_points)).any()):
         raise EditError(f"obstacle{label}: would be dropped onto the robot")
+    if next_sole is not None and bool(e.contains(next_sole).any()):
+        raise EditError(f"obstacle{label}: would be dropped onto the robot's next footstep")
 
 
 def path_from_points(edit: SetPath) -> PolylinePath:

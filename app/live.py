@@ -168,12 +168,12 @@ class LiveSession:
         if isinstance(edit, edits.MoveObstacle | edits.ShapeObstacle | edits.SetVelocity):
             edits.obstacle_index(obstacles, edit.index)
             new = edits.obstacle_after(obstacles[edit.index], edit, t)
-            edits.refuse_if_on_robot(new, t, self.biped.collision_points())
+            edits.refuse_if_on_robot(new, t, self.biped.collision_points(), self._next_sole())
             obstacles[edit.index] = new
             self._set_obstacles(obstacles)
         elif isinstance(edit, edits.AddObstacle):
             new = edits.new_obstacle(edit, t, len(obstacles))
-            edits.refuse_if_on_robot(new, t, self.biped.collision_points())
+            edits.refuse_if_on_robot(new, t, self.biped.collision_points(), self._next_sole())
             self._set_obstacles([*obstacles, new])
         elif isinstance(edit, edits.DeleteObstacle):
             edits.obstacle_index(obstacles, edit.index)
@@ -216,6 +216,13 @@ class LiveSession:
             self._open(edit.scene)
         else:
             raise edits.EditError(f"unknown edit {edit!r}")
+
+    def _next_sole(self) -> np.ndarray | None:
+        """(4, 2) sole corners [m] of the footstep committed at the last touchdown."""
+        if self.decision is None:
+            return None
+        n = self.decision.next_step
+        return edits.sole_corners(n.x, n.y, n.heading)
 
     def _set_obstacles(self, obstacles: list) -> None:
         self.planner.set_obstacles(obstacles)

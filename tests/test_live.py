@@ -125,6 +125,16 @@ def test_bad_edits_are_refused_with_a_message_and_change_nothing(live, edit, mes
     assert len(live.trace.rows) == 2
 
 
+def test_an_obstacle_on_the_committed_footstep_is_refused(live):
+    for _ in range(3):  # stand just after a touchdown: the swing foot is down behind
+        apply(live, edits.SingleStep())
+        live.advance(5.0)
+    nxt = live.decision.next_step
+    apply(live, edits.AddObstacle(nxt.x + 0.1, nxt.y, 0.12, 0.12, name="late"))
+    assert last_message(live) == 'obstacle "late": would be dropped onto the robot\'s next footstep'
+    assert len(live.planner.obstacles) == 2
+
+
 def test_parameters_apply_at_the_next_step_not_the_committed_one(live):
     apply(live, edits.Play())
     live.advance(1.0)
