@@ -155,6 +155,7 @@ def test_reciprocal_nlp_on_raw_eq13_equals_the_convex_reformulation(
     assert nlp.status is Status.OPTIMAL
     assert program.cbf_condition(nlp.u) <= 1e-7  # the raw condition (13) holds
     f_exact, f_nlp = phi(program, exact.u[0]), phi(program, nlp.u[0])
-    assert f_exact <= f_nlp * (1 + 1e-9) + 1e-9
+    # SLSQP meets constraints to ~1e-7 only, so it may undercut the exact cost by that much.
+    assert f_exact <= f_nlp * (1 + 1e-6) + 1e-9
     assert f_nlp <= f_exact * (1 + 1e-5) + 1e-6
     assert nlp.u[0] == pytest.approx(exact.u[0], rel=1e-4, abs=1e-4)
