@@ -66,3 +66,24 @@ def test_it_stands_for_two_seconds():
     x, y = d.qpos[4:6]
     tilt = math.acos(min(1.0, 1 - 2 * (x * x + y * y)))
     assert tilt < 0.05
+
+
+def test_configs_are_validated_with_exact_messages():
+    import pytest
+
+    from controllers.errors import ParameterError
+    from robot.biped import Biped
+    from robot.gait import GaitConfig
+    from robot.stride import StrideConfig
+
+    with pytest.raises(
+        ParameterError, match=r"^GaitConfig.step_length = 0.3: must be in \[0, 0.2\]"
+    ):
+        GaitConfig(step_length=0.3)
+    with pytest.raises(ParameterError, match=r"^StrideConfig.foothold_gain = 2: must be in"):
+        StrideConfig(foothold_gain=2)
+    with pytest.raises(ParameterError, match=r"^GaitConfig.control_dt = 0.003: must be a multiple"):
+        Biped(gait=GaitConfig(control_dt=0.003))
+    b = Biped()
+    with pytest.raises(ParameterError, match=r"^dphi = nan: must be finite or None$"):
+        b.command(float("nan"))
