@@ -21,7 +21,7 @@ import numpy as np
 from controllers.errors import check
 from controllers.nav_clf import centre_affine
 from controllers.nav_problem import BarrierRows
-from controllers.obstacles import Obstacle
+from controllers.obstacles import ConstantVelocity, Obstacle, Waypoints
 from robot.footstep_map import Footstep, FootstepMap
 
 
@@ -48,17 +48,25 @@ class EllipseBarrier:
         m = np.array([o.ellipse.matrix for o in self.obstacles]).reshape(-1, 2, 2)
         self._m11, self._m12, self._m22 = m[:, 0, 0].copy(), m[:, 0, 1].copy(), m[:, 1, 1].copy()
         self._centres0 = np.array([o.ellipse.center for o in self.obstacles]).reshape(-1, 2)
-        self._moving = [i for i, o in enumerate(self.obstacles) if o.moving]
+        cv = [i for i, o in enumerate(self.obstacles) if isinstance(o.motion, ConstantVelocity)]
+        self._cv = np.array(cv, dtype=int)
+        self._cv_velocity = np.array(
+            [self.obstacles[i].motion.velocity for i in cv], dtype=float
+        ).reshape(-1, 2)
+        self._waypoints = [
+            i for i, o in enumerate(self.obstacles) if isinstance(o.motion, Waypoints)
+        ]
 
     def __len__(self) -> int:
         return len(self.obstacles)
 
     def centres(self, t: float) -> np.ndarray:
         """(K, 2) obstacle centres at time ``t`` [s] [m]."""
-        if not self._moving:
+        if not len(self._cv) and not self._waypoints:
             return self._centres0
         out = self._centres0.copy()
-        for i in self._moving:
+        out[self._cv] += self._cv_velocity * t  # constant velocity: vectorized
+        for i in self._waypoints:
             out[i] = self.obstacles[i].center_at(t)
         return out
 

@@ -115,3 +115,17 @@ def test_next_points_and_grid_values_match_the_footstep_map(point):
     np.testing.assert_allclose(pts, expected, atol=1e-12)
     grid = bar.values_grid(pts, 0.3)
     np.testing.assert_allclose(grid, [bar.values(p, 0.3) for p in pts], atol=1e-12)
+
+
+def test_centres_of_mixed_motions_match_each_obstacle():
+    from controllers.obstacles import Waypoints
+
+    obstacles = [
+        Obstacle(Ellipse((0.0, 0.0), (0.2, 0.2))),
+        Obstacle(Ellipse((1.0, 0.0), (0.2, 0.2)), ConstantVelocity((0.1, -0.3))),
+        Obstacle(Ellipse((2.0, 1.0), (0.2, 0.2)), Waypoints(((2, 1), (3, 1), (3, 2)), 0.5, True)),
+        Obstacle(Ellipse((-1.0, 0.5), (0.2, 0.2)), ConstantVelocity((-0.2, 0.0))),
+    ]
+    bar = EllipseBarrier(obstacles, gamma=0.5)
+    for t in (0.0, 1.3, 7.9):
+        np.testing.assert_allclose(bar.centres(t), [o.center_at(t) for o in obstacles])

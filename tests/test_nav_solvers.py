@@ -133,3 +133,13 @@ def test_cvxpy_relinearization_never_increases_the_objective():
             assert b.status == Status.OPTIMAL
             assert b.objective <= a.objective + 1e-7
             assert problem.margins(b.dphi).min() >= -1e-7
+
+
+def test_cvxpy_program_is_compiled_once_per_obstacle_count_and_is_dpp():
+    solver = CvxpySolver()
+    rng = np.random.default_rng(9)
+    first = solver.program(3)
+    for _ in range(3):
+        solver(random_problem(rng, 3))
+    assert solver.program(3) is first and first[0].is_dpp()
+    assert set(solver._programs) == {3}

@@ -11,7 +11,7 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
 from controllers.paths import FunctionPath
 from controllers.planner import NavigationPlanner, PlannerConfig
 from controllers.results import Status
@@ -26,15 +26,20 @@ def _obstacle(draw, moving: bool) -> Obstacle:
     a = draw(st.floats(0.05, 0.6))
     b = draw(st.floats(0.05, 0.6))
     yaw = draw(st.floats(-math.pi, math.pi))
-    motion = ConstantVelocity((draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3))))
-    return Obstacle(Ellipse((x, y), (a, b), yaw), motion if moving else ConstantVelocity((0, 0)))
+    if not moving:
+        return Obstacle(Ellipse((x, y), (a, b), yaw))
+    if draw(st.booleans()):
+        motion = ConstantVelocity((draw(st.floats(-0.3, 0.3)), draw(st.floats(-0.3, 0.3))))
+    else:
+        legs = draw(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=3))
+        points = [(x, y)] + [(x + dx, y + dy) for dx, dy in legs]
+        motion = Waypoints(tuple(points), speed=draw(st.floats(0.0, 0.4)), loop=draw(st.booleans()))
+    return Obstacle(Ellipse((x, y), (a, b), yaw), motion)
 
 
 @st.composite
 def scenes(draw, moving: bool = False):
     obstacles = [_obstacle(draw, moving) for _ in range(draw(st.integers(1, 4)))]
-    if not moving:  # ConstantVelocity((0, 0)) above only to share the code: make them static
-        obstacles = [Obstacle(o.ellipse) for o in obstacles]
     fmap = FootstepMap(
         step_length=draw(st.floats(0.06, 0.2)),
         step_width=draw(st.floats(0.1, 0.25)),
