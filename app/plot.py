@@ -112,14 +112,10 @@ def plot_run(
     return out
 
 
-def _extent(scene: Scene, trace: Trace, pad: float = 0.4) -> tuple[tuple, tuple]:
-    """x and y limits [m] holding the path, the footsteps and the obstacles over the run."""
-    pts = [scene.path.sample(200)]
-    pts.append(np.array([(r.x, r.y) for r in trace.rows]).reshape(-1, 2))
-    t_end = trace.rows[-1].time if trace.rows else 0.0
-    for o in scene.obstacles:
-        for t in np.linspace(0.0, t_end, 50):
-            pts.append(o.ellipse_at(float(t)).sample(16))
+def _extent(scene: Scene, trace: Trace, pad: float = 1.2) -> tuple[tuple, tuple]:
+    """x and y limits [m] around the path and the footsteps (obstacles far from them are
+    left out of the window, as in the paper's snapshots)."""
+    pts = [scene.path.sample(200), np.array([(r.x, r.y) for r in trace.rows]).reshape(-1, 2)]
     allp = np.vstack(pts)
     lo, hi = allp.min(axis=0) - pad, allp.max(axis=0) + pad
     return (lo[0], hi[0]), (lo[1], hi[1])
@@ -140,10 +136,15 @@ def plot_snapshots(
     n = len(steps)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False, constrained_layout=True
-    )
     (x0, x1), (y0, y1) = _extent(scene, trace)
+    aspect = min(max((y1 - y0) / (x1 - x0), 0.3), 2.0)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(4.6 * cols, 4.6 * aspect * rows + 0.8),
+        squeeze=False,
+        constrained_layout=True,
+    )
     for ax, k in zip(axes.flat, steps, strict=False):
         draw_scene(ax, scene, trace, upto=k, inflation=inflation)
         ax.set_title(f"k = {k}, t = {trace.rows[min(k, len(trace.rows) - 1)].time:.1f} s")

@@ -18,15 +18,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--snapshots", type=int, default=6, help="number of panels (6)")
 
 
-def snapshot_steps(trace, n: int) -> list[int]:
-    """``n`` steps to show: evenly spread, always including the closest approach."""
+def snapshot_steps(trace, n: int, *, near: float = 1.0) -> list[int]:
+    """``n`` steps to show: the first and the last, the rest spread over the steps where the
+    robot is within ``near`` [m] of the obstacle (the encounter), closest approach included."""
     import numpy as np
 
     last = len(trace.rows) - 1
-    picks = set(np.linspace(0, last, max(n - 1, 1)).round().astype(int).tolist())
-    clear = [(r.clearance if r.clearance is not None else np.inf) for r in trace.rows]
-    picks.add(int(np.argmin(clear)))
-    return sorted(picks)[:n] if len(picks) > n else sorted(picks)
+    clear = np.array([np.inf if r.clearance is None else r.clearance for r in trace.rows])
+    close = np.flatnonzero(clear < near)
+    lo, hi = (int(close[0]), int(close[-1])) if len(close) else (0, last)
+    middle = np.linspace(lo, hi, max(n - 2, 1)).round().astype(int)
+    closest = int(np.argmin(clear))
+    middle[int(np.argmin(np.abs(middle - closest)))] = closest
+    return sorted({0, last, *(int(k) for k in middle)})
 
 
 def run(args: argparse.Namespace) -> int:
