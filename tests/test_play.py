@@ -237,3 +237,15 @@ def test_ctrl_c_during_a_paper_figure_keeps_the_trace(tmp_path, monkeypatch, cap
         err == f"stepsafe: interrupted after 4 steps; the trace so far is in {tmp_path / 'fig5'}\n"
     )
     assert len(json.loads((tmp_path / "fig5" / "trace.json").read_text())["rows"]) == 4
+
+
+def test_fig8_snapshots_cover_start_end_and_the_encounter():
+    from types import SimpleNamespace
+
+    from app.figures.fig8 import snapshot_steps
+
+    clear = [5.0] * 10 + [0.9, 0.5, 0.2, 0.4, 0.8] + [5.0] * 10
+    trace = SimpleNamespace(rows=[SimpleNamespace(clearance=c) for c in clear])
+    steps = snapshot_steps(trace, 6)
+    assert steps[0] == 0 and steps[-1] == 24 and 12 in steps and len(steps) == 6
+    assert all(10 <= k <= 14 for k in steps[1:-1])
