@@ -282,6 +282,12 @@ class NavigationPlanner:
     def decide(self, step: Footstep, time: float) -> Decision:
         """The heading change for the step starting at touchdown ``step``, time ``time`` [s]."""
         check(math.isfinite(time), "time", time, "must be finite")
+        check(
+            math.isfinite(step.x) and math.isfinite(step.y) and math.isfinite(step.heading),
+            "step",
+            step,
+            "position and heading must be finite",
+        )
         fmap = self.footstep_map
         here = self._tracker.update(fmap.centre(step))
         psi = wrap(step.heading - here.heading)

@@ -206,6 +206,11 @@ def test_bad_config_is_named():
         PlannerConfig(dphi_max=-0.1)
     with pytest.raises(ParameterError, match=r"^PlannerConfig.solver = 'osqp': 'exact', "):
         PlannerConfig(solver="osqp")
+    planner = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"))
+    with pytest.raises(ParameterError, match=r"^step = .*: position and heading must be finite$"):
+        planner.decide(Footstep(math.nan, 0.0, 0.0, "left"), 0.0)
+    with pytest.raises(ParameterError, match=r"^time = inf: must be finite$"):
+        planner.decide(START, math.inf)
     with pytest.raises(ParameterError, match=r"^obstacles\[0\] = 3: an Obstacle$"):
         NavigationPlanner(
             PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[3]
