@@ -1,8 +1,9 @@
 """End to end in a real headless browser: Debian's chromium driven by Python playwright.
 
 Loads the page, sees the canvas, presses Play, and checks on the server side that the session
-walked; the screenshot it saves is the README's (docs/screenshot.png). Skipped, with the
-reason, where /usr/bin/chromium is absent (``.ci/run`` installs it).
+walked; saves the README's screenshot (docs/screenshot.png); then adds an obstacle by clicking
+the ground. Skipped, with the reason, where /usr/bin/chromium is absent (``.ci/run`` installs
+it).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def test_page_loads_play_walks_and_screenshot(tmp_path):
                 page = browser.new_page(viewport={"width": 1280, "height": 800})
                 page.goto(served.url("127.0.0.1"))
                 page.wait_for_selector("canvas", timeout=30_000)
-                assert served.server.get_clients()  # the page connected
+                assert wait_until(lambda: bool(served.server.get_clients()), 10.0)  # connected
                 rows = len(served.live.trace.rows)
                 page.get_by_role("button", name="Play", exact=True).click(timeout=30_000)
                 assert wait_until(lambda: served.live.playing, 10.0)
@@ -59,6 +60,13 @@ def test_page_loads_play_walks_and_screenshot(tmp_path):
                 page.wait_for_timeout(500)
                 SCREENSHOT.parent.mkdir(exist_ok=True)
                 page.screenshot(path=str(SCREENSHOT))
+                # Add an obstacle by clicking the ground, near the camera, away from the robot.
+                page.get_by_role("button", name="Add (click ground)").click(timeout=30_000)
+                page.wait_for_timeout(500)
+                page.mouse.click(200, 700)
+                assert wait_until(lambda: len(served.live.planner.obstacles) == 3, 10.0)
+                x, y = served.live.planner.obstacles[-1].center_at(0.0)
+                assert x < 1.5 and y < -0.5  # in front of the camera, below the path
             finally:
                 browser.close()
     finally:
