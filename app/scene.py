@@ -17,6 +17,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
+
 from app.scene_format import SCENE
 from app.scene_schema import SceneError, format_value, toml_string, validate
 from controllers.errors import StepsafeError
@@ -168,12 +170,16 @@ def scene_from_document(doc: dict[str, Any], *, source: str) -> Scene:
         planner = PlannerConfig(**doc["planner"])
     with _field(source, "footstep_map"):
         footstep_map = FootstepMap(**doc["footstep_map"], source="scene")
+    # Both feet stand at t = 0: the stance foot and, beside it, the other one.
+    other = footstep_map.next(start, 0.0, stop=True)
     for i, obstacle in enumerate(obstacles):
-        if bool(obstacle.ellipse_at(0.0).contains(start.position[None, :])[0]):
+        inside = obstacle.ellipse_at(0.0).contains(np.array([start.position, other.position]))
+        if inside.any():
             label = f' ("{obstacle.name}")' if obstacle.name else ""
+            foot = "" if inside[0] else f"the {other.side} foot beside it "
             raise SceneError(
                 f"{source}: robot = [{start.x!r}, {start.y!r}]: "
-                f"must not start inside obstacles[{i}]{label}"
+                f"{foot}must not start inside obstacles[{i}]{label}"
             )
     return Scene(
         name=doc["name"],

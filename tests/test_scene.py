@@ -302,3 +302,10 @@ def test_float_precision_survives_the_round_trip():
     scene = loads_scene(BASE + "[robot]\nx = 0.1\ny = 1e-17\nheading = 3.141592653589793\n")
     again = loads_scene(dump_scene(scene))
     assert again.start == scene.start and again.start.heading == math.pi
+
+
+def test_the_other_foot_inside_an_obstacle():
+    text = BASE + "[robot]\ny = 0.1\n[[obstacles]]\ncenter = [0.0, -0.15]\nsemi_axes = [0.1, 0.1]\n"
+    assert error_of(text) == (
+        "bad.toml: robot = [0.0, 0.1]: the right foot beside it must not start inside obstacles[0]"
+    )
