@@ -126,6 +126,7 @@ def identify_stride_model(biped: Biped, *, eps: float = 0.02) -> StrideModel:
     a, b, c = linearize_stride_map(biped, eps=eps)
     biped.stride.model = replace(biped.stride.model, a=a, b=b, c=c)
     capture = capture_offset(biped)
+    biped.stride.model = replace(biped.stride.model, capture_offset=capture)
     return StrideModel(
         a=a,
         b=b,
@@ -253,9 +254,69 @@ def identify(*, steps: int = 200, eps: float = 0.02) -> Identified:
     # zero (the nominal capture-point error) is measured.
     probe = Biped(stride_model=StrideModel(), stride=StrideConfig(foothold_gain=0, state_blend=0))
     stride = identify_stride_model(probe, eps=eps)
+    a_xi, b_xi = linearize_capture_point_map(probe)
     biped = Biped(stride_model=stride)
     fmap, record = identify_footstep_map(biped, steps=steps)
+    record["capture_point_A"] = a_xi.tolist()
+    record["capture_point_B"] = b_xi.tolist()
+    record["capture_point_A_spectral_radius"] = float(np.max(np.abs(np.linalg.eigvals(a_xi))))
     record["stride_eps"] = eps
     record["dlqr_gain"] = biped.stride.K.ravel().tolist()
     record["closed_loop_spectral_radius"] = biped.stride.spectral_radius
     return Identified(fmap, stride, record)
+
+
+def linearize_capture_point_map(
+    biped: Biped, *, eps_v: float = 0.05, eps_p: float = 0.02, warmup: int = 8, points: int = 4
+) -> tuple[np.ndarray, np.ndarray]:
+    """The CoM rows the stride model leaves out: ``d xi_{k+1} = A_xi d xi_k + B_xi d p_k``.
+
+    ``xi`` is the capture-point error at touchdown (``Biped.capture_point_error``, stance
+    heading frame, y mirrored on right touchdowns) [m]; it is perturbed by a velocity kick of
+    the whole robot, ``d xi = d v / omega`` (central differences, +-``eps_v`` [m/s]), and ``d p``
+    is a shift of footstep k+1 (+-``eps_p`` [m]). Averaged over ``points`` touchdowns with the
+    heading loop and push correction off. Returns ``A_xi`` (2, 2) and ``B_xi`` (2, 2) [-]:
+    a spectral radius of ``A_xi`` well below 1 means the servo-tracked gait damps CoM errors
+    within a step by itself, which is why the stride controller's state is the heading only.
+    """
+    biped.reset()
+    for _ in range(warmup):
+        biped.walk_step(0.0)
+    omega = math.sqrt(9.81 / biped.gait.preview.config.com_height)
+    jacobians = []
+    for _ in range(points):
+        state = biped.get_state()
+
+        def xi_next(kick: tuple[float, float], shift: tuple[float, float], state=state):
+            biped.set_state(state)
+            biped.stride.forced_beta = 0.0
+            td = biped.last_touchdown
+            c, s = math.cos(td.heading), math.sin(td.heading)
+            mirror = 1.0 if td.side == "left" else -1.0
+            kx, ky = kick[0], kick[1] * mirror
+            biped.data.qvel[0] += c * kx - s * ky
+            biped.data.qvel[1] += s * kx + c * ky
+            px, py = shift[0], shift[1] * mirror
+            biped._foot_shift = (c * px - s * py, s * px + c * py)
+            biped.command(0.0)
+            td = biped.walk_step(0.0)
+            if td is None:
+                raise RuntimeError("the robot fell during a finite-difference rollout")
+            return biped.capture_point_error(td)[0]
+
+        J = np.zeros((2, 4))
+        probes = (
+            ((eps_v, 0.0), (0.0, 0.0), 2 * eps_v / omega),
+            ((0.0, eps_v), (0.0, 0.0), 2 * eps_v / omega),
+            ((0.0, 0.0), (eps_p, 0.0), 2 * eps_p),
+            ((0.0, 0.0), (0.0, eps_p), 2 * eps_p),
+        )
+        for j, (kick, shift, scale) in enumerate(probes):
+            minus = (-kick[0], -kick[1]), (-shift[0], -shift[1])
+            J[:, j] = (xi_next(kick, shift) - xi_next(*minus)) / scale
+        jacobians.append(J)
+        biped.set_state(state)
+        biped.stride.forced_beta = None
+        biped.walk_step(0.0)
+    J = np.mean(np.array(jacobians), axis=0)
+    return J[:, :2], J[:, 2:]

@@ -15,6 +15,7 @@ from robot.footstep_map import FootstepMap
 from robot.identified import load_identified
 from robot.identify import (
     identify_footstep_map,
+    linearize_capture_point_map,
     linearize_stride_map,
     prediction_errors,
     random_commands,
@@ -90,6 +91,15 @@ def test_finite_difference_jacobians_agree_for_two_step_sizes(biped):
     assert b1 == pytest.approx(b2, abs=0.03)
     # Heading is rotation invariant physics and beta sets the landing yaw: both near 1.
     assert 0.9 < a1 < 1.1 and 0.9 < b1 < 1.1
+
+
+def test_the_gait_damps_capture_point_errors_within_a_step():
+    # Why the stride state is the heading only: the CoM rows of the step-to-step map, from
+    # velocity kicks of the simulated robot, contract (measured spectral radius 0.28), and a
+    # footstep shift moves the next capture point the way it should (d xi_y / d p_y > 0).
+    a_xi, b_xi = linearize_capture_point_map(Biped(), points=2)
+    assert np.max(np.abs(np.linalg.eigvals(a_xi))) < 0.6
+    assert b_xi[1, 1] > 0.1
 
 
 def test_rollouts_from_a_saved_state_are_bit_identical(biped):
