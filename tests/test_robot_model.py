@@ -5,6 +5,7 @@ from importlib.resources import files
 
 import mujoco
 import numpy as np
+import pytest
 
 from robot.gait import Gait
 from robot.leg_ik import leg_ik
@@ -87,3 +88,32 @@ def test_configs_are_validated_with_exact_messages():
     b = Biped()
     with pytest.raises(ParameterError, match=r"^dphi = nan: must be finite or None$"):
         b.command(float("nan"))
+
+
+def test_level_foot_ik_fast_path_inverts_forward_kinematics():
+    from robot.leg_ik import leg_ik_level
+
+    m = _model()
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        yaw = rng.uniform(-3, 3)
+        d.qpos[:] = 0.0
+        d.qpos[:3] = (0.3, 0.1, 0.8)
+        d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        # a flat foot: ankle roll = -hip roll, ankle pitch = -(hip pitch + knee)
+        hy, hr, hp, kn = rng.uniform([-0.5, -0.3, -1.0, 0.2], [0.5, 0.3, 0.3, 1.8])
+        legs = np.array([hy, hr, hp, kn, -(hp + kn), -hr])
+        d.qpos[10:16] = legs
+        mujoco.mj_kinematics(m, d)
+        foot = d.xmat[m.body("left_foot").id].reshape(3, 3)
+        assert foot[2, 2] == pytest.approx(1.0, abs=1e-12)
+        got = leg_ik_level(
+            tuple(d.xpos[m.body("left_hip_yaw_link").id]),
+            yaw,
+            tuple(d.xpos[m.body("left_foot").id]),
+            math.atan2(foot[1, 0], foot[0, 0]),
+            0.38,
+            0.38,
+        )
+        np.testing.assert_allclose(got, legs, atol=1e-9)
