@@ -70,8 +70,6 @@ def test_it_stands_for_two_seconds():
 
 
 def test_configs_are_validated_with_exact_messages():
-    import pytest
-
     from controllers.errors import ParameterError
     from robot.biped import Biped
     from robot.gait import GaitConfig
