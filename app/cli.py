@@ -27,6 +27,8 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     ("bench", "planner"): ("app.benches.planner", "navigation solve time, exact vs cvxpy/clarabel"),
     (None, "serve"): ("app.serve", "the web app: edit a scenario live, the biped walks it"),
     ("bench", "server"): ("app.benches.server", "web app: real time, update rate, edit latency"),
+    ("paper", "fig2"): ("app.figures.fig2", "Fig. 2: CBF-CLF on the linear (18), nonlinear (19)"),
+    ("bench", "controllers"): ("app.benches.controllers", "CBF-CLF (17) solve time per solver"),
 }
 
 GROUPS = {
