@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 
@@ -89,7 +90,7 @@ class WebApp:
         self._sync = threading.local()
         self._sketch: list[tuple[float, float]] | None = None
         self._click_mode: str | None = None
-        self.latencies: list[float] = []  # [s] edit submitted -> preview flushed
+        self.latencies: deque[float] = deque(maxlen=10_000)  # [s] edit -> preview flushed
         self.frames_sent = 0
         self.last_download: tuple[str, bytes] | None = None
         self._seen_message = 0

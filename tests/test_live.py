@@ -251,3 +251,13 @@ def test_the_loop_thread_survives_an_exception_and_stops_cleanly(live, monkeypat
     finally:
         live.stop()
     assert not any(t.name == "stepsafe-live" for t in threading.enumerate())
+
+
+def test_the_default_scene_is_walked_to_its_end_without_collision(live):
+    apply(live, edits.Play())
+    live.advance(60.0)  # pauses itself at the end of the path
+    rows = live.trace.rows
+    assert live.reached_end and not live.playing
+    assert not any(r.collision or r.fallen for r in rows)
+    assert min(r.clearance for r in rows if r.clearance is not None) > 0.05
+    assert live.trace.summary()["reached_end"]
