@@ -4,6 +4,7 @@ the page is served, websocket clients drive the session, and stopping frees the 
 from __future__ import annotations
 
 import asyncio
+import json
 import re
 import signal
 import socket
@@ -271,3 +272,17 @@ def test_serve_refuses_a_bad_scene_in_one_line(tmp_path):
         err.strip().splitlines()[-1]
         == f"stepsafe: error: {tmp_path / 'missing.toml'}: no such file"
     )
+
+
+def test_bench_server_reports_its_figures_as_json(capsys):
+    from app.cli import main
+
+    assert main(["bench", "server", "--json", "--clients", "2", "--seconds", "2"]) == 0
+    out = capsys.readouterr().out
+    report = json.loads(out[out.index("{") :])
+    for run in ("baseline", "loaded"):
+        r = report[run]
+        assert r["realtime_ratio"] > 0 and r["frames_per_s"] > 0
+        assert r["edit_to_preview_ms"]["n"] > 0  # edits were made and their frames sent
+    assert report["loaded"]["clients"] == 2 and report["loaded"]["packets_per_s"] > 0
+    assert set(report["ratios"]) == {"realtime_ratio", "tick_load", "frames_per_s"}
