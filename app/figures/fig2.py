@@ -140,7 +140,9 @@ def _summary(runs: list[dict], gamma: float) -> dict:
 
     cbf = [r["traj"] for r in runs if r["controller"] == "cbf_clf"]
     clf = [r["traj"] for r in runs if r["controller"] == "clf_only"]
-    times = np.concatenate([t.solve_times for t in cbf]) * 1e3
+    # The first solve of a DPP controller compiles the problem: reported apart.
+    times = np.concatenate([t.solve_times for t in cbf])[1:] * 1e3
+    first_ms = float(cbf[0].solve_times[0] * 1e3)
     statuses = Counter(s for t in cbf for s in t.statuses)
     fallbacks = sum(res.fallback.value != "none" for t in cbf for res in t.results)
     # Proposition 4: h_k - (1 - gamma)^k h_0 >= 0 along every run.
@@ -157,6 +159,7 @@ def _summary(runs: list[dict], gamma: float) -> dict:
         "statuses": dict(statuses),
         "fallbacks": int(fallbacks),
         "max_abs_state": float(max(np.abs(t.x).max() for t in cbf)),
+        "first_solve_ms": first_ms,
         "solve_ms": {
             "p50": float(np.percentile(times, 50)),
             "p90": float(np.percentile(times, 90)),
@@ -201,6 +204,6 @@ def run(args: argparse.Namespace) -> int:
             f"  {name} {title}: {s['runs']} runs x {s['steps']} steps, min h = {s['min_h']:.3g} "
             f"(CLF only: {s['min_h_clf_only']:.3g}), Prop. 4 margin {s['min_prop4_margin']:.3g}, "
             f"statuses {s['statuses']}, fallbacks {s['fallbacks']}, solve [ms] p50 {t['p50']:.3f} "
-            f"p90 {t['p90']:.3f} p99 {t['p99']:.3f}"
+            f"p90 {t['p90']:.3f} p99 {t['p99']:.3f} (first solve {s['first_solve_ms']:.1f})"
         )
     return 0
