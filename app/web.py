@@ -69,7 +69,13 @@ def parse_points(text: str) -> tuple[tuple[float, float], ...]:
 
 
 def format_points(points: np.ndarray) -> str:
+    """(N, 2) points [m] -> ``"x, y; x, y; ..."`` (cm resolution)."""
     return "; ".join(f"{x:.2f}, {y:.2f}" for x, y in np.asarray(points).reshape(-1, 2))
+
+
+def path_spacing(samples: np.ndarray) -> float:
+    """Mean distance [m] between consecutive (M, 2) path samples."""
+    return float(np.linalg.norm(np.diff(samples, axis=0), axis=1).mean())
 
 
 class WebApp:
@@ -99,6 +105,7 @@ class WebApp:
         self._last_obstacles: tuple = ()
         self._last_config: dict = {}
         self._last_status = 0.0
+        self._last_path: bytes = b""
         self._build_gui()
 
     # --- GUI ------------------------------------------------------------------------------------
@@ -337,6 +344,15 @@ class WebApp:
                 self.obstacle.options = names
                 self.obstacle.value = keep
                 self._sync_obstacle_panel(force=True)
+            key = frame.path.tobytes()
+            if key != self._last_path and self._sketch is None:
+                # Offer the path as editable points: the drawn ones, or the path every ~0.5 m.
+                self._last_path = key
+                pts = frame.path_points
+                if not len(pts):
+                    step = max(1, round(0.5 / max(path_spacing(frame.path), 1e-9)))
+                    pts = np.vstack((frame.path[::step], frame.path[-1:]))
+                self.points.value = format_points(pts)
             if frame.config != self._last_config:
                 self._last_config = frame.config
                 for k, v in frame.config.items():

@@ -151,10 +151,18 @@ def test_clicking_the_ground_draws_a_path_and_adds_obstacles(app):
 
 def test_edited_points_text_applies_and_bad_text_is_refused(app):
     _, live, web = app
+    pump(live, web)
+    # The sine path is offered as points on it, ~0.5 m apart, from start to end.
+    offered = np.array(parse_points(web.points.value))
+    assert offered[0] == pytest.approx([0.0, 0.0], abs=0.01)
+    assert offered[-1, 0] == pytest.approx(7.0, abs=0.01)
+    assert offered[:, 1] == pytest.approx(0.4 * np.sin(2 * np.pi * offered[:, 0] / 7.0), abs=0.01)
+    assert 12 <= len(offered) <= 18
     web.points.value = "0, 0.1; 2, 0.1; 3, -1"
     click(web.apply_points)
     pump(live, web)
     assert live.planner.path.points == ((0.0, 0.1), (2.0, 0.1), (3.0, -1.0))
+    assert web.points.value == "0.00, 0.10; 2.00, 0.10; 3.00, -1.00"
     web.points.value = "0, 0.1; oops"
     click(web.apply_points)
     pump(live, web)
