@@ -79,6 +79,18 @@ def _failure(program: CbfClfProgram, message: str) -> RawSolution:
     return RawSolution(Status.SOLVER_FAILURE, None, message)
 
 
+def _scaled_clf(program: CbfClfProgram) -> tuple[Array, Array, float, float]:
+    """The CLF row and weight with ``d = sigma d'``, ``sigma = 1 + |r|``: (L, q, r, p) scaled.
+
+    ``|L u|^2 + q.u + r <= sigma d'`` divided by sigma, cost ``p sigma^2 d'^2``: the same
+    program with the row of order 1. Far from the origin r reaches 1e4, and unscaled, Clarabel
+    through cvxpy returned inputs 6e-5 off the exact optimum; scaled, 3e-8.
+    """
+    clf = program.clf
+    sigma = 1.0 + abs(clf.r)
+    return clf.L / math.sqrt(sigma), clf.q / sigma, clf.r / sigma, program.p * sigma * sigma
+
+
 def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max, *, with_clf: bool = True):
     """Program (14) in cvxpy: ``|L u|^2 + q.u + r <= d`` keeps DPP with L a Parameter.
 
@@ -136,12 +148,12 @@ class CvxpyDppSolver:
         if key not in self._built:
             self._built[key] = self._build(*key, program.clf.L.shape[0])
         problem, u, theta, p = self._built[key]
-        clf, cbf = program.clf, program.cbf
-        values = [clf.L.reshape(-1), clf.q, [clf.r]]
-        if cbf is not None:
-            values += [cbf.q, [cbf.r]]
+        L, q, r, p_scaled = _scaled_clf(program)
+        values = [L.reshape(-1), q, [r]]
+        if program.cbf is not None:
+            values += [program.cbf.q, [program.cbf.r]]
         theta.value = np.concatenate([*values, program.u_min, program.u_max])
-        p.value = program.p
+        p.value = p_scaled
         try:
             with warnings.catch_warnings():
                 # "Solution may be inaccurate": _from_cvxpy checks such answers itself.
@@ -162,10 +174,10 @@ class CvxpyRebuiltSolver:
         import cvxpy as cp
 
         cbf = program.cbf
+        L, q, r, p = _scaled_clf(program)
         problem, u = _formulate(
-            cp, self.m, program.clf.L, program.clf.q, program.clf.r,
-            None if cbf is None else cbf.q, None if cbf is None else cbf.r,
-            program.p, program.u_min, program.u_max, with_clf=program.p > 0,
+            cp, self.m, L, q, r, None if cbf is None else cbf.q, None if cbf is None else cbf.r,
+            p, program.u_min, program.u_max, with_clf=program.p > 0,
         )  # fmt: skip
         try:
             with warnings.catch_warnings():
