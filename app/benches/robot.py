@@ -22,7 +22,9 @@ PUSH_IMPULSES = (4.0, 8.0, 12.0, 16.0, 20.0, 24.0, 28.0, 32.0)  # [N s]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--minutes", type=float, default=10.0, help="simulated minutes")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random commands")
+    parser.add_argument(
+        "--seed", type=int, default=100, help="seed of the commands (identification uses 0-3)"
+    )
     parser.add_argument("--no-push", action="store_true", help="skip the push test")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
