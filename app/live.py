@@ -22,12 +22,11 @@ import math
 import queue
 import threading
 import time
-from collections.abc import Callable
 
 import numpy as np
 
 from app import edits
-from app.live_frame import Frame, Status, build_row
+from app.live_frame import Frame, build_row
 from app.runner import CollisionMonitor
 from app.scene import Scene, dump_scene, loads_scene, scene_to_document
 from app.trace import Trace
@@ -75,7 +74,6 @@ class LiveSession:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.ticked_wall = 0.0  # wall time spent ticking [s]
-        self.on_frame: list[Callable[[Frame], None]] = []
         self._open(scene)
         self.playing = playing
         self._publish(stamp=None)
@@ -366,8 +364,6 @@ class LiveSession:
         with self._frame_ready:
             self._frame = frame
             self._frame_ready.notify_all()
-        for cb in self.on_frame:
-            cb(frame)
 
     def frame(self) -> Frame:
         """The latest frame."""
@@ -379,9 +375,6 @@ class LiveSession:
         with self._frame_ready:
             self._frame_ready.wait_for(lambda: self._frame.version > after, timeout)
             return self._frame
-
-    def status(self) -> Status:
-        return self.frame().status
 
     def trace_csv(self) -> str:
         with self._lock:
@@ -403,9 +396,3 @@ class LiveSession:
         except Exception as exc:
             raise edits.EditError(f"cannot export this scene: {exc}") from None
         return text
-
-    @property
-    def footsteps(self) -> np.ndarray:
-        """(S, 3) x, y [m], yaw [rad] of the footsteps taken (nan yaw after a fall)."""
-        rows = self.trace.rows
-        return np.array([(r.x, r.y, r.yaw) for r in rows]).reshape(-1, 3)

@@ -71,7 +71,8 @@ def start_app(
     import viser
 
     from app.live import LiveSession
-    from app.web import WebApp, default_scene
+    from app.web import WebApp
+    from app.web_inputs import default_scene
 
     live = LiveSession(scene or default_scene(), speed=speed, preview=preview)
     server = viser.ViserServer(host=host, port=port, verbose=False)

@@ -6,8 +6,7 @@ thread waits for each new :class:`~app.live_frame.Frame` and draws it in one
 ``server.atomic()`` block (:class:`~app.web_scene.SceneView`), then flushes. Every tab sees
 the same session, and every tab may edit it.
 
-The scene picker offers the shipped scenes and the ``*.toml`` files directly inside one user
-folder; a choice is looked up in that list, so nothing else on disk is reachable.
+The scene picker offers only :func:`app.web_inputs.scene_catalogue`'s allow-list.
 """
 
 from __future__ import annotations
@@ -25,57 +24,11 @@ import viser
 from app import edits
 from app.live import LiveSession
 from app.live_frame import Frame
-from app.scene import Scene, load_scene, load_shipped, shipped_scenes
+from app.web_inputs import format_points, parse_points, path_spacing, scene_catalogue
 from app.web_scene import SceneView, quat_yaw
 from controllers.errors import StepsafeError
 
 log = logging.getLogger("stepsafe.web")
-
-
-def scene_catalogue(user_dir: Path | None) -> dict[str, Callable[[], Scene]]:
-    """Picker label -> loader, for the shipped scenes and ``user_dir/*.toml``."""
-    out: dict[str, Callable[[], Scene]] = {"playground (default)": default_scene}
-    for name in shipped_scenes():
-        out[name] = lambda name=name: load_shipped(name)
-    if user_dir is not None and user_dir.is_dir():
-        for f in sorted(user_dir.glob("*.toml")):
-            if f.is_file():
-                out[f"user: {f.name}"] = lambda f=f: load_scene(f)
-    return out
-
-
-def default_scene() -> Scene:
-    """The app's default scene (app/default_scene.toml)."""
-    from importlib.resources import files
-
-    from app.scene import loads_scene
-
-    text = files("app").joinpath("default_scene.toml").read_text("utf-8")
-    return loads_scene(text, source="default_scene.toml")
-
-
-def parse_points(text: str) -> tuple[tuple[float, float], ...]:
-    """``"x, y; x, y; ..."`` -> points [m]; refuses anything else with a message."""
-    out = []
-    for i, part in enumerate(p for p in text.replace("\n", ";").split(";") if p.strip()):
-        try:
-            x, y = (float(v) for v in part.split(","))
-        except ValueError:
-            raise edits.EditError(
-                f"path point {i + 1} = {part.strip()!r}: expected 'x, y'"
-            ) from None
-        out.append((x, y))
-    return tuple(out)
-
-
-def format_points(points: np.ndarray) -> str:
-    """(N, 2) points [m] -> ``"x, y; x, y; ..."`` (cm resolution)."""
-    return "; ".join(f"{x:.2f}, {y:.2f}" for x, y in np.asarray(points).reshape(-1, 2))
-
-
-def path_spacing(samples: np.ndarray) -> float:
-    """Mean distance [m] between consecutive (M, 2) path samples."""
-    return float(np.linalg.norm(np.diff(samples, axis=0), axis=1).mean())
 
 
 class WebApp:

@@ -19,7 +19,7 @@ from app.cli import main as cli_main
 from app.live import LiveSession
 from app.scene import loads_scene
 from app.trace import CSV_COLUMNS
-from app.web import default_scene
+from app.web_inputs import default_scene
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 
 

@@ -23,7 +23,8 @@ from app.benches.ws_client import ViserClient
 from app.live import LiveSession
 from app.scene import shipped_scenes
 from app.serve import start_app
-from app.web import WebApp, default_scene, parse_points, scene_catalogue
+from app.web import WebApp
+from app.web_inputs import default_scene, parse_points, scene_catalogue
 
 
 @pytest.fixture
