@@ -10,6 +10,8 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
+import time
 import urllib.request
 from pathlib import Path
 
@@ -200,6 +202,7 @@ def default_scene_text() -> str:
 
 
 def test_served_page_websocket_tabs_and_port_freed():
+    before = set(threading.enumerate())
     served = start_app(port=0, playing=False, preview=4)
     port = served.port
     try:
@@ -234,6 +237,8 @@ def test_served_page_websocket_tabs_and_port_freed():
         assert a.packets > 5 and b.packets > 5
     finally:
         served.stop()
+    time.sleep(0.5)
+    assert {t.name for t in set(threading.enumerate()) - before if t.is_alive()} == set()
     with socket.socket() as s:
         # As a restarted server would: reusable despite closed connections in TIME_WAIT, but
         # only if nothing listens there any more.
