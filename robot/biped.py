@@ -134,6 +134,7 @@ class Biped:
         mujoco.mj_forward(m, d)
         self.stride.reset(heading)
         self._command: float | None = 0.0
+        self._in_place = False
         self._desired_next = heading
         self.fallen = False
         self.step_index = 0
@@ -154,23 +155,26 @@ class Biped:
         return float(self.data.time)
 
     # -- commands ------------------------------------------------------------------------------
-    def command(self, dphi: float | None) -> None:
+    def command(self, dphi: float | None, *, in_place: bool = False) -> None:
         """Heading change [rad] for the next uncommitted footstep; ``None`` steps in place.
 
+        ``in_place=True`` steps in place while turning by ``dphi`` (the foot lands beside the
+        stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe.
         Before the swing foot lifts (double support after a touchdown) it sets the footstep
         about to swing; later it applies from the next touchdown on. It persists until changed.
         """
         if dphi is not None:
             check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
         self._command = dphi
+        self._in_place = in_place or dphi is None
         if not self.gait.swing_started():
             self._commit()
 
     def _commit(self) -> None:
         """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""
         limit = self.gait.config.max_turn
-        stop = self._command is None
-        dphi = 0.0 if stop else min(limit, max(-limit, float(self._command)))
+        stop = self._in_place
+        dphi = 0.0 if self._command is None else min(limit, max(-limit, float(self._command)))
         beta = self.stride.beta()
         step = self.gait.nominal_next(dphi + beta, stop=stop)
         step.x += self._foot_shift[0]
@@ -178,10 +182,11 @@ class Biped:
         self.gait.commit(step, stop=stop, turn=dphi)
         self._desired_next = self.stride.desired + dphi
 
-    def walk_step(self, dphi: float | None) -> Touchdown | None:
-        """Command ``dphi`` [rad] (``None``: step in place) and simulate until the next
-        touchdown; returns it, or ``None`` if the robot fell."""
-        self.command(dphi)
+    def walk_step(self, dphi: float | None, *, in_place: bool = False) -> Touchdown | None:
+        """Command ``dphi`` [rad] (``None``: step in place; ``in_place``: turn in place, see
+        :meth:`command`) and simulate until the next touchdown; returns it, or ``None`` if the
+        robot fell."""
+        self.command(dphi, in_place=in_place)
         limit = 4 * round(self.gait.config.step_time / self.gait.config.control_dt) + 200
         for _ in range(limit):
             td = self.tick()
@@ -348,6 +353,7 @@ class Biped:
             self.stride.state(),
             (
                 self._command,
+                self._in_place,
                 self._desired_next,
                 self.fallen,
                 self.step_index,
@@ -368,6 +374,7 @@ class Biped:
         self.stride.set_state(stride)
         (
             self._command,
+            self._in_place,
             self._desired_next,
             self.fallen,
             self.step_index,
