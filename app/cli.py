@@ -23,7 +23,10 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
     ("paper", "fig8"): ("app.figures.fig8", "Fig. 8: a moving obstacle crossing the path"),
     ("paper", "fig4"): ("app.figures.fig4", "Fig. 4: the biped walking turns and a circle"),
     (None, "robot"): ("app.robot_cmd", "identify the biped's stride model and footstep map"),
-    ("bench", "robot"): ("app.benches.robot", "biped endurance, tracking, map error, speed, pushes"),
+    ("bench", "robot"): (
+        "app.benches.robot",
+        "biped endurance, tracking, map error, speed, pushes",
+    ),
     ("bench", "planner"): ("app.benches.planner", "navigation solve time, exact vs cvxpy/clarabel"),
     (None, "serve"): ("app.serve", "the web app: edit a scenario live, the biped walks it"),
     ("bench", "server"): ("app.benches.server", "web app: real time, update rate, edit latency"),
