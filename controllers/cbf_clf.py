@@ -227,12 +227,29 @@ class CbfClfController:
         return finish(program, raw, solve_time=elapsed, solver=self.solver)
 
 
+def _onto_barrier_row(program: CbfClfProgram, u: Array) -> Array:
+    """Clip ``u`` to the box and, if it misses the barrier row by a solver tolerance, project it.
+
+    Interior-point solutions meet ``q_b^T u + r_b <= 0`` only to ~1e-8; the row is affine, so a
+    step of ``-viol q_b / |q_b|^2`` (then the box again) makes the applied input safe to
+    rounding, changing it by no more than the solver's own error.
+    """
+    u = np.clip(u, program.u_min, program.u_max)
+    if program.cbf is None:
+        return u
+    q = program.cbf.q
+    viol, qq = program.cbf.value(u), float(q @ q)
+    if 0.0 < viol <= 1e-6 * max(1.0, abs(program.cbf.r)) and qq > 0.0:
+        u = np.clip(u - (viol / qq) * q, program.u_min, program.u_max)
+    return u
+
+
 def finish(
     program: CbfClfProgram, raw: RawSolution, *, solve_time: float, solver: str
 ) -> CbfClfResult:
     """Wrap a solver's answer: apply the fallback if needed and evaluate the residuals."""
     if raw.status is Status.OPTIMAL:
-        u, fallback = np.clip(raw.u, program.u_min, program.u_max), Fallback.NONE
+        u, fallback = _onto_barrier_row(program, raw.u), Fallback.NONE
     elif program.barrier is None:
         u, fallback = program.max_margin_input(), Fallback.CLOSEST_TO_ZERO
     else:

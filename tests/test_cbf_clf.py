@@ -35,11 +35,14 @@ SYSTEMS = {"eq18": system_18(), "eq19": system_19()}
 
 
 @pytest.mark.parametrize("name", SYSTEMS)
-@pytest.mark.parametrize("gamma", GAMMAS)
-@pytest.mark.parametrize("p", [1.0, 100.0])
-def test_exponential_cbf_keeps_the_state_safe_at_the_rate_of_proposition_4(name, gamma, p):
+@pytest.mark.parametrize(
+    ("gamma", "p", "solver"),
+    [(g, p, "exact") for g in GAMMAS for p in (1.0, 100.0)]
+    + [(0.3, 100.0, "dpp"), (1.0, 1.0, "dpp")],
+)
+def test_exponential_cbf_keeps_the_state_safe_at_the_rate_of_proposition_4(name, gamma, p, solver):
     system = SYSTEMS[name]
-    ctrl = make_controller(system, ExponentialCBF(safe_set_18(), gamma), p=p)
+    ctrl = make_controller(system, ExponentialCBF(safe_set_18(), gamma), p=p, solver=solver)
     active = 0
     for x0 in X0S:
         traj = simulate(ctrl, np.array(x0), STEPS)

@@ -34,13 +34,13 @@ def _programs(steps: int) -> list:
     """Programs (17) along Fig. 2's closed-loop runs of (18) and (19), and build times [s]."""
     import numpy as np
 
-    from app.figures.fig2 import GAMMA, X0S, _controllers
+    from app.figures.fig2 import GAMMA, X0S, fig2_controllers
     from controllers import simulate
     from controllers.paper_examples import system_18, system_19
 
     programs, build = [], []
     for system in (system_18(), system_19()):
-        ctrl, _ = _controllers(system, GAMMA, "exact")
+        ctrl, _ = fig2_controllers(system, GAMMA, "exact")
         for x0 in X0S:
             for x in simulate(ctrl, np.array(x0), steps).x[:-1]:
                 t = time.perf_counter()

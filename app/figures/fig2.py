@@ -44,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
-def _controllers(system, gamma: float, solver: str):
+def fig2_controllers(system, gamma: float, solver: str) -> tuple:
+    """The CBF-CLF controller of Fig. 2 and the same CLF without the barrier, for ``system``."""
     import numpy as np
 
     from controllers import CbfClfConfig, CbfClfController, ExponentialCBF, QuadraticCLF
@@ -65,7 +66,7 @@ def _runs(system, gamma: float, solver: str, steps: int) -> list[dict]:
 
     from controllers import simulate
 
-    with_cbf, clf_only = _controllers(system, gamma, solver)
+    with_cbf, clf_only = fig2_controllers(system, gamma, solver)
     runs = []
     for i, x0 in enumerate(X0S):
         for label, ctrl in (("cbf_clf", with_cbf), ("clf_only", clf_only)):
