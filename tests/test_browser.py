@@ -1,20 +1,22 @@
 """End to end in a real headless browser: Debian's chromium driven by Python playwright.
 
 Loads the page, sees the canvas, presses Play, and checks on the server side that the session
-walked; saves the README's screenshot (docs/screenshot.png); then adds an obstacle by clicking
-the ground. Skipped, with the reason, where /usr/bin/chromium is absent (``.ci/run`` installs
-it).
+walked; saves a screenshot (into the test's tmp dir; with ``STEPSAFE_UPDATE_SCREENSHOT=1`` it
+refreshes the README's docs/screenshot.png instead); then adds an obstacle by clicking the ground.
+Skipped, with the reason, where /usr/bin/chromium is absent (``.ci/run`` installs it).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
 import pytest
+from playwright import sync_api
 
 CHROMIUM = Path("/usr/bin/chromium")
-SCREENSHOT = Path(__file__).parents[1] / "docs" / "screenshot.png"
+README_SCREENSHOT = Path(__file__).parents[1] / "docs" / "screenshot.png"
 FLAGS = [
     "--no-sandbox",
     "--disable-gpu",
@@ -40,8 +42,10 @@ def wait_until(condition, timeout: float) -> bool:
 
 
 def test_page_loads_play_walks_and_screenshot(tmp_path):
-    sync_api = pytest.importorskip("playwright.sync_api")
     from app.serve import start_app
+
+    update = os.environ.get("STEPSAFE_UPDATE_SCREENSHOT") == "1"
+    screenshot = README_SCREENSHOT if update else tmp_path / "screenshot.png"
 
     served = start_app(port=0, playing=False, preview=10)
     try:
@@ -58,8 +62,7 @@ def test_page_loads_play_walks_and_screenshot(tmp_path):
                 assert wait_until(lambda: len(served.live.trace.rows) >= rows + 6, 30.0)
                 assert served.live.biped.time > 2.0 and not served.live.fallen
                 page.wait_for_timeout(500)
-                SCREENSHOT.parent.mkdir(exist_ok=True)
-                page.screenshot(path=str(SCREENSHOT))
+                page.screenshot(path=str(screenshot))
                 # Add an obstacle by clicking the ground, near the camera, away from the robot.
                 page.get_by_role("button", name="Add (click ground)").click(timeout=30_000)
                 page.wait_for_timeout(500)
@@ -71,4 +74,4 @@ def test_page_loads_play_walks_and_screenshot(tmp_path):
                 browser.close()
     finally:
         served.stop()
-    assert SCREENSHOT.stat().st_size > 10_000
+    assert screenshot.stat().st_size > 10_000
