@@ -193,6 +193,8 @@ class ClarabelSolver:
 
     The CLF row ``|L u|^2 <= t`` with ``t = d - q.u - r`` is the rotated cone written as the
     standard cone ``|(t - 1, 2 L u)| <= t + 1``; box and barrier rows go to the nonnegative cone.
+    The CLF row is scaled as in the cvxpy paths (:func:`_scaled_clf`); unscaled, Clarabel hit
+    its iteration limit on some well-posed instances with ``|r| ~ 25``.
     """
 
     def __init__(self, *, n: int, m: int) -> None:
@@ -207,7 +209,7 @@ class ClarabelSolver:
     def solve(self, program: CbfClfProgram) -> RawSolution:
         clarabel, sp = self._clarabel, self._sp
         m = self.m
-        L, q, r = program.clf.L, program.clf.q, program.clf.r
+        L, q, r, p = _scaled_clf(program)
         k = L.shape[0]
         eye = np.hstack([np.eye(m), np.zeros((m, 1))])
         rows = [eye, -eye]
@@ -223,7 +225,7 @@ class ClarabelSolver:
             b += [[1.0 - r], [-1.0 - r], np.zeros(k)]
             cones.append(clarabel.SecondOrderConeT(k + 2))
         A = sp.csc_matrix(np.vstack(rows))
-        P = sp.csc_matrix(np.diag(np.append(np.full(m, 2.0), 2.0 * program.p)))
+        P = sp.csc_matrix(np.diag(np.append(np.full(m, 2.0), 2.0 * p)))
         try:
             solver = clarabel.DefaultSolver(
                 P, np.zeros(m + 1), A, np.concatenate(b), cones, self._settings
