@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import event, given, settings
+from hypothesis import strategies as st
 
 from controllers import (
     CbfClfConfig,
@@ -183,3 +185,65 @@ def test_exact_solver_needs_a_scalar_input():
     with pytest.raises(ParameterError) as err:
         CbfClfController(system, clf, None, config, solver="exact")
     assert str(err.value) == "m = 2: the exact 1-D solver needs a scalar input (m = 1)"
+
+
+def test_a_solver_failure_is_reported_and_the_fallback_recorded():
+    from controllers.cbf_clf import finish
+    from controllers.cbf_clf_solvers import RawSolution
+
+    ctrl = make_controller(system_18(), ExponentialCBF(safe_set_18(), 0.5))
+    program = ctrl.build_problem(np.array([2.0, -1.0]))
+    res = finish(
+        program, RawSolution(Status.SOLVER_FAILURE, None, "stalled"), solve_time=1e-3, solver="x"
+    )
+    assert res.status is Status.SOLVER_FAILURE
+    assert res.fallback is Fallback.MAX_BARRIER_MARGIN
+    np.testing.assert_array_equal(res.u, [20.0])  # H g = 1 > 0: the top of the box
+    assert res.message == "stalled"
+    no_barrier = make_controller(system_18(), None).build_problem(np.array([2.0, -1.0]))
+    res = finish(no_barrier, RawSolution(Status.SOLVER_FAILURE, None), solve_time=0.0, solver="x")
+    assert res.fallback is Fallback.CLOSEST_TO_ZERO
+    np.testing.assert_array_equal(res.u, [0.0])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    x1=st.floats(1.5, 5.0),
+    x2=st.floats(-3.0, 3.0),
+    gamma=st.floats(0.05, 1.0),
+    p=st.floats(0.0, 1e3),
+    u_max=st.floats(0.5, 30.0),
+    nonlinear=st.booleans(),
+)
+def test_exponential_cbf_invariance_while_feasible_property(x1, x2, gamma, p, u_max, nonlinear):
+    """Random initial states in S, gammas, weights and bounds: as long as the program is
+    feasible the run stays in S at Proposition 4's rate; once it is not, the status says so."""
+    system = system_19() if nonlinear else system_18()
+    config = CbfClfConfig(p=p, u_min=-u_max, u_max=u_max)
+    barrier = ExponentialCBF(safe_set_18(), gamma)
+    ctrl = CbfClfController(system, make_clf(system), barrier, config, solver="exact")
+    x = np.array([x1, x2])
+    h0 = x1 - 1.5
+    for k in range(15):
+        res = ctrl.solve(x)
+        if res.status is not Status.OPTIMAL:
+            event("became infeasible")
+            assert res.status is Status.INFEASIBLE
+            assert res.fallback is Fallback.MAX_BARRIER_MARGIN
+            assert res.cbf_residual > 0
+            break
+        x = system.step(x, res.u)
+        h = x[0] - 1.5
+        assert h >= -1e-9 * max(1.0, abs(x[0]))
+        assert h >= (1 - gamma) ** (k + 1) * h0 - 1e-9 * max(1.0, abs(x[0]))
+
+
+def test_jacobian_of_19_matches_central_differences_and_is_a_plus_i_at_the_origin():
+    from controllers import ControlAffineSystem
+
+    sys19 = system_19()
+    numeric = ControlAffineSystem(f=sys19.f, g=sys19.g, n=2, m=1)  # no analytic Jacobian
+    rng = np.random.default_rng(3)
+    for x in [np.zeros(2), *rng.uniform(-3, 3, (5, 2))]:
+        np.testing.assert_allclose(numeric.jacobian(x), sys19.jacobian(x), atol=1e-8)
+    np.testing.assert_allclose(sys19.jacobian(np.zeros(2)), A_18 + np.eye(2))
