@@ -21,9 +21,9 @@ from controllers.cbf_clf_solvers import (
     CvxpyDppSolver,
     Exact1DSolver,
     NlpSolver,
-    minimize_scalar_program,
 )
 from controllers.paper_examples import D_18, safe_set_18, system_18, system_19
+from controllers.scalar_program import minimize_scalar_program
 
 EXACT = Exact1DSolver(n=2, m=1)
 DPP = CvxpyDppSolver(n=2, m=1)
