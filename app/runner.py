@@ -18,6 +18,7 @@ robot does not strike any obstacles during the swing phase") is measured, not as
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -100,7 +101,12 @@ class Walker(Protocol):
 
     def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
         """Take one step with heading change ``dphi`` [rad] (``None``: step in place), reporting
-        robot points to ``monitor`` during the swing; return the next touchdown."""
+        robot points to ``monitor`` during the swing; return the next touchdown.
+
+        A walker that can also turn in place takes a keyword ``in_place: bool``: with it,
+        ``dphi`` is the heading change of a step in place (the planner's ``"turn_in_place"``
+        fallback). :class:`Session` passes it only for such steps.
+        """
         ...
 
 
@@ -111,14 +117,20 @@ class StepWalker:
         footstep_map: the plant's map (also the one the planner plans with).
         noise: std of isotropic Gaussian noise added to each footstep [m].
         seed: seed of that noise.
+        creep: forward drift of every in-place step along the heading [m] (the MuJoCo biped
+            creeps ~3 mm per in-place step); the planner's map does not predict it.
     """
 
     name = "step"
 
-    def __init__(self, footstep_map: FootstepMap, *, noise: float = 0.0, seed: int = 0) -> None:
+    def __init__(
+        self, footstep_map: FootstepMap, *, noise: float = 0.0, seed: int = 0, creep: float = 0.0
+    ) -> None:
         check(math.isfinite(noise) and noise >= 0.0, "StepWalker noise", noise, "must be >= 0")
+        check(math.isfinite(creep), "StepWalker creep", creep, "must be finite")
         self._map = footstep_map
         self.noise = noise
+        self.creep = creep
         self.rng = np.random.default_rng(seed)
         self.step: Footstep | None = None
         self.time = 0.0
@@ -132,9 +144,19 @@ class StepWalker:
         monitor.observe(start.position, 0.0)
         return Landing(start, start.heading, 0.0)
 
-    def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
+    def walk(
+        self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
+    ) -> Landing:
         assert self.step is not None, "reset() first"
-        nxt = self._map.next(self.step, 0.0 if dphi is None else dphi, stop=dphi is None)
+        if in_place or dphi is None:
+            nxt = self._map.turn_in_place(self.step, 0.0 if dphi is None else dphi)
+            if self.creep:
+                c, s = math.cos(nxt.heading), math.sin(nxt.heading)
+                nxt = Footstep(
+                    nxt.x + self.creep * c, nxt.y + self.creep * s, nxt.heading, nxt.side
+                )
+        else:
+            nxt = self._map.next(self.step, dphi)
         if self.noise > 0.0:
             dx, dy = self.rng.normal(0.0, self.noise, 2)
             nxt = Footstep(nxt.x + float(dx), nxt.y + float(dy), nxt.heading, nxt.side)
@@ -177,10 +199,25 @@ class BipedWalker:
         monitor.observe(self.biped.collision_points(), float(self.biped.time))
         return Landing(first, first.heading, float(self.biped.time))
 
-    def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
+    @property
+    def turns_in_place(self) -> bool:
+        """Whether the biped can step in place while turning (``command(dphi, in_place=True)``);
+        without it an in-place turn is walked as plain stepping in place."""
+        command = getattr(self.biped, "command", None)
+        try:
+            return command is not None and "in_place" in inspect.signature(command).parameters
+        except (TypeError, ValueError):
+            return False
+
+    def walk(
+        self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
+    ) -> Landing:
         b = self.biped
         t0 = float(b.time)
-        b.command(dphi)
+        if in_place and dphi is not None and self.turns_in_place:
+            b.command(dphi, in_place=True)
+        else:  # a biped that cannot turn in place steps in place
+            b.command(None if in_place else dphi)
         while True:
             td = b.tick()
             monitor.observe(b.collision_points(), float(b.time))
@@ -191,6 +228,17 @@ class BipedWalker:
                 last = b.last_touchdown.footstep
                 where = Footstep(x, y, last.heading, other_side(last.side))
                 return Landing(where, float("nan"), float(b.time), True)
+
+
+def _turns_in_place(walker: Walker) -> bool:
+    """Whether ``walker.walk`` takes ``in_place`` (and, for the biped, can do it); a walker that
+    cannot turn in place steps in place instead."""
+    if not getattr(walker, "turns_in_place", True):
+        return False
+    try:
+        return "in_place" in inspect.signature(walker.walk).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def make_walker(scene: Scene, model: str | None = None) -> Walker:
@@ -312,7 +360,12 @@ class Session:
         if not self.done:
             self.monitor.start_swing()
             assert decision is not None
-            self.landing = self.walker.walk(None if decision.stop else decision.dphi, self.monitor)
+            if decision.stop and decision.dphi != 0.0 and _turns_in_place(self.walker):
+                self.landing = self.walker.walk(decision.dphi, self.monitor, in_place=True)
+            else:
+                self.landing = self.walker.walk(
+                    None if decision.stop else decision.dphi, self.monitor
+                )
         return row
 
 

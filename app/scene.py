@@ -218,9 +218,11 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
         "dphi_max": float(c.dphi_max),
         "margin": float(c.margin),
         "heading_weight": float(c.heading_weight),
+        "lookahead": float(c.lookahead),
         "footprint": float(c.footprint),
         "barrier_point": c.barrier_point,
         "solver": c.solver,
+        "fallback": c.fallback,
     }
     m = scene.footstep_map
     doc["footstep_map"] = {k: float(getattr(m, k)) for k in (*_MAP_FIELDS, "error_bound")}

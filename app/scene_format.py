@@ -145,6 +145,13 @@ SCENE = Table(
                     ge=0.0,
                     le=1e3,
                 ),
+                "lookahead": Num(
+                    doc="line-of-sight distance of the heading term: psi is the heading error "
+                    "to path heading - atan(e / lookahead) [m]",
+                    default=_PC.lookahead,
+                    gt=0.0,
+                    le=1e6,
+                ),
                 "footprint": Num(
                     doc="radius covering a foot about its footstep point [m]",
                     default=_PC.footprint,
@@ -159,6 +166,12 @@ SCENE = Table(
                 ),
                 "solver": Str(
                     doc="eq. 30 solver", choices=("exact", "cvxpy", "clarabel"), default=_PC.solver
+                ),
+                "fallback": Str(
+                    doc='what an infeasible step does: "turn_in_place" (step in place turning '
+                    'toward a feasible next step) or "stop" (step in place)',
+                    choices=("turn_in_place", "stop"),
+                    default=_PC.fallback,
                 ),
             },
         ),

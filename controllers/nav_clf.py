@@ -18,7 +18,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.nav_problem import ClfRow
-from controllers.paths import PathTracker
+from controllers.paths import PathPoint, PathTracker
 from robot.footstep_map import Footstep, FootstepMap
 
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])  # d R(phi) / d phi = J R(phi)
@@ -39,28 +39,53 @@ def centre_affine(
     return centre - g * dphi0, g
 
 
+def walking_line_slope(fmap: FootstepMap, step: Footstep) -> np.ndarray:
+    """(2,) slope [m/rad] of the next centre point in ``dphi`` along the walking line.
+
+    The centre moves by ``step_length`` along the new heading plus a half-width lever arm that
+    flips sign with the stance foot (:func:`centre_affine`). Over two steps the lever arms
+    cancel; a one-step CLF that sees them turns the wrong way every other step when the robot
+    walks across the path (docs/fidelity.md). This is the slope without them.
+    """
+    phi = step.heading + fmap.heading_bias
+    return fmap.heading_gain * fmap.step_length * np.array([-math.sin(phi), math.cos(phi)])
+
+
 def wrap(angle: float) -> float:
     """``angle`` [rad] wrapped to [-pi, pi)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def guidance_heading(path_heading: float, error: float, lookahead: float) -> float:
+    """Line-of-sight heading ``psi_g = path_heading - atan(e / lookahead)`` [rad].
+
+    The heading that aims at the path point ``lookahead`` [m] ahead of the closest one: it
+    points *toward* the path from either side, and along it when ``e = 0``. An unbounded
+    ``lookahead`` gives the path's own direction.
+    """
+    return path_heading - math.atan2(error, lookahead)
 
 
 @dataclass(frozen=True)
 class PathClf:
     """D-CLF row for path following: ``dV + c3 V <= d`` (eq. 28, relaxed as in eq. 30).
 
-    ``V = e^2 + heading_weight * psi^2``, ``psi`` the heading error to the path's direction of
-    travel [rad]. ``heading_weight = 0`` is the paper's ``V = e^2``; a positive weight
-    [m^2/rad^2] keeps authority when the robot walks across the path, where turning does not
-    change ``e_{k+1}`` to first order and the paper's CLF cannot steer it back (see
-    docs/fidelity.md).
+    ``V = e^2 + heading_weight * psi^2`` with ``psi = wrap(phi - psi_g(e))`` the heading error
+    to the line-of-sight heading :func:`guidance_heading` [rad]. ``heading_weight = 0`` is the
+    paper's ``V = e^2``. A positive weight [m^2/rad^2] keeps authority when the robot walks
+    across the path, where turning does not change ``e_{k+1}`` to first order and the paper's
+    CLF cannot steer it back; the line-of-sight heading makes that term pull toward the path
+    rather than merely parallel to it (see docs/fidelity.md).
 
     Attributes:
         c3: required decrease rate in [0, 1] [-].
         heading_weight: weight of the heading error [m^2/rad^2].
+        lookahead: line-of-sight distance ``ell`` [m]; ``math.inf`` is the path's direction.
     """
 
     c3: float = 0.1
     heading_weight: float = 0.0
+    lookahead: float = math.inf
 
     def __post_init__(self) -> None:
         check(math.isfinite(self.c3) and 0.0 <= self.c3 <= 1.0, "PathClf.c3", self.c3, "in [0, 1]")
@@ -70,27 +95,45 @@ class PathClf:
             self.heading_weight,
             "must be finite and >= 0",
         )
+        check(self.lookahead > 0.0, "PathClf.lookahead", self.lookahead, "must be > 0")
+
+    def heading_error(self, heading: float, here: PathPoint) -> float:
+        """``psi = wrap(phi - psi_g)`` at a located path point [rad]."""
+        return wrap(heading - guidance_heading(here.heading, here.error, self.lookahead))
+
+    def value(self, step: Footstep, fmap: FootstepMap, here: PathPoint) -> float:
+        """``V_k = e_k^2 + w psi_k^2`` at stance ``step`` located at ``here`` [m^2]."""
+        if self.heading_weight == 0.0:
+            return here.error**2
+        return here.error**2 + self.heading_weight * self.heading_error(step.heading, here) ** 2
 
     def rows(self, step: Footstep, fmap: FootstepMap, tracker: PathTracker) -> ClfRow:
         """The row at stance ``step``; ``tracker`` must already be updated to this step.
 
-        ``V_{k+1}(dphi) = (e0 + e1 dphi)^2 + w (psi0 + G dphi)^2`` is one square plus a
-        constant, which is what :class:`ClfRow` holds.
+        ``V_{k+1}(dphi) = (e0 + e1 dphi)^2 + w (psi0 + s dphi)^2`` is one square plus a
+        constant, which is what :class:`ClfRow` holds. With ``w > 0`` the error slope ``e1``
+        is taken along the walking line (:func:`walking_line_slope`); with ``w = 0`` (the
+        paper's form) at the next centre point itself. ``psi_{k+1}`` is linearized in dphi
+        through the heading gain and, via ``psi_g(e_{k+1})``, through ``e1``:
+        ``s = heading_gain + e1 ell / (ell^2 + e0^2)``.
         """
         now = tracker.locate(fmap.centre(step))
         c, g = centre_affine(fmap, step)
+        if self.heading_weight > 0.0:
+            g = walking_line_slope(fmap, step)
         nxt = tracker.locate(c)
         e0, e1 = float(nxt.error), float(nxt.gradient @ g)
-        v_now = now.error**2
+        v_now = self.value(step, fmap, now)
         w = self.heading_weight
         if w == 0.0:
             return ClfRow(e0, e1, (1.0 - self.c3) * v_now, float(now.error))
-        psi_now = wrap(step.heading - now.heading)
-        psi0 = wrap(step.heading + fmap.heading_bias - nxt.heading)
-        gain = fmap.heading_gain
-        v_now += w * psi_now**2
-        a = e1 * e1 + w * gain * gain  # V_{k+1} = a x^2 + b x + cc
-        b = 2.0 * (e0 * e1 + w * psi0 * gain)
+        ell = self.lookahead
+        psi0 = self.heading_error(step.heading + fmap.heading_bias, nxt)
+        slope = fmap.heading_gain
+        if math.isfinite(ell):
+            slope += e1 * ell / (ell * ell + e0 * e0)
+        a = e1 * e1 + w * slope * slope  # V_{k+1} = a x^2 + b x + cc
+        b = 2.0 * (e0 * e1 + w * psi0 * slope)
         cc = e0 * e0 + w * psi0 * psi0
         root = math.sqrt(a)
         bound = (1.0 - self.c3) * v_now - (cc - b * b / (4.0 * a))

@@ -25,7 +25,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.nav_barrier import EllipseBarrier
-from controllers.nav_clf import PathClf, wrap
+from controllers.nav_clf import PathClf
 from controllers.nav_problem import NavProblem, NavSolution
 from controllers.obstacles import Obstacle
 from controllers.paths import FunctionPath, PolylinePath
@@ -37,7 +37,7 @@ FOOT_SIZE = (0.24, 0.13)
 FOOT_RADIUS = 0.5 * math.hypot(*FOOT_SIZE)
 """Half-diagonal of the sole [m]: a disc of this radius about the footstep covers the foot."""
 
-_FALLBACK_GRID = 121  # headings tried by the "max_min_barrier" fallback
+_FALLBACK_GRID = 121  # headings (odd: 0 included) tried by the fallbacks
 _VERIFY_TOL = 1e-9  # accepted violation of a barrier row on the footstep map (relative)
 
 
@@ -52,6 +52,8 @@ class PlannerConfig:
         dphi_max: heading-change bound per step [rad] (Remark 9).
         heading_weight: weight [m^2/rad^2] of the heading error in ``V = e^2 + w psi^2``; 0 is
             the paper's ``V = e^2`` (see :class:`controllers.nav_clf.PathClf`).
+        lookahead: line-of-sight distance [m]: ``psi`` is the heading error to
+            ``path heading - atan(e / lookahead)``, which points toward the path.
         margin: extra user safety margin added to the obstacle inflation [m].
         solver: ``"exact"`` (global, :mod:`controllers.nav_exact`), ``"cvxpy"`` (tangent rows,
             :mod:`controllers.nav_cvxpy`) or ``"clarabel"`` (the same, clarabel directly).
@@ -61,21 +63,36 @@ class PlannerConfig:
             stay out) or ``"foot"`` (the stance foot itself, eq. 29 as in the paper).
         relinearize: how many times at most the barrier rows are re-linearized about the
             solution when it fails a barrier on the (nonlinear) footstep map.
+        fallback: what an infeasible step does first: ``"turn_in_place"`` (step in place
+            turning toward a feasible next step; the state changes, so it cannot loop) or
+            ``"stop"`` (step in place holding the heading, which loops in front of a static
+            obstacle).
     """
 
     gamma: float = 0.3
     c3: float = 0.1
-    p: float = 10.0
+    p: float = 1.0e4
     dphi_max: float = 0.3
     margin: float = 0.0
     heading_weight: float = 0.01
+    lookahead: float = 1.0
     solver: Literal["exact", "cvxpy", "clarabel"] = "exact"
     footprint: float = FOOT_RADIUS
     barrier_point: Literal["centre", "foot"] = "centre"
     relinearize: int = 4
+    fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
 
     def __post_init__(self) -> None:
-        for name in ("gamma", "c3", "p", "dphi_max", "margin", "footprint", "heading_weight"):
+        for name in (
+            "gamma",
+            "c3",
+            "p",
+            "dphi_max",
+            "margin",
+            "footprint",
+            "heading_weight",
+            "lookahead",
+        ):
             value = getattr(self, name)
             check(math.isfinite(value), f"PlannerConfig.{name}", value, "must be finite")
         check(0.0 < self.gamma <= 1.0, "PlannerConfig.gamma", self.gamma, "must be in (0, 1]")
@@ -89,6 +106,7 @@ class PlannerConfig:
             self.heading_weight,
             "must be >= 0",
         )
+        check(self.lookahead > 0.0, "PlannerConfig.lookahead", self.lookahead, "must be > 0")
         check(self.footprint >= 0.0, "PlannerConfig.footprint", self.footprint, "must be >= 0")
         check(
             self.solver in ("exact", "cvxpy", "clarabel"),
@@ -101,6 +119,12 @@ class PlannerConfig:
             "PlannerConfig.barrier_point",
             self.barrier_point,
             "'centre' or 'foot'",
+        )
+        check(
+            self.fallback in ("turn_in_place", "stop"),
+            "PlannerConfig.fallback",
+            self.fallback,
+            "'turn_in_place' or 'stop'",
         )
         check(
             isinstance(self.relinearize, int) and self.relinearize >= 0,
@@ -206,7 +230,9 @@ class NavigationPlanner:
     def set_config(self, config: PlannerConfig) -> None:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
         self.config = config
-        self._clf = PathClf(config.c3, heading_weight=config.heading_weight)
+        self._clf = PathClf(
+            config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
+        )
         self._solver = _make_solver(config.solver)
         self._rebuild()
 
@@ -290,9 +316,8 @@ class NavigationPlanner:
         )
         fmap = self.footstep_map
         here = self._tracker.update(fmap.centre(step))
-        psi = wrap(step.heading - here.heading)
         common = {
-            "V": here.error**2 + self.config.heading_weight * psi**2,
+            "V": self._clf.value(step, fmap, here),
             "error": here.error,
             "progress": here.progress,
         }
@@ -336,19 +361,47 @@ class NavigationPlanner:
         iterations: int,
         common: dict,
     ) -> Decision:
-        """``"stop"`` if stepping in place satisfies every row, else ``"max_min_barrier"``."""
+        """The configured fallback (``"turn_in_place"`` or ``"stop"``) if its in-place footstep
+        satisfies every row, else ``"max_min_barrier"``."""
         fmap, bar = self.footstep_map, self._barrier
         report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
         stay = fmap.next(step, 0.0, stop=True)
         now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
         later = time + fmap.step_time
-        if not len(bar) or (bar.values(bar.where(stay, fmap), later) - now).min() >= 0.0:
+        if not len(bar):  # a solver failure without obstacles: nothing to turn away from
             return self._decision(stay, time, stop=True, fallback="stop", **report)
+        turning = self.config.fallback == "turn_in_place"
+        stay_ok = (bar.values(bar.where(stay, fmap), later) - now).min() >= 0.0
+        if stay_ok and (not turning or self._blocked_by_moving(step, time)):
+            return self._decision(stay, time, stop=True, fallback="stop", **report)
+        if turning:
+            turn = self.turn_in_place(step, time)
+            if turn is not None:
+                return self._decision(
+                    fmap.turn_in_place(step, turn),
+                    time,
+                    dphi=turn,
+                    stop=True,
+                    fallback="turn_in_place",
+                    **report,
+                )
         grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
-        points = np.vstack((bar.next_points(step, fmap, grid), bar.where(stay, fmap)))
-        best = int(np.argmax(bar.values_grid(points, later).min(axis=1)))  # in place: the last
-        if best == len(grid):
-            return self._decision(stay, time, stop=True, fallback="max_min_barrier", **report)
+        turns = grid if turning else np.zeros(1)
+        in_place = [fmap.turn_in_place(step, float(t)) for t in turns]
+        points = np.vstack(
+            [bar.next_points(step, fmap, grid)] + [bar.where(f, fmap) for f in in_place]
+        )
+        best = int(np.argmax(bar.values_grid(points, later).min(axis=1)))
+        if best >= len(grid):  # an in-place step (turning, with "turn_in_place")
+            j = best - len(grid)
+            return self._decision(
+                in_place[j],
+                time,
+                dphi=float(turns[j]),
+                stop=True,
+                fallback="max_min_barrier",
+                **report,
+            )
         dphi = float(grid[best])
         return self._decision(
             fmap.next(step, dphi),
@@ -358,6 +411,49 @@ class NavigationPlanner:
             fallback="max_min_barrier",
             **report,
         )
+
+    def _blocked_by_moving(self, step: Footstep, time: float) -> bool:
+        """Whether a moving obstacle violates its row for some forward heading of the box (on
+        the footstep map): then waiting in place can let it pass."""
+        moving = np.array([o.moving for o in self.obstacles])
+        if not moving.any():
+            return False
+        fmap, bar = self.footstep_map, self._barrier
+        grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
+        forward = bar.values_grid(bar.next_points(step, fmap, grid), time + fmap.step_time)
+        now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
+        return bool((forward - now < 0.0)[:, moving].any())
+
+    def turn_in_place(self, step: Footstep, time: float) -> float | None:
+        """The ``"turn_in_place"`` fallback's heading change [rad], or None if no in-place
+        footstep satisfies every D-CBF row.
+
+        Of the in-place turns ``dphi`` on a grid over the box whose footstep
+        (:meth:`FootstepMap.turn_in_place`) satisfies every row ``B_i(p_{k+1}) >= (1 - gamma)
+        B_i(p_k)``, the one after which the best forward step (a grid over the box, on the
+        footstep map) has the largest smallest D-CBF margin: the turn that most reopens a way
+        forward: the smallest turn after which some forward step satisfies every row, or, if
+        none does, the turn with the largest such margin. ``dphi = 0`` is not a candidate:
+        in front of a static obstacle stepping in place leaves the state as it was (but for the
+        stance side) and the same infeasible program would come back.
+        """
+        fmap, bar = self.footstep_map, self._barrier
+        grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
+        turns = np.delete(grid, len(grid) // 2)  # the middle of the odd grid is 0
+        now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
+        later = time + fmap.step_time
+        best, best_key = None, None
+        for t in turns:
+            turned = fmap.turn_in_place(step, float(t))
+            b_turned = bar.values(bar.where(turned, fmap), later)
+            if (b_turned - now).min() < 0.0:
+                continue
+            forward = bar.values_grid(bar.next_points(turned, fmap, grid), later + fmap.step_time)
+            score = float((forward - (1.0 - bar.gamma) * b_turned).min(axis=1).max())
+            key = (score >= 0.0, -abs(float(t)) if score >= 0.0 else score, -abs(float(t)))
+            if best_key is None or key > best_key:
+                best, best_key = float(t), key
+        return best
 
     def _decision(
         self,

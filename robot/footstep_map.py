@@ -109,6 +109,18 @@ class FootstepMap:
         p = step.position + _rot(phi) @ self._offset(step.side, stop)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
+    def turn_in_place(self, step: Footstep, dphi: float) -> Footstep:
+        """The predicted touchdown of stepping in place while turning by ``dphi`` [rad].
+
+        The foot lands beside the stance foot, ``step_width`` across the *new* heading
+        ``phi + heading_gain * dphi`` (no ``heading_bias``: it was identified on forward
+        steps), so the walking centre turns about the stance foot. ``dphi = 0`` is
+        ``next(step, 0, stop=True)``.
+        """
+        phi = step.heading + self.heading_gain * dphi
+        p = step.position + _rot(phi) @ self._offset(step.side, True)
+        return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
+
     def affine(self, step: Footstep, dphi0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Linearization of the next footstep position in ``dphi`` about ``dphi0`` (eq. 26).
 

@@ -46,3 +46,31 @@ def test_stop_steps_in_place_and_holds_heading():
 def test_bad_parameter_is_named():
     with pytest.raises(ParameterError, match=r"^FootstepMap.step_time = -1.0: must be > 0$"):
         FootstepMap(step_time=-1.0)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_turn_in_place_lands_beside_the_stance_foot_across_the_new_heading(side):
+    fmap = FootstepMap(step_width=0.19, heading_gain=1.05, heading_bias=0.01)
+    step = Footstep(0.4, -1.0, 0.7, side)
+    turned = fmap.turn_in_place(step, 0.25)
+    phi = 0.7 + 1.05 * 0.25  # the gain applies, the forward-step bias does not
+    assert turned.heading == pytest.approx(phi)
+    assert turned.side != side
+    d = turned.position - step.position
+    assert np.linalg.norm(d) == pytest.approx(0.19)
+    # purely lateral in the new heading's frame, to the right of a left stance foot
+    along = d @ [math.cos(phi), math.sin(phi)]
+    across = d @ [-math.sin(phi), math.cos(phi)]
+    assert along == pytest.approx(0.0, abs=1e-12)
+    assert across == pytest.approx(-0.19 if side == "left" else 0.19)
+    # the walking centre turns about the stance foot: half a step width from it
+    assert np.linalg.norm(fmap.centre(turned) - step.position) == pytest.approx(0.095)
+
+
+def test_turn_in_place_by_zero_is_stepping_in_place_and_stop_is_unchanged():
+    fmap = FootstepMap(heading_bias=0.02)
+    step = Footstep(1.0, 2.0, -0.4, "left")
+    assert fmap.turn_in_place(step, 0.0) == fmap.next(step, 0.0, stop=True)
+    # the existing call keeps its meaning: stop holds the heading whatever dphi says
+    assert fmap.next(step, 0.3, stop=True) == fmap.turn_in_place(step, 0.0)
+    assert fmap.next(step, 0.3, stop=True).heading == -0.4

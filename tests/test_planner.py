@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
+from controllers.nav_clf import walking_line_slope
 from controllers.nav_exact import solve
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.paths import FunctionPath, PolylinePath
@@ -100,7 +101,7 @@ def test_no_heading_passes_then_stop_is_taken_and_recorded():
     # straight into a wide wall right ahead: every heading in the box enters it
     wall = Obstacle(Ellipse((0.6, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
-        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
+        PlannerConfig(fallback="stop"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
     )
     dec = planner.decide(START, 0.0)
     assert dec.status == Status.INFEASIBLE
@@ -114,7 +115,7 @@ def test_when_stepping_in_place_fails_too_the_max_min_barrier_heading_is_taken()
     # an obstacle running at the robot: standing still does not satisfy the row either
     runner = Obstacle(Ellipse((0.9, 0.0), (0.15, 0.15)), ConstantVelocity((-0.8, 0.0)))
     planner = NavigationPlanner(
-        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[runner]
+        PlannerConfig(fallback="stop"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[runner]
     )
     dec = planner.decide(START, 0.0)
     assert dec.status == Status.INFEASIBLE and dec.fallback == "max_min_barrier"
@@ -225,11 +226,14 @@ def test_v_is_the_clf_value_with_its_heading_term():
     e = FMAP.centre(step)[1] + 0.2
     assert dec.error == pytest.approx(e)
     v_now = dec.V
-    assert v_now == pytest.approx(e**2 + 0.04 * 0.3**2)
+    # the heading error is to the line-of-sight heading -atan(e / lookahead), lookahead 1 m
+    assert v_now == pytest.approx(e**2 + 0.04 * (0.3 + math.atan(e / 1.0)) ** 2)
     # and the row's decrease condition is what the solver saw: dV + c3 V = clf(dphi)
     problem = planner.build_problem(step, 0.0)
     nxt = FMAP.next(step, dec.dphi)
     tr = planner.tracker
-    e1 = tr.locate(FMAP.centre(nxt)).error
-    v1 = e1**2 + 0.04 * (nxt.heading - 0.0) ** 2
+    # the row predicts the next centre along the walking line (no stance-foot lever arm)
+    line = FMAP.centre(FMAP.next(step, 0.0)) + walking_line_slope(FMAP, step) * dec.dphi
+    e1 = tr.locate(line).error
+    v1 = e1**2 + 0.04 * (nxt.heading + math.atan(e1 / 1.0)) ** 2
     assert float(problem.clf_value(dec.dphi)) == pytest.approx(v1 - 0.9 * v_now, abs=1e-4)

@@ -61,7 +61,8 @@ def test_rows_follow_the_footstep_map():
     fmap = scene.footstep_map
     for r0, r1 in zip(trace.rows, trace.rows[1:], strict=False):
         step = Footstep(r0.x, r0.y, r0.heading, r0.side)
-        nxt = fmap.next(step, r0.dphi, stop=r0.stop)
+        # an in-place step carries the heading change of a "turn_in_place" fallback
+        nxt = fmap.turn_in_place(step, r0.dphi) if r0.stop else fmap.next(step, r0.dphi)
         assert (r1.x, r1.y, r1.side) == pytest.approx((nxt.x, nxt.y, nxt.side), abs=1e-12)
         assert r1.time == pytest.approx(r0.time + fmap.step_time)
 

@@ -51,9 +51,11 @@ def test_defaults_are_filled_in():
         "dphi_max",
         "margin",
         "heading_weight",
+        "lookahead",
         "footprint",
         "barrier_point",
         "solver",
+        "fallback",
     ]
     defaults = PlannerConfig()  # the schema's defaults are the planner's own
     assert out["planner"] == {k: getattr(defaults, k) for k in out["planner"]}
