@@ -432,8 +432,9 @@ class NavigationPlanner:
         (:meth:`FootstepMap.turn_in_place`) satisfies every row ``B_i(p_{k+1}) >= (1 - gamma)
         B_i(p_k)``, the one after which the best forward step (a grid over the box, on the
         footstep map) has the largest smallest D-CBF margin: the turn that most reopens a way
-        forward: the smallest turn after which some forward step satisfies every row, or, if
-        none does, the turn with the largest such margin. ``dphi = 0`` is not a candidate:
+        forward: the smallest turn after which some forward step satisfies every row (of two
+        as small, the one with the larger margin), or, if none does, the turn with the largest
+        such margin. ``dphi = 0`` is not a candidate:
         in front of a static obstacle stepping in place leaves the state as it was (but for the
         stance side) and the same infeasible program would come back.
         """
@@ -450,7 +451,8 @@ class NavigationPlanner:
                 continue
             forward = bar.values_grid(bar.next_points(turned, fmap, grid), later + fmap.step_time)
             score = float((forward - (1.0 - bar.gamma) * b_turned).min(axis=1).max())
-            key = (score >= 0.0, -abs(float(t)) if score >= 0.0 else score, -abs(float(t)))
+            ok, small = score >= 0.0, -abs(float(t))
+            key = (ok, small if ok else score, score if ok else small)
             if best_key is None or key > best_key:
                 best, best_key = float(t), key
         return best

@@ -1,8 +1,9 @@
 """Closed-loop safety of the planner with the footstep map itself as the plant (hypothesis).
 
-Whenever every row held (the program was feasible, or the fallback stepped in place because
-that footstep satisfies the rows), every footstep so far is outside every inflated obstacle,
-and for static obstacles the enforced barriers decay no faster than ``(1 - gamma)^k``.
+Whenever every row held (the program was feasible, or the fallback stepped in place, turning
+or not, because that footstep satisfies the rows), every footstep so far is outside every
+inflated obstacle, and for static obstacles the enforced barriers decay no faster than
+``(1 - gamma)^k``.
 """
 
 import math
@@ -64,7 +65,8 @@ def scenes(draw, moving: bool = False):
 
 
 def rows_held(decision) -> bool:
-    return decision.status == Status.OPTIMAL or decision.fallback == "stop"
+    # both in-place fallbacks are taken only when their footstep satisfies every row
+    return decision.status == Status.OPTIMAL or decision.fallback in ("stop", "turn_in_place")
 
 
 def closed_loop(planner: NavigationPlanner, step: Footstep, n: int = 60):
