@@ -101,7 +101,10 @@ def test_no_heading_passes_then_stop_is_taken_and_recorded():
     # straight into a wide wall right ahead: every heading in the box enters it
     wall = Obstacle(Ellipse((0.6, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
-        PlannerConfig(fallback="stop"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
+        PlannerConfig(fallback="stop"),
+        footstep_map=FMAP,
+        path=FunctionPath("line"),
+        obstacles=[wall],
     )
     dec = planner.decide(START, 0.0)
     assert dec.status == Status.INFEASIBLE
@@ -115,7 +118,10 @@ def test_when_stepping_in_place_fails_too_the_max_min_barrier_heading_is_taken()
     # an obstacle running at the robot: standing still does not satisfy the row either
     runner = Obstacle(Ellipse((0.9, 0.0), (0.15, 0.15)), ConstantVelocity((-0.8, 0.0)))
     planner = NavigationPlanner(
-        PlannerConfig(fallback="stop"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[runner]
+        PlannerConfig(fallback="stop"),
+        footstep_map=FMAP,
+        path=FunctionPath("line"),
+        obstacles=[runner],
     )
     dec = planner.decide(START, 0.0)
     assert dec.status == Status.INFEASIBLE and dec.fallback == "max_min_barrier"
