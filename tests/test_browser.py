@@ -65,9 +65,15 @@ def test_page_loads_play_walks_and_screenshot(tmp_path):
                 page.screenshot(path=str(screenshot))
                 # Add an obstacle by clicking the ground, near the camera, away from the robot.
                 page.get_by_role("button", name="Add (click ground)").click(timeout=30_000)
+                # The client arms click events only once the server's enable message arrives,
+                # which under load (software WebGL) can take a while: click until it lands. The
+                # add mode is one-shot, so a late duplicate click cannot add a second obstacle.
+                for _ in range(15):
+                    page.mouse.click(200, 700)
+                    if wait_until(lambda: len(served.live.planner.obstacles) >= 3, 2.0):
+                        break
                 page.wait_for_timeout(500)
-                page.mouse.click(200, 700)
-                assert wait_until(lambda: len(served.live.planner.obstacles) == 3, 10.0)
+                assert len(served.live.planner.obstacles) == 3
                 x, y = served.live.planner.obstacles[-1].center_at(0.0)
                 assert x < 1.5 and y < -0.5  # in front of the camera, below the path
             finally:
