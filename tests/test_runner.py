@@ -13,7 +13,16 @@ from app.clearance import distance_lower_bound, ellipse_signed_distance
 from app.runner import CollisionMonitor, Session, StepWalker, run_scenario
 from app.scene import load_scene, loads_scene, shipped_scenes
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.planner import PlannerConfig
 from robot.footstep_map import Footstep, FootstepMap
+
+
+@pytest.mark.parametrize("name", shipped_scenes())
+def test_shipped_scenes_other_than_the_paper_figures_use_the_default_planner(name):
+    scene = load_scene(name)
+    if name.startswith("fig"):  # the paper's (gamma, c3, p, dphi_max) are written out
+        return
+    assert scene.planner == PlannerConfig()
 
 
 @pytest.mark.parametrize("name", shipped_scenes())
@@ -23,6 +32,7 @@ def test_shipped_scene_runs_without_collision_on_the_footstep_map(name):
     assert s["collisions"] == 0
     assert s["falls"] == 0
     assert s["steps"] >= 2
+    assert s["reached_end"]
     # The safety margin the planner keeps: every footstep outside the inflated obstacles.
     assert all(r.min_barrier is None or r.min_barrier >= -1e-9 for r in trace.rows)
 
