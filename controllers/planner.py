@@ -6,11 +6,20 @@ obstacle) and solves it exactly (:mod:`controllers.nav_exact`) or with a referen
 footstep map is linearized in ``dphi`` (eq. 26), so the solution is checked on the footstep
 map itself and, if a barrier fails there, the rows are re-linearized about the solution and the
 program solved again (``PlannerConfig.relinearize`` times at most). When no heading passes,
-the status is ``infeasible`` and a named fallback is applied, first ``"stop"`` (step in place,
-if that footstep satisfies every barrier row) and otherwise ``"max_min_barrier"``: of the
-headings on a grid over the box and stepping in place, the one whose next footstep has the
-largest smallest barrier value ``min_i B_i(p_{k+1})`` on the footstep map (it violates a row:
-there is no choice satisfying them all).
+the status is ``infeasible`` and a named fallback is applied. First ``"grid_heading"``: the
+least-cost heading of a grid over the box whose footstep satisfies every row on the footstep
+map, if one does (the linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
+
+- ``"turn_in_place"`` (default): ``"stop"`` (step in place) if a moving obstacle blocks the way
+  and that footstep satisfies every barrier row, else ``"turn_in_place"``: step in place turning
+  by the smallest turn that satisfies every row and after which some forward step does
+  (:meth:`NavigationPlanner.turn_in_place`); a static scene's state changes, so it cannot loop;
+- ``"stop"``: step in place if that footstep satisfies every barrier row.
+
+Otherwise ``"max_min_barrier"``: of the headings on a grid over the box and the in-place steps
+(turning ones with ``"turn_in_place"``), the one whose next footstep has the largest smallest
+barrier value ``min_i B_i(p_{k+1})`` on the footstep map (it violates a row: there is no choice
+satisfying them all).
 """
 
 from __future__ import annotations
@@ -26,6 +35,13 @@ import numpy as np
 from controllers.errors import check
 from controllers.nav_barrier import EllipseBarrier
 from controllers.nav_clf import PathClf
+from controllers.nav_fallback import (
+    best_turn_in_place,
+    blocked_by_moving,
+    grid_heading,
+    max_min_barrier,
+    row_rhs,
+)
 from controllers.nav_problem import NavProblem, NavSolution
 from controllers.obstacles import Obstacle
 from controllers.paths import FunctionPath, PolylinePath
@@ -37,7 +53,6 @@ FOOT_SIZE = (0.24, 0.13)
 FOOT_RADIUS = 0.5 * math.hypot(*FOOT_SIZE)
 """Half-diagonal of the sole [m]: a disc of this radius about the footstep covers the foot."""
 
-_FALLBACK_GRID = 121  # headings (odd: 0 included) tried by the fallbacks
 _VERIFY_TOL = 1e-9  # accepted violation of a barrier row on the footstep map (relative)
 
 
@@ -139,14 +154,16 @@ class Decision:
     """The planner's answer at one touchdown.
 
     Attributes:
-        dphi: commanded heading change [rad] (0 when stepping in place).
+        dphi: commanded heading change [rad]; when stepping in place, the in-place turn (0 for
+            ``"stop"``, see :meth:`FootstepMap.turn_in_place`).
         d: CLF slack [m^2] (NaN when stepping in place).
         V: Lyapunov value ``V_k = e_k^2 + heading_weight psi_k^2`` at this step [m^2].
         barriers: (K,) ``B_i`` of the next footstep w.r.t. the inflated obstacles at the next
             touchdown time (eq. 29) [-].
         active: (K,) bool, barrier rows active at the solver's solution.
         status: what the solver found (after checking on the footstep map).
-        fallback: ``None``, ``"stop"`` or ``"max_min_barrier"``.
+        fallback: ``None``, ``"grid_heading"``, ``"stop"``, ``"turn_in_place"`` or
+            ``"max_min_barrier"``.
         stop: step in place.
         solve_time: solver wall time, all re-linearizations included [s].
         reached_end: the path's end has been reached (then ``stop`` is True).
@@ -361,48 +378,50 @@ class NavigationPlanner:
         iterations: int,
         common: dict,
     ) -> Decision:
-        """The configured fallback (``"turn_in_place"`` or ``"stop"``) if its in-place footstep
-        satisfies every row, else ``"max_min_barrier"``."""
+        """The configured fallback (:mod:`controllers.nav_fallback`), named in the decision."""
         fmap, bar = self.footstep_map, self._barrier
         report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
         stay = fmap.next(step, 0.0, stop=True)
-        now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
-        later = time + fmap.step_time
         if not len(bar):  # a solver failure without obstacles: nothing to turn away from
             return self._decision(stay, time, stop=True, fallback="stop", **report)
+        later = time + fmap.step_time
+        stay_ok = (bar.values(bar.where(stay, fmap), later) - row_rhs(bar, fmap, step, time)).min()
+        dphi = grid_heading(
+            bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
+        )
+        if dphi is not None:
+            return self._decision(
+                fmap.next(step, dphi),
+                time,
+                dphi=dphi,
+                d=max(float(problem.clf_value(dphi)), 0.0),
+                fallback="grid_heading",
+                **report,
+            )
         turning = self.config.fallback == "turn_in_place"
-        stay_ok = (bar.values(bar.where(stay, fmap), later) - now).min() >= 0.0
-        if stay_ok and (not turning or self._blocked_by_moving(step, time)):
+        moving = np.array([o.moving for o in self.obstacles])
+        dmax = self.config.dphi_max
+        if stay_ok >= 0.0 and (
+            not turning or blocked_by_moving(bar, fmap, step, time, moving=moving, dphi_max=dmax)
+        ):
             return self._decision(stay, time, stop=True, fallback="stop", **report)
         if turning:
             turn = self.turn_in_place(step, time)
             if turn is not None:
+                nxt = fmap.turn_in_place(step, turn)
                 return self._decision(
-                    fmap.turn_in_place(step, turn),
-                    time,
-                    dphi=turn,
-                    stop=True,
-                    fallback="turn_in_place",
-                    **report,
+                    nxt, time, dphi=turn, stop=True, fallback="turn_in_place", **report
                 )
-        grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
-        turns = grid if turning else np.zeros(1)
-        in_place = [fmap.turn_in_place(step, float(t)) for t in turns]
-        points = np.vstack(
-            [bar.next_points(step, fmap, grid)] + [bar.where(f, fmap) for f in in_place]
-        )
-        best = int(np.argmax(bar.values_grid(points, later).min(axis=1)))
-        if best >= len(grid):  # an in-place step (turning, with "turn_in_place")
-            j = best - len(grid)
+        dphi, in_place = max_min_barrier(bar, fmap, step, time, dphi_max=dmax, turning=turning)
+        if in_place:
             return self._decision(
-                in_place[j],
+                fmap.turn_in_place(step, dphi),
                 time,
-                dphi=float(turns[j]),
+                dphi=dphi,
                 stop=True,
                 fallback="max_min_barrier",
                 **report,
             )
-        dphi = float(grid[best])
         return self._decision(
             fmap.next(step, dphi),
             time,
@@ -412,50 +431,12 @@ class NavigationPlanner:
             **report,
         )
 
-    def _blocked_by_moving(self, step: Footstep, time: float) -> bool:
-        """Whether a moving obstacle violates its row for some forward heading of the box (on
-        the footstep map): then waiting in place can let it pass."""
-        moving = np.array([o.moving for o in self.obstacles])
-        if not moving.any():
-            return False
-        fmap, bar = self.footstep_map, self._barrier
-        grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
-        forward = bar.values_grid(bar.next_points(step, fmap, grid), time + fmap.step_time)
-        now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
-        return bool((forward - now < 0.0)[:, moving].any())
-
     def turn_in_place(self, step: Footstep, time: float) -> float | None:
-        """The ``"turn_in_place"`` fallback's heading change [rad], or None if no in-place
-        footstep satisfies every D-CBF row.
-
-        Of the in-place turns ``dphi`` on a grid over the box whose footstep
-        (:meth:`FootstepMap.turn_in_place`) satisfies every row ``B_i(p_{k+1}) >= (1 - gamma)
-        B_i(p_k)``, the one after which the best forward step (a grid over the box, on the
-        footstep map) has the largest smallest D-CBF margin: the turn that most reopens a way
-        forward: the smallest turn after which some forward step satisfies every row (of two
-        as small, the one with the larger margin), or, if none does, the turn with the largest
-        such margin. ``dphi = 0`` is not a candidate:
-        in front of a static obstacle stepping in place leaves the state as it was (but for the
-        stance side) and the same infeasible program would come back.
-        """
-        fmap, bar = self.footstep_map, self._barrier
-        grid = np.linspace(-self.config.dphi_max, self.config.dphi_max, _FALLBACK_GRID)
-        turns = np.delete(grid, len(grid) // 2)  # the middle of the odd grid is 0
-        now = (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
-        later = time + fmap.step_time
-        best, best_key = None, None
-        for t in turns:
-            turned = fmap.turn_in_place(step, float(t))
-            b_turned = bar.values(bar.where(turned, fmap), later)
-            if (b_turned - now).min() < 0.0:
-                continue
-            forward = bar.values_grid(bar.next_points(turned, fmap, grid), later + fmap.step_time)
-            score = float((forward - (1.0 - bar.gamma) * b_turned).min(axis=1).max())
-            ok, small = score >= 0.0, -abs(float(t))
-            key = (ok, small if ok else score, score if ok else small)
-            if best_key is None or key > best_key:
-                best, best_key = float(t), key
-        return best
+        """The ``"turn_in_place"`` fallback's heading change at stance ``step``, time ``time``
+        [s] (:func:`controllers.nav_fallback.best_turn_in_place`), or None if none passes."""
+        return best_turn_in_place(
+            self._barrier, self.footstep_map, step, time, dphi_max=self.config.dphi_max
+        )
 
     def _decision(
         self,

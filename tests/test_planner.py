@@ -98,8 +98,9 @@ def test_obstacle_on_the_path_is_avoided():
 
 
 def test_no_heading_passes_then_stop_is_taken_and_recorded():
-    # straight into a wide wall right ahead: every heading in the box enters it
-    wall = Obstacle(Ellipse((0.6, 0.0), (0.05, 2.0)))
+    # straight into a wide wall right ahead: every heading in the box enters it (at 0.6 m the
+    # box's edge headings passed on the nonlinear map: "grid_heading" takes them)
+    wall = Obstacle(Ellipse((0.55, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
         PlannerConfig(fallback="stop"),
         footstep_map=FMAP,

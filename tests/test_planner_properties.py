@@ -65,8 +65,9 @@ def scenes(draw, moving: bool = False):
 
 
 def rows_held(decision) -> bool:
-    # both in-place fallbacks are taken only when their footstep satisfies every row
-    return decision.status == Status.OPTIMAL or decision.fallback in ("stop", "turn_in_place")
+    # these fallbacks are taken only when their footstep satisfies every row on the map
+    held = ("stop", "turn_in_place", "grid_heading")
+    return decision.status == Status.OPTIMAL or decision.fallback in held
 
 
 def closed_loop(planner: NavigationPlanner, step: Footstep, n: int = 60):

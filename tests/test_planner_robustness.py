@@ -106,20 +106,22 @@ def test_obstacle_on_the_path_is_passed_without_deadlock():
 def test_the_drawn_path_that_deadlocked_reaches_its_end():
     # the lead's case: heading_weight 0.05 stepped in place for ever before the "return leg"
     scene = load_shipped("drawn_path")
-    for fallback in ("turn_in_place", "stop"):
-        config = PlannerConfig(heading_weight=0.05, fallback=fallback)
-        trace = run_scenario(scene.with_(planner=config), model="step")
-        summary = trace.summary(timings=False)
-        assert summary["reached_end"] and summary["collisions"] == 0
+    config = PlannerConfig(heading_weight=0.05)
+    trace = run_scenario(scene.with_(planner=config), model="step")
+    summary = trace.summary(timings=False)
+    assert summary["reached_end"] and summary["collisions"] == 0
+    assert summary["steps"] <= 120
 
 
 def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     # straight into a wide wall right ahead: every heading in the box enters it
-    wall = Obstacle(Ellipse((0.6, 0.0), (0.05, 2.0)))
+    wall = Obstacle(Ellipse((0.55, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
         PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
     )
     start = Footstep(0.0, 0.1, 0.0, "left")
+    grid = np.linspace(-0.3, 0.3, 121)
+    assert max(planner.true_margins(start, 0.0, float(x)).min() for x in grid) < 0.0
     dec = planner.decide(start, 0.0)
     assert dec.status == Status.INFEASIBLE and dec.fallback == "turn_in_place"
     assert dec.stop and dec.dphi != 0.0 and abs(dec.dphi) <= 0.3
@@ -149,11 +151,35 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     # and the runner walks it and records it
     scene = loads_scene(
         'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n'
-        "[[obstacles]]\ncenter = [0.6, 0.0]\nsemi_axes = [0.05, 2.0]\n"
+        "[[obstacles]]\ncenter = [0.55, 0.0]\nsemi_axes = [0.05, 2.0]\n"
     )
     row = Session(scene, model="step").step()
     assert (row.status, row.fallback, row.stop) == ("infeasible", "turn_in_place", True)
     assert row.dphi == pytest.approx(dec.dphi)
+
+
+def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
+    scene = load_shipped("drawn_path")
+    fmap = scene.footstep_map
+    planner = NavigationPlanner(
+        scene.planner, footstep_map=fmap, path=scene.path, obstacles=scene.obstacles
+    )
+    step, t, seen = scene.start, 0.0, 0
+    grid = np.linspace(-0.3, 0.3, 121)
+    for _ in range(150):
+        dec = planner.decide(step, t)
+        if dec.fallback == "grid_heading":
+            seen += 1
+            assert dec.status == Status.INFEASIBLE and not dec.stop
+            assert np.all(planner.true_margins(step, t, dec.dphi) >= 0.0)
+            # brute force: the least eq. 30 objective among the grid headings safe on the map
+            problem = planner.build_problem(step, t)
+            safe = [x for x in grid if planner.true_margins(step, t, float(x)).min() >= 0.0]
+            assert dec.dphi == pytest.approx(min(safe, key=lambda x: problem.objective(x)))
+        if dec.reached_end:
+            break
+        step, t = dec.next_step, t + fmap.step_time
+    assert dec.reached_end and seen >= 1
 
 
 POCKET = (

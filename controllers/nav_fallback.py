@@ -1,0 +1,134 @@
+"""What an infeasible step of eq. 30 does instead: the planner's named fallbacks, computed.
+
+When no heading in the box satisfies every D-CBF row (the paper assumes this never happens),
+:class:`controllers.planner.NavigationPlanner` takes one of these, all evaluated on the
+(nonlinear) footstep map over a grid of ``FALLBACK_GRID`` headings in ``[-dphi_max, dphi_max]``:
+
+- :func:`grid_heading`: a forward heading that satisfies every row on the footstep map where
+  the solver's linearized rows found none;
+- :func:`blocked_by_moving`: whether waiting in place can help (a moving obstacle blocks);
+- :func:`best_turn_in_place`: the in-place turn that satisfies every row and most cheaply
+  reopens a safe forward step (a two-step look-ahead);
+- :func:`max_min_barrier`: when nothing satisfies the rows, the choice with the largest
+  smallest barrier value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers.nav_barrier import EllipseBarrier
+from robot.footstep_map import Footstep, FootstepMap
+
+FALLBACK_GRID = 121
+"""headings tried by the fallbacks (odd: 0 is the middle one)"""
+
+
+def heading_grid(dphi_max: float) -> np.ndarray:
+    """(FALLBACK_GRID,) headings over the box [rad]."""
+    return np.linspace(-dphi_max, dphi_max, FALLBACK_GRID)
+
+
+def row_rhs(bar: EllipseBarrier, fmap: FootstepMap, step: Footstep, time: float) -> np.ndarray:
+    """(K,) ``(1 - gamma) B_i(p_k)`` at stance ``step`` and time ``time`` [s]."""
+    return (1.0 - bar.gamma) * bar.values(bar.where(step, fmap), time)
+
+
+def blocked_by_moving(
+    bar: EllipseBarrier,
+    fmap: FootstepMap,
+    step: Footstep,
+    time: float,
+    *,
+    moving: np.ndarray,
+    dphi_max: float,
+) -> bool:
+    """Whether an obstacle flagged in ``moving`` (K,) bool violates its row for some forward
+    heading of the box: then waiting in place can let it pass."""
+    if not moving.any():
+        return False
+    points = bar.next_points(step, fmap, heading_grid(dphi_max))
+    forward = bar.values_grid(points, time + fmap.step_time)
+    return bool((forward - row_rhs(bar, fmap, step, time) < 0.0)[:, moving].any())
+
+
+def best_turn_in_place(
+    bar: EllipseBarrier, fmap: FootstepMap, step: Footstep, time: float, *, dphi_max: float
+) -> float | None:
+    """The ``"turn_in_place"`` heading change [rad], or None if no in-place turn passes.
+
+    Of the in-place turns on the grid whose footstep (:meth:`FootstepMap.turn_in_place`)
+    satisfies every row ``B_i(p_{k+1}) >= (1 - gamma) B_i(p_k)``: the smallest after which some
+    forward step (the grid, on the footstep map) satisfies every row (of two as small, the one
+    with the larger margin); if none does, the one with the largest such margin. ``0`` is not a
+    candidate: in front of a static obstacle stepping in place leaves the state as it was (but
+    for the stance side) and the same infeasible program would come back.
+    """
+    grid = heading_grid(dphi_max)
+    turns = np.delete(grid, len(grid) // 2)
+    now = row_rhs(bar, fmap, step, time)
+    later = time + fmap.step_time
+    best, best_key = None, None
+    for t in turns:
+        turned = fmap.turn_in_place(step, float(t))
+        b_turned = bar.values(bar.where(turned, fmap), later)
+        if (b_turned - now).min() < 0.0:
+            continue
+        forward = bar.values_grid(bar.next_points(turned, fmap, grid), later + fmap.step_time)
+        score = float((forward - (1.0 - bar.gamma) * b_turned).min(axis=1).max())
+        ok, small = score >= 0.0, -abs(float(t))
+        key = (ok, small if ok else score, score if ok else small)
+        if best_key is None or key > best_key:
+            best, best_key = float(t), key
+    return best
+
+
+def max_min_barrier(
+    bar: EllipseBarrier,
+    fmap: FootstepMap,
+    step: Footstep,
+    time: float,
+    *,
+    dphi_max: float,
+    turning: bool,
+) -> tuple[float, bool]:
+    """``(dphi, in_place)`` whose next footstep has the largest ``min_i B_i`` at the next
+    touchdown: of the forward headings of the grid and the in-place steps (turning by each
+    grid heading when ``turning``, else only holding the heading). Ties go to the first."""
+    grid = heading_grid(dphi_max)
+    turns = grid if turning else np.zeros(1)
+    points = np.vstack(
+        [bar.next_points(step, fmap, grid)]
+        + [bar.where(fmap.turn_in_place(step, float(t)), fmap) for t in turns]
+    )
+    best = int(np.argmax(bar.values_grid(points, time + fmap.step_time).min(axis=1)))
+    if best >= len(grid):
+        return float(turns[best - len(grid)]), True
+    return float(grid[best]), False
+
+
+def grid_heading(
+    bar: EllipseBarrier,
+    fmap: FootstepMap,
+    step: Footstep,
+    time: float,
+    *,
+    objective: Callable[[np.ndarray], np.ndarray],
+    dphi_max: float,
+) -> float | None:
+    """The grid heading [rad] of least ``objective`` (eq. 30's, (G,) -> (G,)) among those
+    whose next footstep satisfies every row on the footstep map, or None if none does.
+
+    The solver works on rows linearized in ``dphi`` (eq. 26) and re-linearizes a few times; it
+    can report infeasible where the footstep map itself has a safe heading. Without this the
+    in-place turn that :func:`best_turn_in_place` chose because a forward step would pass
+    could be followed by another in-place turn, and so on.
+    """
+    grid = heading_grid(dphi_max)
+    forward = bar.values_grid(bar.next_points(step, fmap, grid), time + fmap.step_time)
+    ok = (forward - row_rhs(bar, fmap, step, time)).min(axis=1) >= 0.0
+    if not ok.any():
+        return None
+    return float(grid[ok][int(np.argmin(objective(grid[ok])))])
