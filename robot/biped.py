@@ -7,6 +7,9 @@ footstep k+1, the foot that starts to swing after the double support; only that 
 committed (the ZMP preview assumes the rest repeat the command). Physics always moves the robot:
 nothing sets the base or the feet kinematically after :meth:`Biped.reset`.
 
+``Biped(tracker="io")`` tracks the same pattern with torques instead of the servos: the
+stance-constrained computed torque of robot.io_tracker (a hybrid with a joint PD; see there).
+
 ``model`` and ``data`` are exposed read-only (a viewer copies poses from them); a tick is a few
 physics steps plus one pattern/IK update and never blocks.
 """
@@ -18,6 +21,7 @@ import math
 import time
 from dataclasses import dataclass
 from importlib.resources import files
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -26,6 +30,7 @@ from controllers.errors import check
 from robot.footstep_map import Footstep, FootstepMap, Side
 from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
 from robot.identified import load_identified
+from robot.io_tracker import IoConfig, IoTracker, io_model
 from robot.stride import StrideConfig, StrideController, StrideModel
 
 
@@ -62,7 +67,11 @@ def model_path() -> str:
 
 
 class Biped:
-    """The simulated biped; see the module docstring for the step semantics."""
+    """The simulated biped; see the module docstring for the step semantics.
+
+    ``tracker`` picks the low-level mode: ``"servo"`` (MuJoCo position servos, the default) or
+    ``"io"`` (torque motors driven by :class:`robot.io_tracker.IoTracker` with ``io_config``).
+    """
 
     def __init__(
         self,
@@ -72,12 +81,24 @@ class Biped:
         stride_model: StrideModel | None = None,
         footstep_map: FootstepMap | None = None,
         fall_height: float = 0.55,
+        tracker: Literal["servo", "io"] = "servo",
+        io_config: IoConfig | None = None,
     ) -> None:
         check(
             0.2 <= fall_height <= 0.75, "Biped.fall_height", fall_height, "must be in [0.2, 0.75]"
         )
-        self.model = mujoco.MjModel.from_xml_path(model_path())
-        self.data = mujoco.MjData(self.model)
+        check(tracker in ("servo", "io"), "Biped.tracker", tracker, "must be 'servo' or 'io'")
+        self.tracker = tracker
+        # "io": the same MJCF with torque motors, driven by robot.io_tracker's computed torque.
+        self.io: IoTracker | None = None
+        if tracker == "io":
+            io_config = io_config or IoConfig()
+            self.model = io_model(model_path(), kp=io_config.joint_kp, kv=io_config.joint_kv)
+            self.data = mujoco.MjData(self.model)
+            self.io = IoTracker(self.model, self.data, io_config)
+        else:
+            self.model = mujoco.MjModel.from_xml_path(model_path())
+            self.data = mujoco.MjData(self.model)
         self.gait = Gait(self.model, gait)
         n_sub = self.gait.config.control_dt / self.model.opt.timestep
         check(
@@ -127,7 +148,10 @@ class Biped:
         d.qpos[:3] = pelvis
         d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         d.qpos[7:] = q
-        d.ctrl[:] = q
+        d.ctrl[:] = q if self.io is None else 0.0
+        self._q_ref = q.copy()
+        if self.io is not None:
+            self.io.reset(q)
         mujoco.mj_kinematics(m, d)
         # Rest the soles on the floor (0.2 mm penetration) so the first contact is quiet.
         d.qpos[2] -= min(d.site_xpos[i][2] for i in self._sole_site.values()) + 2e-4
@@ -208,14 +232,22 @@ class Biped:
         touchdown that happened in this tick, if any."""
         m, d = self.model, self.data
         if self.fallen:
+            if self.io is not None:
+                d.ctrl[:] = 0.0  # a fallen torque-controlled robot goes limp
             mujoco.mj_step(m, d, nstep=self._n_sub)
             return None
         q, touched = self.gait.tick()
         self._attitude_feedback(q)
-        d.ctrl[:] = q
-        start = time.perf_counter()
-        mujoco.mj_step(m, d, nstep=self._n_sub)
-        self.physics_wall += time.perf_counter() - start
+        self._q_ref = q
+        if self.io is None:
+            d.ctrl[:] = q
+            start = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=self._n_sub)
+            self.physics_wall += time.perf_counter() - start
+        else:
+            self.physics_wall += self.io.track(
+                q, self.gait.config.control_dt, self._n_sub, self._support()
+            )
         if self._push_until >= 0 and d.time >= self._push_until - 1e-9:
             d.xfrc_applied[self._pelvis] = 0.0
             self._push_until = -1.0
@@ -232,6 +264,17 @@ class Biped:
         self._capture_point_feedback(td)
         self._commit()
         return td
+
+    def output_error(self) -> np.ndarray:
+        """The outputs ``y = q_a - q_d`` (15,) [rad]: measured hinge angles minus the joint
+        references of the current tick (pattern, IK and attitude feedback), either tracker."""
+        return self.data.qpos[7:] - self._q_ref
+
+    def _support(self) -> list[int]:
+        """Body ids of the feet the schedule has on the ground (the io tracker's contacts)."""
+        stance = self.gait.steps[self.gait.k].side
+        sides = (stance,) if self.gait.swing_started() else ("left", "right")
+        return [self._foot_body[side] for side in sides]
 
     def capture_point_error(self, td: Touchdown) -> np.ndarray:
         """Measured minus planned capture point ``xi = c + c' / omega`` relative to the stance
@@ -362,12 +405,13 @@ class Biped:
             ),
             self.last_touchdown,
             self._push_until,
+            (self._q_ref.copy(), None if self.io is None else self.io.get_state()),
         )
 
     def set_state(self, state: tuple) -> None:
         """Restore a :meth:`get_state` snapshot (bit-identical rollouts follow)."""
         m, d = self.model, self.data
-        buf, gait, stride, misc, last, push = state
+        buf, gait, stride, misc, last, push, (q_ref, io) = state
         mujoco.mj_setState(m, d, buf, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(m, d)
         self.gait.set_state(gait)
@@ -383,3 +427,6 @@ class Biped:
         ) = misc
         self.last_touchdown = last
         self._push_until = push
+        self._q_ref = q_ref.copy()
+        if self.io is not None:
+            self.io.set_state(io)
