@@ -14,10 +14,12 @@ are inverted for the torque that makes ``ydd = -Kd yd - Kp y`` (``Kp = omega^2``
 ``Kd = 2 zeta omega``): a least-squares problem in ``(qdd, f_c)`` with the 6 unactuated rows
 and the contact rows as equalities, and each sole's centre of pressure bounded (violated
 bounds become equalities for another pass; a double-support foot whose normal force comes out
-negative is released). Single support with the CoP inside its bounds is an exact inversion;
-a double support's closed chain cannot give all 15 joint accelerations, so they are met in
-least squares. It is solved every physics step (2 ms) between ``mj_step1`` and ``mj_step2``
-from MuJoCo's own ``mj_fullM``, ``qfrc_bias``, ``mj_jacBody`` and ``mj_jacDot``.
+negative is released). In single support the inversion is exact as the force weight goes to
+0 with the CoP inside its bounds (the default weight trades a little output acceleration for
+smaller sole moments); a double support's closed chain cannot give all 15 joint
+accelerations, so they are met in least squares. It is solved every physics step (2 ms)
+between ``mj_step1`` and ``mj_step2`` from MuJoCo's own ``mj_fullM``, ``qfrc_bias``,
+``mj_jacBody`` and ``mj_jacDot``.
 
 The actuators are torque motors (``io_model``) that also carry a joint PD, ``force = tau +
 kp (q_d - q) + kv (qd_d - qd)``, which MuJoCo's implicitfast integrator treats implicitly.
@@ -61,8 +63,9 @@ class IoConfig:
         contact_damping: foot-velocity feedback in the contact rows, ``J_c qdd = -Jdot_c qd -
             contact_damping J_c qd`` [1/s].
         force_weight: weight of ``|f_c|^2`` (moments scaled by the sole's half width) against
-            the output accelerations' residual [(rad/s^2 / N)^2]; small: it only picks the
-            internal force of a double support.
+            the output accelerations' residual [(rad/s^2 / N)^2]. It picks a double support's
+            internal force, and in single support it trades output accelerations for smaller
+            sole moments: at 1e-9 (a near-exact inversion) the robot fell within 20 steps.
         cop_margin: fraction of each sole's half length and half width the centre of pressure
             may use [-].
         sole_passes: active-set passes that turn violated sole bounds into equalities.
