@@ -8,6 +8,8 @@ of the whole robot stack and its cost as a ratio to bare ``mj_step`` measured in
 itself (walking contacts cost more than standing ones, so both are reported).
 Then it pushes the pelvis (0.2 s, ``data.xfrc_applied``) sideways and forwards with growing
 impulses and reports the largest one survived in both directions of each axis.
+``--tracker io`` runs all of it with the computed-torque mode (``Biped(tracker="io")``); bare
+physics stays the standing servo robot, so the two trackers' ratios share one baseline.
 """
 
 from __future__ import annotations
@@ -26,10 +28,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--seed", type=int, default=100, help="seed of the commands (identification uses 0-3)"
     )
     parser.add_argument("--no-push", action="store_true", help="skip the push test")
+    parser.add_argument(
+        "--tracker",
+        choices=("servo", "io"),
+        default="servo",
+        help="low-level mode: position servos or computed torque (Biped(tracker=...))",
+    )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
-def _endurance(minutes: float, seed: int) -> dict:
+def _endurance(minutes: float, seed: int, tracker: str = "servo") -> dict:
     """Walk under random commands; time the stack and, interleaved after every footstep, as
     many bare ``mj_step`` calls of a standing copy of the robot (so both see the same load)."""
     import mujoco
@@ -38,12 +46,15 @@ def _endurance(minutes: float, seed: int) -> dict:
     from robot.biped import Biped
     from robot.identify import error_summary, prediction_errors
 
-    biped = Biped()
+    biped = Biped(tracker=tracker)
     steps = max(4, round(minutes * 60.0 / biped.gait.config.step_time))
     dphis = np.random.default_rng(seed).uniform(-0.3, 0.3, steps)
     biped.reset()
-    m, bare = biped.model, mujoco.MjData(biped.model)
-    bare.qpos[:], bare.ctrl[:] = biped.data.qpos, biped.data.ctrl
+    # Bare physics is always the standing servo robot, so both trackers share one baseline.
+    standing = biped if tracker == "servo" else Biped()
+    standing.reset()
+    m, bare = standing.model, mujoco.MjData(standing.model)
+    bare.qpos[:], bare.ctrl[:] = standing.data.qpos, standing.data.ctrl
     mujoco.mj_forward(m, bare)
     n_bare = round(biped.gait.config.step_time / m.opt.timestep)
     biped.physics_wall = 0.0
@@ -82,10 +93,10 @@ def _endurance(minutes: float, seed: int) -> dict:
     }
 
 
-def _survives(direction: tuple[float, float], impulse: float) -> bool:
+def _survives(direction: tuple[float, float], impulse: float, tracker: str = "servo") -> bool:
     from robot.biped import Biped
 
-    biped = Biped()
+    biped = Biped(tracker=tracker)
     biped.reset()
     for _ in range(6):
         biped.walk_step(0.0)
@@ -103,12 +114,12 @@ def _survives(direction: tuple[float, float], impulse: float) -> bool:
     return not biped.fallen
 
 
-def _pushes() -> dict:
+def _pushes(tracker: str = "servo") -> dict:
     out = {}
     for name, dirs in (("lateral", ((0.0, 1.0), (0.0, -1.0))), ("forward", ((1.0, 0.0),))):
         best = 0.0
         for impulse in PUSH_IMPULSES:
-            if all(_survives(d, impulse) for d in dirs):
+            if all(_survives(d, impulse, tracker) for d in dirs):
                 best = impulse
             else:
                 break
@@ -120,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
     from controllers.errors import check
 
     check(args.minutes > 0, "--minutes", args.minutes, "must be > 0")
-    result = _endurance(args.minutes, args.seed)
+    result = _endurance(args.minutes, args.seed, args.tracker)
+    result["tracker"] = args.tracker
     bare = result["bare_physics_wall_s"]
     result["realtime_factor"] = result["simulated_s"] / result["stack_wall_s"]
     result["bare_realtime_factor"] = result["simulated_s"] / bare
@@ -128,13 +140,14 @@ def run(args: argparse.Namespace) -> int:
     # the same trajectory's own physics: mj_step timed inside the stack
     result["stack_over_own_physics"] = result["stack_wall_s"] / result["physics_in_stack_wall_s"]
     if not args.no_push:
-        result["push"] = _pushes()
+        result["push"] = _pushes(args.tracker)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
     fe = result["footstep_error_m"]
     print(
-        f"walked {result['simulated_s']:.0f} s ({result['steps']} steps): falls {result['falls']}"
+        f"tracker {result['tracker']}: walked {result['simulated_s']:.0f} s "
+        f"({result['steps']} steps): falls {result['falls']}"
     )
     print(
         f"heading error at touchdown: rms {result['heading_error_rms_rad']:.4f} rad, "
