@@ -231,9 +231,7 @@ class Biped:
         """One control tick: pattern + IK update, then ``control_dt`` of physics. Returns the
         touchdown that happened in this tick, if any."""
         m, d = self.model, self.data
-        if self.fallen:
-            if self.io is not None:
-                d.ctrl[:] = 0.0  # a fallen torque-controlled robot goes limp
+        if self.fallen:  # either tracker holds its last command
             mujoco.mj_step(m, d, nstep=self._n_sub)
             return None
         q, touched = self.gait.tick()
