@@ -261,7 +261,7 @@ class LiveSession:
             self.playing = False
             self.report("info", f"reached the end of the path at step {row.step}")
         self.monitor.start_swing()
-        self.biped.command(None if decision.stop else decision.dphi)
+        self.biped.command(decision.dphi, in_place=decision.stop)
         if self.single_step:
             self.playing = self.single_step = False
         self._refresh_preview()

@@ -18,7 +18,6 @@ robot does not strike any obstacles during the swing phase") is measured, not as
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -99,13 +98,14 @@ class Walker(Protocol):
         """Stand at ``start``; return the initial stance touchdown at t = 0."""
         ...
 
-    def walk(self, dphi: float | None, monitor: CollisionMonitor) -> Landing:
+    def walk(
+        self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
+    ) -> Landing:
         """Take one step with heading change ``dphi`` [rad] (``None``: step in place), reporting
         robot points to ``monitor`` during the swing; return the next touchdown.
 
-        A walker that can also turn in place takes a keyword ``in_place: bool``: with it,
-        ``dphi`` is the heading change of a step in place (the planner's ``"turn_in_place"``
-        fallback). :class:`Session` passes it only for such steps.
+        With ``in_place=True``, ``dphi`` is the heading change of a step in place (the
+        planner's stop and ``"turn_in_place"`` fallbacks).
         """
         ...
 
@@ -199,25 +199,12 @@ class BipedWalker:
         monitor.observe(self.biped.collision_points(), float(self.biped.time))
         return Landing(first, first.heading, float(self.biped.time))
 
-    @property
-    def turns_in_place(self) -> bool:
-        """Whether the biped can step in place while turning (``command(dphi, in_place=True)``);
-        without it an in-place turn is walked as plain stepping in place."""
-        command = getattr(self.biped, "command", None)
-        try:
-            return command is not None and "in_place" in inspect.signature(command).parameters
-        except (TypeError, ValueError):
-            return False
-
     def walk(
         self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
     ) -> Landing:
         b = self.biped
         t0 = float(b.time)
-        if in_place and dphi is not None and self.turns_in_place:
-            b.command(dphi, in_place=True)
-        else:  # a biped that cannot turn in place steps in place
-            b.command(None if in_place else dphi)
+        b.command(dphi, in_place=in_place)
         while True:
             td = b.tick()
             monitor.observe(b.collision_points(), float(b.time))
@@ -228,17 +215,6 @@ class BipedWalker:
                 last = b.last_touchdown.footstep
                 where = Footstep(x, y, last.heading, other_side(last.side))
                 return Landing(where, float("nan"), float(b.time), True)
-
-
-def _turns_in_place(walker: Walker) -> bool:
-    """Whether ``walker.walk`` takes ``in_place`` (and, for the biped, can do it); a walker that
-    cannot turn in place steps in place instead."""
-    if not getattr(walker, "turns_in_place", True):
-        return False
-    try:
-        return "in_place" in inspect.signature(walker.walk).parameters
-    except (TypeError, ValueError):
-        return False
 
 
 def make_walker(scene: Scene, model: str | None = None) -> Walker:
@@ -360,12 +336,7 @@ class Session:
         if not self.done:
             self.monitor.start_swing()
             assert decision is not None
-            if decision.stop and decision.dphi != 0.0 and _turns_in_place(self.walker):
-                self.landing = self.walker.walk(decision.dphi, self.monitor, in_place=True)
-            else:
-                self.landing = self.walker.walk(
-                    None if decision.stop else decision.dphi, self.monitor
-                )
+            self.landing = self.walker.walk(decision.dphi, self.monitor, in_place=decision.stop)
         return row
 
 

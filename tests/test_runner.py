@@ -119,7 +119,7 @@ class _Blind:
     def reset(self, start, monitor):
         return self.inner.reset(start, monitor)
 
-    def walk(self, dphi, monitor):
+    def walk(self, dphi, monitor, *, in_place=False):
         return self.inner.walk(0.0, monitor)
 
 
@@ -169,43 +169,3 @@ def test_duration_limits_simulated_time():
     trace = run_scenario(scene)
     times = [r.time for r in trace.rows]
     assert times[-1] >= 3.0 and times[-2] < 3.0
-
-
-class _FakeBiped:
-    """Records the commands a BipedWalker sends; lands at once."""
-
-    time = 0.0
-    fallen = False
-
-    def __init__(self):
-        self.commands = []
-
-    def command(self, dphi):
-        self.commands.append((dphi,))
-
-    def tick(self):
-        return None  # no touchdown: the walker gives up (max_step_time < 0) and reports a fall
-
-    def collision_points(self):
-        return np.zeros((1, 2))
-
-
-class _TurningBiped(_FakeBiped):
-    def command(self, dphi, *, in_place=False):
-        self.commands.append((dphi, in_place))
-
-
-@pytest.mark.parametrize(
-    ("biped", "expected"), [(_FakeBiped, (None,)), (_TurningBiped, (0.2, True))]
-)
-def test_biped_walker_turns_in_place_only_if_the_biped_can(biped, expected):
-    from app.runner import BipedWalker
-
-    b = biped()
-    walker = BipedWalker(b, max_step_time=-1.0)  # give up at once: no MuJoCo needed
-    assert walker.turns_in_place == (biped is _TurningBiped)
-    b.last_touchdown = type("T", (), {"footstep": Footstep(0.0, 0.1, 0.0, "left")})()
-    walker.walk(0.2, CollisionMonitor(()), in_place=True)
-    assert b.commands == [expected]
-    walker.walk(0.1, CollisionMonitor(()))  # an ordinary step is unchanged
-    assert b.commands[-1][0] == 0.1
