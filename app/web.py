@@ -192,6 +192,9 @@ class WebApp:
             self.view.dragging.add(index)
         x, y = float(g.position[0]), float(g.position[1])
         self.live.submit(edits.MoveObstacle(index, x, y, quat_yaw(np.asarray(g.wxyz))))
+        # Redraw from the session's pose next frame: the move once applied, or the old pose
+        # if the edit is refused (the gizmo snaps back).
+        self.view.invalidate(index)
         if event.phase == "end":
             self.view.dragging.discard(index)
 

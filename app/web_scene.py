@@ -121,6 +121,7 @@ class SceneView:
         self._path_key: bytes | None = None
         self._gizmos: list[viser.TransformControlsHandle] = []
         self._shapes: list[tuple | None] = []
+        self._written: list[tuple[float, float, float] | None] = []  # pose last sent per gizmo
         self.dragging: set[int] = set()
         self.gizmo_scale = 0.6
 
@@ -130,6 +131,7 @@ class SceneView:
         while len(self._gizmos) > n:
             self._gizmos.pop().remove()
             self._shapes.pop()
+            self._written.pop()
         while len(self._gizmos) < n:
             i = len(self._gizmos)
             g = scene.add_transform_controls(
@@ -141,6 +143,12 @@ class SceneView:
             g.on_update(lambda event, i=i: self._on_gizmo(i, event))
             self._gizmos.append(g)
             self._shapes.append(None)
+            self._written.append(None)
+
+    def invalidate(self, i: int) -> None:
+        """Send gizmo ``i``'s pose from the session again on the next frame."""
+        if i < len(self._written):
+            self._written[i] = None
 
     def _draw_obstacle(self, i: int, o: Obstacle, centre: np.ndarray, inflation: float) -> None:
         e = o.ellipse
@@ -162,12 +170,14 @@ class SceneView:
             )
         if i in self.dragging:
             return  # the user owns this gizmo while dragging it
-        pos = np.array([centre[0], centre[1], 0.0])
-        if not np.allclose(g.position, pos, atol=1e-6):
-            g.position = pos
-        q = yaw_quat(e.yaw)
-        if not np.allclose(g.wxyz, q, atol=1e-9):
-            g.wxyz = q
+        # Write the pose only when the session's pose changed since we last wrote it. Comparing
+        # with the gizmo's own pose instead would undo a user's move whose callback has not run
+        # yet (viser updates the handle, then calls back on its thread pool).
+        pose = (float(centre[0]), float(centre[1]), float(e.yaw))
+        if self._written[i] != pose:
+            self._written[i] = pose
+            g.position = np.array([pose[0], pose[1], 0.0])
+            g.wxyz = yaw_quat(pose[2])
 
     # --- frame ----------------------------------------------------------------------------------
     def draw(self, frame: Frame) -> None:

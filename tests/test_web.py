@@ -209,6 +209,12 @@ def test_served_page_websocket_tabs_and_port_freed():
         html = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10).read()
         assert b"<html" in html.lower()
         uuid = served.web.play._impl.uuid
+        # The render thread creates the obstacle gizmos on its first frame; a pose update for a
+        # gizmo that does not exist yet is dropped by viser, so wait for them (slow under load).
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and not served.web.view._gizmos:
+            time.sleep(0.05)
+        assert served.web.view._gizmos
 
         async def two_tabs() -> tuple[ViserClient, ViserClient]:
             a, b = ViserClient(f"ws://127.0.0.1:{port}"), ViserClient(f"ws://127.0.0.1:{port}")
@@ -232,6 +238,11 @@ def test_served_page_websocket_tabs_and_port_freed():
 
         a, b = asyncio.run(two_tabs())
         assert served.live.playing  # tab a pressed Play
+        # The loop applies queued edits between ticks; on a loaded machine that can lag the
+        # websocket by more than the 1.5 s listened above, so poll for it.
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and tuple(served.live.frame().centres[0]) != (1.2, 0.3):
+            time.sleep(0.05)
         assert served.live.frame().centres[0] == pytest.approx([1.2, 0.3], abs=1e-9)
         assert "/preview" in b.seen and "/robot/body1" in b.seen  # tab b watched it
         assert a.packets > 5 and b.packets > 5
