@@ -248,8 +248,14 @@ def test_served_page_websocket_tabs_and_port_freed():
         assert a.packets > 5 and b.packets > 5
     finally:
         served.stop()
-    time.sleep(0.5)
-    assert {t.name for t in set(threading.enumerate()) - before if t.is_alive()} == set()
+
+    def leftover() -> set[str]:
+        return {t.name for t in set(threading.enumerate()) - before if t.is_alive()}
+
+    end = time.monotonic() + 10.0  # threads may take a moment to notice the stop
+    while leftover() and time.monotonic() < end:
+        time.sleep(0.05)
+    assert leftover() == set()
     with socket.socket() as s:
         # As a restarted server would: reusable despite closed connections in TIME_WAIT, but
         # only if nothing listens there any more.
