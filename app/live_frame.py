@@ -6,13 +6,12 @@ A :class:`Frame` is taken by the simulation thread under its lock and holds only
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.trace import TraceRow
+from app.trace import TraceRow, touchdown_row
 from controllers.obstacles import Obstacle
 from controllers.planner import Decision
 from robot.footstep_map import Footstep
@@ -24,10 +23,6 @@ HISTORY = 120
 """Steps kept for the live plot of the barriers and V."""
 
 
-def _text(value: object) -> str:
-    return str(getattr(value, "value", value)) if value is not None else ""
-
-
 def build_row(
     live: LiveSession,
     step: Footstep,
@@ -36,45 +31,22 @@ def build_row(
     decision: Decision | None,
     fallen: bool,
 ) -> TraceRow:
-    """Trace row of touchdown ``step`` at ``t`` [s] and the decision taken at it, with the
-    same fields and meaning as :class:`app.runner.Session` rows (``stepsafe play``)."""
-    k = len(live.trace.rows)
+    """Trace row of touchdown ``step`` at ``t`` [s] and the decision taken at it, built like
+    :class:`app.runner.Session` rows (``stepsafe play``)."""
     fmap = live.biped.footstep_map
     centre = step.position if fallen else fmap.centre(step)
-    cross = float(live.tracker.update(centre).error)
-    total = float(live.planner.inflation["total"])
-    barriers = np.zeros(0)
-    if not fallen:
-        barriers = np.array(
-            [
-                float(o.ellipse_at(t).inflated(total).barrier(step.position))
-                for o in live.planner.obstacles
-            ]
-        )
-    i_min = int(np.argmin(barriers)) if len(barriers) else None
-    mon = live.monitor
-    return TraceRow(
-        step=k,
-        time=float(t),
-        side=step.side,
-        x=float(step.x),
-        y=float(step.y),
-        yaw=float(yaw),
-        heading=float(step.heading),
-        cross_track=cross,
-        dphi=None if decision is None else float(decision.dphi),
-        d=None if decision is None else float(decision.d),
-        V=None if decision is None else float(decision.V),
-        min_barrier=None if i_min is None else float(barriers[i_min]),
-        min_barrier_obstacle=i_min,
-        barriers=tuple(float(b) for b in barriers),
-        status="" if decision is None else _text(decision.status),
-        fallback="" if decision is None else _text(decision.fallback or "none"),
-        stop=bool(decision is not None and decision.stop),
-        clearance=mon.clearance if math.isfinite(mon.clearance) else None,
-        collision=mon.collision,
+    barriers = np.zeros(0) if fallen else live.planner.barrier_values(step, t)
+    return touchdown_row(
+        step=len(live.trace.rows),
+        time=t,
+        footstep=step,
+        yaw=yaw,
+        cross_track=float(live.tracker.update(centre).error),
+        decision=decision,
+        barriers=barriers,
+        clearance=live.monitor.clearance,
+        collision=live.monitor.collision,
         fallen=fallen,
-        solve_time=None if decision is None else float(decision.solve_time),
     )
 
 

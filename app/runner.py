@@ -27,7 +27,7 @@ import numpy as np
 
 from app.clearance import distance_lower_bound, ellipse_signed_distance
 from app.scene import Scene, scene_to_document
-from app.trace import Trace, TraceRow
+from app.trace import Trace, TraceRow, touchdown_row
 from controllers.errors import check
 from controllers.obstacles import Obstacle
 from controllers.planner import NavigationPlanner
@@ -226,10 +226,6 @@ def make_walker(scene: Scene, model: str | None = None) -> Walker:
     return StepWalker(scene.footstep_map, noise=scene.footstep_noise, seed=scene.seed)
 
 
-def _status_text(value: object) -> str:
-    return str(getattr(value, "value", value)) if value is not None else ""
-
-
 class Session:
     """One run of a scene, advanced one touchdown at a time (:meth:`step`).
 
@@ -298,29 +294,17 @@ class Session:
         # The barriers the planner enforces (eq. 29 on its inflated obstacles, at its barrier
         # point), at the obstacles' pose at this touchdown.
         barriers = np.zeros(0) if land.fallen else self.planner.barrier_values(step, land.time)
-        i_min = int(np.argmin(barriers)) if len(barriers) else None
-        row = TraceRow(
+        row = touchdown_row(
             step=k,
             time=land.time,
-            side=step.side,
-            x=step.x,
-            y=step.y,
+            footstep=step,
             yaw=land.yaw,
-            heading=step.heading,
             cross_track=cross,
-            dphi=None if decision is None else float(decision.dphi),
-            d=None if decision is None else float(decision.d),
-            V=None if decision is None else float(decision.V),
-            min_barrier=None if i_min is None else float(barriers[i_min]),
-            min_barrier_obstacle=i_min,
-            barriers=tuple(float(b) for b in barriers),
-            status="" if decision is None else _status_text(decision.status),
-            fallback="" if decision is None else _status_text(decision.fallback or "none"),
-            stop=bool(decision is not None and decision.stop),
-            clearance=self.monitor.clearance if math.isfinite(self.monitor.clearance) else None,
+            decision=decision,
+            barriers=barriers,
+            clearance=self.monitor.clearance,
             collision=self.monitor.collision,
             fallen=land.fallen,
-            solve_time=None if decision is None else float(decision.solve_time),
         )
         self.trace.append(row)
         if isinstance(self.walker, BipedWalker):  # the step model checks touchdowns only

@@ -71,6 +71,58 @@ class TraceRow:
     """wall-clock planner time [s]; only in timings.csv unless timings are inlined"""
 
 
+def _text(value: object) -> str:
+    """An enum's value (or a plain string) as trace text; None as empty."""
+    return str(getattr(value, "value", value)) if value is not None else ""
+
+
+def touchdown_row(
+    *,
+    step: int,
+    time: float,
+    footstep: Any,
+    yaw: float,
+    cross_track: float,
+    decision: Any,
+    barriers: np.ndarray,
+    clearance: float,
+    collision: bool,
+    fallen: bool,
+) -> TraceRow:
+    """The row of touchdown ``footstep`` (a :class:`robot.footstep_map.Footstep`) and the
+    planner ``decision`` taken at it (a :class:`controllers.planner.Decision`, or None when
+    none was taken). ``barriers`` (K,) are the values the planner enforces at this touchdown
+    (``NavigationPlanner.barrier_values``); ``clearance`` [m] and ``collision`` come from the
+    collision monitor. One builder for ``stepsafe play`` and the web app, so their traces mean
+    the same."""
+    barriers = np.asarray(barriers, dtype=float)
+    i_min = int(np.argmin(barriers)) if len(barriers) else None
+    decided = decision is not None
+    return TraceRow(
+        step=step,
+        time=float(time),
+        side=footstep.side,
+        x=float(footstep.x),
+        y=float(footstep.y),
+        yaw=float(yaw),
+        heading=float(footstep.heading),
+        cross_track=float(cross_track),
+        dphi=float(decision.dphi) if decided else None,
+        d=float(decision.d) if decided else None,
+        V=float(decision.V) if decided else None,
+        min_barrier=None if i_min is None else float(barriers[i_min]),
+        min_barrier_obstacle=i_min,
+        barriers=tuple(float(b) for b in barriers),
+        status=_text(decision.status) if decided else "",
+        fallback=_text(decision.fallback or "none") if decided else "",
+        stop=bool(decided and decision.stop),
+        clearance=clearance if math.isfinite(clearance) else None,
+        collision=bool(collision),
+        fallen=bool(fallen),
+        solve_time=float(decision.solve_time) if decided else None,
+    )
+
+
 COLUMNS = [f for f in TraceRow.__dataclass_fields__ if f != "barriers"]
 CSV_COLUMNS = [c for c in COLUMNS if c != "solve_time"]
 

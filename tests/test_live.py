@@ -261,3 +261,20 @@ def test_the_default_scene_is_walked_to_its_end_without_collision(live):
     assert not any(r.collision or r.fallen for r in rows)
     assert min(r.clearance for r in rows if r.clearance is not None) > 0.05
     assert live.trace.summary()["reached_end"]
+
+
+def test_the_web_trace_is_the_play_trace_of_the_same_scene(live):
+    """The live loop (tick by tick) and ``stepsafe play`` (step by step) drive the same
+    deterministic biped with the same planner: their rows must be equal, barrier values and
+    clearances included (solve times excluded: wall clock)."""
+    from app.runner import Session
+
+    apply(live, edits.Play())
+    live.advance(6.0)
+    web = live.trace.rows
+    session = Session(default_scene(), model="mujoco", steps=len(web))
+    while not session.done:
+        session.step()
+    assert len(web) >= 12
+    # The live row of the last touchdown may lack its swing's later ticks; compare the rest.
+    assert session.trace.rows[: len(web) - 1] == web[:-1]
