@@ -43,16 +43,11 @@ def _scene_files(arg: str) -> list[str] | None:
     return files
 
 
-def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> tuple[dict, bool]:
-    """Run one scene; write its files into ``out``; return (summary, interrupted)."""
+def run_with_progress(session, label: str) -> None:
+    """Step ``session`` to its end with a progress bar (drawn only on a terminal); Ctrl-C
+    stops it with every row so far complete and ``trace.interrupted`` set."""
     from app.progress import Progress
-    from app.runner import Session
 
-    if args.steps is not None and args.steps < 1:
-        from controllers.errors import ParameterError
-
-        raise ParameterError(f"--steps = {args.steps}: must be >= 1")
-    session = Session(scene, model=args.model, steps=args.steps)
     bar = Progress(session.total_steps, label=label)
     try:
         while not session.done:
@@ -62,6 +57,18 @@ def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> t
         session.trace.interrupted = True
     finally:
         bar.close()
+
+
+def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> tuple[dict, bool]:
+    """Run one scene; write its files into ``out``; return (summary, interrupted)."""
+    from app.runner import Session
+
+    if args.steps is not None and args.steps < 1:
+        from controllers.errors import ParameterError
+
+        raise ParameterError(f"--steps = {args.steps}: must be >= 1")
+    session = Session(scene, model=args.model, steps=args.steps)
+    run_with_progress(session, label)
     trace = session.trace
     if out is not None:
         trace.write(out, timings_inline=args.timings_inline)

@@ -41,21 +41,13 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> tuple[Any, Any,
 
     Returns ``(scene, trace, session, summary)``.
     """
-    from app.progress import Progress
+    from app.play import run_with_progress
     from app.runner import Session
     from app.scene import load_shipped
 
     scene = load_shipped(name)
     session = Session(scene, model=args.model, steps=args.steps)
-    bar = Progress(session.total_steps, label=name)
-    try:
-        while not session.done:
-            session.step()
-            bar.update(len(session.trace.rows))
-    except KeyboardInterrupt:
-        session.trace.interrupted = True
-    finally:
-        bar.close()
+    run_with_progress(session, name)
     session.trace.write(out / name)
     if session.trace.interrupted:
         n = len(session.trace.rows)
