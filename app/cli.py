@@ -2,8 +2,9 @@
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
 ``run(args) -> int``. Those modules keep heavy imports (cvxpy, mujoco, viser) inside ``run`` so
-``stepsafe --help`` stays fast. Any :class:`controllers.errors.StepsafeError` becomes one line on
-stderr and exit code 2; argparse usage errors also exit 2.
+``stepsafe --help`` stays fast. Any :class:`controllers.errors.StepsafeError`, and any
+``OSError`` (an output folder that cannot be written), becomes one line on stderr and exit
+code 2; argparse usage errors also exit 2.
 """
 
 from __future__ import annotations
@@ -70,6 +71,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except StepsafeError as exc:
         print(f"stepsafe: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. an output folder that cannot be created or written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"stepsafe: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("stepsafe: interrupted", file=sys.stderr)
