@@ -10,8 +10,9 @@ port is freed.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
-import time
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -112,12 +113,16 @@ def run(args: argparse.Namespace) -> int:
         speed=args.speed,
     )
     print(f"stepsafe serve: open {app.url(args.host)}  (Ctrl-C to stop)", flush=True)
+    stop = threading.Event()
+    # SIGTERM (a service manager, `kill`) stops as cleanly as Ctrl-C does.
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        while True:
-            time.sleep(0.5)
+        while not stop.wait(0.5):
+            pass
     except KeyboardInterrupt:
         pass
     finally:
+        signal.signal(signal.SIGTERM, previous)
         app.stop()
     print("stepsafe serve: stopped", flush=True)
     return 0

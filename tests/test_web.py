@@ -273,8 +273,11 @@ def _serve(*args: str) -> subprocess.Popen:
     )
 
 
-def test_serve_prints_the_url_warns_on_all_interfaces_and_stops_on_ctrl_c():
-    proc = _serve("--host", "0.0.0.0")
+@pytest.mark.parametrize("host", ["0.0.0.0", "127.0.0.1"])
+def test_serve_prints_the_url_warns_on_all_interfaces_and_stops_on_ctrl_c(host):
+    # Ctrl-C on all interfaces, SIGTERM on loopback: both stop cleanly.
+    sig = signal.SIGINT if host == "0.0.0.0" else signal.SIGTERM
+    proc = _serve("--host", host)
     try:
         line = ""
         while "open http" not in line:
@@ -283,13 +286,14 @@ def test_serve_prints_the_url_warns_on_all_interfaces_and_stops_on_ctrl_c():
         url = re.search(r"http://[\d.]+:\d+", line).group(0)
         assert url.startswith("http://127.0.0.1:")
         assert urllib.request.urlopen(url, timeout=10).status == 200
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         out, err = proc.communicate(timeout=20)
     finally:
         proc.kill()
     assert proc.returncode == 0
     assert "stepsafe serve: stopped" in out
-    assert "warning: bound to all interfaces (0.0.0.0)" in err
+    warned = "warning: bound to all interfaces (0.0.0.0)" in err
+    assert warned == (host == "0.0.0.0")
     assert "Traceback" not in err
     with pytest.raises(OSError):
         urllib.request.urlopen(url, timeout=2)
