@@ -44,6 +44,7 @@ class WebApp:
         self, server: viser.ViserServer, live: LiveSession, *, user_dir: Path | None = None
     ) -> None:
         self.server, self.live = server, live
+        self.user_dir = user_dir
         self.catalogue = scene_catalogue(user_dir)
         self.view = SceneView(server, live.biped.model, on_gizmo=self._on_gizmo)
         self._sync = threading.local()
@@ -130,6 +131,8 @@ class WebApp:
             self.picker = gui.add_dropdown("Scene", labels, initial_value=labels[0])
             self.load = gui.add_button("Load scene")
             self._on(self.load, lambda: edits.LoadScene(self.catalogue[self.picker.value]()))
+            self.rescan = gui.add_button("Rescan user folder")
+            self.rescan.on_click(lambda _: self._rescan())
             self.csv = gui.add_button("Download trace CSV")
             self.csv.on_click(lambda ev: self._download(ev, "trace.csv", self.live.trace_csv))
             self.json = gui.add_button("Download trace JSON")
@@ -142,6 +145,14 @@ class WebApp:
         h = self.server.gui.add_button(label)
         self._on(h, make)
         return h
+
+    def _rescan(self) -> None:
+        """Pick up scenes saved into the user folder since start-up (still only that folder)."""
+        self.catalogue = scene_catalogue(self.user_dir)
+        labels = tuple(self.catalogue)
+        current = self.picker.value
+        self.picker.options = labels
+        self.picker.value = current if current in labels else labels[0]
 
     def _on(self, handle, make: Callable[[], edits.Edit]) -> None:
         """Submit ``make()`` when ``handle`` changes, unless the change is our own sync;

@@ -197,6 +197,24 @@ def test_picker_lists_only_shipped_scenes_and_the_user_folder(app, tmp_path):
     assert len(web.view._gizmos) == 1
 
 
+def test_rescan_offers_scenes_saved_into_the_user_folder_after_start(tmp_path):
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        live = LiveSession(default_scene(), preview=2)
+        web = WebApp(server, live, user_dir=tmp_path)
+        assert "user: later.toml" not in web.picker.options
+        text = default_scene_text().replace('name = "playground"', 'name = "later"', 1)
+        (tmp_path / "later.toml").write_text(text)
+        click(web.rescan)
+        assert web.picker.options[-1] == "user: later.toml"
+        web.picker.value = "user: later.toml"
+        click(web.load)
+        pump(live, web)
+        assert live.scene.name == "later"
+    finally:
+        server.stop()
+
+
 def default_scene_text() -> str:
     return (Path(__file__).parents[1] / "app" / "default_scene.toml").read_text()
 
