@@ -7,7 +7,9 @@ DPP reference with tangent rows compiled once per K (:mod:`controllers.nav_cvxpy
 called directly with the same tangent rows (:mod:`controllers.nav_clarabel`). Reports median
 and p99 per solve [us] and each method's median as a ratio to cvxpy DPP, plus the exact
 solver's growth from K = 10 to K = 1000 and how often the exact optimum beat the tangent one.
-Building the rows is timed apart (it is the same for every method).
+Building the rows is timed apart (it is the same for every method), and so is the whole
+:meth:`NavigationPlanner.decide` on the same scenes (path tracking, rows, the exact solve, the
+check on the footstep map, re-linearizations and fallbacks): the per-step cost a user pays.
 """
 
 from __future__ import annotations
@@ -27,8 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
-def _problems(k: int, n: int, rng) -> tuple[list, list]:
-    """``n`` programs with ``k`` obstacles each, and the row-building times [s]."""
+def _problems(k: int, n: int, rng) -> tuple[list, list, list]:
+    """``n`` programs with ``k`` obstacles each, the row-building times [s] and the
+    ``(planner, stance step)`` pairs they were built from."""
     from controllers.obstacles import Ellipse, Obstacle
     from controllers.paths import FunctionPath
     from controllers.planner import NavigationPlanner, PlannerConfig
@@ -37,7 +40,7 @@ def _problems(k: int, n: int, rng) -> tuple[list, list]:
     fmap = FootstepMap()
     path = FunctionPath("sine", amplitude=0.5, x_start=-50.0, x_end=50.0)
     half = 0.75 * math.sqrt(k) + 1.0  # keeps the obstacle density about constant
-    out, build = [], []
+    out, build, scenes = [], [], []
     while len(out) < n:
         step = Footstep(0.0, float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-0.5, 0.5)), "left")
         centres = rng.uniform(-half, half, (k, 2))
@@ -58,7 +61,23 @@ def _problems(k: int, n: int, rng) -> tuple[list, list]:
         problem = planner.build_problem(step, 0.0)
         build.append(time.perf_counter() - t0)
         out.append(problem)
-    return out, build
+        scenes.append((planner, step))
+    return out, build, scenes
+
+
+def _time_decide(scenes, repeat: int) -> list:
+    """Best of ``repeat`` wall times [s] of ``planner.decide(step, 0)`` per scene, each from a
+    reset tracker (so every repeat makes the same decision)."""
+    times = []
+    for planner, step in scenes:
+        best = math.inf
+        for _ in range(repeat):
+            planner.reset()
+            t0 = time.perf_counter()
+            planner.decide(step, 0.0)
+            best = min(best, time.perf_counter() - t0)
+        times.append(best)
+    return times
 
 
 def _time(solver, problems, repeat: int) -> tuple[list, list]:
@@ -102,7 +121,7 @@ def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
     cvx, cla = CvxpySolver(), ClarabelSolver()
     result: dict = {"problems_per_k": problems_per_k, "seed": seed, "by_k": {}}
     for k in KS:
-        problems, build = _problems(k, problems_per_k, rng)
+        problems, build, scenes = _problems(k, problems_per_k, rng)
         cvx.program(k)
         cvx(problems[0])  # compile and first solve outside the timing
         cla(problems[0])
@@ -110,6 +129,8 @@ def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
         t_exact, s_exact = _time(solve, problems, repeat)
         t_cvx, s_cvx = _time(cvx, problems, 1)
         t_cla, _ = _time(cla, problems, 1)
+        _time_decide(scenes[:1], 1)  # warm-up outside the timing
+        t_decide = _time_decide(scenes, repeat)
         both = [
             (a, b)
             for a, b in zip(s_exact, s_cvx, strict=True)
@@ -118,6 +139,7 @@ def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
         hard = [t for t, sol in zip(t_exact, s_exact, strict=True) if _constrained(sol)]
         row = {
             "build_rows": _stats(build),
+            "decide": _stats(t_decide),
             "exact": _stats(t_exact),
             "exact_constrained": _stats(hard) if hard else None,
             "cvxpy_dpp": _stats(t_cvx),
@@ -132,6 +154,7 @@ def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
         base = row["cvxpy_dpp"]["median_us"]
         for name in ("exact", "cvxpy_dpp", "clarabel"):
             row[name]["ratio_to_cvxpy_dpp"] = row[name]["median_us"] / base
+        row["decide"]["ratio_to_exact"] = row["decide"]["median_us"] / row["exact"]["median_us"]
         result["by_k"][str(k)] = row
     by = result["by_k"]
     result["exact_growth_10_to_1000"] = (
@@ -174,6 +197,11 @@ def run(args: argparse.Namespace) -> int:
             f"active {row['active_fraction']:.0%}, infeasible {row['infeasible_fraction']:.0%}, "
             f"exact better than tangent {row['exact_better_fraction']:.0%}, "
             f"worse {row['exact_worse_count']}"
+        )
+        dec = row["decide"]
+        print(
+            f"{'':>5} {'decide':<10} {dec['median_us']:>10.1f} {dec['p99_us']:>10.1f} "
+            f"{'':>12} ({dec['ratio_to_exact']:.1f}x the exact solve; the whole planner step)"
         )
     print(f"exact solver growth K=10 -> 1000: {result['exact_growth_10_to_1000']:.1f}x")
     for name, ok in result["targets"].items():
