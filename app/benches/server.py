@@ -1,25 +1,32 @@
 """``stepsafe bench server``: the web app under simulated browser tabs.
 
 Runs the server on the default scene (playing, real time) first with no client (the
-baseline) and then with ``--clients`` websocket clients (:mod:`app.benches.ws_client`), one of
-which drags an obstacle back and forth across the footstep preview. For each run it reports
+baseline) and then with ``--clients`` websocket clients (:mod:`app.benches.ws_client`). The
+clients run in a process of their own, as real browsers do, so they do not compete with the
+server for its interpreter lock; one of them drags an obstacle back and forth across the
+footstep preview it was sent. In the baseline the same drags are submitted in-process, as a
+GUI callback does. For each run it reports
 
 - ``realtime_ratio``: simulated time / wall time (the loop is paced to real time, so 1.0 means
   it kept up; it must stay >= 1 - 1e-2 with 4 clients);
 - ``tick_load``: the fraction of wall time the loop spent ticking (CPU headroom);
 - ``frames_per_s``: frames the server drew and flushed, and ``packets_per_s`` per client;
-- ``edit_to_preview_ms``: server side, from an edit's arrival to the flush of the frame with
-  its new preview (p50/p90/max; target p90 <= 50 ms), and the same seen by the editing client.
+- ``edit_to_preview_ms``: server side, from an edit's arrival (its submission to the session)
+  to the flush of the frame with its new preview (p50/p90/max; target p90 <= 50 ms), and
+  ``client_edit_to_preview_ms``: the editing client's, from sending the drag to receiving the
+  next packet with a new preview.
 
-The clients run in this process (on its event loop), so they compete with the server for the
-CPU: the figures are pessimistic. Ratios are against the no-client baseline of the same run.
+The machine has 2 cores shared by the server and the clients' process: figures are medians of
+a noisy quantity, and ratios are against the no-client baseline of the same run.
 """
 
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -43,96 +50,73 @@ def _pct(values: list[float]) -> dict[str, float | None]:
     }
 
 
-async def _editor(client, served, seconds: float) -> list[float]:
-    """Drag obstacle 1 onto the preview and away again, timing each preview's arrival."""
-    from app.benches.ws_client import decode_packet
+class _Window:
+    """Counters of the served app at the start of a measured window."""
 
-    lat, end, k = [], time.perf_counter() + seconds, 0
-    while time.perf_counter() < end:
-        x, y = _target(served, k)
-        k += 1
-        while True:  # drop packets already on their way, so only a new preview counts
-            try:
-                await asyncio.wait_for(client._ws.recv(), timeout=0.002)
-            except TimeoutError:
-                break
-            client.packets += 1
-        t0 = time.perf_counter()
-        await client.send(
-            {
-                "type": "TransformControlsUpdateMessage",
-                "name": "/obstacles/1",
-                "wxyz": (1.0, 0.0, 0.0, 0.0),
-                "position": (x, y, 0.0),
-            }
-        )
-        while time.perf_counter() - t0 < 0.5:
-            try:
-                raw = await asyncio.wait_for(client._ws.recv(), timeout=0.5)
-            except TimeoutError:
-                break
-            client.packets += 1
-            if any(m.get("name") == "/preview" for m in decode_packet(raw)):
-                lat.append(time.perf_counter() - t0)
-                break
-        await asyncio.sleep(0.15)
-    return lat
+    def __init__(self, served) -> None:
+        self.served = served
+        served.web.latencies.clear()
+        self.t0 = time.perf_counter()
+        self.sim0, self.frames0 = served.live.biped.time, served.web.frames_sent
+        self.tick0 = served.live.ticked_wall
+
+    def close(self, n: int, packets_per_s: float | None, client_lat: list[float]) -> dict:
+        s = self.served
+        wall = time.perf_counter() - self.t0
+        return {
+            "clients": n,
+            "wall_s": wall,
+            "realtime_ratio": (s.live.biped.time - self.sim0) / (wall * s.live.speed),
+            "tick_load": (s.live.ticked_wall - self.tick0) / wall,
+            "frames_per_s": (s.web.frames_sent - self.frames0) / wall,
+            "packets_per_s": packets_per_s,
+            "edit_to_preview_ms": _pct(list(s.web.latencies)),
+            "client_edit_to_preview_ms": _pct(client_lat),
+        }
 
 
-def _target(served, k: int) -> tuple[float, float]:
-    """Even edits: onto the 9th previewed footstep; odd ones: far away."""
-    preview = served.live.frame().preview
-    if k % 2 == 0 and len(preview) > 8:
-        return float(preview[8, 0]), float(preview[8, 1]) + 0.05
-    return 8.0, 2.5
-
-
-async def _direct_editor(served, seconds: float) -> list[float]:
-    """The baseline's edits: submitted in-process, as a GUI callback would."""
+def _direct_edits(served, seconds: float) -> dict:
+    """The baseline: the drags submitted in-process every 0.2 s, as a GUI callback would."""
+    from app.benches.ws_client import drag_target
     from app.edits import MoveObstacle
 
-    end, k = time.perf_counter() + seconds, 0
-    while time.perf_counter() < end:
-        served.live.submit(MoveObstacle(1, *_target(served, k)))
+    window = _Window(served)
+    k = 0
+    while time.perf_counter() - window.t0 < seconds:
+        served.live.submit(MoveObstacle(1, *drag_target(served.live.frame().preview, k)))
         k += 1
-        await asyncio.sleep(0.2)
-    return []
+        time.sleep(0.2)
+    return window.close(0, None, [])
 
 
-async def _clients(served, n: int, seconds: float) -> dict:
-    from app.benches.ws_client import ViserClient
+def _remote_tabs(served, n: int, seconds: float) -> dict:
+    """``n`` tabs in a child process (:func:`app.benches.ws_client.run_tabs`); the window is
+    the one the child announces on its stdout."""
+    from app.benches.ws_client import RESULT, START
+    from controllers.errors import StepsafeError
 
-    url = f"ws://127.0.0.1:{served.port}"
-    clients = [ViserClient(url) for _ in range(n)]
-    for c in clients:
-        await c.connect()
-    await asyncio.gather(*(c.receive_for(1.0) for c in clients))  # initial scene
-    for c in clients:
-        c.packets = 0
-    t0 = time.perf_counter()
-    sim0, frames0, tick0 = (
-        served.live.biped.time,
-        served.web.frames_sent,
-        served.live.ticked_wall,
-    )
-    served.web.latencies.clear()
-    tasks = [c.receive_for(seconds) for c in clients[1:]]
-    editor = _editor(clients[0], served, seconds) if clients else _direct_editor(served, seconds)
-    results = await asyncio.gather(editor, *tasks)
-    wall = time.perf_counter() - t0
-    out = {
-        "clients": n,
-        "wall_s": wall,
-        "realtime_ratio": (served.live.biped.time - sim0) / (wall * served.live.speed),
-        "tick_load": (served.live.ticked_wall - tick0) / wall,
-        "frames_per_s": (served.web.frames_sent - frames0) / wall,
-        "packets_per_s": float(np.mean([c.packets / wall for c in clients])) if clients else None,
-        "edit_to_preview_ms": _pct(list(served.web.latencies)),
-        "client_edit_to_preview_ms": _pct(results[0] if clients else []),
-    }
-    for c in clients:
-        await c.close()
-    return out
+    cmd = [sys.executable, "-m", "app.benches.ws_client", f"ws://127.0.0.1:{served.port}"]
+    cmd += ["--clients", str(n), "--seconds", str(seconds)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A child that hangs must not hang the bench: kill it well after its window should end.
+    timer = threading.Timer(seconds + 60.0, proc.kill)
+    timer.start()
+    try:
+        window = None
+        for line in proc.stdout:
+            if line.startswith(START):
+                window = _Window(served)
+            elif line.startswith(RESULT) and window is not None:
+                r = json.loads(line[len(RESULT) :])
+                return window.close(n, float(np.mean(r["packets_per_s"])), r["edit_to_preview_s"])
+        err = proc.stderr.read().strip().splitlines()
+        raise StepsafeError(f"simulated clients failed: {err[-1] if err else 'no output'}")
+    finally:
+        timer.cancel()
+        proc.kill()
+        proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()
 
 
 def _run_one(n: int, seconds: float) -> dict:
@@ -144,7 +128,7 @@ def _run_one(n: int, seconds: float) -> dict:
     served = start_app(port=0, playing=True)
     try:
         time.sleep(1.0)  # let the loop settle
-        return asyncio.run(_clients(served, n, seconds))
+        return _remote_tabs(served, n, seconds) if n else _direct_edits(served, seconds)
     finally:
         served.stop()
 
@@ -158,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
     loaded = _run_one(args.clients, args.seconds)
     report = {
         "scene": "playground (default)",
+        "clients_in": "a separate process",
         "baseline": base,
         "loaded": loaded,
         "ratios": {
