@@ -24,6 +24,8 @@ from controllers.nav_problem import BarrierRows
 from controllers.obstacles import ConstantVelocity, Obstacle, Waypoints
 from robot.footstep_map import Footstep, FootstepMap
 
+_KEEP_TIMES = 8  # obstacle poses kept per barrier (a decision needs at most ~4 times)
+
 
 class EllipseBarrier:
     """The D-CBF rows of K elliptic obstacles (already inflated), vectorized over K.
@@ -56,14 +58,29 @@ class EllipseBarrier:
         self._waypoints = [
             i for i, o in enumerate(self.obstacles) if isinstance(o.motion, Waypoints)
         ]
+        self._at: dict[float, np.ndarray] = {}  # centres at the last few times asked
 
     def __len__(self) -> int:
         return len(self.obstacles)
 
     def centres(self, t: float) -> np.ndarray:
-        """(K, 2) obstacle centres at time ``t`` [s] [m]."""
+        """(K, 2) obstacle centres at time ``t`` [s] [m] (read-only: shared between calls).
+
+        One decision asks for the same few times (now, next touchdown, the one after) many
+        times over, and a waypoint obstacle's pose is a Python search: keep the last few.
+        """
         if not len(self._cv) and not self._waypoints:
             return self._centres0
+        out = self._at.get(t)
+        if out is None:
+            if len(self._at) >= _KEEP_TIMES:
+                self._at.clear()
+            out = self._at[t] = self._centres_at(t)
+            out.flags.writeable = False
+        return out
+
+    def _centres_at(self, t: float) -> np.ndarray:
+        """(K, 2) centres at ``t`` [s] computed afresh [m]."""
         out = self._centres0.copy()
         out[self._cv] += self._cv_velocity * t  # constant velocity: vectorized
         for i in self._waypoints:

@@ -25,6 +25,8 @@ from robot.footstep_map import Footstep, FootstepMap
 FALLBACK_GRID = 121
 """headings tried by the fallbacks (odd: 0 is the middle one)"""
 
+_BATCH_VALUES = 1 << 18  # barrier values evaluated at once by best_turn_in_place (2 MB)
+
 
 def heading_grid(dphi_max: float) -> np.ndarray:
     """(FALLBACK_GRID,) headings over the box [rad]."""
@@ -70,19 +72,40 @@ def best_turn_in_place(
     turns = np.delete(grid, len(grid) // 2)
     now = row_rhs(bar, fmap, step, time)
     later = time + fmap.step_time
-    best, best_key = None, None
-    for t in turns:
-        turned = fmap.turn_in_place(step, float(t))
-        b_turned = bar.values(bar.where(turned, fmap), later)
-        if (b_turned - now).min() < 0.0:
+    # An ok turn beats every larger one, so visit turns by growing |t| and stop after the
+    # first magnitude with an ok turn: the rest could not win. Batches of turns (growing, to
+    # stop early when an ok turn is near) share one (n, G, K) barrier evaluation.
+    order = np.argsort(np.abs(turns), kind="stable").tolist()
+    cap = max(2, _BATCH_VALUES // max(1, len(grid) * len(bar)))
+    keys: list[tuple[tuple, int]] = []  # (key, -index in turns): ties go to the first turn
+    done_at = None  # |t| of the first ok turn
+    start, batch = 0, 2
+    while start < len(order) and (done_at is None or abs(turns[order[start]]) <= done_at):
+        chosen, b_chosen, points = [], [], []
+        for i in order[start : start + batch]:
+            t = float(turns[i])
+            turned = fmap.turn_in_place(step, t)
+            b_turned = bar.values(bar.where(turned, fmap), later)
+            if (b_turned - now).min() < 0.0:
+                continue
+            chosen.append(i)
+            b_chosen.append(b_turned)
+            points.append(bar.next_points(turned, fmap, grid))
+        start, batch = start + batch, min(2 * batch, cap)
+        if not chosen:
             continue
-        forward = bar.values_grid(bar.next_points(turned, fmap, grid), later + fmap.step_time)
-        score = float((forward - (1.0 - bar.gamma) * b_turned).min(axis=1).max())
-        ok, small = score >= 0.0, -abs(float(t))
-        key = (ok, small if ok else score, score if ok else small)
-        if best_key is None or key > best_key:
-            best, best_key = float(t), key
-    return best
+        forward = bar.values_grid(np.vstack(points), later + fmap.step_time)
+        forward = forward.reshape(len(chosen), len(grid), -1)
+        margin = forward - (1.0 - bar.gamma) * np.array(b_chosen)[:, None, :]
+        for i, score in zip(chosen, margin.min(axis=2).max(axis=1).tolist(), strict=True):
+            t = float(turns[i])
+            ok, small = score >= 0.0, -abs(t)
+            keys.append(((ok, small if ok else score, score if ok else small), -i))
+            if ok and done_at is None:
+                done_at = abs(t)
+    if not keys:
+        return None
+    return float(turns[-max(keys)[1]])
 
 
 def max_min_barrier(
