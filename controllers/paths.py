@@ -263,26 +263,25 @@ class PolylinePath:
         For a closed path the window is in unwrapped arc length and must be shorter than a
         lap. The sign of the error at a vertex uses the mean of the two segments' directions.
         """
-        _, start, delta, seg, s0, total = self._geometry
+        _, start, delta, seg, _, total = self._geometry
         m = len(seg)
-        if self.closed:
-            base = math.floor(s_lo / total) * total
-            idx = np.concatenate((np.arange(m), np.arange(m)))
-            offs = np.concatenate((np.full(m, base), np.full(m, base + total)))
-        else:
-            idx = np.arange(m)
-            offs = np.zeros(m)
-        lo_seg = s0[idx] + offs
-        hit = (lo_seg + seg[idx] >= s_lo) & (lo_seg <= s_hi)
-        if not np.any(hit):  # window beyond an open path's ends: clamp to them
-            hit = np.zeros(len(idx), bool)
-            hit[0 if s_hi < 0.0 else len(idx) - 1] = True
+        base = math.floor(s_lo / total) * total if self.closed else 0.0
+        idx, lo_seg, ends = self._laps(base)
+        if ends is None:
+            hit = (lo_seg + seg[idx] >= s_lo) & (lo_seg <= s_hi)
+            first, last = (0, 0) if not hit.any() else (0, len(idx))
+        else:  # sorted: the segments with "end >= s_lo and start <= s_hi" are an index range
+            first = int(np.searchsorted(ends, s_lo, side="left"))
+            last = int(np.searchsorted(lo_seg, s_hi, side="right"))
+            hit = slice(first, last)
+        if first >= last:  # window beyond an open path's ends: clamp to them
+            hit = slice(0, 1) if s_hi < 0.0 else slice(len(idx) - 1, len(idx))
             s_lo, s_hi = -math.inf, math.inf
         idx, lo_seg = idx[hit], lo_seg[hit]
         a, d, length = start[idx], delta[idx], seg[idx]
         t = np.einsum("ij,ij->i", point - a, d) / length**2
-        t = np.clip(t, np.clip((s_lo - lo_seg) / length, 0.0, 1.0), 1.0)
-        t = np.minimum(t, np.clip((s_hi - lo_seg) / length, 0.0, 1.0))
+        t = np.minimum(np.maximum(t, _clip01((s_lo - lo_seg) / length)), 1.0)
+        t = np.minimum(t, _clip01((s_hi - lo_seg) / length))
         q = a + t[:, None] * d
         dist = np.linalg.norm(point - q, axis=1)
         j = int(np.argmin(dist))
@@ -307,6 +306,40 @@ class PolylinePath:
             q[j],
             math.atan2(tangent[1], tangent[0]),
         )
+
+    def _laps(self, base: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Segment indices (M',) with their start and end arc lengths [m] (M',), sorted
+        (``None`` for the ends in the unlikely case they are not).
+
+        Open: every segment once (``base`` is 0). Closed: every segment on the lap starting
+        at unwrapped arc length ``base`` and on the next one. Kept per ``base``: a tracker
+        stays on one or two laps.
+        """
+        cache = self.__dict__.setdefault("_laps_cache", {})
+        out = cache.get(base)
+        if out is None:
+            _, _, _, seg, s0, total = self._geometry
+            m = len(seg)
+            if self.closed:
+                idx = np.concatenate((np.arange(m), np.arange(m)))
+                offs = np.concatenate((np.full(m, base), np.full(m, base + total)))
+            else:
+                idx, offs = np.arange(m), np.zeros(m)
+            lo_seg = s0[idx] + offs
+            ends = lo_seg + seg[idx]
+            # each end is the next start up to rounding, so they are sorted unless a segment
+            # is shorter than the rounding: then searchsorted would not give the window
+            if not np.all(np.diff(ends) >= 0.0):
+                ends = None
+            if len(cache) >= 8:
+                cache.clear()
+            out = cache[base] = (idx, lo_seg, ends)
+        return out
+
+
+def _clip01(x: np.ndarray) -> np.ndarray:
+    """``np.clip(x, 0, 1)`` (np.clip's dispatch costs more than this on a few segments)."""
+    return np.minimum(np.maximum(x, 0.0), 1.0)
 
 
 def _spline_vertices(points: np.ndarray, closed: bool) -> np.ndarray:

@@ -150,3 +150,44 @@ def test_path_parameters_are_validated():
         FunctionPath("circle")
     with pytest.raises(ParameterError, match=r"must be shorter than the loop"):
         PolylinePath(((0, 0), (1, 0), (0, 1)), closed=True).tracker(lookahead=5.0)
+
+
+def _project_all_segments(path: PolylinePath, point: np.ndarray, s_lo: float, s_hi: float):
+    """The window search over every segment with a mask (what project did before it searched
+    only the window's index range): (error, progress, closest)."""
+    _, start, delta, seg, s0, total = path._geometry
+    m = len(seg)
+    base = math.floor(s_lo / total) * total if path.closed else 0.0
+    idx = np.concatenate((np.arange(m), np.arange(m))) if path.closed else np.arange(m)
+    offs = np.concatenate((np.full(m, base), np.full(m, base + total))) if path.closed else 0.0
+    lo_seg = s0[idx] + offs
+    hit = (lo_seg + seg[idx] >= s_lo) & (lo_seg <= s_hi)
+    if not hit.any():
+        hit = np.zeros(len(idx), bool)
+        hit[0 if s_hi < 0.0 else len(idx) - 1] = True
+        s_lo, s_hi = -math.inf, math.inf
+    idx, lo_seg = idx[hit], lo_seg[hit]
+    a, d, length = start[idx], delta[idx], seg[idx]
+    t = np.einsum("ij,ij->i", point - a, d) / length**2
+    t = np.clip(t, np.clip((s_lo - lo_seg) / length, 0.0, 1.0), 1.0)
+    t = np.minimum(t, np.clip((s_hi - lo_seg) / length, 0.0, 1.0))
+    q = a + t[:, None] * d
+    dist = np.linalg.norm(point - q, axis=1)
+    j = int(np.argmin(dist))
+    return float(dist[j]), float(lo_seg[j] + t[j] * length[j]), q[j]
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_windowed_projection_equals_the_search_over_every_segment(closed):
+    rng = np.random.default_rng(3)
+    pts = tuple(map(tuple, rng.uniform(-2.0, 2.0, (9, 2)).tolist()))
+    path = PolylinePath(pts, closed=closed, interpolation="spline")
+    for _ in range(300):
+        point = rng.uniform(-2.5, 2.5, 2)
+        s_lo = float(rng.uniform(-1.0, 3.0 * path.length if closed else path.length + 1.0))
+        s_hi = s_lo + float(rng.uniform(0.0, 0.9 if closed else 2.0) * min(path.length, 3.0))
+        out = path.project(point, s_lo, s_hi)
+        dist, progress, closest = _project_all_segments(path, point, s_lo, s_hi)
+        assert abs(out.error) == dist  # bit for bit: the same segments, the same arithmetic
+        assert out.progress == progress
+        assert np.array_equal(out.closest, closest)
