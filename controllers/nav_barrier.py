@@ -118,12 +118,31 @@ class EllipseBarrier:
         """(2,) the point of a footstep the barrier is evaluated at [m]."""
         return step.position if self.point == "foot" else fmap.centre(step)
 
-    def rows(self, step: Footstep, fmap: FootstepMap, t: float, dphi0: float = 0.0) -> BarrierRows:
-        """D-CBF rows at stance ``step`` and time ``t`` [s], footstep linearized about ``dphi0``."""
+    def affine(
+        self, step: Footstep, fmap: FootstepMap, dphi0: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The next barrier point ``c + g dphi`` linearized about ``dphi0`` [rad]: ``(c, g)``,
+        (2,) each [m], [m/rad] (eq. 26 at the foot, :func:`centre_affine` at the centre)."""
         if self.point == "foot":
-            c, g = fmap.affine(step, dphi0)
-        else:
-            c, g = centre_affine(fmap, step, dphi0)
+            return fmap.affine(step, dphi0)
+        return centre_affine(fmap, step, dphi0)
+
+    def rows(
+        self,
+        step: Footstep,
+        fmap: FootstepMap,
+        t: float,
+        dphi0: float = 0.0,
+        *,
+        affine: tuple[np.ndarray, np.ndarray] | None = None,
+        now: np.ndarray | None = None,
+    ) -> BarrierRows:
+        """D-CBF rows at stance ``step`` and time ``t`` [s], footstep linearized about ``dphi0``.
+
+        ``affine`` (:meth:`affine` about ``dphi0``) and ``now`` ((K,) ``B_i`` at the stance's
+        barrier point at ``t``) may be passed when the caller has them already.
+        """
+        c, g = self.affine(step, fmap, dphi0) if affine is None else affine
         q = c - self.centres(t + fmap.step_time)
         qx, qy = q[:, 0], q[:, 1]
         gx, gy = float(g[0]), float(g[1])
@@ -131,5 +150,6 @@ class EllipseBarrier:
         alpha = m11 * (gx * gx) + m12 * (2.0 * gx * gy) + m22 * (gy * gy)
         beta = 2.0 * ((m11 * gx + m12 * gy) * qx + (m12 * gx + m22 * gy) * qy)
         delta = m11 * qx * qx + 2.0 * m12 * qx * qy + m22 * qy * qy - 1.0
-        rhs = (1.0 - self.gamma) * self.values(self.where(step, fmap), t)
-        return BarrierRows(alpha, beta, delta, rhs)
+        if now is None:
+            now = self.values(self.where(step, fmap), t)
+        return BarrierRows(alpha, beta, delta, (1.0 - self.gamma) * now)

@@ -107,8 +107,19 @@ class PathClf:
             return here.error**2
         return here.error**2 + self.heading_weight * self.heading_error(step.heading, here) ** 2
 
-    def rows(self, step: Footstep, fmap: FootstepMap, tracker: PathTracker) -> ClfRow:
+    def rows(
+        self,
+        step: Footstep,
+        fmap: FootstepMap,
+        tracker: PathTracker,
+        *,
+        centre: np.ndarray | None = None,
+        line: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> ClfRow:
         """The row at stance ``step``; ``tracker`` must already be updated to this step.
+
+        ``centre`` (``fmap.centre(step)``) and ``line`` (``centre_affine(fmap, step)``) may be
+        passed when the caller has them already.
 
         ``V_{k+1}(dphi) = (e0 + e1 dphi)^2 + w (psi0 + s dphi)^2`` is one square plus a
         constant, which is what :class:`ClfRow` holds. With ``w > 0`` the error slope ``e1``
@@ -117,8 +128,8 @@ class PathClf:
         through the heading gain and, via ``psi_g(e_{k+1})``, through ``e1``:
         ``s = heading_gain + e1 ell / (ell^2 + e0^2)``.
         """
-        now = tracker.locate(fmap.centre(step))
-        c, g = centre_affine(fmap, step)
+        now = tracker.locate(fmap.centre(step) if centre is None else centre)
+        c, g = centre_affine(fmap, step) if line is None else line
         if self.heading_weight > 0.0:
             g = walking_line_slope(fmap, step)
         nxt = tracker.locate(c)

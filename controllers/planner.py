@@ -33,7 +33,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.nav_barrier import EllipseBarrier
-from controllers.nav_clf import PathClf
+from controllers.nav_clf import PathClf, centre_affine
 from controllers.nav_fallback import (
     best_turn_in_place,
     blocked_by_moving,
@@ -155,15 +155,28 @@ class NavigationPlanner:
         return self._tracker
 
     # --- the program -----------------------------------------------------------------------
-    def build_problem(self, step: Footstep, time: float, dphi0: float = 0.0) -> NavProblem:
+    def build_problem(
+        self,
+        step: Footstep,
+        time: float,
+        dphi0: float = 0.0,
+        *,
+        centre: np.ndarray | None = None,
+        now: np.ndarray | None = None,
+    ) -> NavProblem:
         """Eq. 30 at stance ``step`` and time ``time`` [s], footstep linearized about ``dphi0``.
 
-        Uses the tracker's current progress (``decide`` updates it first).
+        Uses the tracker's current progress (``decide`` updates it first). ``centre``
+        ((2,) ``fmap.centre(step)`` [m]) and ``now`` ((K,) ``B_i`` at the stance's barrier
+        point at ``time``) may be passed when the caller has them already.
         """
-        fmap = self.footstep_map
+        fmap, bar = self.footstep_map, self._barrier
+        centre = fmap.centre(step) if centre is None else centre
+        line = centre_affine(fmap, step)  # the CLF's, and a centre-point barrier's at dphi0 = 0
+        shared = bar.point == "centre" and dphi0 == 0.0
         return NavProblem(
-            clf=self._clf.rows(step, fmap, self._tracker),
-            barrier=self._barrier.rows(step, fmap, time, dphi0),
+            clf=self._clf.rows(step, fmap, self._tracker, centre=centre, line=line),
+            barrier=bar.rows(step, fmap, time, dphi0, affine=line if shared else None, now=now),
             dphi_max=self.config.dphi_max,
             p=self.config.p,
         )
@@ -191,8 +204,9 @@ class NavigationPlanner:
             step,
             "position and heading must be finite",
         )
-        fmap = self.footstep_map
-        here = self._tracker.update(fmap.centre(step))
+        fmap, bar = self.footstep_map, self._barrier
+        centre = fmap.centre(step)
+        here = self._tracker.update(centre)
         common = {
             "V": self._clf.value(step, fmap, here),
             "error": here.error,
@@ -202,7 +216,9 @@ class NavigationPlanner:
             return self._decision(
                 fmap.next(step, 0.0, stop=True), time, stop=True, reached_end=True, **common
             )
-        problem = self.build_problem(step, time)
+        now = bar.values(centre if bar.point == "centre" else step.position, time)
+        problem = self.build_problem(step, time, centre=centre, now=now)
+        later = time + fmap.step_time
         solve_time, iterations = 0.0, 0
         for _ in range(self.config.relinearize + 1):
             sol = self._solver(problem)
@@ -210,11 +226,13 @@ class NavigationPlanner:
             iterations += 1
             if sol.status != Status.OPTIMAL:
                 break
-            margins = self.true_margins(step, time, sol.dphi)
+            nxt = fmap.next(step, sol.dphi)
+            # true_margins, with this step's barrier values reused from the rows
+            margins = bar.values(bar.where(nxt, fmap), later) - problem.barrier.rhs
             tol = _VERIFY_TOL * (1.0 + np.abs(problem.barrier.rhs).max()) if len(margins) else 0
             if not len(margins) or margins.min() >= -tol:
                 return self._decision(
-                    fmap.next(step, sol.dphi),
+                    nxt,
                     time,
                     dphi=sol.dphi,
                     d=sol.d,
@@ -224,7 +242,7 @@ class NavigationPlanner:
                     **common,
                 )
             # the affine footstep (eq. 26) erred: linearize about this solution and re-solve
-            problem = replace(problem, barrier=self._barrier.rows(step, fmap, time, sol.dphi))
+            problem = replace(problem, barrier=bar.rows(step, fmap, time, sol.dphi, now=now))
         status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
         return self._fallback(step, time, problem, status, solve_time, iterations, common)
 
