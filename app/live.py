@@ -5,8 +5,8 @@ the motion is continuous, and calls the planner (eq. 30) at every touchdown, rec
 :class:`~app.trace.TraceRow` as ``stepsafe play``. GUI callbacks never touch it: they
 :meth:`~LiveSession.submit` an edit (:mod:`app.edits`), and the loop thread applies it between
 ticks (an obstacle moves at once; planner parameters take effect at the next touchdown, the
-decision of the current step being already committed). After every applied edit and every
-touchdown the footstep preview is planned again on the footstep map.
+decision of the current step being already committed). After every touchdown, and once after
+each batch of applied edits, the footstep preview is planned again on the footstep map.
 
 The loop runs in real time times ``speed`` on a wall-clock budget: it ticks until the
 simulation catches up with the wall clock or one frame period runs out, then publishes a
@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from app import edits
-from app.live_frame import Frame, build_row
+from app.live_frame import Frame, FrameCache, build_row
 from app.runner import CollisionMonitor
 from app.scene import Scene, dump_scene, loads_scene, scene_to_document
 from app.trace import Trace
@@ -70,13 +70,16 @@ class LiveSession:
         self._frame_ready = threading.Condition()
         self._frame: Frame | None = None
         self._frame_version = 0
+        self._edit_stamp: float | None = None  # submission time of the last applied batch
+        self._preview_stale = False
+        self._frame_cache = FrameCache()
         self._messages: list[tuple[int, str, str]] = []  # (id, level, text)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.ticked_wall = 0.0  # wall time spent ticking [s]
         self._open(scene)
         self.playing = playing
-        self._publish(stamp=None)
+        self._publish()
 
     # --- the scene ---------------------------------------------------------------------------
     def _open(self, scene: Scene) -> None:
@@ -135,7 +138,7 @@ class LiveSession:
                 break
         if not batch:
             if self._messages != list(self.frame().messages):
-                self._publish(stamp=None)  # a message reported from another thread
+                self._publish()  # a message reported from another thread
             return 0
         # A drag sends a move per mouse event: only the latest move of a run counts.
         keep = [
@@ -147,7 +150,6 @@ class LiveSession:
                 and nxt[0].index == item[0].index
             )
         ]
-        stamp = batch[0][1]  # the oldest edit's: the conservative latency
         with self._lock:
             for edit, _ in keep:
                 try:
@@ -157,7 +159,14 @@ class LiveSession:
                 except Exception as exc:  # a bug must not kill the session
                     log.exception("edit %r failed", edit)
                     self.report("error", f"{type(exc).__name__}: {exc}")
-            self._publish(stamp=stamp)
+            if self._preview_stale:  # once for the batch, not once per edit in it
+                try:
+                    self._refresh_preview()
+                except Exception as exc:
+                    log.exception("preview failed")
+                    self.report("error", f"preview: {type(exc).__name__}: {exc}")
+            self._edit_stamp = batch[0][1]  # the oldest edit's: the conservative latency
+            self._publish()
         return len(batch)
 
     def _apply(self, edit: edits.Edit) -> None:
@@ -181,11 +190,11 @@ class LiveSession:
             self.planner.set_path(edits.path_from_points(edit))
             self.tracker = self.planner.path.tracker()
             self.reached_end = False
-            self._refresh_preview()
+            self._preview_stale = True
         elif isinstance(edit, edits.SetParameters):
             # The current step's decision is committed already, so this acts at the next one.
             self.planner.set_config(edits.config_after(self.planner.config, edit))
-            self._refresh_preview()
+            self._preview_stale = True
         elif isinstance(edit, edits.Play):
             if self.fallen:
                 raise edits.EditError("the robot fell: reset first")
@@ -206,7 +215,7 @@ class LiveSession:
             self._anchor()
         elif isinstance(edit, edits.SetPreview):
             self.preview_n = edits.preview_of(edit)
-            self._refresh_preview()
+            self._preview_stale = True
         elif isinstance(edit, edits.LoadScene):
             if not isinstance(edit.scene, Scene):
                 raise edits.EditError(f"scene {edit.scene!r}: not a scene")
@@ -226,7 +235,7 @@ class LiveSession:
         self.planner.set_obstacles(obstacles)
         self.monitor.obstacles = self.planner.obstacles
         self.trace.obstacle_names = tuple(o.name for o in self.planner.obstacles)
-        self._refresh_preview()
+        self._preview_stale = True
 
     def report(self, level: str, text: str) -> None:
         """Keep a message for the UI (``level``: info, warning, error)."""
@@ -268,6 +277,7 @@ class LiveSession:
 
     def _refresh_preview(self) -> None:
         """The committed next footstep, then the planner rolled out on the footstep map."""
+        self._preview_stale = False
         if self.decision is None or self.fallen or self.preview_n == 0:
             self.preview = ()
             return
@@ -295,7 +305,7 @@ class LiveSession:
             end = self.biped.time + seconds
             while self.playing and self.biped.time < end - 1e-9:
                 self.tick()
-            self._publish(stamp=None)
+            self._publish()
 
     def _anchor(self) -> None:
         self._wall0, self._sim0 = time.perf_counter(), self.biped.time
@@ -343,13 +353,13 @@ class LiveSession:
                 with self._lock:
                     if self.playing:
                         self._run_budget()
-                    self._publish(stamp=None)
+                    self._publish()
             except Exception as exc:  # keep the loop (and the app) alive
                 log.exception("simulation loop failed")
                 with self._lock:
                     self.playing = False
                     self.report("error", f"simulation: {type(exc).__name__}: {exc} (paused)")
-                    self._publish(stamp=None)
+                    self._publish()
             # Sleep to the next frame, waking at once for an edit.
             now = time.perf_counter()
             next_frame = max(next_frame + period, now)
@@ -357,10 +367,16 @@ class LiveSession:
             self._wake.clear()
 
     # --- frames and exports --------------------------------------------------------------------
-    def _publish(self, *, stamp: float | None) -> None:
+    def _publish(self) -> None:
         with self._lock:
             self._frame_version += 1
-            frame = Frame.capture(self, self._frame_version, stamp, tuple(self._messages))
+            frame = Frame.capture(
+                self,
+                self._frame_version,
+                self._edit_stamp,
+                tuple(self._messages),
+                cache=self._frame_cache,
+            )
         with self._frame_ready:
             self._frame = frame
             self._frame_ready.notify_all()

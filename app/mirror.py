@@ -86,13 +86,29 @@ class ModelMirror:
             )
             self.geom_count += 1
         self.body_ids = np.array(sorted(self._frames), dtype=int)  # (B,) bodies with geometry
+        self._sent: tuple[np.ndarray, np.ndarray] | None = None  # (B, 3), (B, 4) last assigned
 
     def update(self, xpos: np.ndarray, xquat: np.ndarray) -> None:
         """Assign body poses: ``xpos`` (nbody, 3) [m] and ``xquat`` (nbody, 4) wxyz, as copied
-        from ``MjData`` by the loop. Call inside ``server.atomic()``."""
-        for body, frame in self._frames.items():
-            frame.position = xpos[body]
-            frame.wxyz = xquat[body]
+        from ``MjData`` by the loop. Call inside ``server.atomic()``.
+
+        Only the poses that changed since the last call are assigned: each assignment costs a
+        message to every client, and a robot standing still (paused, or between frames of a
+        slowed run) has none to send."""
+        ids = self.body_ids
+        pos, quat = xpos[ids], xquat[ids]
+        if self._sent is None:
+            moved_pos = moved_quat = np.ones(len(ids), dtype=bool)
+        else:
+            moved_pos = np.any(pos != self._sent[0], axis=1)
+            moved_quat = np.any(quat != self._sent[1], axis=1)
+        self._sent = (pos, quat)
+        for k in np.flatnonzero(moved_pos | moved_quat):
+            frame = self._frames[int(ids[k])]
+            if moved_pos[k]:
+                frame.position = pos[k]
+            if moved_quat[k]:
+                frame.wxyz = quat[k]
 
     def set_visible(self, visible: bool) -> None:
         for frame in self._frames.values():

@@ -60,6 +60,10 @@ class WebApp:
         self._last_config: dict = {}
         self._last_status = 0.0
         self._last_path: bytes = b""
+        self._last_speed: float | None = None
+        self._drawn_stamp: float | None = None  # edit stamp of the last frame drawn
+        self._drawn_text: dict[str, str] = {}  # markdown handle name -> content sent
+        self._drawn_history: np.ndarray | None = None
         self._build_gui()
 
     # --- GUI ------------------------------------------------------------------------------------
@@ -298,7 +302,8 @@ class WebApp:
             self._draw_gui(frame)
         self.server.flush()
         self.frames_sent += 1
-        if frame.edit_stamp is not None:
+        if frame.edit_stamp != self._drawn_stamp:  # the first frame drawn with this batch
+            self._drawn_stamp = frame.edit_stamp
             self.latencies.append(time.perf_counter() - frame.edit_stamp)
 
     def _draw_gui(self, frame: Frame) -> None:
@@ -324,9 +329,10 @@ class WebApp:
                 self._last_config = frame.config
                 for k, v in frame.config.items():
                     getattr(self, k).value = v
-            self.speed.value = frame.status.speed
+            if frame.status.speed != self._last_speed:
+                self._last_speed = self.speed.value = frame.status.speed
             now = time.perf_counter()
-            if now - self._last_status > 0.1 or frame.edit_stamp is not None:
+            if now - self._last_status > 0.1 or frame.edit_stamp != self._drawn_stamp:
                 self._last_status = now
                 self._draw_status(frame)
             self._draw_messages(frame)
@@ -354,11 +360,19 @@ class WebApp:
     def _draw_status(self, frame: Frame) -> None:
         from app.web_status import alert_markdown, history_arrays, status_markdown
 
-        self.status_md.content = status_markdown(frame.status)
-        self.alert_md.content = alert_markdown(frame.status)
-        data = history_arrays(frame.history)
-        if data is not None:
-            self.plot.data = data
+        self._set_text("status_md", status_markdown(frame.status))
+        self._set_text("alert_md", alert_markdown(frame.status))
+        if frame.history is not self._drawn_history:  # a new array only at a touchdown
+            self._drawn_history = frame.history
+            data = history_arrays(frame.history)
+            if data is not None:
+                self.plot.data = data
+
+    def _set_text(self, name: str, text: str) -> None:
+        """Assign a markdown handle's content only when it changed (each assignment parses it)."""
+        if self._drawn_text.get(name) != text:
+            self._drawn_text[name] = text
+            getattr(self, name).content = text
 
     def _draw_messages(self, frame: Frame) -> None:
         new = [m for m in frame.messages if m[0] > self._seen_message]
@@ -367,7 +381,7 @@ class WebApp:
         self._seen_message = new[-1][0]
         if any(level != "info" for _, level, _ in new):
             # A refused edit leaves the widget showing the refused value: show the state again.
-            self._last_obstacles, self._last_config = (), {}
+            self._last_obstacles, self._last_config, self._last_speed = (), {}, None
         from app.web_status import messages_markdown
 
         self.messages_md.content = messages_markdown(frame.messages)

@@ -19,6 +19,7 @@ from app.live_frame import Frame
 from app.mirror import ModelMirror
 from controllers.obstacles import Ellipse, Obstacle
 from controllers.planner import FOOT_SIZE
+from robot.footstep_map import Footstep
 
 OBSTACLE_HEIGHT = 0.6  # [m] drawn height of the obstacle cylinders
 _FOOT_H = 0.01  # [m] drawn thickness of footstep markers
@@ -119,6 +120,7 @@ class SceneView:
             "/chosen", _foot_mesh((255, 170, 0)), visible=False, scale=(1.0, 1.0, 2.0)
         )
         self._path_key: bytes | None = None
+        self._drawn_chosen: Footstep | None = None
         self._gizmos: list[viser.TransformControlsHandle] = []
         self._shapes: list[tuple | None] = []
         self._written: list[tuple[float, float, float] | None] = []  # pose last sent per gizmo
@@ -190,13 +192,14 @@ class SceneView:
         for left, batch in self._taken.items():
             batch.set(frame.footsteps[frame.sides == left])
         self._preview.set(frame.preview)
-        if frame.chosen is None:
-            self._chosen.visible = False
-        else:
-            c = frame.chosen
-            self._chosen.position = (c.x, c.y, _FOOT_H)
-            self._chosen.wxyz = yaw_quat(c.heading)
-            self._chosen.visible = True
+        if frame.chosen != self._drawn_chosen:  # a new one at each touchdown
+            self._drawn_chosen = c = frame.chosen
+            if c is None:
+                self._chosen.visible = False
+            else:
+                self._chosen.position = (c.x, c.y, _FOOT_H)
+                self._chosen.wxyz = yaw_quat(c.heading)
+                self._chosen.visible = True
 
     def _draw_path(self, frame: Frame) -> None:
         key = frame.path.tobytes() + frame.path_points.tobytes()

@@ -278,3 +278,46 @@ def test_the_web_trace_is_the_play_trace_of_the_same_scene(live):
     assert len(web) >= 12
     # The live row of the last touchdown may lack its swing's later ticks; compare the rest.
     assert session.trace.rows[: len(web) - 1] == web[:-1]
+
+
+def test_a_batch_of_edits_plans_the_preview_once_and_as_from_scratch(live, monkeypatch):
+    calls = []
+    real = live.planner.preview
+    monkeypatch.setattr(live.planner, "preview", lambda *a, **k: calls.append(a) or real(*a, **k))
+    apply(
+        live,
+        edits.MoveObstacle(0, 1.2, 0.2),
+        edits.ShapeObstacle(1, 0.4, 0.2),
+        edits.SetParameters(gamma=0.4),
+        edits.SetPreview(6),
+    )
+    assert len(calls) == 1
+    batched = live.frame().preview.copy()
+    live._refresh_preview()  # planned again from the final state alone
+    assert len(batched) == 6
+    again = np.array([(s.x, s.y, s.heading) for s in live.preview])
+    assert np.array_equal(batched, again)
+
+
+def test_cached_frame_parts_equal_a_capture_from_scratch(live):
+    from app.live_frame import Frame
+
+    def same(a: Frame, b: Frame) -> None:
+        for name in ("path", "path_points", "footsteps", "sides", "preview", "history"):
+            assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+        assert a.status == b.status
+
+    apply(live, edits.Play())
+    for edit in (
+        edits.SetPath(((0.0, 0.0), (1.0, 0.2), (2.0, -0.5))),
+        edits.MoveObstacle(0, 1.5, -0.6),
+        edits.Reset(),
+        edits.Play(),
+    ):
+        live.advance(1.2)
+        apply(live, edit)
+        cached = live.frame()
+        with live._lock:
+            fresh = Frame.capture(live, cached.version, cached.edit_stamp, cached.messages)
+        same(cached, fresh)
+        assert not cached.footsteps.flags.writeable  # shared by frames: read-only

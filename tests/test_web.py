@@ -21,6 +21,7 @@ import viser
 from viser._gui_handles import GuiEvent
 from viser._scene_handles import TransformControlsEvent
 
+from app import edits
 from app.benches.ws_client import ViserClient
 from app.live import LiveSession
 from app.scene import shipped_scenes
@@ -339,3 +340,76 @@ def test_bench_server_reports_its_figures_as_json(capsys):
         assert r["edit_to_preview_ms"]["n"] > 0  # edits were made and their frames sent
     assert report["loaded"]["clients"] == 2 and report["loaded"]["packets_per_s"] > 0
     assert set(report["ratios"]) == {"realtime_ratio", "tick_load", "frames_per_s"}
+
+
+def test_an_edit_frame_superseded_before_drawing_still_counts_its_latency(app):
+    _, live, web = app
+    pump(live, web)
+    web.latencies.clear()
+    live.submit(edits.MoveObstacle(0, 1.2, 0.2))
+    live.apply_pending()
+    live.submit(edits.Play())  # another batch, applied before the renderer ran
+    live.apply_pending()
+    live.advance(0.1)  # and frames of ticks on top
+    web.render(live.frame())
+    assert len(web.latencies) == 1  # the first frame drawn with the newest batch
+    web.render(live.frame())
+    live.advance(0.1)
+    web.render(live.frame())
+    assert len(web.latencies) == 1  # later frames of the same batch are not edits
+
+
+class _CountingFrame:
+    def __init__(self) -> None:
+        self.writes = 0
+        self._position, self._wxyz = None, None
+
+    @property
+    def position(self):
+        return self._position
+
+    @position.setter
+    def position(self, value) -> None:
+        self.writes += 1
+        self._position = np.array(value)
+
+    @property
+    def wxyz(self):
+        return self._wxyz
+
+    @wxyz.setter
+    def wxyz(self, value) -> None:
+        self.writes += 1
+        self._wxyz = np.array(value)
+
+
+class _CountingScene:
+    def __init__(self) -> None:
+        self.frames: dict[str, _CountingFrame] = {}
+
+    def add_frame(self, name: str, **_):
+        return self.frames.setdefault(name, _CountingFrame())
+
+    def add_mesh_trimesh(self, *_, **__) -> None:
+        pass
+
+
+def test_the_mirror_sends_only_the_poses_that_changed():
+    from app.mirror import ModelMirror
+
+    live = LiveSession(default_scene(), preview=2)
+    scene = _CountingScene()
+    mirror = ModelMirror(scene, live.biped.model)
+    ids = mirror.body_ids
+    xpos, xquat = live.biped.data.xpos.copy(), live.biped.data.xquat.copy()
+    mirror.update(xpos, xquat)
+    assert sum(f.writes for f in scene.frames.values()) == 2 * len(ids)
+    mirror.update(xpos.copy(), xquat.copy())  # the same poses: nothing to send
+    assert sum(f.writes for f in scene.frames.values()) == 2 * len(ids)
+    moved = xpos.copy()
+    moved[ids[1]] += (0.01, 0.0, 0.0)
+    mirror.update(moved, xquat)
+    assert sum(f.writes for f in scene.frames.values()) == 2 * len(ids) + 1
+    for b in ids:  # every node holds the latest pose
+        f = scene.frames[f"/robot/body{b}"]
+        assert np.array_equal(f.position, moved[b]) and np.array_equal(f.wxyz, xquat[b])

@@ -14,7 +14,7 @@ GUI callback does. For each run it reports
 - ``edit_to_preview_ms``: server side, from an edit's arrival (its submission to the session)
   to the flush of the frame with its new preview (p50/p90/max; target p90 <= 50 ms), and
   ``client_edit_to_preview_ms``: the editing client's, from sending the drag to receiving the
-  next packet with a new preview.
+  next packet with a new preview (drags the server refused, ``refused_edits``, left out).
 
 The machine has 2 cores shared by the server and the clients' process: figures are medians of
 a noisy quantity, and ratios are against the no-client baseline of the same run.
@@ -81,10 +81,12 @@ def _direct_edits(served, seconds: float) -> dict:
     from app.edits import MoveObstacle
 
     window = _Window(served)
-    k = 0
+    placed = False
     while time.perf_counter() - window.t0 < seconds:
-        served.live.submit(MoveObstacle(1, *drag_target(served.live.frame().preview, k)))
-        k += 1
+        preview = served.live.frame().preview
+        onto = not placed and len(preview) > 8
+        served.live.submit(MoveObstacle(1, *drag_target(preview, onto)))
+        placed = onto
         time.sleep(0.2)
     return window.close(0, None, [])
 
@@ -108,7 +110,8 @@ def _remote_tabs(served, n: int, seconds: float) -> dict:
                 window = _Window(served)
             elif line.startswith(RESULT) and window is not None:
                 r = json.loads(line[len(RESULT) :])
-                return window.close(n, float(np.mean(r["packets_per_s"])), r["edit_to_preview_s"])
+                out = window.close(n, float(np.mean(r["packets_per_s"])), r["edit_to_preview_s"])
+                return {**out, "refused_edits": r["refused_edits"]}
         err = proc.stderr.read().strip().splitlines()
         raise StepsafeError(f"simulated clients failed: {err[-1] if err else 'no output'}")
     finally:

@@ -131,20 +131,23 @@ class ViserClient:
             self._ws = None
 
 
-def drag_target(preview: np.ndarray, k: int) -> tuple[float, float]:
-    """Edit ``k``'s obstacle centre [m]: even edits onto the 9th previewed footstep (just off
-    its centre), odd ones far from the path, so that every edit changes the preview."""
-    if k % 2 == 0 and len(preview) > 8:
+def drag_target(preview: np.ndarray, onto: bool) -> tuple[float, float]:
+    """Where to drag the obstacle [m]: ``onto`` the 9th previewed footstep (just off its
+    centre) if there is one, else far from the path, so that every drag changes the preview."""
+    if onto and len(preview) > 8:
         return float(preview[8, 0]), float(preview[8, 1]) + 0.05
     return 8.0, 2.5
 
 
-async def drag_and_time(client: ViserClient, seconds: float) -> list[float]:
-    """Drag obstacle 1 for ``seconds`` [s]; returns each edit's send-to-new-preview time [s]."""
-    lat, end, k = [], time.perf_counter() + seconds, 0
+async def drag_and_time(client: ViserClient, seconds: float) -> tuple[list[float], int]:
+    """Drag obstacle 1 onto the preview and away again for ``seconds`` [s]. Returns each
+    drag's send-to-new-preview time [s], and how many drags the server refused (a
+    notification came instead: the obstacle would have been dropped onto the robot)."""
+    lat, refused, placed = [], 0, False
+    end = time.perf_counter() + seconds
     while time.perf_counter() < end:
-        x, y = drag_target(client.preview, k)
-        k += 1
+        onto = not placed and len(client.preview) > 8
+        x, y = drag_target(client.preview, onto)
         while await client.receive(0.002) is not None:
             pass  # drop packets already on their way, so only a new preview counts
         t0 = time.perf_counter()
@@ -160,11 +163,16 @@ async def drag_and_time(client: ViserClient, seconds: float) -> list[float]:
             messages = await client.receive(left)
             if messages is None:
                 break
+            types = {m.get("type") for m in messages}
+            if "NotificationShowMessage" in types:
+                refused += 1
+                break
             if any(m.get("name") == "/preview" for m in messages):
                 lat.append(time.perf_counter() - t0)
+                placed = onto
                 break
         await asyncio.sleep(0.15)
-    return lat
+    return lat, refused
 
 
 async def run_tabs(url: str, n: int, seconds: float) -> dict[str, Any]:
@@ -178,7 +186,7 @@ async def run_tabs(url: str, n: int, seconds: float) -> dict[str, Any]:
         c.packets = 0
     print(START, flush=True)
     t0 = time.perf_counter()
-    lat, *_ = await asyncio.gather(
+    (lat, refused), *_ = await asyncio.gather(
         drag_and_time(clients[0], seconds), *(c.receive_for(seconds) for c in clients[1:])
     )
     wall = time.perf_counter() - t0
@@ -186,6 +194,7 @@ async def run_tabs(url: str, n: int, seconds: float) -> dict[str, Any]:
         "wall_s": wall,
         "packets_per_s": [c.packets / wall for c in clients],
         "edit_to_preview_s": lat,
+        "refused_edits": refused,
     }
     print(RESULT, json.dumps(result), flush=True)
     for c in clients:
