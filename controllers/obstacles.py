@@ -11,6 +11,7 @@ pose at time ``t`` [s]. The yaw and semi-axes never change; only the centre move
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -108,8 +109,12 @@ class Ellipse:
         return np.column_stack((c * x - s * y, s * x + c * y)) + np.asarray(self.center)
 
 
+@functools.lru_cache(maxsize=4096)
 def inflation_eps(a: float, b: float, r: float) -> float:
     """The ``eps > 0`` minimizing the area of the inflated ellipse of :meth:`Ellipse.inflated`.
+
+    Kept per ``(a, b, r)``: moving an obstacle (an edit in the web app) changes only its
+    centre, and the planner inflates every obstacle again on each edit.
 
     With ``t = log eps`` each factor ``(1 + eps) s^2 + (1 + 1/eps) r^2`` is a sum of
     exponentials of ``t``, hence log-convex, so the area is unimodal in ``t``: golden section.

@@ -77,10 +77,9 @@ class NavigationPlanner:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
         check(isinstance(footstep_map, FootstepMap), "footstep_map", footstep_map, "FootstepMap")
         self.footstep_map = footstep_map
-        self.config = config
         self.set_path(path)
-        self.set_obstacles(obstacles)
-        self.set_config(config)
+        self.obstacles = _checked_obstacles(obstacles)
+        self.set_config(config)  # builds the solver and the barriers
 
     # --- state ---------------------------------------------------------------------------
     def reset(self) -> None:
@@ -98,10 +97,7 @@ class NavigationPlanner:
         self._tracker = path.tracker()
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
-        obstacles = tuple(obstacles)
-        for i, o in enumerate(obstacles):
-            check(isinstance(o, Obstacle), f"obstacles[{i}]", o, "an Obstacle")
-        self.obstacles = obstacles
+        self.obstacles = _checked_obstacles(obstacles)
         self._rebuild()
 
     def set_config(self, config: PlannerConfig) -> None:
@@ -364,6 +360,13 @@ class NavigationPlanner:
         finally:
             self._tracker = saved
         return out
+
+
+def _checked_obstacles(obstacles: Sequence[Obstacle]) -> tuple[Obstacle, ...]:
+    obstacles = tuple(obstacles)
+    for i, o in enumerate(obstacles):
+        check(isinstance(o, Obstacle), f"obstacles[{i}]", o, "an Obstacle")
+    return obstacles
 
 
 def _make_solver(name: str) -> Callable[[NavProblem], NavSolution]:
