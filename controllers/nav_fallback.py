@@ -20,7 +20,8 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers.nav_barrier import EllipseBarrier
-from robot.footstep_map import Footstep, FootstepMap
+from controllers.nav_turns import barrier_points, next_barrier_points, turned_in_place
+from robot.footstep_map import Footstep, FootstepMap, other_side
 
 FALLBACK_GRID = 121
 """headings tried by the fallbacks (odd: 0 is the middle one)"""
@@ -72,31 +73,25 @@ def best_turn_in_place(
     turns = np.delete(grid, len(grid) // 2)
     now = row_rhs(bar, fmap, step, time)
     later = time + fmap.step_time
-    # An ok turn beats every larger one, so visit turns by growing |t| and stop after the
-    # first magnitude with an ok turn: the rest could not win. Batches of turns (growing, to
-    # stop early when an ok turn is near) share one (n, G, K) barrier evaluation.
-    order = np.argsort(np.abs(turns), kind="stable").tolist()
+    side = other_side(step.side)
+    heading, position = turned_in_place(fmap, step, turns)
+    b_turned = bar.values_grid(barrier_points(bar, fmap, heading, position, side), later)
+    passes = (b_turned - now).min(axis=1) >= 0.0
+    # An ok turn beats every larger one, so visit the passing turns by growing |t| and stop
+    # after the first magnitude with an ok turn: the rest could not win. Batches of turns
+    # (growing, to stop early when an ok turn is near) share one (n, G, K) evaluation.
+    order = [i for i in np.argsort(np.abs(turns), kind="stable").tolist() if passes[i]]
     cap = max(2, _BATCH_VALUES // max(1, len(grid) * len(bar)))
     keys: list[tuple[tuple, int]] = []  # (key, -index in turns): ties go to the first turn
     done_at = None  # |t| of the first ok turn
     start, batch = 0, 2
     while start < len(order) and (done_at is None or abs(turns[order[start]]) <= done_at):
-        chosen, b_chosen, points = [], [], []
-        for i in order[start : start + batch]:
-            t = float(turns[i])
-            turned = fmap.turn_in_place(step, t)
-            b_turned = bar.values(bar.where(turned, fmap), later)
-            if (b_turned - now).min() < 0.0:
-                continue
-            chosen.append(i)
-            b_chosen.append(b_turned)
-            points.append(bar.next_points(turned, fmap, grid))
+        chosen = order[start : start + batch]
         start, batch = start + batch, min(2 * batch, cap)
-        if not chosen:
-            continue
-        forward = bar.values_grid(np.vstack(points), later + fmap.step_time)
+        points = next_barrier_points(bar, fmap, heading[chosen], position[chosen], side, grid)
+        forward = bar.values_grid(points.reshape(-1, 2), later + fmap.step_time)
         forward = forward.reshape(len(chosen), len(grid), -1)
-        margin = forward - (1.0 - bar.gamma) * np.array(b_chosen)[:, None, :]
+        margin = forward - (1.0 - bar.gamma) * b_turned[chosen][:, None, :]
         for i, score in zip(chosen, margin.min(axis=2).max(axis=1).tolist(), strict=True):
             t = float(turns[i])
             ok, small = score >= 0.0, -abs(t)

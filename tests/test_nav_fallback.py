@@ -5,6 +5,7 @@ import pytest
 
 from controllers.nav_barrier import EllipseBarrier
 from controllers.nav_fallback import best_turn_in_place, heading_grid
+from controllers.nav_turns import barrier_points, next_barrier_points, turned_in_place
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
 from robot.footstep_map import Footstep, FootstepMap
 
@@ -83,3 +84,23 @@ def test_turn_in_place_equals_the_search_over_every_turn(point):
         assert got == _turn_by_every_candidate(bar, FMAP, step, time, dphi_max), trial
         kinds["none passes" if got is None else "found"] += 1
     assert min(kinds.values()) > 0, kinds  # both outcomes were exercised
+
+
+@pytest.mark.parametrize("point", ["foot", "centre"])
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_batched_turns_are_the_footstep_maps_floats(point, side):
+    rng = np.random.default_rng(2)
+    bar = EllipseBarrier([], gamma=0.3, point=point)
+    dphis = heading_grid(0.7)
+    for _ in range(20):
+        step = Footstep(*rng.uniform(-5.0, 5.0, 2), float(rng.uniform(-7.0, 7.0)), side)
+        turns = rng.uniform(-1.0, 1.0, 9)
+        heading, position = turned_in_place(FMAP, step, turns)
+        turned = [FMAP.turn_in_place(step, float(t)) for t in turns]
+        assert np.array_equal(heading, [s.heading for s in turned])
+        assert np.array_equal(position, [s.position for s in turned])
+        other = turned[0].side
+        points = barrier_points(bar, FMAP, heading, position, other)
+        assert np.array_equal(points, [bar.where(s, FMAP) for s in turned])
+        forward = next_barrier_points(bar, FMAP, heading, position, other, dphis)
+        assert np.array_equal(forward, [bar.next_points(s, FMAP, dphis) for s in turned])
