@@ -348,7 +348,9 @@ class NavigationPlanner:
         """Up to ``n`` footsteps planned ahead on the footstep map (fewer if the path ends);
         the planner's own state (the tracker) is left as it was."""
         check(n >= 0, "preview n", n, "must be >= 0")
-        saved = copy.deepcopy(self._tracker)
+        # a tracker's state is its attributes, rebound (never mutated) on update: a shallow
+        # copy saves it without copying the path's tables
+        saved = copy.copy(self._tracker)
         out: list[Footstep] = []
         try:
             for _ in range(n):
