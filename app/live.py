@@ -77,6 +77,7 @@ class LiveSession:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.ticked_wall = 0.0  # wall time spent ticking [s]
+        self.lagging = False  # the loop dropped time to keep up (see _run_budget)
         self._open(scene)
         self.playing = playing
         self._publish()
@@ -310,14 +311,16 @@ class LiveSession:
     def _anchor(self) -> None:
         self._wall0, self._sim0 = time.perf_counter(), self.biped.time
 
-    def _run_budget(self) -> None:
-        """Tick until the simulation reaches wall time x speed or a frame period runs out."""
-        start = time.perf_counter()
+    def _run_budget(self) -> bool:
+        """Tick until the simulation reaches wall time x speed or a frame period runs out.
+        Returns whether anything changed (a tick, or the lagging flag)."""
+        start, was_lagging, ticks = time.perf_counter(), self.lagging, 0
         deadline = start + 1.0 / self.frame_rate
         target = self._sim0 + (start - self._wall0) * self.speed
         dt = self.biped.gait.config.control_dt
         while self.playing and self.biped.time + 0.5 * dt < target:
             self.tick()
+            ticks += 1
             if time.perf_counter() > deadline:
                 break
         self.ticked_wall += time.perf_counter() - start
@@ -326,6 +329,7 @@ class LiveSession:
             self.lagging = True
         else:
             self.lagging = False
+        return ticks > 0 or self.lagging != was_lagging
 
     # --- the thread ----------------------------------------------------------------------------
     def start(self) -> None:
@@ -345,15 +349,15 @@ class LiveSession:
 
     def _loop(self) -> None:
         period = 1.0 / self.frame_rate
-        self.lagging = False
         next_frame = time.perf_counter()
         while not self._stop.is_set():
             try:
                 self.apply_pending()
                 with self._lock:
-                    if self.playing:
-                        self._run_budget()
-                    self._publish()
+                    # Only ticks change the state here (edits publish their own frame): an
+                    # unchanged frame would only be drawn again for nothing.
+                    if self.playing and self._run_budget():
+                        self._publish()
             except Exception as exc:  # keep the loop (and the app) alive
                 log.exception("simulation loop failed")
                 with self._lock:

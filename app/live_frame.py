@@ -151,7 +151,7 @@ class Frame:
             fallen=live.fallen,
             reached_end=live.reached_end,
             infeasible=bool(dec is not None and not dec.feasible),
-            lagging=bool(getattr(live, "lagging", False)),
+            lagging=live.lagging,
         )
         cfg = planner.config
         return Frame(
