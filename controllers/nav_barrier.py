@@ -95,36 +95,25 @@ class EllipseBarrier:
         qx, qy = q[..., 0], q[..., 1]
         return self._m11 * qx * qx + 2.0 * self._m12 * qx * qy + self._m22 * qy * qy - 1.0
 
-    def values_grid(self, points: np.ndarray, t: float) -> np.ndarray:
-        """(G, K) ``B_i`` of each of (G, 2) points [m] for every obstacle at time ``t`` [s].
+    def values_grid(
+        self, points: np.ndarray, t: float, *, only: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(G, K) ``B_i`` of each of (G, 2) points [m] for every obstacle at time ``t`` [s]
+        ((G, K') for the K' obstacle indices ``only``; the same floats as those columns).
 
         The same arithmetic as :meth:`values`, in place, in blocks of rows that stay in the
         CPU cache: the fallbacks evaluate 121 x K of these per candidate (4x faster at K=1000).
         """
         points = np.asarray(points, dtype=float)
-        centres = self.centres(t)
-        out = np.empty((len(points), len(self)))
-        rows = max(1, _BLOCK_VALUES // max(1, len(self)))
+        centres, m = self.centres(t), (self._m11, self._m12x2, self._m22)
+        if only is not None:
+            centres, m = centres[only], tuple(v[only] for v in m)
+        out = np.empty((len(points), len(centres)))
+        rows = max(1, _BLOCK_VALUES // max(1, len(centres)))
         for i in range(0, len(points), rows):
             block = points[i : i + rows]
-            self._values_block(block[:, 0], block[:, 1], centres, out[i : i + rows])
+            _values_block(block[:, 0], block[:, 1], centres, m, out[i : i + rows])
         return out
-
-    def _values_block(
-        self, px: np.ndarray, py: np.ndarray, centres: np.ndarray, out: np.ndarray
-    ) -> None:
-        """``out`` (n, K) <- ``B_i`` at the n points ``(px, py)`` [m] for the (K, 2) centres."""
-        qx = np.subtract.outer(px, centres[:, 0])
-        qy = np.subtract.outer(py, centres[:, 1])
-        np.multiply(self._m11, qx, out=out)
-        out *= qx
-        cross = self._m12x2 * qx
-        cross *= qy
-        out += cross
-        np.multiply(self._m22, qy, out=cross)
-        cross *= qy
-        out += cross
-        out -= 1.0
 
     def next_points(self, step: Footstep, fmap: FootstepMap, dphis: np.ndarray) -> np.ndarray:
         """(G, 2) barrier points of the next footstep on the (nonlinear) footstep map for
@@ -180,3 +169,26 @@ class EllipseBarrier:
         if now is None:
             now = self.values(self.where(step, fmap), t)
         return BarrierRows(alpha, beta, delta, (1.0 - self.gamma) * now)
+
+
+def _values_block(
+    px: np.ndarray,
+    py: np.ndarray,
+    centres: np.ndarray,
+    m: tuple[np.ndarray, np.ndarray, np.ndarray],
+    out: np.ndarray,
+) -> None:
+    """``out`` (n, K) <- ``B_i`` at the n points ``(px, py)`` [m] for the (K, 2) centres and
+    the shapes ``m = (M11, 2 M12, M22)``, (K,) each [1/m^2]."""
+    m11, m12x2, m22 = m
+    qx = np.subtract.outer(px, centres[:, 0])
+    qy = np.subtract.outer(py, centres[:, 1])
+    np.multiply(m11, qx, out=out)
+    out *= qx
+    cross = m12x2 * qx
+    cross *= qy
+    out += cross
+    np.multiply(m22, qy, out=cross)
+    cross *= qy
+    out += cross
+    out -= 1.0

@@ -15,6 +15,7 @@ When no heading in the box satisfies every D-CBF row (the paper assumes this nev
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -26,6 +27,7 @@ from robot.footstep_map import Footstep, FootstepMap, other_side
 FALLBACK_GRID = 121
 """headings tried by the fallbacks (odd: 0 is the middle one)"""
 
+_NEAR = 32  # obstacles bounding the two-step score when there are many more (two_step_scores)
 _BATCH_VALUES = 1 << 18  # barrier values evaluated at once by best_turn_in_place (2 MB)
 
 
@@ -89,10 +91,8 @@ def best_turn_in_place(
         chosen = order[start : start + batch]
         start, batch = start + batch, min(2 * batch, cap)
         points = next_barrier_points(bar, fmap, heading[chosen], position[chosen], side, grid)
-        forward = bar.values_grid(points.reshape(-1, 2), later + fmap.step_time)
-        forward = forward.reshape(len(chosen), len(grid), -1)
-        margin = forward - (1.0 - bar.gamma) * b_turned[chosen][:, None, :]
-        for i, score in zip(chosen, margin.min(axis=2).max(axis=1).tolist(), strict=True):
+        scores = two_step_scores(bar, points, b_turned[chosen], later + fmap.step_time)
+        for i, score in zip(chosen, scores, strict=True):
             t = float(turns[i])
             ok, small = score >= 0.0, -abs(t)
             keys.append(((ok, small if ok else score, score if ok else small), -i))
@@ -101,6 +101,36 @@ def best_turn_in_place(
     if not keys:
         return None
     return float(turns[-max(keys)[1]])
+
+
+def two_step_scores(
+    bar: EllipseBarrier, points: np.ndarray, b_now: np.ndarray, later: float
+) -> list[float]:
+    """``max_g min_i (B_i(points[j, g]) - (1 - gamma) b_now[j, i])`` for each of n stances j:
+    the best D-CBF margin of a forward step (points (n, G, 2) [m] at time ``later`` [s]) after
+    each of n in-place footsteps whose (n, K) barrier values are ``b_now``.
+
+    With many obstacles, the (G, K) margins of one stance are bounded from above by those of
+    its ``_NEAR`` nearest obstacles (a min over fewer); only the headings whose bound beats
+    the best exact value so far need all K. Min and max are exact, so this is the same float
+    as the full evaluation.
+    """
+    n, g, _ = points.shape
+    scale = 1.0 - bar.gamma
+    if len(bar) <= 2 * _NEAR:
+        forward = bar.values_grid(points.reshape(-1, 2), later).reshape(n, g, -1)
+        return (forward - scale * b_now[:, None, :]).min(axis=2).max(axis=1).tolist()
+    out = []
+    for pts, b in zip(points, b_now, strict=True):
+        near = np.argpartition(b, _NEAR)[:_NEAR]
+        bound = (bar.values_grid(pts, later, only=near) - scale * b[near]).min(axis=1)
+        best = -math.inf
+        for j in np.argsort(-bound, kind="stable").tolist():
+            if bound[j] <= best:
+                break  # every remaining heading's margin is at most its bound
+            best = max(best, float((bar.values_grid(pts[j : j + 1], later)[0] - scale * b).min()))
+        out.append(best)
+    return out
 
 
 def max_min_barrier(

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from controllers.nav_barrier import EllipseBarrier
-from controllers.nav_fallback import best_turn_in_place, heading_grid
+from controllers.nav_fallback import best_turn_in_place, heading_grid, two_step_scores
 from controllers.nav_turns import barrier_points, next_barrier_points, turned_in_place
 from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
 from robot.footstep_map import Footstep, FootstepMap
@@ -104,3 +104,14 @@ def test_batched_turns_are_the_footstep_maps_floats(point, side):
         assert np.array_equal(points, [bar.where(s, FMAP) for s in turned])
         forward = next_barrier_points(bar, FMAP, heading, position, other, dphis)
         assert np.array_equal(forward, [bar.next_points(s, FMAP, dphis) for s in turned])
+
+
+@pytest.mark.parametrize("k", [5, 64, 65, 500])
+def test_bounded_two_step_scores_equal_the_full_max_min(k):
+    rng = np.random.default_rng(k)
+    bar = EllipseBarrier(_obstacles(rng, k, half=1.0), gamma=0.3)
+    points = rng.uniform(-1.2, 1.2, (6, 121, 2))
+    b_now = bar.values_grid(rng.uniform(-1.2, 1.2, (6, 2)), 0.2)
+    full = bar.values_grid(points.reshape(-1, 2), 0.65).reshape(6, 121, k)
+    expected = (full - 0.7 * b_now[:, None, :]).min(axis=2).max(axis=1).tolist()
+    assert two_step_scores(bar, points, b_now, 0.65) == expected
