@@ -1,9 +1,9 @@
 """Draw a live session's frame into a viser scene: ground, path, obstacles, footsteps, robot.
 
 :class:`SceneView` creates its nodes once and, per :class:`~app.live_frame.Frame`, assigns only
-poses, visibility and (when they changed) instance arrays or shapes. It knows nothing of the
-loop; the caller wraps :meth:`SceneView.draw` in one ``server.atomic()`` block. The robot itself
-is :class:`app.mirror.ModelMirror`.
+what changed since the frame it drew last: poses, visibility, instance arrays or shapes. It
+knows nothing of the loop; the caller wraps :meth:`SceneView.draw` in one ``server.atomic()``
+block. The robot itself is :class:`app.mirror.ModelMirror`.
 """
 
 from __future__ import annotations
