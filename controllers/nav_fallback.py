@@ -28,6 +28,7 @@ FALLBACK_GRID = 121
 """headings tried by the fallbacks (odd: 0 is the middle one)"""
 
 _NEAR = 32  # obstacles bounding the two-step score when there are many more (two_step_scores)
+_FULL_UP_TO = 64  # up to this many obstacles two_step_scores evaluates them all
 _BATCH_VALUES = 1 << 18  # barrier values evaluated at once by best_turn_in_place (2 MB)
 
 
@@ -117,7 +118,7 @@ def two_step_scores(
     """
     n, g, _ = points.shape
     scale = 1.0 - bar.gamma
-    if len(bar) <= 2 * _NEAR:
+    if len(bar) <= _FULL_UP_TO:
         forward = bar.values_grid(points.reshape(-1, 2), later).reshape(n, g, -1)
         return (forward - scale * b_now[:, None, :]).min(axis=2).max(axis=1).tolist()
     out = []
