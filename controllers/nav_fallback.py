@@ -112,9 +112,9 @@ def two_step_scores(
     each of n in-place footsteps whose (n, K) barrier values are ``b_now``.
 
     With many obstacles, the (G, K) margins of one stance are bounded from above by those of
-    its ``_NEAR`` nearest obstacles (a min over fewer); only the headings whose bound beats
-    the best exact value so far need all K. Min and max are exact, so this is the same float
-    as the full evaluation.
+    the ``_NEAR`` obstacles of smallest ``b_now`` (a min over fewer is larger); only the
+    headings whose bound beats the best exact value so far need all K. Min and max are exact,
+    so this is the same float as the full evaluation.
     """
     n, g, _ = points.shape
     scale = 1.0 - bar.gamma
