@@ -93,8 +93,8 @@ class ModelMirror:
         from ``MjData`` by the loop. Call inside ``server.atomic()``.
 
         Only the poses that changed since the last call are assigned: each assignment costs a
-        message to every client, and a robot standing still (paused, or between frames of a
-        slowed run) has none to send."""
+        message to every client, and a robot standing still (paused, or in the frame of an edit,
+        which is published without a tick) has none to send."""
         ids = self.body_ids
         pos, quat = xpos[ids], xquat[ids]
         if self._sent is None:
