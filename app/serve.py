@@ -104,25 +104,28 @@ def run(args: argparse.Namespace) -> int:
             "network can open and edit this session",
             file=sys.stderr,
         )
-    app = start_app(
-        scene,
-        host=args.host,
-        port=args.port,
-        user_dir=args.user_dir,
-        playing=not args.paused,
-        speed=args.speed,
-    )
-    print(f"stepsafe serve: open {app.url(args.host)}  (Ctrl-C to stop)", flush=True)
     stop = threading.Event()
-    # SIGTERM (a service manager, `kill`) stops as cleanly as Ctrl-C does.
+    # SIGTERM (a service manager, `kill`) stops as cleanly as Ctrl-C does. Both are handled
+    # from before the server starts, so a signal during start-up cannot leave a traceback.
     previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    app = None
     try:
+        app = start_app(
+            scene,
+            host=args.host,
+            port=args.port,
+            user_dir=args.user_dir,
+            playing=not args.paused,
+            speed=args.speed,
+        )
+        print(f"stepsafe serve: open {app.url(args.host)}  (Ctrl-C to stop)", flush=True)
         while not stop.wait(0.5):
             pass
     except KeyboardInterrupt:
         pass
     finally:
         signal.signal(signal.SIGTERM, previous)
-        app.stop()
+        if app is not None:
+            app.stop()
     print("stepsafe serve: stopped", flush=True)
     return 0
