@@ -109,6 +109,20 @@ def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max, *, with_clf: bool =
     return cp.Problem(cp.Minimize(cost), constraints), u
 
 
+def _solve_with_clarabel(problem, u, program: CbfClfProgram) -> RawSolution:
+    """Solve a cvxpy formulation of ``program`` with Clarabel; a solver error is a failure."""
+    import cvxpy as cp
+
+    try:
+        with warnings.catch_warnings():
+            # "Solution may be inaccurate": _from_cvxpy checks such answers itself.
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        return _failure(program, str(exc))
+    return _from_cvxpy(problem, u, program)
+
+
 class CvxpyDppSolver:
     """cvxpy + Clarabel, compiled once per problem structure; parameters assigned per step.
 
@@ -143,7 +157,6 @@ class CvxpyDppSolver:
         return problem, u, theta, p
 
     def solve(self, program: CbfClfProgram) -> RawSolution:
-        import cvxpy as cp
 
         key = (program.cbf is not None, program.p > 0)
         if key not in self._built:
@@ -155,14 +168,7 @@ class CvxpyDppSolver:
             values += [program.cbf.q, [program.cbf.r]]
         theta.value = np.concatenate([*values, program.u_min, program.u_max])
         p.value = p_scaled
-        try:
-            with warnings.catch_warnings():
-                # "Solution may be inaccurate": _from_cvxpy checks such answers itself.
-                warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError as exc:
-            return _failure(program, str(exc))
-        return _from_cvxpy(problem, u, program)
+        return _solve_with_clarabel(problem, u, program)
 
 
 class CvxpyRebuiltSolver:
@@ -180,13 +186,7 @@ class CvxpyRebuiltSolver:
             cp, self.m, L, q, r, None if cbf is None else cbf.q, None if cbf is None else cbf.r,
             p, program.u_min, program.u_max, with_clf=program.p > 0,
         )  # fmt: skip
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError as exc:
-            return _failure(program, str(exc))
-        return _from_cvxpy(problem, u, program)
+        return _solve_with_clarabel(problem, u, program)
 
 
 class ClarabelSolver:
