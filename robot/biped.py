@@ -382,6 +382,17 @@ class Biped:
         return np.concatenate(pts).copy()
 
     # -- save / restore (finite differences of the simulation) --------------------------------
+    # The Biped's own fields a rollout changes (besides MuJoCo, gait, stride and io state).
+    _STATE = (
+        "_command",
+        "_in_place",
+        "_desired_next",
+        "fallen",
+        "step_index",
+        "_heading",
+        "_foot_shift",
+    )
+
     def get_state(self) -> tuple:
         """Everything a rollout changes: MuJoCo state and the controllers' state."""
         m, d = self.model, self.data
@@ -392,15 +403,7 @@ class Biped:
             buf,
             self.gait.get_state(),
             self.stride.state(),
-            (
-                self._command,
-                self._in_place,
-                self._desired_next,
-                self.fallen,
-                self.step_index,
-                self._heading,
-                self._foot_shift,
-            ),
+            tuple(getattr(self, name) for name in self._STATE),
             self.last_touchdown,
             self._push_until,
             (self._q_ref.copy(), None if self.io is None else self.io.get_state()),
@@ -414,15 +417,8 @@ class Biped:
         mujoco.mj_forward(m, d)
         self.gait.set_state(gait)
         self.stride.set_state(stride)
-        (
-            self._command,
-            self._in_place,
-            self._desired_next,
-            self.fallen,
-            self.step_index,
-            self._heading,
-            self._foot_shift,
-        ) = misc
+        for name, value in zip(self._STATE, misc, strict=True):
+            setattr(self, name, value)
         self.last_touchdown = last
         self._push_until = push
         self._q_ref = q_ref.copy()
