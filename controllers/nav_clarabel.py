@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from controllers.nav_exact import clf_minimizer
-from controllers.nav_problem import NavProblem, NavSolution, failed, tangent_rows
+from controllers.nav_problem import NavProblem, NavSolution, failed, solved, tangent_rows
 from controllers.results import Status
 
 
@@ -64,12 +64,5 @@ class ClarabelSolver:
         dphi = float(sol.x[0])
         k = problem.n_barriers
         slack = b[2 : 2 + k] - a[2 : 2 + k] @ np.array(sol.x)
-        dval = max(float(problem.clf_value(dphi)), 0.0)
-        return NavSolution(
-            dphi=dphi,
-            d=dval,
-            objective=dphi * dphi + problem.p * dval * dval,
-            status=Status.OPTIMAL,
-            active=slack <= 1e-6 * (1.0 + np.abs(b[2 : 2 + k])),
-            solve_time=time.perf_counter() - t0,
-        )
+        active = slack <= 1e-6 * (1.0 + np.abs(b[2 : 2 + k]))
+        return solved(problem, dphi, active, time.perf_counter() - t0)

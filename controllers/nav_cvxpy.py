@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.nav_exact import clf_minimizer
-from controllers.nav_problem import NavProblem, NavSolution, failed, tangent_rows
+from controllers.nav_problem import NavProblem, NavSolution, failed, solved, tangent_rows
 from controllers.results import Status
 
 
@@ -71,12 +71,5 @@ class CvxpySolver:
             best = (float(x.value), s, r)
             at = best[0]
         dphi, s, r = best
-        dval = max(float(problem.clf_value(dphi)), 0.0)
-        return NavSolution(
-            dphi=dphi,
-            d=dval,
-            objective=dphi * dphi + problem.p * dval * dval,
-            status=Status.OPTIMAL,
-            active=s * dphi - r <= 1e-6 * (1.0 + np.abs(r)),
-            solve_time=time.perf_counter() - t0,
-        )
+        active = s * dphi - r <= 1e-6 * (1.0 + np.abs(r))
+        return solved(problem, dphi, active, time.perf_counter() - t0)

@@ -113,6 +113,14 @@ def failed(problem: NavProblem, status: Status, solve_time: float) -> NavSolutio
     return NavSolution(nan, nan, nan, status, np.zeros(problem.n_barriers, bool), solve_time)
 
 
+def solved(problem: NavProblem, dphi: float, active: np.ndarray, solve_time: float) -> NavSolution:
+    """An optimal solution at ``dphi`` [rad]: the slack is the CLF row's value (clipped at 0,
+    its optimum for ``p > 0``), the objective that of eq. 30."""
+    d = max(float(problem.clf_value(dphi)), 0.0)
+    objective = dphi * dphi + problem.p * d * d
+    return NavSolution(dphi, d, objective, Status.OPTIMAL, active, solve_time)
+
+
 def tangent_rows(problem: NavProblem, dphi0: float) -> tuple[np.ndarray, np.ndarray]:
     """Tangents of the D-CBF rows at ``dphi0`` [rad]: ``slope_i dphi >= bound_i``, (K,) each.
 
