@@ -1,1 +1,2 @@
-"""A 21-DOF MuJoCo biped, its gait, stride-to-stride controller and footstep map."""
+"""A 21-DOF MuJoCo biped, its gait and stride-to-stride controller; it identifies the planner's
+footstep map (:mod:`controllers.navigation.footstep_map`)."""

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from controllers.errors import check
-from robot.footstep_map import Footstep, FootstepMap, Side
+from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
 from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model

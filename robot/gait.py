@@ -27,8 +27,8 @@ import mujoco
 import numpy as np
 
 from controllers.errors import check
+from controllers.navigation.footstep_map import Side, other_side
 from robot.bezier import end_of_step_scalar, lift_scalar
-from robot.footstep_map import Side, other_side
 from robot.leg_ik import leg_ik_level
 from robot.zmp_preview import PreviewConfig, ZmpPreview
 

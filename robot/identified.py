@@ -12,7 +12,7 @@ from importlib.resources import files
 from pathlib import Path
 
 from controllers.errors import StepsafeError
-from robot.footstep_map import FootstepMap
+from controllers.navigation.footstep_map import FootstepMap
 from robot.stride import StrideModel
 
 FILE_NAME = "identified_map.json"

@@ -19,8 +19,8 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 
+from controllers.navigation.footstep_map import FootstepMap
 from robot.biped import Biped, Touchdown
-from robot.footstep_map import FootstepMap
 from robot.identified import Identified
 from robot.stride import StrideConfig, StrideModel
 

@@ -42,7 +42,7 @@ def wait_until(condition, timeout: float) -> bool:
 
 
 def test_page_loads_play_walks_and_screenshot(tmp_path):
-    from app.serve import start_app
+    from app.web.serve import start_app
 
     update = os.environ.get("STEPSAFE_UPDATE_SCREENSHOT") == "1"
     screenshot = README_SCREENSHOT if update else tmp_path / "screenshot.png"

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from controllers import (
+from controllers.cbf import (
     CbfClfConfig,
     CbfClfController,
     ExponentialCBF,
@@ -16,7 +16,7 @@ from controllers import (
     Status,
     simulate,
 )
-from controllers.paper_examples import A_18, D_18, safe_set_18, system_18, system_19
+from controllers.cbf.paper_examples import A_18, D_18, safe_set_18, system_18, system_19
 
 X0S = [(2.0, -1.0), (3.0, 0.0), (1.6, 2.0), (2.5, 1.0), (2.0, 2.0)]
 GAMMAS = [0.3, 0.6, 1.0]
@@ -177,7 +177,7 @@ def test_inconsistent_shapes_are_refused_at_construction():
 
 
 def test_exact_solver_needs_a_scalar_input():
-    from controllers import LinearSystem
+    from controllers.cbf import LinearSystem
 
     system = LinearSystem(A_18, np.eye(2))
     config = CbfClfConfig(p=1.0, u_min=[-1.0, -1.0], u_max=[1.0, 1.0])
@@ -188,8 +188,8 @@ def test_exact_solver_needs_a_scalar_input():
 
 
 def test_a_solver_failure_is_reported_and_the_fallback_recorded():
-    from controllers.cbf_clf import finish
-    from controllers.cbf_clf_solvers import RawSolution
+    from controllers.cbf.program import finish
+    from controllers.cbf.solvers import RawSolution
 
     ctrl = make_controller(system_18(), ExponentialCBF(safe_set_18(), 0.5))
     program = ctrl.build_problem(np.array([2.0, -1.0]))
@@ -239,7 +239,7 @@ def test_exponential_cbf_invariance_while_feasible_property(x1, x2, gamma, p, u_
 
 
 def test_jacobian_of_19_matches_central_differences_and_is_a_plus_i_at_the_origin():
-    from controllers import ControlAffineSystem
+    from controllers.cbf import ControlAffineSystem
 
     sys19 = system_19()
     numeric = ControlAffineSystem(f=sys19.f, g=sys19.g, n=2, m=1)  # no analytic Jacobian

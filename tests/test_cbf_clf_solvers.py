@@ -5,7 +5,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from controllers import (
+from controllers.cbf import (
     AffineRow,
     CbfClfConfig,
     CbfClfController,
@@ -16,14 +16,14 @@ from controllers import (
     ReciprocalCBF,
     Status,
 )
-from controllers.cbf_clf_solvers import (
+from controllers.cbf.paper_examples import D_18, safe_set_18, system_18, system_19
+from controllers.cbf.scalar_program import minimize_scalar_program
+from controllers.cbf.solvers import (
     ClarabelSolver,
     CvxpyDppSolver,
     Exact1DSolver,
     NlpSolver,
 )
-from controllers.paper_examples import D_18, safe_set_18, system_18, system_19
-from controllers.scalar_program import minimize_scalar_program
 
 EXACT = Exact1DSolver(n=2, m=1)
 DPP = CvxpyDppSolver(n=2, m=1)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from app.cli import main
+from app.commands.cli import main
 
 
 def test_an_unwritable_output_folder_is_one_line_and_exit_2(tmp_path, capsys):

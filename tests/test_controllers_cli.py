@@ -3,7 +3,7 @@
 import csv
 import json
 
-from app.cli import main
+from app.commands.cli import main
 
 
 def test_fig2_writes_figures_and_csv_and_a_json_summary(tmp_path, capsys):

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import AffineSafeSet, ExponentialCBF, ParameterError, ReciprocalCBF
-from controllers.paper_examples import A_18, D_18, F_18, H_18, safe_set_18, system_18, system_19
+from controllers.cbf import AffineSafeSet, ExponentialCBF, ParameterError, ReciprocalCBF
+from controllers.cbf.paper_examples import A_18, D_18, F_18, H_18, safe_set_18, system_18, system_19
 
 SYSTEMS = [system_18(), system_19()]
 finite = st.floats(-6, 6, allow_nan=False)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from controllers import (
+from controllers.cbf import (
     CbfClfConfig,
     CbfClfController,
     ParameterError,
@@ -12,7 +12,7 @@ from controllers import (
     lyapunov_matrix,
     simulate,
 )
-from controllers.paper_examples import A_18, D_18, system_18, system_19
+from controllers.cbf.paper_examples import A_18, D_18, system_18, system_19
 
 
 def test_dare_p_is_positive_definite_while_the_papers_lyapunov_p_is_indefinite():
@@ -81,7 +81,7 @@ def test_papers_q1_needs_the_transpose_of_a():
 
     The two agree for the symmetric A of (18); they differ for a non-symmetric A.
     """
-    from controllers import LinearSystem
+    from controllers.cbf import LinearSystem
 
     A = np.array([[1.0, 2.0], [0.0, 0.5]])
     system = LinearSystem(A, D_18)
@@ -123,7 +123,7 @@ def test_clf_alone_decreases_v_at_rate_c3(x0, solver):
 def test_clf_rate_holds_on_steps_where_the_barrier_is_inactive():
     """On every step of a CBF-CLF run where the barrier row is slack, V drops at rate c3 (up to
     the relaxation d, which a large p keeps below 1% of c3 |x|^2)."""
-    from controllers import AffineSafeSet, ExponentialCBF
+    from controllers.cbf import AffineSafeSet, ExponentialCBF
 
     c3 = 0.5
     system = system_18()
@@ -146,7 +146,7 @@ def test_clf_rate_holds_on_steps_where_the_barrier_is_inactive():
 
 def test_d_is_zero_and_the_rate_exact_where_the_drift_alone_decreases_v():
     """A stable A: where u = 0 already meets (4), the program returns u = 0, d = 0."""
-    from controllers import LinearSystem
+    from controllers.cbf import LinearSystem
 
     A = np.array([[0.3, 0.2], [-0.1, 0.4]])
     system = LinearSystem(A, D_18)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from robot.footstep_map import Footstep, FootstepMap
+from controllers.navigation.footstep_map import Footstep, FootstepMap
 
 
 @pytest.mark.parametrize("side", ["left", "right"])

@@ -14,13 +14,13 @@ import time
 import numpy as np
 import pytest
 
-from app import edits
-from app.cli import main as cli_main
-from app.live import LiveSession
-from app.scene import loads_scene
-from app.trace import CSV_COLUMNS
-from app.web_inputs import default_scene
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
+from app.commands.cli import main as cli_main
+from app.runs.trace import CSV_COLUMNS
+from app.scenes.scene import loads_scene
+from app.web import edits
+from app.web.inputs import default_scene
+from app.web.live import LiveSession
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 
 
 @pytest.fixture
@@ -267,7 +267,7 @@ def test_the_web_trace_is_the_play_trace_of_the_same_scene(live):
     """The live loop (tick by tick) and ``stepsafe play`` (step by step) drive the same
     deterministic biped with the same planner: their rows must be equal, barrier values and
     clearances included (solve times excluded: wall clock)."""
-    from app.runner import Session
+    from app.runs.session import Session
 
     apply(live, edits.Play())
     live.advance(6.0)
@@ -300,7 +300,7 @@ def test_a_batch_of_edits_plans_the_preview_once_and_as_from_scratch(live, monke
 
 
 def test_cached_frame_parts_equal_a_capture_from_scratch(live):
-    from app.live_frame import Frame
+    from app.web.frame import Frame
 
     def same(a: Frame, b: Frame) -> None:
         for name in ("path", "path_points", "footsteps", "sides", "preview", "history"):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import viser
 
-from app.mirror import ModelMirror, geom_trimesh
+from app.web.mirror import ModelMirror, geom_trimesh
 
 XML = """
 <mujoco>

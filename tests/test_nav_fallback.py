@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from controllers.nav_barrier import EllipseBarrier
-from controllers.nav_fallback import best_turn_in_place, heading_grid, two_step_scores
-from controllers.nav_turns import barrier_points, next_barrier_points, turned_in_place
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
-from robot.footstep_map import Footstep, FootstepMap
+from controllers.navigation.barrier import EllipseBarrier
+from controllers.navigation.fallback import best_turn_in_place, heading_grid, two_step_scores
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
+from controllers.navigation.turns import barrier_points, next_barrier_points, turned_in_place
 
 FMAP = FootstepMap(step_length=0.12, step_width=0.2, heading_gain=1.05, heading_bias=0.01)
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from controllers.nav_barrier import EllipseBarrier
-from controllers.nav_clf import PathClf, centre_affine
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
-from controllers.paths import FunctionPath, PolylinePath
-from robot.footstep_map import Footstep, FootstepMap
+from controllers.navigation.barrier import EllipseBarrier
+from controllers.navigation.clf import PathClf, centre_affine
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
 
 FMAP = FootstepMap(step_length=0.12, step_width=0.2, heading_gain=1.05, heading_bias=0.01)
 STEPS = [Footstep(0.3, -0.2, 0.4, "left"), Footstep(-1.0, 0.5, -2.0, "right")]
@@ -118,7 +118,7 @@ def test_next_points_and_grid_values_match_the_footstep_map(point):
 
 
 def test_centres_of_mixed_motions_match_each_obstacle():
-    from controllers.obstacles import Waypoints
+    from controllers.navigation.obstacles import Waypoints
 
     obstacles = [
         Obstacle(Ellipse((0.0, 0.0), (0.2, 0.2))),

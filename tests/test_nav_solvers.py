@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from controllers.nav_clarabel import ClarabelSolver
-from controllers.nav_cvxpy import CvxpySolver
-from controllers.nav_exact import clf_minimizer, forbidden_intervals, solve
-from controllers.nav_problem import BarrierRows, ClfRow, NavProblem
+from controllers.navigation.exact import clf_minimizer, forbidden_intervals, solve
+from controllers.navigation.problem import BarrierRows, ClfRow, NavProblem
+from controllers.navigation.solver_clarabel import ClarabelSolver
+from controllers.navigation.solver_cvxpy import CvxpySolver
 from controllers.results import Status
 
 GRID = np.linspace(-0.3, 0.3, 120_001)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from controllers.obstacles import (
+from controllers.navigation.obstacles import (
     ConstantVelocity,
     Ellipse,
     Obstacle,

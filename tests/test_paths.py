@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from controllers.paths import FunctionPath, PolylinePath
+from controllers.navigation.paths import FunctionPath, PolylinePath
 
 
 def brute_force(path: PolylinePath, point: np.ndarray, n: int = 200_001) -> tuple[float, float]:

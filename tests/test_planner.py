@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from controllers.nav_clf import walking_line_slope
-from controllers.nav_exact import solve
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
-from controllers.paths import FunctionPath, PolylinePath
-from controllers.planner import FOOT_RADIUS, NavigationPlanner, PlannerConfig
+from controllers.navigation.clf import walking_line_slope
+from controllers.navigation.exact import solve
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import FOOT_RADIUS, NavigationPlanner, PlannerConfig
 from controllers.results import Status
-from robot.footstep_map import Footstep, FootstepMap
 
 FMAP = FootstepMap()
 START = Footstep(0.0, 0.1, 0.0, "left")

@@ -12,11 +12,11 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
-from controllers.paths import FunctionPath
-from controllers.planner import NavigationPlanner, PlannerConfig
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
+from controllers.navigation.paths import FunctionPath
+from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from controllers.results import Status
-from robot.footstep_map import Footstep, FootstepMap
 
 TOL = 1e-7
 

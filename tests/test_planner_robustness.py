@@ -11,13 +11,13 @@ import math
 import numpy as np
 import pytest
 
-from app.runner import Session, StepWalker, run_scenario
-from app.scene import load_shipped, loads_scene
-from controllers.obstacles import Ellipse, Obstacle
-from controllers.paths import FunctionPath, PolylinePath
-from controllers.planner import NavigationPlanner, PlannerConfig
+from app.runs.session import Session, StepWalker, run_scenario
+from app.scenes.scene import load_shipped, loads_scene
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import Ellipse, Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from controllers.results import Status
-from robot.footstep_map import Footstep, FootstepMap
 
 FMAP = FootstepMap()
 RMS_BOUND = 0.2  # [m]; measured worst of 30 seeds 0.17 m

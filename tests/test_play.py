@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import main
-from app.progress import Progress
-from app.runner import Session
+from app.commands.cli import main
+from app.runs.progress import Progress
+from app.runs.session import Session
 
 SCENES = Path(__file__).resolve().parent.parent / "static_scenes"
 
@@ -242,7 +242,7 @@ def test_ctrl_c_during_a_paper_figure_keeps_the_trace(tmp_path, monkeypatch, cap
 def test_fig8_snapshots_cover_start_end_and_the_encounter():
     from types import SimpleNamespace
 
-    from app.figures.fig8 import snapshot_steps
+    from app.runs.figures.fig8 import snapshot_steps
 
     clear = [5.0] * 10 + [0.9, 0.5, 0.2, 0.4, 0.8] + [5.0] * 10
     trace = SimpleNamespace(rows=[SimpleNamespace(clearance=c) for c in clear])

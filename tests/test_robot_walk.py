@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
+from controllers.navigation.footstep_map import FootstepMap
 from robot.biped import Biped, Touchdown
-from robot.footstep_map import FootstepMap
 from robot.identified import load_identified
 from robot.identify import (
     identify_footstep_map,

@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from app.clearance import distance_lower_bound, ellipse_signed_distance
-from app.runner import CollisionMonitor, Session, StepWalker, run_scenario
-from app.scene import load_scene, loads_scene, shipped_scenes
-from controllers.obstacles import ConstantVelocity, Ellipse, Obstacle
-from controllers.planner import PlannerConfig
-from robot.footstep_map import Footstep, FootstepMap
+from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
+from app.runs.session import CollisionMonitor, Session, StepWalker, run_scenario
+from app.scenes.scene import load_scene, loads_scene, shipped_scenes
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.navigation.planner import PlannerConfig
 
 
 @pytest.mark.parametrize("name", shipped_scenes())

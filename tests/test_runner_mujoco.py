@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from app.runner import BipedWalker, CollisionMonitor, Session, run_scenario
-from app.scene import load_scene
+from app.runs.session import BipedWalker, CollisionMonitor, Session, run_scenario
+from app.scenes.scene import load_scene
 
 pytest.importorskip("mujoco")
 

@@ -7,10 +7,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.scene import dump_scene, load_scene, loads_scene, shipped_scenes
-from app.scene_schema import SceneError
-from controllers.obstacles import ConstantVelocity, Waypoints
-from controllers.paths import FunctionPath, PolylinePath
+from app.scenes.scene import dump_scene, load_scene, loads_scene, shipped_scenes
+from app.scenes.schema import SceneError
+from controllers.navigation.obstacles import ConstantVelocity, Waypoints
+from controllers.navigation.paths import FunctionPath, PolylinePath
 
 BASE = """\
 steps = 10

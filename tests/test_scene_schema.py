@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from app.scene_format import SCENE
-from app.scene_schema import SceneError, json_schema, validate
-from controllers.planner import PlannerConfig
-from robot.footstep_map import FootstepMap
+from app.scenes.format import SCENE
+from app.scenes.schema import SceneError, json_schema, validate
+from controllers.navigation.footstep_map import FootstepMap
+from controllers.navigation.planner import PlannerConfig
 
 MINIMAL = {"steps": 5, "path": {"kind": "line"}}
 

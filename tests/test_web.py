@@ -21,13 +21,13 @@ import viser
 from viser._gui_handles import GuiEvent
 from viser._scene_handles import TransformControlsEvent
 
-from app import edits
-from app.benches.ws_client import ViserClient
-from app.live import LiveSession
-from app.scene import shipped_scenes
-from app.serve import start_app
-from app.web import WebApp
-from app.web_inputs import default_scene, parse_points, scene_catalogue
+from app.commands.benches.ws_client import ViserClient
+from app.scenes.scene import shipped_scenes
+from app.web import edits
+from app.web.gui import WebApp
+from app.web.inputs import default_scene, parse_points, scene_catalogue
+from app.web.live import LiveSession
+from app.web.serve import start_app
 
 
 @pytest.fixture
@@ -217,7 +217,7 @@ def test_rescan_offers_scenes_saved_into_the_user_folder_after_start(tmp_path):
 
 
 def default_scene_text() -> str:
-    return (Path(__file__).parents[1] / "app" / "default_scene.toml").read_text()
+    return (Path(__file__).parents[1] / "app" / "scenes" / "default.toml").read_text()
 
 
 def test_served_page_websocket_tabs_and_port_freed():
@@ -329,7 +329,7 @@ def test_serve_refuses_a_bad_scene_in_one_line(tmp_path):
 
 
 def test_bench_server_reports_its_figures_as_json(capsys):
-    from app.cli import main
+    from app.commands.cli import main
 
     assert main(["bench", "server", "--json", "--clients", "2", "--seconds", "2"]) == 0
     out = capsys.readouterr().out
@@ -395,7 +395,7 @@ class _CountingScene:
 
 
 def test_the_mirror_sends_only_the_poses_that_changed():
-    from app.mirror import ModelMirror
+    from app.web.mirror import ModelMirror
 
     live = LiveSession(default_scene(), preview=2)
     scene = _CountingScene()

@@ -1,0 +1,23 @@
+"""``stepsafe scene check FILE...``: validate scene files against the schema.
+
+Prints one ``ok`` line per valid file; the first invalid one ends the command with one line
+naming the file, the field, the value and what was expected (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("files", nargs="+", metavar="FILE", help="scene files (TOML)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.scenes.scene import load_scene
+
+    for name in args.files:
+        scene = load_scene(name)
+        length = f"{scene.steps} steps" if scene.steps is not None else f"{scene.duration} s"
+        print(f"{name}: ok ({len(scene.obstacles)} obstacles, {length}, model {scene.model})")
+    return 0

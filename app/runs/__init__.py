@@ -1,0 +1,2 @@
+"""Headless runs: the session (the one step driver), traces, playback, plots and the paper
+figures."""

@@ -1,0 +1,145 @@
+"""``stepsafe play SCENE``: run a scene headless and write its trace, plot and summary.
+
+``SCENE`` is a scene file, a shipped scene's name (``fig7a``) or a folder (every ``*.toml`` in
+it runs and one table is printed). With ``--out DIR`` it writes ``trace.csv``, ``trace.json``
+(byte-identical for the same scene and seed), ``timings.csv`` (wall-clock solve times),
+``summary.json`` and ``run.png``; a folder writes one sub-folder per scene. A progress bar is
+drawn on a terminal only. Exit code 0, 1 if any run collided or fell, 2 on bad input, 130 when
+interrupted (the trace so far is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", metavar="SCENE", help="scene file, shipped scene name, or folder")
+    parser.add_argument("--model", choices=("step", "mujoco"), help="override the scene's model")
+    parser.add_argument("--steps", type=int, help="run this many footsteps instead")
+    parser.add_argument("--out", type=Path, help="write trace, plot and summary here")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument(
+        "--timings-inline",
+        action="store_true",
+        help="also put solve times in trace.csv/json (then they are not byte-reproducible)",
+    )
+    parser.add_argument("--no-plot", action="store_true", help="skip run.png")
+
+
+def _scene_files(arg: str) -> list[str] | None:
+    """The ``*.toml`` files of a folder, or None when ``arg`` is not a folder."""
+    p = Path(arg)
+    if not p.is_dir():
+        return None
+    from controllers.errors import StepsafeError
+
+    files = sorted(str(f) for f in p.glob("*.toml"))
+    if not files:
+        raise StepsafeError(f"{arg}: folder holds no *.toml scene files")
+    return files
+
+
+def run_with_progress(session, label: str) -> None:
+    """Step ``session`` to its end with a progress bar (drawn only on a terminal); Ctrl-C
+    stops it with every row so far complete and ``trace.interrupted`` set."""
+    from app.runs.progress import Progress
+
+    bar = Progress(session.total_steps, label=label)
+    try:
+        while not session.done:
+            session.step()
+            bar.update(len(session.trace.rows))
+    except KeyboardInterrupt:
+        session.trace.interrupted = True
+    finally:
+        bar.close()
+
+
+def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> tuple[dict, bool]:
+    """Run one scene; write its files into ``out``; return (summary, interrupted)."""
+    from app.runs.session import Session
+
+    if args.steps is not None and args.steps < 1:
+        from controllers.errors import ParameterError
+
+        raise ParameterError(f"--steps = {args.steps}: must be >= 1")
+    session = Session(scene, model=args.model, steps=args.steps)
+    run_with_progress(session, label)
+    trace = session.trace
+    if out is not None:
+        trace.write(out, timings_inline=args.timings_inline)
+        if not args.no_plot:
+            from app.runs.plot import plot_run
+
+            inflation = float(session.planner.inflation["total"])
+            plot_run(scene, trace, out / "run.png", inflation=inflation)
+    return trace.summary(), trace.interrupted
+
+
+def _print_summary(summary: dict) -> None:
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            value = ", ".join(f"{k} {_fmt(v)}" for k, v in value.items())
+        print(f"{key:18s} {_fmt(value)}")
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if value is None:
+        return "-"
+    return str(value)
+
+
+TABLE = [
+    ("scene", "scene", 14),
+    ("model", "model", 6),
+    ("steps", "steps", 5),
+    ("end", "reached_end", 5),
+    ("coll", "collisions", 4),
+    ("falls", "falls", 5),
+    ("clear_m", "min_clearance_m", 8),
+    ("rms_m", "path_rms_m", 7),
+    ("infeas", "infeasible_steps", 6),
+]
+
+
+def _print_table(summaries: list[dict]) -> None:
+    print("  ".join(f"{h:>{w}s}" for h, _, w in TABLE) + "  solve_p50_ms")
+    for s in summaries:
+        cells = [f"{_fmt(s[k]):>{w}s}" for _, k, w in TABLE]
+        print("  ".join(cells) + f"  {_fmt(s['solve_time']['p50_ms']):>12s}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.scenes.scene import load_scene
+
+    files = _scene_files(args.scene)
+    many = files is not None
+    scenes = [(f, load_scene(f)) for f in (files or [args.scene])]  # fail fast on bad input
+    summaries, interrupted = [], False
+    for name, scene in scenes:
+        stem = Path(name).stem
+        out = None if args.out is None else (args.out / stem if many else args.out)
+        summary, interrupted = play_one(scene, args, out, label=stem)
+        summaries.append(summary)
+        if interrupted:
+            break
+    if args.json:
+        json.dump(summaries if many else summaries[0], sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    elif many:
+        _print_table(summaries)
+    else:
+        _print_summary(summaries[0])
+    if interrupted:
+        where = f"; the trace so far is in {args.out}" if args.out is not None else ""
+        steps = summaries[-1]["steps"]
+        print(f"stepsafe: interrupted after {steps} steps{where}", file=sys.stderr)
+        return 130
+    bad = any(s["collisions"] or s["falls"] for s in summaries)
+    return 1 if bad else 0

@@ -1,0 +1,1 @@
+"""Scene files: the format, its schema, loading and dumping."""

@@ -1,0 +1,1 @@
+"""The web app: the server, the live loop, edits, the scene mirror and the GUI."""

@@ -1,0 +1,62 @@
+"""Text of the web app's status panel, alert line and messages, and the live plot's data."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.web.frame import Status
+
+
+def _num(value: float | None, fmt: str = ".3g") -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    return format(value, fmt)
+
+
+def status_markdown(s: Status) -> str:
+    """The status table: step, dphi, solver status and time, fallback, barrier, clearance."""
+    state = "running" if s.playing else "paused"
+    if s.lagging:
+        state += " (slower than real time)"
+    solve = "-" if s.solve_time is None else f"{s.solve_time * 1e3:.2f} ms"
+    rows = [
+        ("state", f"{state}, speed {s.speed:g}x"),
+        ("step / time", f"{s.step} / {s.time:.2f} s"),
+        ("dphi", f"{_num(s.dphi)} rad"),
+        ("solver", f"{s.solver_status or '-'} ({solve})"),
+        ("fallback", s.fallback or "-"),
+        ("min barrier B", _num(s.min_barrier)),
+        ("clearance (last / min)", f"{_num(s.clearance)} / {_num(s.min_clearance)} m"),
+        ("collisions", str(s.collisions)),
+    ]
+    return "| | |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
+
+
+def alert_markdown(s: Status) -> str:
+    """One plain line when something is wrong (fall, infeasible step, collision), else empty."""
+    if s.fallen:
+        return "**FALLEN**: the robot fell. Press **Reset**."
+    parts = []
+    if s.infeasible:
+        parts.append(f"**INFEASIBLE** step {s.step}: fallback *{s.fallback}* applied")
+    if s.collisions:
+        parts.append(f"**COLLISION** ({s.collisions} steps)")
+    if s.reached_end:
+        parts.append("reached the end of the path")
+    return "; ".join(parts)
+
+
+def messages_markdown(messages: tuple[tuple[int, str, str], ...], n: int = 5) -> str:
+    """The last ``n`` messages, newest first."""
+    lines = [f"- *{level}*: {text}" for _, level, text in reversed(messages[-n:])]
+    return "\n".join(lines)
+
+
+def history_arrays(history: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """(step, min B, V) columns for the uPlot chart (NaN -> gaps); None below 2 rows."""
+    if len(history) < 2:
+        return None
+    h = np.where(np.isfinite(history), history, np.nan)
+    return (h[:, 0].copy(), h[:, 1].copy(), h[:, 2].copy())

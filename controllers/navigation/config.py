@@ -1,0 +1,163 @@
+"""The navigation planner's parameters and its per-step answer (eq. 30).
+
+:class:`PlannerConfig` holds the parameters of eq. 30 and of the planner around it, validated
+at construction; :class:`Decision` is what
+:meth:`controllers.navigation.planner.NavigationPlanner.decide`
+returns at each touchdown.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from controllers.errors import check
+from controllers.navigation.footstep_map import Footstep
+from controllers.results import Status
+
+FOOT_SIZE = (0.24, 0.13)
+"""Foot sole length x width [m] of the biped's box feet."""
+FOOT_RADIUS = 0.5 * math.hypot(*FOOT_SIZE)
+"""Half-diagonal of the sole [m]: a disc of this radius about the footstep covers the foot."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Parameters of eq. 30 and of the planner around it.
+
+    Attributes:
+        gamma: D-CBF decay rate in (0, 1] [-].
+        c3: D-CLF decrease rate in [0, 1] [-].
+        p: weight of the CLF slack ``d`` [-].
+        dphi_max: heading-change bound per step [rad] (Remark 9).
+        heading_weight: weight [m^2/rad^2] of the heading error in ``V = e^2 + w psi^2``; 0 is
+            the paper's ``V = e^2`` (see :class:`controllers.navigation.clf.PathClf`).
+        lookahead: line-of-sight distance [m]: ``psi`` is the heading error to
+            ``path heading - atan(e / lookahead)``, which points toward the path.
+        margin: extra user safety margin added to the obstacle inflation [m].
+        solver: ``"exact"`` (global, :mod:`controllers.navigation.exact`), ``"cvxpy"`` (tangent
+        rows,
+            :mod:`controllers.navigation.solver_cvxpy`) or ``"clarabel"`` (the same, clarabel
+            directly).
+        footprint: radius covering the foot about the footstep point [m].
+        barrier_point: where on a footstep the barriers are evaluated: ``"centre"`` (the
+            walking centre line, obstacles then grown by another ``step_width / 2`` so the feet
+            stay out) or ``"foot"`` (the stance foot itself, eq. 29 as in the paper).
+        relinearize: how many times at most the barrier rows are re-linearized about the
+            solution when it fails a barrier on the (nonlinear) footstep map.
+        fallback: what an infeasible step does first: ``"turn_in_place"`` (step in place
+            turning toward a feasible next step; the state changes, so it cannot loop) or
+            ``"stop"`` (step in place holding the heading, which loops in front of a static
+            obstacle).
+    """
+
+    gamma: float = 0.3
+    c3: float = 0.1
+    p: float = 1.0e4
+    dphi_max: float = 0.3
+    margin: float = 0.0
+    heading_weight: float = 0.01
+    lookahead: float = 1.0
+    solver: Literal["exact", "cvxpy", "clarabel"] = "exact"
+    footprint: float = FOOT_RADIUS
+    barrier_point: Literal["centre", "foot"] = "centre"
+    relinearize: int = 4
+    fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
+
+    def __post_init__(self) -> None:
+        for name in (
+            "gamma",
+            "c3",
+            "p",
+            "dphi_max",
+            "margin",
+            "footprint",
+            "heading_weight",
+            "lookahead",
+        ):
+            value = getattr(self, name)
+            check(math.isfinite(value), f"PlannerConfig.{name}", value, "must be finite")
+        check(0.0 < self.gamma <= 1.0, "PlannerConfig.gamma", self.gamma, "must be in (0, 1]")
+        check(0.0 <= self.c3 <= 1.0, "PlannerConfig.c3", self.c3, "must be in [0, 1]")
+        check(self.p > 0.0, "PlannerConfig.p", self.p, "must be > 0")
+        check(self.dphi_max > 0.0, "PlannerConfig.dphi_max", self.dphi_max, "must be > 0")
+        check(self.margin >= 0.0, "PlannerConfig.margin", self.margin, "must be >= 0")
+        check(
+            self.heading_weight >= 0.0,
+            "PlannerConfig.heading_weight",
+            self.heading_weight,
+            "must be >= 0",
+        )
+        check(self.lookahead > 0.0, "PlannerConfig.lookahead", self.lookahead, "must be > 0")
+        check(self.footprint >= 0.0, "PlannerConfig.footprint", self.footprint, "must be >= 0")
+        check(
+            self.solver in ("exact", "cvxpy", "clarabel"),
+            "PlannerConfig.solver",
+            self.solver,
+            "'exact', 'cvxpy' or 'clarabel'",
+        )
+        check(
+            self.barrier_point in ("centre", "foot"),
+            "PlannerConfig.barrier_point",
+            self.barrier_point,
+            "'centre' or 'foot'",
+        )
+        check(
+            self.fallback in ("turn_in_place", "stop"),
+            "PlannerConfig.fallback",
+            self.fallback,
+            "'turn_in_place' or 'stop'",
+        )
+        check(
+            isinstance(self.relinearize, int) and self.relinearize >= 0,
+            "PlannerConfig.relinearize",
+            self.relinearize,
+            "must be an int >= 0",
+        )
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The planner's answer at one touchdown.
+
+    Attributes:
+        dphi: commanded heading change [rad]; when stepping in place, the in-place turn (0 for
+            ``"stop"``, see :meth:`FootstepMap.turn_in_place`).
+        d: CLF slack [m^2] (NaN when stepping in place).
+        V: Lyapunov value ``V_k = e_k^2 + heading_weight psi_k^2`` at this step [m^2].
+        barriers: (K,) ``B_i`` of the next footstep w.r.t. the inflated obstacles at the next
+            touchdown time (eq. 29) [-].
+        active: (K,) bool, barrier rows active at the solver's solution.
+        status: what the solver found (after checking on the footstep map).
+        fallback: ``None``, ``"grid_heading"``, ``"stop"``, ``"turn_in_place"`` or
+            ``"max_min_barrier"``.
+        stop: step in place.
+        solve_time: solver wall time, all re-linearizations included [s].
+        reached_end: the path's end has been reached (then ``stop`` is True).
+        next_step: the next footstep the footstep map predicts for this decision.
+        error: path error ``e_k`` at the centre line [m].
+        progress: arc length reached along the path [m].
+        iterations: solves done (1 + re-linearizations; 0 if none).
+    """
+
+    dphi: float
+    d: float
+    V: float
+    barriers: np.ndarray
+    active: np.ndarray
+    status: Status
+    fallback: str | None
+    stop: bool
+    solve_time: float
+    reached_end: bool
+    next_step: Footstep
+    error: float = math.nan
+    progress: float = math.nan
+    iterations: int = 0
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == Status.OPTIMAL

@@ -1,0 +1,387 @@
+"""The step-to-step navigation planner: D-CLF path following with ellipse D-CBFs (eq. 30).
+
+At each touchdown :meth:`NavigationPlanner.decide` builds the program of
+:mod:`controllers.navigation.problem` (CLF row from the path tracker, one barrier row per inflated
+obstacle) and solves it exactly (:mod:`controllers.navigation.exact`) or with a reference solver.
+The
+footstep map is linearized in ``dphi`` (eq. 26), so the solution is checked on the footstep
+map itself and, if a barrier fails there, the rows are re-linearized about the solution and the
+program solved again (``PlannerConfig.relinearize`` times at most). When no heading passes,
+the status is ``infeasible`` and a named fallback is applied. First ``"grid_heading"``: the
+least-cost heading of a grid over the box whose footstep satisfies every row on the footstep
+map, if one does (the linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
+
+- ``"turn_in_place"`` (default): ``"stop"`` (step in place) if a moving obstacle blocks the way
+  and that footstep satisfies every barrier row, else ``"turn_in_place"``: step in place turning
+  by the smallest turn that satisfies every row and after which some forward step does
+  (:meth:`NavigationPlanner.turn_in_place`); a static scene's state changes, so it cannot loop;
+- ``"stop"``: step in place if that footstep satisfies every barrier row.
+
+Otherwise ``"max_min_barrier"``: of the headings on a grid over the box and the in-place steps
+(turning ones with ``"turn_in_place"``), the one whose next footstep has the largest smallest
+barrier value ``min_i B_i(p_{k+1})`` on the footstep map (it violates a row: there is no choice
+satisfying them all).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from controllers.errors import check
+from controllers.navigation.barrier import EllipseBarrier
+from controllers.navigation.clf import PathClf, centre_affine
+from controllers.navigation.config import FOOT_RADIUS, FOOT_SIZE, Decision, PlannerConfig
+from controllers.navigation.fallback import (
+    best_turn_in_place,
+    blocked_by_moving,
+    grid_heading,
+    max_min_barrier,
+    row_rhs,
+)
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.problem import NavProblem, NavSolution
+from controllers.results import Status
+
+__all__ = ["FOOT_RADIUS", "FOOT_SIZE", "Decision", "NavigationPlanner", "PlannerConfig"]
+
+_VERIFY_TOL = 1e-9  # accepted violation of a barrier row on the footstep map (relative)
+
+
+Path = FunctionPath | PolylinePath
+
+
+class NavigationPlanner:
+    """Stateful planner: holds the path tracker, the inflated obstacles and the solver.
+
+    Args:
+        config: parameters.
+        footstep_map: the map predicting touchdowns (eq. 25/26).
+        path: the desired path.
+        obstacles: the obstacles (as given; the planner inflates them, see :attr:`inflation`).
+    """
+
+    def __init__(
+        self,
+        config: PlannerConfig,
+        *,
+        footstep_map: FootstepMap,
+        path: Path,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> None:
+        check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
+        check(isinstance(footstep_map, FootstepMap), "footstep_map", footstep_map, "FootstepMap")
+        self.footstep_map = footstep_map
+        self.set_path(path)
+        self.obstacles = _checked_obstacles(obstacles)
+        self.set_config(config)  # builds the solver and the barriers
+
+    # --- state ---------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the progress along the path."""
+        self._tracker.reset()
+
+    def set_path(self, path: Path) -> None:
+        check(
+            isinstance(path, FunctionPath | PolylinePath),
+            "path",
+            path,
+            "a FunctionPath or PolylinePath",
+        )
+        self.path = path
+        self._tracker = path.tracker()
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        self.obstacles = _checked_obstacles(obstacles)
+        self._rebuild()
+
+    def set_config(self, config: PlannerConfig) -> None:
+        check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
+        self.config = config
+        self._clf = PathClf(
+            config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
+        )
+        self._solver = _make_solver(config.solver)
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        r = self.inflation["total"]
+        self.inflated_obstacles = tuple(
+            replace(o, ellipse=o.ellipse.inflated(r)) for o in self.obstacles
+        )
+        if self.config.barrier_point == "centre":
+            # the feet are within step_width / 2 of the centre point: contain that disc too
+            w = 0.5 * self.footstep_map.step_width
+            grown = tuple(
+                replace(o, ellipse=o.ellipse.inflated(w)) for o in self.inflated_obstacles
+            )
+        else:
+            grown = self.inflated_obstacles
+        self._barrier = EllipseBarrier(
+            grown, gamma=self.config.gamma, point=self.config.barrier_point
+        )
+        self._footsteps = EllipseBarrier(self.inflated_obstacles, gamma=self.config.gamma)
+
+    @property
+    def inflation(self) -> dict[str, float]:
+        """How much every obstacle is grown [m]: foot footprint + footstep-map error bound +
+        user margin (the ellipse is then made to contain the Minkowski sum with that disc).
+
+        These are the :attr:`inflated_obstacles` the footsteps stay out of. With
+        ``barrier_point="centre"`` the barriers are then taken on those grown again by
+        ``"centre_offset"`` (half the step width; not part of ``"total"``).
+        """
+        parts = {
+            "footprint": self.config.footprint,
+            "map_error": self.footstep_map.error_bound,
+            "margin": self.config.margin,
+        }
+        out = {**parts, "total": sum(parts.values())}
+        if self.config.barrier_point == "centre":
+            out["centre_offset"] = 0.5 * self.footstep_map.step_width
+        return out
+
+    @property
+    def tracker(self):
+        return self._tracker
+
+    # --- the program -----------------------------------------------------------------------
+    def build_problem(
+        self,
+        step: Footstep,
+        time: float,
+        dphi0: float = 0.0,
+        *,
+        centre: np.ndarray | None = None,
+        now: np.ndarray | None = None,
+    ) -> NavProblem:
+        """Eq. 30 at stance ``step`` and time ``time`` [s], footstep linearized about ``dphi0``.
+
+        Uses the tracker's current progress (``decide`` updates it first). ``centre``
+        ((2,) ``fmap.centre(step)`` [m]) and ``now`` ((K,) ``B_i`` at the stance's barrier
+        point at ``time``) may be passed when the caller has them already.
+        """
+        fmap, bar = self.footstep_map, self._barrier
+        centre = fmap.centre(step) if centre is None else centre
+        line = centre_affine(fmap, step)  # the CLF's, and a centre-point barrier's at dphi0 = 0
+        shared = bar.point == "centre" and dphi0 == 0.0
+        return NavProblem(
+            clf=self._clf.rows(step, fmap, self._tracker, centre=centre, line=line),
+            barrier=bar.rows(step, fmap, time, dphi0, affine=line if shared else None, now=now),
+            dphi_max=self.config.dphi_max,
+            p=self.config.p,
+        )
+
+    def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
+        """(K,) ``B_i`` of the barriers the planner enforces, at ``step``'s barrier point
+        (its centre-line point or the foot, per ``barrier_point``) and time ``time`` [s]."""
+        return np.atleast_1d(
+            self._barrier.values(self._barrier.where(step, self.footstep_map), time)
+        )
+
+    def true_margins(self, step: Footstep, time: float, dphi: float) -> np.ndarray:
+        """(K,) D-CBF margins ``B_i(p_{k+1}) - (1 - gamma) B_i(p_k)`` on the footstep map."""
+        fmap, bar = self.footstep_map, self._barrier
+        nxt = bar.where(fmap.next(step, dphi), fmap)
+        now = bar.values(bar.where(step, fmap), time)
+        return bar.values(nxt, time + fmap.step_time) - (1.0 - bar.gamma) * now
+
+    def decide(self, step: Footstep, time: float) -> Decision:
+        """The heading change for the step starting at touchdown ``step``, time ``time`` [s]."""
+        check(math.isfinite(time), "time", time, "must be finite")
+        check(
+            math.isfinite(step.x) and math.isfinite(step.y) and math.isfinite(step.heading),
+            "step",
+            step,
+            "position and heading must be finite",
+        )
+        fmap, bar = self.footstep_map, self._barrier
+        centre = fmap.centre(step)
+        here = self._tracker.update(centre)
+        common = {
+            "V": self._clf.value(step, fmap, here),
+            "error": here.error,
+            "progress": here.progress,
+        }
+        if self._tracker.reached_end:
+            return self._decision(
+                fmap.next(step, 0.0, stop=True), time, stop=True, reached_end=True, **common
+            )
+        now = bar.values(centre if bar.point == "centre" else step.position, time)
+        problem = self.build_problem(step, time, centre=centre, now=now)
+        later = time + fmap.step_time
+        solve_time, iterations = 0.0, 0
+        for _ in range(self.config.relinearize + 1):
+            sol = self._solver(problem)
+            solve_time += sol.solve_time
+            iterations += 1
+            if sol.status != Status.OPTIMAL:
+                break
+            nxt = fmap.next(step, sol.dphi)
+            # true_margins, with this step's barrier values reused from the rows
+            margins = bar.values(bar.where(nxt, fmap), later) - problem.barrier.rhs
+            tol = _VERIFY_TOL * (1.0 + np.abs(problem.barrier.rhs).max()) if len(margins) else 0
+            if not len(margins) or margins.min() >= -tol:
+                return self._decision(
+                    nxt,
+                    time,
+                    dphi=sol.dphi,
+                    d=sol.d,
+                    active=sol.active,
+                    solve_time=solve_time,
+                    iterations=iterations,
+                    **common,
+                )
+            # the affine footstep (eq. 26) erred: linearize about this solution and re-solve
+            problem = replace(problem, barrier=bar.rows(step, fmap, time, sol.dphi, now=now))
+        status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
+        return self._fallback(step, time, problem, status, solve_time, iterations, common)
+
+    def _fallback(
+        self,
+        step: Footstep,
+        time: float,
+        problem: NavProblem,
+        status: Status,
+        solve_time: float,
+        iterations: int,
+        common: dict,
+    ) -> Decision:
+        """The configured fallback (:mod:`controllers.navigation.fallback`), named in the
+        decision."""
+        fmap, bar = self.footstep_map, self._barrier
+        report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
+        stay = fmap.next(step, 0.0, stop=True)
+        if not len(bar):  # a solver failure without obstacles: nothing to turn away from
+            return self._decision(stay, time, stop=True, fallback="stop", **report)
+        later = time + fmap.step_time
+        stay_ok = (bar.values(bar.where(stay, fmap), later) - row_rhs(bar, fmap, step, time)).min()
+        dphi = grid_heading(
+            bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
+        )
+        if dphi is not None:
+            return self._decision(
+                fmap.next(step, dphi),
+                time,
+                dphi=dphi,
+                d=max(float(problem.clf_value(dphi)), 0.0),
+                fallback="grid_heading",
+                **report,
+            )
+        turning = self.config.fallback == "turn_in_place"
+        moving = np.array([o.moving for o in self.obstacles])
+        dmax = self.config.dphi_max
+        if stay_ok >= 0.0 and (
+            not turning or blocked_by_moving(bar, fmap, step, time, moving=moving, dphi_max=dmax)
+        ):
+            return self._decision(stay, time, stop=True, fallback="stop", **report)
+        if turning:
+            turn = self.turn_in_place(step, time)
+            if turn is not None:
+                nxt = fmap.turn_in_place(step, turn)
+                return self._decision(
+                    nxt, time, dphi=turn, stop=True, fallback="turn_in_place", **report
+                )
+        dphi, in_place = max_min_barrier(bar, fmap, step, time, dphi_max=dmax, turning=turning)
+        if in_place:
+            return self._decision(
+                fmap.turn_in_place(step, dphi),
+                time,
+                dphi=dphi,
+                stop=True,
+                fallback="max_min_barrier",
+                **report,
+            )
+        return self._decision(
+            fmap.next(step, dphi),
+            time,
+            dphi=dphi,
+            d=max(float(problem.clf_value(dphi)), 0.0),
+            fallback="max_min_barrier",
+            **report,
+        )
+
+    def turn_in_place(self, step: Footstep, time: float) -> float | None:
+        """The ``"turn_in_place"`` fallback's heading change at stance ``step``, time ``time``
+        [s] (:func:`controllers.navigation.fallback.best_turn_in_place`), or None if none passes."""
+        return best_turn_in_place(
+            self._barrier, self.footstep_map, step, time, dphi_max=self.config.dphi_max
+        )
+
+    def _decision(
+        self,
+        nxt: Footstep,
+        time: float,
+        *,
+        dphi: float = 0.0,
+        d: float = math.nan,
+        active: np.ndarray | None = None,
+        status: Status = Status.OPTIMAL,
+        fallback: str | None = None,
+        stop: bool = False,
+        solve_time: float = 0.0,
+        iterations: int = 0,
+        reached_end: bool = False,
+        **common: float,
+    ) -> Decision:
+        barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
+        return Decision(
+            dphi=float(dphi),
+            d=float(d),
+            barriers=np.atleast_1d(barriers),
+            active=np.zeros(len(self._barrier), bool) if active is None else active,
+            status=status,
+            fallback=fallback,
+            stop=stop,
+            solve_time=solve_time,
+            reached_end=reached_end,
+            next_step=nxt,
+            iterations=iterations,
+            **common,
+        )
+
+    def preview(self, step: Footstep, time: float, n: int) -> list[Footstep]:
+        """Up to ``n`` footsteps planned ahead on the footstep map (fewer if the path ends);
+        the planner's own state (the tracker) is left as it was."""
+        check(n >= 0, "preview n", n, "must be >= 0")
+        # a tracker's state is its attributes, rebound (never mutated) on update: a shallow
+        # copy saves it without copying the path's tables
+        saved = copy.copy(self._tracker)
+        out: list[Footstep] = []
+        try:
+            for _ in range(n):
+                dec = self.decide(step, time)
+                if dec.reached_end:
+                    break
+                step, time = dec.next_step, time + self.footstep_map.step_time
+                out.append(step)
+        finally:
+            self._tracker = saved
+        return out
+
+
+def _checked_obstacles(obstacles: Sequence[Obstacle]) -> tuple[Obstacle, ...]:
+    obstacles = tuple(obstacles)
+    for i, o in enumerate(obstacles):
+        check(isinstance(o, Obstacle), f"obstacles[{i}]", o, "an Obstacle")
+    return obstacles
+
+
+def _make_solver(name: str) -> Callable[[NavProblem], NavSolution]:
+    if name == "exact":
+        from controllers.navigation.exact import solve
+
+        return solve
+    if name == "cvxpy":
+        from controllers.navigation.solver_cvxpy import CvxpySolver
+
+        return CvxpySolver()
+    from controllers.navigation.solver_clarabel import ClarabelSolver
+
+    return ClarabelSolver()
