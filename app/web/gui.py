@@ -69,7 +69,7 @@ class WebApp:
     # --- GUI ------------------------------------------------------------------------------------
     def _build_gui(self) -> None:
         gui = self.server.gui
-        gui.configure_theme(control_width="large")
+        gui.configure_theme(control_width="large", show_share_button=False)
         gui.add_markdown("**stepsafe**: D-CBF footstep planning, MuJoCo biped")
         self.status_md = gui.add_markdown("")
         self.alert_md = gui.add_markdown("")

@@ -21,8 +21,10 @@ def scene_catalogue(user_dir: Path | None) -> dict[str, Callable[[], Scene]]:
     for name in shipped_scenes():
         out[name] = lambda name=name: load_shipped(name)
     if user_dir is not None and user_dir.is_dir():
+        root = user_dir.resolve()
         for f in sorted(user_dir.glob("*.toml")):
-            if f.is_file():
+            # A symlink may point anywhere: list only files that really are in the folder.
+            if f.is_file() and f.resolve().parent == root:
                 out[f"user: {f.name}"] = lambda f=f: load_scene(f)
     return out
 

@@ -17,13 +17,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from controllers.errors import StepsafeError
+
 _ALL_INTERFACES = ("0.0.0.0", "::", "")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scene", metavar="SCENE", nargs="?", help="scene file or shipped name")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
-    parser.add_argument("--port", type=int, default=8080, help="port (0: any free one)")
+    parser.add_argument("--port", default="8080", help="port (0: any free one)")
+    parser.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="ORIGIN",
+        help="also accept websocket connections from this origin (scheme://host[:port]); "
+        "by default only the page's own origin may connect",
+    )
     parser.add_argument(
         "--user-dir",
         type=Path,
@@ -32,6 +42,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--paused", action="store_true", help="start paused")
     parser.add_argument("--speed", type=float, default=1.0, help="simulation speed factor")
+
+
+def parse_port(text: str) -> int:
+    """``--port``'s value: a TCP port number, or 0 for any free one."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise StepsafeError(f"--port = {text}: expected 0..65535 (0: any free port)")
+    return value
 
 
 @dataclass
@@ -66,18 +87,29 @@ def start_app(
     playing: bool = True,
     speed: float = 1.0,
     preview: int = 10,
+    allow_origins: tuple[str, ...] = (),
 ) -> ServedApp:
     """Start the server, the session loop and the render thread; :meth:`ServedApp.stop` ends
-    them all."""
+    them all.
+
+    Only the page's own origin (and ``allow_origins``) may connect, and share and upload
+    requests are refused (:mod:`app.web.guard`). A ``port`` other than 0 that is in use is a
+    :class:`~controllers.errors.StepsafeError` (viser would silently take the next one).
+    """
     import viser
 
+    from app.web.guard import OriginPolicy, guarded_server, refuse_share_and_uploads
     from app.web.gui import WebApp
     from app.web.inputs import default_scene
     from app.web.live import LiveSession
 
     live = LiveSession(scene or default_scene(), speed=speed, preview=preview)
-    server = viser.ViserServer(host=host, port=port, verbose=False)
+    with guarded_server(OriginPolicy(host, tuple(allow_origins))):
+        server = viser.ViserServer(host=host, port=port, verbose=False)
     try:
+        if port != 0 and server.get_port() != port:
+            raise StepsafeError(f"--port = {port}: in use (--port 0 takes any free port)")
+        refuse_share_and_uploads(server)
         server.initial_camera.position = (0.5, -4.5, 4.0)
         server.initial_camera.look_at = (2.5, 0.3, 0.3)
         web = WebApp(server, live, user_dir=user_dir)
@@ -96,6 +128,13 @@ def start_app(
 
 def run(args: argparse.Namespace) -> int:
     from app.scenes.scene import load_scene
+    from app.web.guard import check_origin
+
+    port = parse_port(str(args.port))
+    try:
+        origins = tuple(check_origin(o) for o in args.allow_origin)
+    except ValueError as exc:
+        raise StepsafeError(str(exc)) from None
 
     scene = load_scene(args.scene) if args.scene else None
     if args.host in _ALL_INTERFACES:
@@ -113,10 +152,11 @@ def run(args: argparse.Namespace) -> int:
         app = start_app(
             scene,
             host=args.host,
-            port=args.port,
+            port=port,
             user_dir=args.user_dir,
             playing=not args.paused,
             speed=args.speed,
+            allow_origins=origins,
         )
         print(f"stepsafe serve: open {app.url(args.host)}  (Ctrl-C to stop)", flush=True)
         while not stop.wait(0.5):

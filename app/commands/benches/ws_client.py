@@ -78,8 +78,10 @@ class ViserClient:
     It keeps the footstep preview it was last sent: ``preview`` (N, 3) [m] marker positions.
     """
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, *, origin: str | None = None) -> None:
         self.url = url
+        self.origin = origin
+        """the ``Origin`` header to send (a browser always sends one; ``None``: none)"""
         self.packets = 0
         self.messages = 0
         self.seen: dict[str, float] = {}  # node name -> perf_counter of its last update
@@ -88,7 +90,10 @@ class ViserClient:
 
     async def connect(self) -> None:
         self._ws = await websockets.connect(
-            self.url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None
+            self.url,
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+            origin=self.origin,
         )
         await self.send(CAMERA)
 
