@@ -1,0 +1,54 @@
+"""Pinned traces: ``stepsafe play`` writes these exact bytes for a few shipped scenes.
+
+Refactors must not change what a run does; a change of behaviour (a new barrier, a re-identified
+footstep map) shows here and updates the pins deliberately, in the same commit, saying why. The
+digests are SHA-256 of ``trace.csv`` and ``trace.json`` as ``stepsafe play SCENE --model MODEL
+--no-plot`` writes them (solve times are kept out of both, so they are reproducible).
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import pytest
+
+from app.commands.cli import main
+
+PINS = [
+    (
+        "step",
+        "crowd",
+        "24ef0a8b77d040c8a77b0074c25e825112786de7728fad693ac728faef5ec941",
+        "388e939b62c3d1de929d530e5f5aaf9b295404e3fae89992575c1c018d178dbe",
+    ),
+    (
+        "step",
+        "fig8",
+        "24b7a66441a196a7d5f26569ba581793c8d57d05a6808da07b61359837df82d8",
+        "b329a14c82fc8ee8f3ac603cd92416dee036c214db7b4ea517534ee13846ce54",
+    ),
+    (
+        "step",
+        "narrow_passage",
+        "dc79d27f31e030e309e4c12264aee815110d78ccc6a623d146064071938a0be9",
+        "435513ff3e7e571aaaad3158fffb643fad596a6626cfc62be5066ffb14e28b0e",
+    ),
+    (
+        "mujoco",
+        "fig8",
+        "ffc0cebb8f7d0e49ba93208b467a2b4a963d7b5ae53ef19681813dd122540834",
+        "61cc90f68e4a21df94e0c56ab6b3f8707fc96d4fb8dab97d4b65248d2a3b28c1",
+    ),
+]
+
+
+@pytest.mark.parametrize(("model", "scene", "csv_sha", "json_sha"), PINS)
+def test_shipped_trace_bytes_are_pinned(model, scene, csv_sha, json_sha, tmp_path, capsys):
+    out = tmp_path / scene
+    code = main(["play", scene, "--model", model, "--out", str(out), "--no-plot"])
+    capsys.readouterr()
+    assert code == 0
+    digest = {
+        f: hashlib.sha256((out / f).read_bytes()).hexdigest() for f in ("trace.csv", "trace.json")
+    }
+    assert digest == {"trace.csv": csv_sha, "trace.json": json_sha}
