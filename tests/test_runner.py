@@ -119,8 +119,13 @@ class _Blind:
     def reset(self, start, monitor):
         return self.inner.reset(start, monitor)
 
-    def walk(self, dphi, monitor, *, in_place=False):
-        return self.inner.walk(0.0, monitor)
+    checks_every_tick = False
+
+    def command(self, dphi, *, in_place=False):
+        self.inner.command(0.0)
+
+    def tick(self, monitor):
+        return self.inner.tick(monitor)
 
 
 def test_a_footstep_inside_an_uninflated_obstacle_counts_as_a_collision():

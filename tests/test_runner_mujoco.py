@@ -44,7 +44,9 @@ def test_biped_walker_checks_every_tick():
     monitor = CountingMonitor(scene.obstacles)
     walker.reset(scene.start, monitor)
     t0 = walker.biped.time
-    landing = walker.walk(0.0, monitor)
+    walker.command(0.0)
+    while (landing := walker.tick(monitor)) is None:
+        pass
     ticks = round((landing.time - t0) / walker.biped.gait.config.control_dt)
     assert monitor.calls == 1 + ticks and ticks > 10
 

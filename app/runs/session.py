@@ -1,243 +1,59 @@
-"""Run a scene: the planner decides each step, a :class:`Walker` walks it, a trace records it.
+"""Run a scene: the planner decides at each touchdown, a :class:`Walker` walks it, a trace
+records it.
 
-Two walkers serve the same planner code:
-
-- :class:`StepWalker`: the footstep map itself is the plant (fast; sweeps and previews), with
-  optional Gaussian footstep noise from the scene's seed;
-- :class:`BipedWalker`: the MuJoCo biped through its stride controller (``Biped.command`` +
-  ``tick``), checked for collisions at every simulation tick.
-
-Collisions are judged against the *uninflated* obstacles at their pose at the time of the check:
-on the step model each footstep at its touchdown; on the biped every foot corner and the pelvis
-(``Biped.collision_points()``) at every tick of every swing. So the paper's Remark 14 ("the
-robot does not strike any obstacles during the swing phase") is measured, not assumed.
-
-:class:`Session` is steppable (one touchdown per :meth:`Session.step`) for the web app;
-:func:`run_scenario` drives it to the end, keeping the partial trace on Ctrl-C.
+:class:`Session` is the one step driver, of ``stepsafe play``, the sweeps and the web app alike:
+:meth:`Session.tick` advances the walker by one tick and, when that ended a step, records the
+touchdown and the planner's decision at it (eq. 30) as a :class:`~app.runs.trace.TraceRow` and
+commands the walker with it; :meth:`Session.step` ticks to the next touchdown. Between ticks the
+scene may be edited (:meth:`Session.set_obstacles`, :meth:`~Session.set_path`,
+:meth:`~Session.set_config`): obstacles change at once, the rest at the next decision (the
+current step's is committed). :func:`run_scenario` drives a session to its end, keeping the
+partial trace on Ctrl-C.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
+from app.runs.monitor import CollisionMonitor
 from app.runs.trace import Trace, TraceRow, touchdown_row
+from app.runs.walkers import BipedWalker, Landing, StepWalker, Walker, make_walker
 from app.scenes.scene import Scene, scene_to_document
 from controllers.errors import check
-from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.obstacles import Obstacle
-from controllers.navigation.planner import NavigationPlanner
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import Decision, NavigationPlanner, PlannerConfig
 
-if TYPE_CHECKING:  # mujoco is imported only when a biped is made
-    from robot.biped import Biped, Touchdown
-
-
-class CollisionMonitor:
-    """Tracks, over one swing, the smallest signed distance of any robot point to any
-    uninflated obstacle at its pose at the time of each check, and whether one was inside."""
-
-    def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
-        self.obstacles = obstacles
-        self.max_motion = 0.0
-        """largest displacement [m] of any robot point between two consecutive checks: a
-        penetration shallower than about half of it could fall between checks"""
-        self._last: np.ndarray | None = None
-        self.start_swing()
-
-    def start_swing(self) -> None:
-        self.clearance = math.inf
-        self.collision = False
-
-    def observe(self, points: np.ndarray, t: float) -> None:
-        """Check (M, 2) robot points [m] against every obstacle at time ``t`` [s]."""
-        pts = np.atleast_2d(points)
-        if self._last is not None and self._last.shape == pts.shape:
-            moved = float(np.linalg.norm(pts - self._last, axis=1).max())
-            self.max_motion = max(self.max_motion, moved)
-        self._last = pts.copy()
-        for obstacle in self.obstacles:
-            e = obstacle.ellipse_at(t)
-            if bool(e.contains(pts).any()):
-                self.collision = True
-            # Exact distances cost ~64 halvings; skip points that cannot beat the minimum.
-            near = distance_lower_bound(pts, e.center, e.semi_axes) < self.clearance
-            if near.any():
-                d = ellipse_signed_distance(pts[near], e.center, e.semi_axes, e.yaw)
-                self.clearance = min(self.clearance, float(d.min()))
-
-
-@dataclass(frozen=True)
-class Landing:
-    """Where and when a swing ended, and what happened during it."""
-
-    footstep: Footstep
-    yaw: float
-    """foot yaw [rad]"""
-    time: float
-    """touchdown time [s]"""
-    fallen: bool = False
-
-
-class Walker(Protocol):
-    """What walks the planner's decisions: the footstep map or the MuJoCo biped."""
-
-    name: str
-    """model name recorded in the trace (``"step"``, ``"mujoco"``)"""
-
-    @property
-    def footstep_map(self) -> FootstepMap:
-        """The map the planner should plan with (eq. 25)."""
-        ...
-
-    def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
-        """Stand at ``start``; return the initial stance touchdown at t = 0."""
-        ...
-
-    def walk(
-        self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
-    ) -> Landing:
-        """Take one step with heading change ``dphi`` [rad] (``None``: step in place), reporting
-        robot points to ``monitor`` during the swing; return the next touchdown.
-
-        With ``in_place=True``, ``dphi`` is the heading change of a step in place (the
-        planner's stop and ``"turn_in_place"`` fallbacks).
-        """
-        ...
-
-
-class StepWalker:
-    """The footstep map as the plant: ``p_{k+1} = P~(p_k, dphi)`` (eq. 25) plus optional noise.
-
-    Args:
-        footstep_map: the plant's map (also the one the planner plans with).
-        noise: std of isotropic Gaussian noise added to each footstep [m].
-        seed: seed of that noise.
-        creep: forward drift of every in-place step along the heading [m] (the MuJoCo biped
-            creeps ~3 mm per in-place step); the planner's map does not predict it.
-    """
-
-    name = "step"
-
-    def __init__(
-        self, footstep_map: FootstepMap, *, noise: float = 0.0, seed: int = 0, creep: float = 0.0
-    ) -> None:
-        check(math.isfinite(noise) and noise >= 0.0, "StepWalker noise", noise, "must be >= 0")
-        check(math.isfinite(creep), "StepWalker creep", creep, "must be finite")
-        self._map = footstep_map
-        self.noise = noise
-        self.creep = creep
-        self.rng = np.random.default_rng(seed)
-        self.step: Footstep | None = None
-        self.time = 0.0
-
-    @property
-    def footstep_map(self) -> FootstepMap:
-        return self._map
-
-    def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
-        self.step, self.time = start, 0.0
-        monitor.observe(start.position, 0.0)
-        return Landing(start, start.heading, 0.0)
-
-    def walk(
-        self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
-    ) -> Landing:
-        assert self.step is not None, "reset() first"
-        if in_place or dphi is None:
-            nxt = self._map.turn_in_place(self.step, 0.0 if dphi is None else dphi)
-            if self.creep:
-                c, s = math.cos(nxt.heading), math.sin(nxt.heading)
-                nxt = Footstep(
-                    nxt.x + self.creep * c, nxt.y + self.creep * s, nxt.heading, nxt.side
-                )
-        else:
-            nxt = self._map.next(self.step, dphi)
-        if self.noise > 0.0:
-            dx, dy = self.rng.normal(0.0, self.noise, 2)
-            nxt = Footstep(nxt.x + float(dx), nxt.y + float(dy), nxt.heading, nxt.side)
-        self.step = nxt
-        self.time += self._map.step_time
-        monitor.observe(nxt.position, self.time)
-        return Landing(nxt, nxt.heading, self.time)
-
-
-class BipedWalker:
-    """The MuJoCo biped through its stride controller, checked at every tick.
-
-    Args:
-        biped: a :class:`robot.biped.Biped`; one with default options is made when omitted.
-        max_step_time: give up a swing (and report a fall) after this long [s].
-    """
-
-    name = "mujoco"
-
-    def __init__(self, biped: Biped | None = None, *, max_step_time: float = 5.0) -> None:
-        if biped is None:
-            from robot.biped import Biped
-
-            biped = Biped()
-        self.biped = biped
-        self.max_step_time = max_step_time
-
-    @property
-    def footstep_map(self) -> FootstepMap:
-        return self.biped.footstep_map
-
-    def _landing(self, td: Touchdown) -> Landing:
-        return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
-
-    def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
-        # The biped stands with its feet either side of a centre point and always starts on
-        # the left foot: keep the scene's walking centre and heading.
-        x, y = self.biped.footstep_map.centre(start)
-        first = self.biped.reset(x=float(x), y=float(y), heading=start.heading)
-        monitor.observe(self.biped.collision_points(), float(self.biped.time))
-        return Landing(first, first.heading, float(self.biped.time))
-
-    def walk(
-        self, dphi: float | None, monitor: CollisionMonitor, *, in_place: bool = False
-    ) -> Landing:
-        b = self.biped
-        t0 = float(b.time)
-        b.command(dphi, in_place=in_place)
-        while True:
-            td = b.tick()
-            monitor.observe(b.collision_points(), float(b.time))
-            if td is not None:
-                return self._landing(td)
-            if b.fallen or float(b.time) - t0 > self.max_step_time:
-                x, y = (float(v) for v in b.collision_points()[-1])  # the pelvis
-                last = b.last_touchdown.footstep
-                where = Footstep(x, y, last.heading, other_side(last.side))
-                return Landing(where, float("nan"), float(b.time), True)
-
-
-def make_walker(scene: Scene, model: str | None = None) -> Walker:
-    """The walker for ``model`` (default: the scene's)."""
-    model = model or scene.model
-    if model == "mujoco":
-        return BipedWalker()
-    check(model == "step", "model", model, 'must be "step" or "mujoco"')
-    return StepWalker(scene.footstep_map, noise=scene.footstep_noise, seed=scene.seed)
+__all__ = [
+    "BipedWalker",
+    "CollisionMonitor",
+    "Landing",
+    "Session",
+    "StepWalker",
+    "Walker",
+    "make_walker",
+    "run_scenario",
+]
 
 
 class Session:
-    """One run of a scene, advanced one touchdown at a time (:meth:`step`).
+    """One run of a scene, advanced one tick (:meth:`tick`) or one touchdown (:meth:`step`) at
+    a time.
 
-    Row ``k`` of :attr:`trace` is touchdown ``k`` and the planner's decision taken at it. The
-    run is :attr:`done` when the step count or duration is reached, the path's end is reached,
-    or the biped fell.
+    Row ``k`` of :attr:`trace` is touchdown ``k`` and the planner's decision taken at it, with
+    the clearance of the swing that ended there. The run is :attr:`done` when the step count or
+    duration is reached, the path's end is reached, or the robot fell; an ``open_ended`` run
+    (the web app's) has no length and goes on past the path's end (:attr:`reached_end` says it
+    is there), so only a fall ends it.
 
     Args:
         scene: what to run.
         model: ``"step"`` or ``"mujoco"`` (default: the scene's).
         walker: a ready walker (overrides ``model``'s default one).
         steps: run this many touchdowns instead of the scene's length.
+        open_ended: ignore the scene's length and the path's end (not with ``steps``).
     """
 
     def __init__(
@@ -247,15 +63,18 @@ class Session:
         model: str | None = None,
         walker: Walker | None = None,
         steps: int | None = None,
+        open_ended: bool = False,
     ) -> None:
         check(steps is None or steps >= 1, "steps", steps, "must be >= 1")
+        check(steps is None or not open_ended, "steps", steps, "an open-ended run has no length")
         self.scene = scene
         if walker is not None:
             model = model or getattr(walker, "name", scene.model)
         self.model = model or scene.model
         self.walker = walker if walker is not None else make_walker(scene, self.model)
-        self.max_steps = steps if steps is not None else scene.steps
-        self.duration = None if steps is not None else scene.duration
+        self.open_ended = open_ended
+        self.max_steps = None if open_ended else steps if steps is not None else scene.steps
+        self.duration = None if open_ended or steps is not None else scene.duration
         self.planner = NavigationPlanner(
             scene.planner,
             footstep_map=self.walker.footstep_map,
@@ -269,8 +88,13 @@ class Session:
             model=self.model,
             obstacle_names=tuple(o.name for o in scene.obstacles),
         )
-        self.landing = self.walker.reset(scene.start, self.monitor)
+        self.landing: Landing = self.walker.reset(scene.start, self.monitor)
+        """the last touchdown (recorded, or the start, recorded at the first tick)"""
+        self.decision: Decision | None = None
+        """the decision taken at the last recorded touchdown (None before one, or fallen)"""
+        self.reached_end = False
         self.done = False
+        self._unrecorded = True  # the start stance is row 0, recorded by the first tick
 
     @property
     def total_steps(self) -> int | None:
@@ -281,15 +105,36 @@ class Session:
             return int(self.duration / self.walker.footstep_map.step_time) + 1
         return None
 
-    def step(self) -> TraceRow:
-        """Record the current touchdown and the decision taken at it; walk it unless done."""
+    @property
+    def fallen(self) -> bool:
+        return self.landing.fallen
+
+    # --- driving ----------------------------------------------------------------------------
+    def tick(self) -> TraceRow | None:
+        """Advance the walker one tick (the first tick records the start stance instead);
+        if a touchdown happened, record it and the decision taken at it, command the walker
+        with that decision unless the run is over, and return the row."""
         check(not self.done, "Session.step", "done", "the run is over")
-        land, k = self.landing, len(self.trace.rows)
-        step = land.footstep
-        decision = None
-        if not land.fallen:
-            decision = self.planner.decide(step, land.time)
-        centre = self.walker.footstep_map.centre(step) if not land.fallen else step.position
+        if self._unrecorded:
+            self._unrecorded = False
+        else:
+            landing = self.walker.tick(self.monitor)
+            if landing is None:
+                return None
+            self.landing = landing
+        return self._touchdown(self.landing)
+
+    def step(self) -> TraceRow:
+        """Tick to the next touchdown; return its row."""
+        while (row := self.tick()) is None:
+            pass
+        return row
+
+    def _touchdown(self, land: Landing) -> TraceRow:
+        """Row ``k``: touchdown ``k``, the decision at it, the barriers, the swing's clearance."""
+        k, step = len(self.trace.rows), land.footstep
+        decision = None if land.fallen else self.planner.decide(step, land.time)
+        centre = step.position if land.fallen else self.walker.footstep_map.centre(step)
         cross = float(self.tracker.update(centre).error)
         # The barriers the planner enforces (eq. 29 on its inflated obstacles, at its barrier
         # point), at the obstacles' pose at this touchdown.
@@ -307,21 +152,49 @@ class Session:
             fallen=land.fallen,
         )
         self.trace.append(row)
-        if isinstance(self.walker, BipedWalker):  # the step model checks touchdowns only
+        self.decision = decision
+        if self.walker.checks_every_tick:
             self.trace.max_motion_between_checks = self.monitor.max_motion
         reached = bool(decision is not None and decision.reached_end) or self.tracker.reached_end
-        self.trace.reached_end = reached
-        self.done = (
-            land.fallen
-            or reached
-            or (self.max_steps is not None and k + 1 >= self.max_steps)
-            or (self.duration is not None and land.time >= self.duration)
+        self.trace.reached_end = self.reached_end = reached
+        self.done = land.fallen or (
+            not self.open_ended
+            and (
+                reached
+                or (self.max_steps is not None and k + 1 >= self.max_steps)
+                or (self.duration is not None and land.time >= self.duration)
+            )
         )
         if not self.done:
-            self.monitor.start_swing()
             assert decision is not None
-            self.landing = self.walker.walk(decision.dphi, self.monitor, in_place=decision.stop)
+            self.monitor.start_swing()
+            self.walker.command(decision.dphi, in_place=decision.stop)
         return row
+
+    # --- edits between ticks ------------------------------------------------------------------
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Replace the obstacles (planned around and checked from the next tick on)."""
+        self.planner.set_obstacles(obstacles)
+        self.monitor.obstacles = self.planner.obstacles
+        self.trace.obstacle_names = tuple(o.name for o in self.planner.obstacles)
+
+    def set_path(self, path: FunctionPath | PolylinePath) -> None:
+        """Follow ``path`` from the next decision on; its end is not reached yet."""
+        self.planner.set_path(path)
+        self.tracker = self.planner.path.tracker()
+        self.reached_end = False
+
+    def set_config(self, config: PlannerConfig) -> None:
+        """Planner parameters for the next decision (this step's is committed)."""
+        self.planner.set_config(config)
+
+    def current_scene(self) -> Scene:
+        """The scene as edited so far."""
+        return self.scene.with_(
+            obstacles=tuple(self.planner.obstacles),
+            path=self.planner.path,
+            planner=self.planner.config,
+        )
 
 
 def run_scenario(
