@@ -208,18 +208,18 @@ def test_scene_export_loads_and_plays(live, tmp_path):
 def test_moves_and_velocities_keep_the_motion_consistent():
     t = 4.0
     walker = Obstacle(Ellipse((1.0, 1.0), (0.2, 0.2)), ConstantVelocity((0.1, -0.2)))
-    moved = edits.obstacle_after(walker, edits.MoveObstacle(0, 3.0, 3.0), t)
+    moved = edits.MoveObstacle(0, 3.0, 3.0).after(walker, t)
     assert moved.center_at(t) == pytest.approx([3.0, 3.0])
     assert moved.motion == walker.motion
-    faster = edits.obstacle_after(walker, edits.SetVelocity(0, 0.5, 0.0), t)
+    faster = edits.SetVelocity(0, 0.5, 0.0).after(walker, t)
     assert faster.center_at(t) == pytest.approx(walker.center_at(t))
     assert faster.center_at(t + 1) == pytest.approx(walker.center_at(t) + np.array([0.5, 0.0]))
-    stopped = edits.obstacle_after(walker, edits.SetVelocity(0, 0.0, 0.0), t)
+    stopped = edits.SetVelocity(0, 0.0, 0.0).after(walker, t)
     assert stopped.motion == Static() and stopped.center_at(9.0) == pytest.approx(
         walker.center_at(t)
     )
     shuttle = Obstacle(Ellipse((0.0, 0.0), (0.2, 0.2)), Waypoints(((0.0, 0.0), (2.0, 0.0)), 0.5))
-    shifted = edits.obstacle_after(shuttle, edits.MoveObstacle(0, 1.0, 1.0), 1.0)
+    shifted = edits.MoveObstacle(0, 1.0, 1.0).after(shuttle, 1.0)
     assert shifted.motion.points == ((0.5, 1.0), (2.5, 1.0))  # waypoints travel with it
     assert shifted.center_at(1.0) == pytest.approx([1.0, 1.0])
 
@@ -293,9 +293,9 @@ def test_a_batch_of_edits_plans_the_preview_once_and_as_from_scratch(live, monke
     )
     assert len(calls) == 1
     batched = live.frame().preview.copy()
-    live._refresh_preview()  # planned again from the final state alone
+    live.run.refresh_preview()  # planned again from the final state alone
     assert len(batched) == 6
-    again = np.array([(s.x, s.y, s.heading) for s in live.preview])
+    again = np.array([(s.x, s.y, s.heading) for s in live.run.preview])
     assert np.array_equal(batched, again)
 
 
@@ -317,7 +317,6 @@ def test_cached_frame_parts_equal_a_capture_from_scratch(live):
         live.advance(1.2)
         apply(live, edit)
         cached = live.frame()
-        with live._lock:
-            fresh = Frame.capture(live, cached.version, cached.edit_stamp, cached.messages)
+        fresh = Frame.capture(live.snapshot(), cached.version, cached.edit_stamp, cached.messages)
         same(cached, fresh)
         assert not cached.footsteps.flags.writeable  # shared by frames: read-only

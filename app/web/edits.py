@@ -1,10 +1,10 @@
-"""Edit requests the web GUI queues for the live session, and their validation.
+"""Edit requests the web GUI queues for the live session; each validates and applies itself.
 
 GUI callbacks build one of these frozen dataclasses and hand it to
-:meth:`app.web.live.LiveSession.submit`; the simulation thread validates it against the state it
-owns (:func:`obstacle_after`, :func:`path_from_points`, :func:`config_after`) and applies it,
-or refuses it with an :class:`EditError` whose message is shown in the UI. Nothing here
-touches MuJoCo.
+:meth:`app.web.live.LiveSession.submit`; the simulation thread calls its ``apply(target)``
+between ticks, against the small public API of the state it owns (:class:`EditTarget`). An
+edit with a bad value raises an :class:`EditError` whose message is shown in the UI, and
+changes nothing. Nothing here touches MuJoCo.
 """
 
 from __future__ import annotations
@@ -12,24 +12,96 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 
+from app.scenes.scene import Scene
 from controllers.errors import ParameterError, StepsafeError
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
-from controllers.navigation.paths import PolylinePath
+from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import FOOT_SIZE, PlannerConfig
+
+MAX_SPEED = 8.0
+"""Fastest simulation speed the GUI offers [-]."""
+MAX_PREVIEW = 40
+"""Longest footstep preview [steps]."""
 
 
 class EditError(StepsafeError):
     """An edit with a bad value; the message says which value and why."""
 
 
-# --- requests -----------------------------------------------------------------------------------
+class EditTarget(Protocol):
+    """What an edit acts on (:class:`app.web.live_run.LiveRun`), between ticks."""
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        ...
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]: ...
+
+    @property
+    def config(self) -> PlannerConfig: ...
+
+    @property
+    def fallen(self) -> bool: ...
+
+    def robot_points(self) -> np.ndarray:
+        """(M, 2) robot points checked for collisions now [m]."""
+        ...
+
+    def next_sole(self) -> np.ndarray | None:
+        """(4, 2) sole corners [m] of the footstep committed at the last touchdown."""
+        ...
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None: ...
+
+    def set_path(self, path: FunctionPath | PolylinePath) -> None: ...
+
+    def set_config(self, config: PlannerConfig) -> None: ...
+
+    def play(self, *, single_step: bool) -> None: ...
+
+    def pause(self) -> None: ...
+
+    def restart(self) -> None:
+        """Back to the start of the (edited) scene; the trace starts again."""
+        ...
+
+    def set_speed(self, speed: float) -> None: ...
+
+    def set_preview(self, n: int) -> None: ...
+
+    def open(self, scene: Scene) -> None: ...
+
+
+# --- obstacles ----------------------------------------------------------------------------------
+
+
+class _ObstacleEdit:
+    """An edit of obstacle ``index``: the obstacle as :meth:`after` leaves it replaces it,
+    unless it would cover the robot."""
+
+    index: int
+
+    def after(self, obstacle: Obstacle, t: float) -> Obstacle:
+        """The obstacle as this edit leaves it, at simulation time ``t`` [s]."""
+        raise NotImplementedError
+
+    def apply(self, target: EditTarget) -> None:
+        obstacles, t = list(target.obstacles), target.time
+        obstacle_index(obstacles, self.index)
+        new = self.after(obstacles[self.index], t)
+        refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
+        obstacles[self.index] = new
+        target.set_obstacles(obstacles)
 
 
 @dataclass(frozen=True)
-class MoveObstacle:
+class MoveObstacle(_ObstacleEdit):
     """Put obstacle ``index`` at ``(x, y)`` [m] now (its motion goes on from there), yawed by
     ``yaw`` [rad] (``None``: keep)."""
 
@@ -38,23 +110,56 @@ class MoveObstacle:
     y: float
     yaw: float | None = None
 
+    def after(self, obstacle: Obstacle, t: float) -> Obstacle:
+        """Obstacles are stored by their pose at ``t = 0`` plus a motion, so a move to
+        ``(x, y)`` at time ``t`` shifts the ``t = 0`` pose (and any waypoints) by
+        ``(x, y) - c(t)``."""
+        finite("obstacle x, y", self.x, self.y)
+        e = obstacle.ellipse
+        yaw = e.yaw if self.yaw is None else self.yaw
+        finite("obstacle yaw", yaw)
+        delta = np.array([self.x, self.y]) - obstacle.center_at(t)
+        c0 = (float(e.center[0] + delta[0]), float(e.center[1] + delta[1]))
+        return replace(
+            obstacle,
+            ellipse=Ellipse(c0, e.semi_axes, float(yaw)),
+            motion=_translated(obstacle.motion, delta),
+        )
+
 
 @dataclass(frozen=True)
-class ShapeObstacle:
+class ShapeObstacle(_ObstacleEdit):
     """Set obstacle ``index``'s semi-axes ``a, b`` [m]."""
 
     index: int
     a: float
     b: float
 
+    def after(self, obstacle: Obstacle, t: float) -> Obstacle:
+        semi_axes(self.a, self.b)
+        e = obstacle.ellipse
+        return replace(obstacle, ellipse=Ellipse(e.center, (self.a, self.b), e.yaw))
+
 
 @dataclass(frozen=True)
-class SetVelocity:
+class SetVelocity(_ObstacleEdit):
     """Obstacle ``index`` moves at ``(vx, vy)`` [m/s] from where it is now ((0, 0): static)."""
 
     index: int
     vx: float
     vy: float
+
+    def after(self, obstacle: Obstacle, t: float) -> Obstacle:
+        """A new velocity keeps the obstacle where it is now: ``c0 = c(t) - v t``."""
+        finite("velocity", self.vx, self.vy)
+        e, now = obstacle.ellipse, obstacle.center_at(t)
+        if self.vx == 0.0 and self.vy == 0.0:
+            c0 = (float(now[0]), float(now[1]))
+            return replace(obstacle, ellipse=e.moved_to(c0), motion=Static())
+        c0 = tuple(float(c) for c in now - np.array([self.vx, self.vy]) * t)
+        return replace(
+            obstacle, ellipse=e.moved_to(c0), motion=ConstantVelocity((self.vx, self.vy))
+        )
 
 
 @dataclass(frozen=True)
@@ -67,10 +172,32 @@ class AddObstacle:
     b: float = 0.25
     name: str = ""
 
+    def obstacle(self, count: int) -> Obstacle:
+        """The new obstacle, the ``count + 1``-th (static: ``c0 = (x, y)`` at any time)."""
+        finite("obstacle x, y", self.x, self.y)
+        semi_axes(self.a, self.b)
+        name = self.name or f"obstacle {count + 1}"
+        return Obstacle(Ellipse((float(self.x), float(self.y)), (self.a, self.b)), name=name)
+
+    def apply(self, target: EditTarget) -> None:
+        obstacles, t = target.obstacles, target.time
+        new = self.obstacle(len(obstacles))
+        refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
+        target.set_obstacles([*obstacles, new])
+
 
 @dataclass(frozen=True)
 class DeleteObstacle:
     index: int
+
+    def apply(self, target: EditTarget) -> None:
+        obstacles = list(target.obstacles)
+        obstacle_index(obstacles, self.index)
+        del obstacles[self.index]
+        target.set_obstacles(obstacles)
+
+
+# --- path and planner ---------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -80,6 +207,25 @@ class SetPath:
     points: tuple[tuple[float, float], ...]
     closed: bool = False
     interpolation: str = "linear"
+
+    def path(self) -> PolylinePath:
+        """The drawn path; refuses fewer than two distinct points or non-finite ones."""
+        pts = np.asarray(self.points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or not len(pts):
+            raise EditError(f"path: {len(self.points)} point(s): need at least 2 distinct points")
+        if not np.all(np.isfinite(pts)):
+            raise EditError("path: points must be finite numbers")
+        try:
+            return PolylinePath(
+                points=tuple(map(tuple, pts.tolist())),
+                closed=self.closed,
+                interpolation=self.interpolation,  # type: ignore[arg-type]
+            )
+        except ParameterError as exc:
+            raise EditError(f"path: {exc}") from None
+
+    def apply(self, target: EditTarget) -> None:
+        target.set_path(self.path())
 
 
 @dataclass(frozen=True)
@@ -91,25 +237,58 @@ class SetParameters:
     p: float | None = None
     dphi_max: float | None = None
 
+    def config(self, config: PlannerConfig) -> PlannerConfig:
+        """``config`` with these parameters, validated by :class:`PlannerConfig`."""
+        changes = {k: getattr(self, k) for k in ("gamma", "c3", "p", "dphi_max")}
+        changes = {k: v for k, v in changes.items() if v is not None}
+        for k, v in changes.items():
+            finite(k, v)
+        try:
+            return replace(config, **changes)
+        except ParameterError as exc:
+            raise EditError(str(exc)) from None
+
+    def apply(self, target: EditTarget) -> None:
+        # The current step's decision is committed already, so this acts at the next one.
+        target.set_config(self.config(target.config))
+
+
+# --- the run ------------------------------------------------------------------------------------
+
+
+def _refuse_if_fallen(target: EditTarget) -> None:
+    if target.fallen:
+        raise EditError("the robot fell: reset first")
+
 
 @dataclass(frozen=True)
 class Play:
-    pass
+    def apply(self, target: EditTarget) -> None:
+        _refuse_if_fallen(target)
+        target.play(single_step=False)
 
 
 @dataclass(frozen=True)
 class Pause:
-    pass
+    def apply(self, target: EditTarget) -> None:
+        target.pause()
 
 
 @dataclass(frozen=True)
 class SingleStep:
     """Run to the next touchdown, then pause."""
 
+    def apply(self, target: EditTarget) -> None:
+        _refuse_if_fallen(target)
+        target.play(single_step=True)
+
 
 @dataclass(frozen=True)
 class Reset:
     """Back to the start of the (edited) scene; the trace starts again."""
+
+    def apply(self, target: EditTarget) -> None:
+        target.restart()
 
 
 @dataclass(frozen=True)
@@ -118,6 +297,15 @@ class SetSpeed:
 
     speed: float
 
+    def value(self) -> float:
+        finite("speed", self.speed)
+        if not 0.0 < self.speed <= MAX_SPEED:
+            raise EditError(f"speed = {self.speed!r}: must be in (0, {MAX_SPEED:g}]")
+        return float(self.speed)
+
+    def apply(self, target: EditTarget) -> None:
+        target.set_speed(self.value())
+
 
 @dataclass(frozen=True)
 class SetPreview:
@@ -125,12 +313,25 @@ class SetPreview:
 
     n: int
 
+    def value(self) -> int:
+        if not (isinstance(self.n, int) and 0 <= self.n <= MAX_PREVIEW):
+            raise EditError(f"preview = {self.n!r}: must be an integer in [0, {MAX_PREVIEW}]")
+        return self.n
+
+    def apply(self, target: EditTarget) -> None:
+        target.set_preview(self.value())
+
 
 @dataclass(frozen=True)
 class LoadScene:
     """Replace the session's scene (already loaded by the caller from an allowed place)."""
 
     scene: object
+
+    def apply(self, target: EditTarget) -> None:
+        if not isinstance(self.scene, Scene):
+            raise EditError(f"scene {self.scene!r}: not a scene")
+        target.open(self.scene)
 
 
 Edit = (
@@ -150,11 +351,6 @@ Edit = (
     | LoadScene
 )
 
-MAX_SPEED = 8.0
-"""Fastest simulation speed the GUI offers [-]."""
-MAX_PREVIEW = 40
-"""Longest footstep preview [steps]."""
-
 
 # --- validation ---------------------------------------------------------------------------------
 
@@ -164,6 +360,13 @@ def finite(name: str, *values: float) -> None:
     for v in values:
         if not (isinstance(v, int | float) and math.isfinite(v)):
             raise EditError(f"{name} = {v!r}: must be a finite number")
+
+
+def semi_axes(a: float, b: float) -> None:
+    """Refuse semi-axes [m] that are not finite and positive."""
+    finite("semi-axes", a, b)
+    if not (a > 0.0 and b > 0.0):
+        raise EditError(f"semi-axes = ({a!r}, {b!r}): must both be > 0")
 
 
 def obstacle_index(obstacles: Sequence[Obstacle], index: int) -> None:
@@ -176,54 +379,6 @@ def _translated(motion: Static | ConstantVelocity | Waypoints, delta: np.ndarray
         pts = tuple((float(x + delta[0]), float(y + delta[1])) for x, y in motion.points)
         return replace(motion, points=pts)
     return motion
-
-
-def obstacle_after(obstacle: Obstacle, edit: Edit, t: float) -> Obstacle:
-    """The obstacle as ``edit`` leaves it, at simulation time ``t`` [s].
-
-    Obstacles are stored by their pose at ``t = 0`` plus a motion, so a move to ``(x, y)`` at
-    time ``t`` shifts the ``t = 0`` pose (and any waypoints) by ``(x, y) - c(t)``; a new
-    velocity keeps the obstacle where it is now: ``c0 = c(t) - v t``.
-    """
-    e = obstacle.ellipse
-    now = obstacle.center_at(t)
-    if isinstance(edit, MoveObstacle):
-        finite("obstacle x, y", edit.x, edit.y)
-        yaw = e.yaw if edit.yaw is None else edit.yaw
-        finite("obstacle yaw", yaw)
-        delta = np.array([edit.x, edit.y]) - now
-        c0 = (float(e.center[0] + delta[0]), float(e.center[1] + delta[1]))
-        return replace(
-            obstacle,
-            ellipse=Ellipse(c0, e.semi_axes, float(yaw)),
-            motion=_translated(obstacle.motion, delta),
-        )
-    if isinstance(edit, ShapeObstacle):
-        finite("semi-axes", edit.a, edit.b)
-        if not (edit.a > 0.0 and edit.b > 0.0):
-            raise EditError(f"semi-axes = ({edit.a!r}, {edit.b!r}): must both be > 0")
-        return replace(obstacle, ellipse=Ellipse(e.center, (edit.a, edit.b), e.yaw))
-    if isinstance(edit, SetVelocity):
-        finite("velocity", edit.vx, edit.vy)
-        if edit.vx == 0.0 and edit.vy == 0.0:
-            c0 = (float(now[0]), float(now[1]))
-            return replace(obstacle, ellipse=e.moved_to(c0), motion=Static())
-        v = np.array([edit.vx, edit.vy])
-        c0 = tuple(float(c) for c in now - v * t)
-        return replace(
-            obstacle, ellipse=e.moved_to(c0), motion=ConstantVelocity((edit.vx, edit.vy))
-        )
-    raise TypeError(f"not an obstacle edit: {edit!r}")
-
-
-def new_obstacle(edit: AddObstacle, t: float, count: int) -> Obstacle:
-    """A static obstacle at the edit's place at time ``t`` [s] (static: ``c0 = (x, y)``)."""
-    finite("obstacle x, y", edit.x, edit.y)
-    finite("semi-axes", edit.a, edit.b)
-    if not (edit.a > 0.0 and edit.b > 0.0):
-        raise EditError(f"semi-axes = ({edit.a!r}, {edit.b!r}): must both be > 0")
-    name = edit.name or f"obstacle {count + 1}"
-    return Obstacle(Ellipse((float(edit.x), float(edit.y)), (edit.a, edit.b)), name=name)
 
 
 def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
@@ -246,45 +401,3 @@ def refuse_if_on_robot(
         raise EditError(f"obstacle{label}: would be dropped onto the robot")
     if next_sole is not None and bool(e.contains(next_sole).any()):
         raise EditError(f"obstacle{label}: would be dropped onto the robot's next footstep")
-
-
-def path_from_points(edit: SetPath) -> PolylinePath:
-    """The drawn path; refuses fewer than two distinct points or non-finite ones."""
-    pts = np.asarray(edit.points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or not len(pts):
-        raise EditError(f"path: {len(edit.points)} point(s): need at least 2 distinct points")
-    if not np.all(np.isfinite(pts)):
-        raise EditError("path: points must be finite numbers")
-    try:
-        return PolylinePath(
-            points=tuple(map(tuple, pts.tolist())),
-            closed=edit.closed,
-            interpolation=edit.interpolation,  # type: ignore[arg-type]
-        )
-    except ParameterError as exc:
-        raise EditError(f"path: {exc}") from None
-
-
-def config_after(config: PlannerConfig, edit: SetParameters) -> PlannerConfig:
-    """The planner parameters with ``edit`` applied, validated by :class:`PlannerConfig`."""
-    changes = {k: getattr(edit, k) for k in ("gamma", "c3", "p", "dphi_max")}
-    changes = {k: v for k, v in changes.items() if v is not None}
-    for k, v in changes.items():
-        finite(k, v)
-    try:
-        return replace(config, **changes)
-    except ParameterError as exc:
-        raise EditError(str(exc)) from None
-
-
-def speed_of(edit: SetSpeed) -> float:
-    finite("speed", edit.speed)
-    if not 0.0 < edit.speed <= MAX_SPEED:
-        raise EditError(f"speed = {edit.speed!r}: must be in (0, {MAX_SPEED:g}]")
-    return float(edit.speed)
-
-
-def preview_of(edit: SetPreview) -> int:
-    if not (isinstance(edit.n, int) and 0 <= edit.n <= MAX_PREVIEW):
-        raise EditError(f"preview = {edit.n!r}: must be an integer in [0, {MAX_PREVIEW}]")
-    return edit.n

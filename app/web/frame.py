@@ -1,53 +1,61 @@
-"""What the live session shows: trace rows built tick by tick, and frames of copied state.
+"""What the live session shows: frames derived from snapshots of copied state.
 
-A :class:`Frame` is taken by the simulation thread under its lock and holds only copies
-(numpy arrays, frozen dataclasses), so the renderer can draw it while the loop goes on.
+The simulation thread takes a :class:`Snapshot` under its lock (copies: numpy arrays, frozen
+dataclasses, tuples) and derives the :class:`Frame` from it alone, so the renderer can draw it
+while the loop goes on.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.runs.trace import TraceRow, touchdown_row
+from app.runs.trace import TraceRow
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.obstacles import Obstacle
-from controllers.navigation.planner import Decision
-
-if TYPE_CHECKING:
-    from app.web.live import LiveSession
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import Decision, PlannerConfig
 
 HISTORY = 120
 """Steps kept for the live plot of the barriers and V."""
 
 
-def build_row(
-    live: LiveSession,
-    step: Footstep,
-    yaw: float,
-    t: float,
-    decision: Decision | None,
-    fallen: bool,
-) -> TraceRow:
-    """Trace row of touchdown ``step`` at ``t`` [s] and the decision taken at it, built like
-    :class:`app.runs.session.Session` rows (``stepsafe play``)."""
-    fmap = live.biped.footstep_map
-    centre = step.position if fallen else fmap.centre(step)
-    barriers = np.zeros(0) if fallen else live.planner.barrier_values(step, t)
-    return touchdown_row(
-        step=len(live.trace.rows),
-        time=t,
-        footstep=step,
-        yaw=yaw,
-        cross_track=float(live.tracker.update(centre).error),
-        decision=decision,
-        barriers=barriers,
-        clearance=live.monitor.clearance,
-        collision=live.monitor.collision,
-        fallen=fallen,
-    )
+@dataclass(frozen=True)
+class Snapshot:
+    """Copied state of the live run at one instant, taken by the loop thread under its lock
+    (:meth:`app.web.live_run.LiveRun.snapshot`); a :class:`Frame` is derived from it alone.
+
+    Attributes:
+        restarts: increases at every restart (a new trace).
+        time: simulation time [s].
+        xpos, xquat: (nbody, 3) [m] and (nbody, 4) wxyz body poses (copies).
+        obstacles: the obstacles (pose at t = 0 plus motion).
+        path: the desired path (frozen).
+        inflation: how much the planner grows the obstacles [m].
+        config: the planner's parameters (eq. 30).
+        rows: the trace rows so far (frozen; only appended between restarts).
+        decision: the decision taken at the last touchdown (None: fallen).
+        preview: the planned next footsteps.
+        playing, speed, fallen, reached_end, lagging: the run's state.
+    """
+
+    restarts: int
+    time: float
+    xpos: np.ndarray
+    xquat: np.ndarray
+    obstacles: tuple[Obstacle, ...]
+    path: FunctionPath | PolylinePath
+    inflation: float
+    config: PlannerConfig
+    rows: tuple[TraceRow, ...]
+    decision: Decision | None
+    preview: tuple[Footstep, ...]
+    playing: bool
+    speed: float
+    fallen: bool
+    reached_end: bool
+    lagging: bool
 
 
 @dataclass(frozen=True)
@@ -117,29 +125,26 @@ class Frame:
 
     @staticmethod
     def capture(
-        live: LiveSession,
+        snap: Snapshot,
         version: int,
         stamp: float | None,
-        messages,
+        messages: tuple[tuple[int, str, str], ...],
         *,
         cache: FrameCache | None = None,
     ) -> Frame:
-        """Copy the session's state (call with its lock held). ``cache`` keeps what changes
-        only at touchdowns and edits from being derived again every frame."""
+        """The frame of ``snap``. ``cache`` keeps what changes only at touchdowns and edits
+        from being derived again every frame."""
         cache = cache or FrameCache()
-        b, planner, rows = live.biped, live.planner, live.trace.rows
-        t = b.time
-        obstacles = tuple(planner.obstacles)
-        centres = np.array([o.center_at(t) for o in obstacles]).reshape(-1, 2)
-        path, path_points = cache.path(planner.path)
-        r = cache.rows(live.trace)
+        t, rows, dec = snap.time, snap.rows, snap.decision
+        centres = np.array([o.center_at(t) for o in snap.obstacles]).reshape(-1, 2)
+        path, path_points = cache.path(snap.path)
+        r = cache.rows(snap.rows, snap.restarts)
         last = rows[-1] if rows else None
-        dec = live.decision
         status = Status(
             step=len(rows) - 1,
             time=t,
-            playing=live.playing,
-            speed=live.speed,
+            playing=snap.playing,
+            speed=snap.speed,
             dphi=None if dec is None else float(dec.dphi),
             solver_status="" if last is None else last.status,
             solve_time=None if dec is None else float(dec.solve_time),
@@ -148,26 +153,26 @@ class Frame:
             clearance=None if last is None else last.clearance,
             min_clearance=r.min_clearance,
             collisions=r.collisions,
-            fallen=live.fallen,
-            reached_end=live.reached_end,
+            fallen=snap.fallen,
+            reached_end=snap.reached_end,
             infeasible=bool(dec is not None and not dec.feasible),
-            lagging=live.lagging,
+            lagging=snap.lagging,
         )
-        cfg = planner.config
+        cfg = snap.config
         return Frame(
             version=version,
             edit_stamp=stamp,
-            xpos=b.data.xpos.copy(),
-            xquat=b.data.xquat.copy(),
-            obstacles=obstacles,
+            xpos=snap.xpos,
+            xquat=snap.xquat,
+            obstacles=snap.obstacles,
             centres=centres,
-            inflation=float(planner.inflation["total"]),
+            inflation=snap.inflation,
             path=path,
             path_points=path_points,
             footsteps=r.footsteps,
             sides=r.sides,
             chosen=None if dec is None else dec.next_step,
-            preview=cache.preview(live.preview),
+            preview=cache.preview(snap.preview),
             history=r.history,
             status=status,
             messages=messages,
@@ -196,18 +201,18 @@ class RowArrays:
 class FrameCache:
     """The parts of a frame that change only at touchdowns and edits, derived once per change
     instead of once per frame: the trace rows' arrays (rows are frozen and only appended; a
-    restart starts a new :class:`~app.runs.trace.Trace`), the sampled path (paths are frozen) and
+    restart counts in ``restarts``), the sampled path (paths are frozen) and
     the preview (a new tuple at every refresh). The arrays are read-only, shared by frames."""
 
     def __init__(self) -> None:
-        self._trace, self._n, self._rows = None, -1, None
+        self._restarts, self._n, self._rows = None, -1, None
         self._path, self._path_arrays = None, None
         self._preview, self._preview_array = None, None
 
-    def rows(self, trace) -> RowArrays:
-        rows = trace.rows
-        if trace is not self._trace or len(rows) != self._n:
-            self._trace, self._n = trace, len(rows)
+    def rows(self, rows: tuple[TraceRow, ...], restarts: int) -> RowArrays:
+        """The arrays of ``rows``, the rows so far since restart number ``restarts``."""
+        if restarts != self._restarts or len(rows) != self._n:
+            self._restarts, self._n = restarts, len(rows)
             hist = [
                 (
                     r.step,

@@ -1,37 +1,32 @@
-"""The live session behind the web app: one thread owns the MuJoCo biped and the planner.
+"""The live loop behind the web app: one thread owns the run, GUI callbacks only queue edits.
 
-:class:`LiveSession` drives :class:`robot.biped.Biped` tick by tick (``command`` + ``tick``) so
-the motion is continuous, and calls the planner (eq. 30) at every touchdown, recording the same
-:class:`~app.runs.trace.TraceRow` as ``stepsafe play``. GUI callbacks never touch it: they
-:meth:`~LiveSession.submit` an edit (:mod:`app.web.edits`), and the loop thread applies it between
-ticks (an obstacle moves at once; planner parameters take effect at the next touchdown, the
-decision of the current step being already committed). After every touchdown, and once after
-each batch of applied edits, the footstep preview is planned again on the footstep map.
+:class:`LiveSession` adds to a :class:`~app.web.live_run.LiveRun` (an open-ended
+:class:`~app.runs.session.Session` on the MuJoCo biped, ticked one control tick at a time so the
+motion is continuous, recording the same :class:`~app.runs.trace.TraceRow` as ``stepsafe play``)
+only the edit queue, the pacing, the frames and the messages. GUI callbacks never touch the run:
+they :meth:`~LiveSession.submit` an edit (:mod:`app.web.edits`), and the loop thread applies it
+between ticks (an obstacle moves at once; planner parameters take effect at the next
+touchdown, the decision of the current step being already committed). After each batch of
+applied edits the footstep preview is planned again, once.
 
 The loop runs in real time times ``speed`` on a wall-clock budget: it ticks until the
 simulation catches up with the wall clock or one frame period runs out, then publishes a
-:class:`~app.web.frame.Frame` (copies, never live ``MjData`` views) for the renderer. Any
-exception in an edit or a tick is caught, logged and reported in the frame; a fall pauses the
-run until a reset.
+:class:`~app.web.frame.Frame` derived from a :class:`~app.web.frame.Snapshot` of copies (never
+live ``MjData`` views) for the renderer. Any exception in an edit or a tick is caught, logged
+and reported in the frame; a fall pauses the run until a reset.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import queue
 import threading
 import time
 
-import numpy as np
-
-from app.runs.session import CollisionMonitor
-from app.runs.trace import Trace
 from app.scenes.scene import Scene, dump_scene, loads_scene, scene_to_document
 from app.web import edits
-from app.web.frame import Frame, FrameCache, build_row
-from controllers.navigation.footstep_map import Footstep
-from controllers.navigation.planner import Decision, NavigationPlanner
+from app.web.frame import Frame, FrameCache, Snapshot
+from app.web.live_run import LiveRun
 
 log = logging.getLogger("stepsafe.live")
 
@@ -58,11 +53,6 @@ class LiveSession:
         frame_rate: float = 30.0,
         playing: bool = False,
     ) -> None:
-        from robot.biped import Biped
-
-        self.biped = Biped()
-        self.preview_n = edits.preview_of(edits.SetPreview(preview))
-        self.speed = edits.speed_of(edits.SetSpeed(speed))
         self.frame_rate = frame_rate
         self._edits: queue.SimpleQueue = queue.SimpleQueue()
         self._wake = threading.Event()
@@ -71,57 +61,63 @@ class LiveSession:
         self._frame: Frame | None = None
         self._frame_version = 0
         self._edit_stamp: float | None = None  # submission time of the last applied batch
-        self._preview_stale = False
         self._frame_cache = FrameCache()
         self._messages: list[tuple[int, str, str]] = []  # (id, level, text)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.ticked_wall = 0.0  # wall time spent ticking [s]
         self.lagging = False  # the loop dropped time to keep up (see _run_budget)
-        self._open(scene)
-        self.playing = playing
+        self.run = LiveRun(scene, preview=preview, speed=speed, report=self.report)
+        """the run (only the loop thread, holding the lock, may touch it)"""
+        self.run.playing = playing
         self._publish()
 
-    # --- the scene ---------------------------------------------------------------------------
-    def _open(self, scene: Scene) -> None:
-        self.scene = scene
-        self.planner = NavigationPlanner(
-            scene.planner,
-            footstep_map=self.biped.footstep_map,
-            path=scene.path,
-            obstacles=scene.obstacles,
-        )
-        self._restart()
+    # --- read-only views of the run (GUI set-up, benches, tests) ------------------------------
+    @property
+    def biped(self):
+        """The :class:`robot.biped.Biped` (its ``model`` for the mirror; ``time`` [s])."""
+        return self.run.biped
 
-    def _restart(self) -> None:
-        """Stand at the scene's start; empty trace; obstacles back at their t = 0 poses."""
-        sc = self.scene
-        self.planner.reset()
-        self.tracker = self.planner.path.tracker()
-        self.monitor = CollisionMonitor(self.planner.obstacles)
-        self.trace = Trace(
-            scene=scene_to_document(self.current_scene()),
-            model="mujoco",
-            obstacle_names=tuple(o.name for o in self.planner.obstacles),
-        )
-        x, y = self.biped.footstep_map.centre(sc.start)
-        first = self.biped.reset(x=float(x), y=float(y), heading=sc.start.heading)
-        self.monitor.observe(self.biped.collision_points(), self.biped.time)
-        self.fallen = False
-        self.reached_end = False
-        self.single_step = False
-        self.decision: Decision | None = None
-        self.preview: tuple[Footstep, ...] = ()
-        self._touchdown(first, first.heading, self.biped.time)
-        self._anchor()
+    @property
+    def planner(self):
+        return self.run.session.planner
+
+    @property
+    def trace(self):
+        return self.run.session.trace
+
+    @property
+    def decision(self):
+        return self.run.session.decision
+
+    @property
+    def scene(self) -> Scene:
+        """The scene last opened (before edits)."""
+        return self.run.scene
+
+    @property
+    def playing(self) -> bool:
+        return self.run.playing
+
+    @property
+    def fallen(self) -> bool:
+        return self.run.fallen
+
+    @property
+    def reached_end(self) -> bool:
+        return self.run.session.reached_end
+
+    @property
+    def speed(self) -> float:
+        return self.run.speed
+
+    @property
+    def preview_n(self) -> int:
+        return self.run.preview_n
 
     def current_scene(self) -> Scene:
         """The scene as edited so far (what the TOML export writes)."""
-        return self.scene.with_(
-            obstacles=tuple(self.planner.obstacles),
-            path=self.planner.path,
-            planner=self.planner.config,
-        )
+        return self.run.session.current_scene()
 
     # --- edits ---------------------------------------------------------------------------------
     def submit(self, edit: edits.Edit) -> None:
@@ -154,89 +150,23 @@ class LiveSession:
         with self._lock:
             for edit, _ in keep:
                 try:
-                    self._apply(edit)
+                    if not callable(getattr(edit, "apply", None)):
+                        raise edits.EditError(f"unknown edit {edit!r}")
+                    edit.apply(self.run)
                 except edits.EditError as exc:
                     self.report("warning", str(exc))
                 except Exception as exc:  # a bug must not kill the session
                     log.exception("edit %r failed", edit)
                     self.report("error", f"{type(exc).__name__}: {exc}")
-            if self._preview_stale:  # once for the batch, not once per edit in it
+            if self.run.preview_stale:  # once for the batch, not once per edit in it
                 try:
-                    self._refresh_preview()
+                    self.run.refresh_preview()
                 except Exception as exc:
                     log.exception("preview failed")
                     self.report("error", f"preview: {type(exc).__name__}: {exc}")
             self._edit_stamp = batch[0][1]  # the oldest edit's: the conservative latency
             self._publish()
         return len(batch)
-
-    def _apply(self, edit: edits.Edit) -> None:
-        t = self.biped.time
-        obstacles = list(self.planner.obstacles)
-        if isinstance(edit, edits.MoveObstacle | edits.ShapeObstacle | edits.SetVelocity):
-            edits.obstacle_index(obstacles, edit.index)
-            new = edits.obstacle_after(obstacles[edit.index], edit, t)
-            edits.refuse_if_on_robot(new, t, self.biped.collision_points(), self._next_sole())
-            obstacles[edit.index] = new
-            self._set_obstacles(obstacles)
-        elif isinstance(edit, edits.AddObstacle):
-            new = edits.new_obstacle(edit, t, len(obstacles))
-            edits.refuse_if_on_robot(new, t, self.biped.collision_points(), self._next_sole())
-            self._set_obstacles([*obstacles, new])
-        elif isinstance(edit, edits.DeleteObstacle):
-            edits.obstacle_index(obstacles, edit.index)
-            del obstacles[edit.index]
-            self._set_obstacles(obstacles)
-        elif isinstance(edit, edits.SetPath):
-            self.planner.set_path(edits.path_from_points(edit))
-            self.tracker = self.planner.path.tracker()
-            self.reached_end = False
-            self._preview_stale = True
-        elif isinstance(edit, edits.SetParameters):
-            # The current step's decision is committed already, so this acts at the next one.
-            self.planner.set_config(edits.config_after(self.planner.config, edit))
-            self._preview_stale = True
-        elif isinstance(edit, edits.Play):
-            if self.fallen:
-                raise edits.EditError("the robot fell: reset first")
-            self.playing, self.single_step = True, False
-            self._anchor()
-        elif isinstance(edit, edits.Pause):
-            self.playing = False
-        elif isinstance(edit, edits.SingleStep):
-            if self.fallen:
-                raise edits.EditError("the robot fell: reset first")
-            self.playing, self.single_step = True, True
-            self._anchor()
-        elif isinstance(edit, edits.Reset):
-            self.playing = False
-            self._restart()
-        elif isinstance(edit, edits.SetSpeed):
-            self.speed = edits.speed_of(edit)
-            self._anchor()
-        elif isinstance(edit, edits.SetPreview):
-            self.preview_n = edits.preview_of(edit)
-            self._preview_stale = True
-        elif isinstance(edit, edits.LoadScene):
-            if not isinstance(edit.scene, Scene):
-                raise edits.EditError(f"scene {edit.scene!r}: not a scene")
-            self.playing = False
-            self._open(edit.scene)
-        else:
-            raise edits.EditError(f"unknown edit {edit!r}")
-
-    def _next_sole(self) -> np.ndarray | None:
-        """(4, 2) sole corners [m] of the footstep committed at the last touchdown."""
-        if self.decision is None:
-            return None
-        n = self.decision.next_step
-        return edits.sole_corners(n.x, n.y, n.heading)
-
-    def _set_obstacles(self, obstacles: list) -> None:
-        self.planner.set_obstacles(obstacles)
-        self.monitor.obstacles = self.planner.obstacles
-        self.trace.obstacle_names = tuple(o.name for o in self.planner.obstacles)
-        self._preview_stale = True
 
     def report(self, level: str, text: str) -> None:
         """Keep a message for the UI (``level``: info, warning, error)."""
@@ -247,85 +177,33 @@ class LiveSession:
             self._messages = [*self._messages[-19:], (mid, level, text)]
         self._wake.set()
 
-    # --- stepping ------------------------------------------------------------------------------
-    def _touchdown(self, footstep: Footstep, yaw: float, t: float, fallen: bool = False) -> None:
-        """Record touchdown k and decide step k+1 (eq. 30) at it; command the biped."""
-        decision = None if fallen else self.planner.decide(footstep, t)
-        row = build_row(self, footstep, yaw, t, decision, fallen)
-        self.trace.append(row)
-        self.decision = decision
-        self.landing = (footstep, t)
-        if fallen:
-            self.fallen, self.playing = True, False
-            self.report("error", f"the robot fell at t = {t:.2f} s: press Reset")
-            self.preview = ()
-            return
-        assert decision is not None
-        if decision.status.value != "optimal":
-            self.report(
-                "warning", f"step {row.step}: {decision.status.value}, fallback {decision.fallback}"
-            )
-        self.reached_end = bool(decision.reached_end or self.tracker.reached_end)
-        self.trace.reached_end = self.reached_end
-        if self.reached_end:
-            self.playing = False
-            self.report("info", f"reached the end of the path at step {row.step}")
-        self.monitor.start_swing()
-        self.biped.command(decision.dphi, in_place=decision.stop)
-        if self.single_step:
-            self.playing = self.single_step = False
-        self._refresh_preview()
-
-    def _refresh_preview(self) -> None:
-        """The committed next footstep, then the planner rolled out on the footstep map."""
-        self._preview_stale = False
-        if self.decision is None or self.fallen or self.preview_n == 0:
-            self.preview = ()
-            return
-        nxt = self.decision.next_step
-        later = self.landing[1] + self.biped.footstep_map.step_time
-        rest = self.planner.preview(nxt, later, self.preview_n - 1) if self.preview_n > 1 else []
-        self.preview = (nxt, *rest)
-
-    def tick(self) -> None:
-        """One control tick of the biped, collision checks, and the touchdown if one happened."""
-        b = self.biped
-        td = b.tick()
-        self.monitor.observe(b.collision_points(), b.time)
-        if td is not None:
-            self._touchdown(td.footstep, float(td.yaw), float(td.time))
-        elif b.fallen:
-            x, y = (float(v) for v in b.collision_points()[-1])  # the pelvis
-            last = self.landing[0]
-            where = Footstep(x, y, last.heading, "right" if last.side == "left" else "left")
-            self._touchdown(where, math.nan, b.time, fallen=True)
-
+    # --- pacing --------------------------------------------------------------------------------
     def advance(self, seconds: float) -> None:
         """Simulate ``seconds`` [s] at once (no pacing) while playing; for tests and benches."""
         with self._lock:
-            end = self.biped.time + seconds
-            while self.playing and self.biped.time < end - 1e-9:
-                self.tick()
+            b = self.run.biped
+            end = b.time + seconds
+            while self.run.playing and b.time < end - 1e-9:
+                self.run.tick()
             self._publish()
-
-    def _anchor(self) -> None:
-        self._wall0, self._sim0 = time.perf_counter(), self.biped.time
 
     def _run_budget(self) -> bool:
         """Tick until the simulation reaches wall time x speed or a frame period runs out.
         Returns whether anything changed (a tick, or the lagging flag)."""
+        run, b = self.run, self.run.biped
         start, was_lagging, ticks = time.perf_counter(), self.lagging, 0
         deadline = start + 1.0 / self.frame_rate
-        target = self._sim0 + (start - self._wall0) * self.speed
-        dt = self.biped.gait.config.control_dt
-        while self.playing and self.biped.time + 0.5 * dt < target:
-            self.tick()
+        wall0, sim0 = run.anchor
+        target = sim0 + (start - wall0) * run.speed
+        dt = b.gait.config.control_dt
+        while run.playing and b.time + 0.5 * dt < target:
+            run.tick()
             ticks += 1
             if time.perf_counter() > deadline:
                 break
         self.ticked_wall += time.perf_counter() - start
-        if self.playing and target - self.biped.time > _MAX_LAG * self.speed:
-            self._anchor()  # too slow: drop time rather than run ever further behind
+        if run.playing and target - b.time > _MAX_LAG * run.speed:
+            run.reanchor()  # too slow: drop time rather than run ever further behind
             self.lagging = True
         else:
             self.lagging = False
@@ -361,7 +239,7 @@ class LiveSession:
             except Exception as exc:  # keep the loop (and the app) alive
                 log.exception("simulation loop failed")
                 with self._lock:
-                    self.playing = False
+                    self.run.pause()
                     self.report("error", f"simulation: {type(exc).__name__}: {exc} (paused)")
                     self._publish()
             # Sleep to the next frame, waking at once for an edit.
@@ -371,11 +249,16 @@ class LiveSession:
             self._wake.clear()
 
     # --- frames and exports --------------------------------------------------------------------
+    def snapshot(self) -> Snapshot:
+        """Copies of the run's state now."""
+        with self._lock:
+            return self.run.snapshot(lagging=self.lagging)
+
     def _publish(self) -> None:
         with self._lock:
             self._frame_version += 1
             frame = Frame.capture(
-                self,
+                self.snapshot(),
                 self._frame_version,
                 self._edit_stamp,
                 tuple(self._messages),

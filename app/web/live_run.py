@@ -1,0 +1,198 @@
+"""The run the web app shows and its edits act on: a :class:`~app.runs.session.Session` on the
+MuJoCo biped, plus what only the web app has (play/pause, speed, the footstep preview).
+
+:class:`LiveRun` owns an open-ended session on a
+:class:`~app.runs.walkers.BipedWalker` around its own :class:`robot.biped.Biped`: the session
+advances the robot and the planner and records the trace rows exactly as ``stepsafe play``
+does; this class only reacts to its rows (pause at a fall, at the path's end, after a single
+step; messages; the preview) and implements :class:`app.web.edits.EditTarget`. Only the live
+loop's thread calls it, holding the loop's lock.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from app.runs.session import BipedWalker, Session
+from app.runs.trace import TraceRow
+from app.scenes.scene import Scene
+from app.web import edits
+from app.web.frame import Snapshot
+from controllers.navigation.footstep_map import Footstep
+from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import PlannerConfig
+
+
+class LiveRun:
+    """A scene walked by the MuJoCo biped, one control tick per :meth:`tick`.
+
+    Args:
+        scene: the scene to open.
+        preview: footsteps planned ahead for the preview.
+        speed: simulated seconds per wall second.
+        report: where messages go, as ``report(level, text)`` (info, warning, error).
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        preview: int,
+        speed: float,
+        report: Callable[[str, str], None],
+    ) -> None:
+        from robot.biped import Biped
+
+        self.biped = Biped()
+        self.preview_n = edits.SetPreview(preview).value()
+        self.speed = edits.SetSpeed(speed).value()
+        self.report = report
+        self.playing = False
+        self.restarts = 0
+        """increases at every restart (each restart starts a new trace)"""
+        self.open(scene)
+
+    # --- the run ------------------------------------------------------------------------------
+    def _start(self, scene: Scene) -> None:
+        """Stand at ``scene``'s start; a new trace whose row 0 is that stance and the decision
+        taken there."""
+        self.session = Session(scene, walker=BipedWalker(self.biped), open_ended=True)
+        self.restarts += 1
+        self.single_step = False
+        self.preview: tuple[Footstep, ...] = ()
+        self.preview_stale = False
+        row = self.session.tick()  # records the start stance (no simulation)
+        assert row is not None
+        self._after_touchdown(row)
+        self.reanchor()
+
+    def tick(self) -> TraceRow | None:
+        """One control tick of the biped; the trace row if a touchdown happened in it."""
+        row = self.session.tick()
+        if row is not None:
+            self._after_touchdown(row)
+        return row
+
+    def _after_touchdown(self, row: TraceRow) -> None:
+        """Pause where the run says so and tell the user why; plan the preview again."""
+        if row.fallen:
+            self.playing = False
+            self.report("error", f"the robot fell at t = {row.time:.2f} s: press Reset")
+            self.preview = ()
+            return
+        decision = self.session.decision
+        assert decision is not None
+        if decision.status.value != "optimal":
+            self.report(
+                "warning", f"step {row.step}: {decision.status.value}, fallback {decision.fallback}"
+            )
+        if self.session.reached_end:
+            self.playing = False
+            self.report("info", f"reached the end of the path at step {row.step}")
+        if self.single_step:
+            self.playing = self.single_step = False
+        self.refresh_preview()
+
+    def refresh_preview(self) -> None:
+        """The committed next footstep, then the planner rolled out on the footstep map."""
+        self.preview_stale = False
+        s = self.session
+        if s.decision is None or s.fallen or self.preview_n == 0:
+            self.preview = ()
+            return
+        nxt = s.decision.next_step
+        later = s.landing.time + self.biped.footstep_map.step_time
+        rest = s.planner.preview(nxt, later, self.preview_n - 1) if self.preview_n > 1 else []
+        self.preview = (nxt, *rest)
+
+    def reanchor(self) -> None:
+        """Restart the pacing here: wall time and simulation time [s] that run in step."""
+        self.anchor = (time.perf_counter(), self.biped.time)
+
+    def snapshot(self, *, lagging: bool) -> Snapshot:
+        """Copies of what a frame shows, now."""
+        s, planner = self.session, self.session.planner
+        return Snapshot(
+            restarts=self.restarts,
+            time=self.biped.time,
+            xpos=self.biped.data.xpos.copy(),
+            xquat=self.biped.data.xquat.copy(),
+            obstacles=tuple(planner.obstacles),
+            path=planner.path,
+            inflation=float(planner.inflation["total"]),
+            config=planner.config,
+            rows=tuple(s.trace.rows),
+            decision=s.decision,
+            preview=self.preview,
+            playing=self.playing,
+            speed=self.speed,
+            fallen=s.fallen,
+            reached_end=s.reached_end,
+            lagging=lagging,
+        )
+
+    # --- edits.EditTarget ---------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.biped.time
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        return tuple(self.session.planner.obstacles)
+
+    @property
+    def config(self) -> PlannerConfig:
+        return self.session.planner.config
+
+    @property
+    def fallen(self) -> bool:
+        return self.session.fallen
+
+    def robot_points(self) -> np.ndarray:
+        return self.biped.collision_points()
+
+    def next_sole(self) -> np.ndarray | None:
+        if self.session.decision is None:
+            return None
+        n = self.session.decision.next_step
+        return edits.sole_corners(n.x, n.y, n.heading)
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        self.session.set_obstacles(obstacles)
+        self.preview_stale = True
+
+    def set_path(self, path: FunctionPath | PolylinePath) -> None:
+        self.session.set_path(path)
+        self.preview_stale = True
+
+    def set_config(self, config: PlannerConfig) -> None:
+        self.session.set_config(config)
+        self.preview_stale = True
+
+    def play(self, *, single_step: bool) -> None:
+        self.playing, self.single_step = True, single_step
+        self.reanchor()
+
+    def pause(self) -> None:
+        self.playing = False
+
+    def restart(self) -> None:
+        self.playing = False
+        self._start(self.session.current_scene())
+
+    def set_speed(self, speed: float) -> None:
+        self.speed = speed
+        self.reanchor()
+
+    def set_preview(self, n: int) -> None:
+        self.preview_n = n
+        self.preview_stale = True
+
+    def open(self, scene: Scene) -> None:
+        self.playing = False
+        self.scene = scene
+        self._start(scene)
