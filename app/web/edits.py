@@ -33,12 +33,13 @@ class EditError(StepsafeError):
 
 
 class EditTarget(Protocol):
-    """What an edit acts on (:class:`app.web.live_run.LiveRun`), between ticks."""
+    """What an edit acts on (:class:`app.web.live_run.LiveRun`), between ticks: ``time`` is
+    the simulation time [s], ``robot_points()`` the (M, 2) robot points [m] checked for
+    collisions now, ``next_sole()`` the (4, 2) sole corners [m] of the footstep committed at
+    the last touchdown (None: none), ``restart()`` goes back to the start of the edited scene."""
 
     @property
-    def time(self) -> float:
-        """Simulation time [s]."""
-        ...
+    def time(self) -> float: ...
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]: ...
@@ -49,13 +50,9 @@ class EditTarget(Protocol):
     @property
     def fallen(self) -> bool: ...
 
-    def robot_points(self) -> np.ndarray:
-        """(M, 2) robot points checked for collisions now [m]."""
-        ...
+    def robot_points(self) -> np.ndarray: ...
 
-    def next_sole(self) -> np.ndarray | None:
-        """(4, 2) sole corners [m] of the footstep committed at the last touchdown."""
-        ...
+    def next_sole(self) -> np.ndarray | None: ...
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None: ...
 
@@ -67,9 +64,7 @@ class EditTarget(Protocol):
 
     def pause(self) -> None: ...
 
-    def restart(self) -> None:
-        """Back to the start of the (edited) scene; the trace starts again."""
-        ...
+    def restart(self) -> None: ...
 
     def set_speed(self, speed: float) -> None: ...
 

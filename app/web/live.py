@@ -22,11 +22,17 @@ import logging
 import queue
 import threading
 import time
+from typing import TYPE_CHECKING
 
+from app.runs.trace import Trace
 from app.scenes.scene import Scene, dump_scene, loads_scene, scene_to_document
 from app.web import edits
 from app.web.frame import Frame, FrameCache, Snapshot
 from app.web.live_run import LiveRun
+from controllers.navigation.planner import Decision, NavigationPlanner
+
+if TYPE_CHECKING:  # mujoco is imported only when the run makes its biped
+    from robot.biped import Biped
 
 log = logging.getLogger("stepsafe.live")
 
@@ -74,20 +80,20 @@ class LiveSession:
 
     # --- read-only views of the run (GUI set-up, benches, tests) ------------------------------
     @property
-    def biped(self):
+    def biped(self) -> Biped:
         """The :class:`robot.biped.Biped` (its ``model`` for the mirror; ``time`` [s])."""
         return self.run.biped
 
     @property
-    def planner(self):
+    def planner(self) -> NavigationPlanner:
         return self.run.session.planner
 
     @property
-    def trace(self):
+    def trace(self) -> Trace:
         return self.run.session.trace
 
     @property
-    def decision(self):
+    def decision(self) -> Decision | None:
         return self.run.session.decision
 
     @property
