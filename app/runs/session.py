@@ -114,7 +114,7 @@ class Session:
         """Advance the walker one tick (the first tick records the start stance instead);
         if a touchdown happened, record it and the decision taken at it, command the walker
         with that decision unless the run is over, and return the row."""
-        check(not self.done, "Session.step", "done", "the run is over")
+        check(not self.done, "Session.done", True, "the run is over")
         if self._unrecorded:
             self._unrecorded = False
         else:
