@@ -26,9 +26,10 @@ from typing import Literal
 import mujoco
 import numpy as np
 
+from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
-from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
+from robot.gait import SOLE_HALF, Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
 from robot.stride import StrideConfig, StrideController, StrideModel

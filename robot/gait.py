@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Side, other_side
 from robot.bezier import end_of_step_scalar, lift_scalar
@@ -37,11 +38,6 @@ SHANK = 0.38
 HIP_OFFSET = np.array([0.0, 0.10, -0.04])  # left hip in the pelvis frame [m]
 SOLE_TO_ANKLE = np.array([-0.02, 0.0, 0.05])  # in the foot frame [m]
 SOLE_HALF = np.array([0.12, 0.065])  # foot box half extents [m]
-
-
-def wrap(a: float) -> float:
-    """Angle wrapped to [-pi, pi) [rad]."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

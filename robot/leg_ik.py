@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from controllers.angles import wrap
+
 
 def rot_x(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
@@ -90,5 +92,5 @@ def leg_ik_level(
     psi = math.atan2(rx, math.sqrt(ry * ry + rz * rz))
     gamma = math.atan2(-thigh * math.sin(knee), thigh * math.cos(knee) + shank)
     ankle_pitch = gamma - psi
-    hip_yaw = (foot_yaw - pelvis_yaw + math.pi) % (2.0 * math.pi) - math.pi
+    hip_yaw = wrap(foot_yaw - pelvis_yaw)
     return (hip_yaw, -ankle_roll, -(knee + ankle_pitch), knee, ankle_pitch, ankle_roll)

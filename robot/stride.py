@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from controllers.angles import wrap
 from controllers.errors import check
 
 
@@ -146,7 +147,7 @@ class StrideController:
         """Poincare-section update: footstep k landed with ``measured_heading`` [rad] where the
         desired heading was ``next_desired`` [rad]."""
         self.desired = next_desired
-        self.error = (measured_heading - next_desired + math.pi) % (2 * math.pi) - math.pi
+        self.error = wrap(measured_heading - next_desired)
         bound = self.config.max_sum
         self.sum = min(bound, max(-bound, self.sum + self.error))
 

@@ -28,7 +28,7 @@ def test_fig2_writes_figures_and_csv_and_a_json_summary(tmp_path, capsys):
 def test_fig2_refuses_a_bad_gamma_with_one_line(tmp_path, capsys):
     code = main(["paper", "fig2", "--out", str(tmp_path), "--gamma", "1.5"])
     assert code == 2
-    assert capsys.readouterr().err == "stepsafe: error: gamma = 1.5: expected 0 < gamma <= 1\n"
+    assert capsys.readouterr().err == "stepsafe: error: gamma = 1.5: must be in (0, 1]\n"
 
 
 def test_bench_controllers_reports_every_path_against_the_rebuilt_baseline(capsys):

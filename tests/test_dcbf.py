@@ -74,7 +74,7 @@ def test_reciprocal_raw_condition_is_not_fooled_by_negative_h_next():
 def test_gamma_outside_0_1_is_refused(cls, gamma):
     with pytest.raises(ParameterError) as err:
         cls(safe_set_18(), gamma)
-    assert str(err.value) == f"gamma = {gamma!r}: expected 0 < gamma <= 1"
+    assert str(err.value) == f"gamma = {gamma!r}: must be in (0, 1]"
 
 
 def test_bad_safe_sets_are_refused():

@@ -97,7 +97,7 @@ def test_centre_error_does_not_zig_zag_on_a_straight_walk():
 
 
 def test_bad_rows_parameters_are_named():
-    with pytest.raises(ParameterError, match=r"^gamma = 0.0: in \(0, 1\]$"):
+    with pytest.raises(ParameterError, match=r"^gamma = 0.0: must be in \(0, 1\]$"):
         EllipseBarrier([], gamma=0.0)
     with pytest.raises(ParameterError, match=r"^PathClf.c3 = 1.5: in \[0, 1\]$"):
         PathClf(c3=1.5)

@@ -20,6 +20,7 @@ import numpy as np
 
 from controllers.cbf.systems import System
 from controllers.errors import check
+from controllers.rates import check_gamma
 
 Array = np.ndarray
 
@@ -73,10 +74,6 @@ class AffineSafeSet:
         )
 
 
-def _check_gamma(gamma: float) -> None:
-    check(np.isfinite(gamma) and 0 < gamma <= 1, "gamma", gamma, "expected 0 < gamma <= 1")
-
-
 @dataclass(frozen=True)
 class ExponentialCBF:
     """Exponential D-CBF ``B = h`` (Proposition 4): ``B_{k+1} - B_k + gamma B_k >= 0``.
@@ -92,7 +89,7 @@ class ExponentialCBF:
     gamma: float
 
     def __post_init__(self) -> None:
-        _check_gamma(self.gamma)
+        check_gamma(self.gamma)
 
     def barrier(self, x: Array) -> float:
         """B(x) = h(x)."""
@@ -128,7 +125,7 @@ class ReciprocalCBF:
     gamma: float
 
     def __post_init__(self) -> None:
-        _check_gamma(self.gamma)
+        check_gamma(self.gamma)
 
     def barrier(self, x: Array) -> float:
         """B(x) = 1 / h(x); +inf on or outside the boundary."""

@@ -23,6 +23,7 @@ from controllers.navigation.clf import centre_affine
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
 from controllers.navigation.problem import BarrierRows
+from controllers.rates import check_gamma
 
 _BLOCK_VALUES = 1 << 14  # barrier values computed at once by values_grid (128 kB: in cache)
 _KEEP_TIMES = 8  # obstacle poses kept per barrier (a decision needs at most ~4 times)
@@ -43,7 +44,7 @@ class EllipseBarrier:
         gamma: float,
         point: Literal["foot", "centre"] = "foot",
     ) -> None:
-        check(math.isfinite(gamma) and 0.0 < gamma <= 1.0, "gamma", gamma, "in (0, 1]")
+        check_gamma(gamma)
         check(point in ("foot", "centre"), "point", point, "'foot' or 'centre'")
         self.point = point
         self.obstacles = tuple(obstacles)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.paths import PathPoint, PathTracker
@@ -49,11 +50,6 @@ def walking_line_slope(fmap: FootstepMap, step: Footstep) -> np.ndarray:
     """
     phi = step.heading + fmap.heading_bias
     return fmap.heading_gain * fmap.step_length * np.array([-math.sin(phi), math.cos(phi)])
-
-
-def wrap(angle: float) -> float:
-    """``angle`` [rad] wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def guidance_heading(path_heading: float, error: float, lookahead: float) -> float:

@@ -16,6 +16,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep
+from controllers.rates import check_gamma
 from controllers.results import Status
 
 FOOT_SIZE = (0.24, 0.13)
@@ -80,7 +81,7 @@ class PlannerConfig:
         ):
             value = getattr(self, name)
             check(math.isfinite(value), f"PlannerConfig.{name}", value, "must be finite")
-        check(0.0 < self.gamma <= 1.0, "PlannerConfig.gamma", self.gamma, "must be in (0, 1]")
+        check_gamma(self.gamma, "PlannerConfig.gamma")
         check(0.0 <= self.c3 <= 1.0, "PlannerConfig.c3", self.c3, "must be in [0, 1]")
         check(self.p > 0.0, "PlannerConfig.p", self.p, "must be > 0")
         check(self.dphi_max > 0.0, "PlannerConfig.dphi_max", self.dphi_max, "must be > 0")

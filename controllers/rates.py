@@ -1,0 +1,16 @@
+"""The D-CBF decay rate ``gamma`` that both stacks take, validated in one place.
+
+An exponential D-CBF (Proposition 4) asks ``B_{k+1} >= (1 - gamma) B_k``: with ``0 < gamma <= 1``
+the bound ``B_k >= (1 - gamma)^k B_0`` keeps ``B_k >= 0`` whenever ``B_0 >= 0``. The reciprocal
+D-CBF (eq. 13) only needs ``gamma > 0``; stepsafe keeps one range for every barrier.
+"""
+
+from __future__ import annotations
+
+from controllers.errors import check
+
+
+def check_gamma(gamma: float, name: str = "gamma") -> None:
+    """Raise :class:`~controllers.errors.ParameterError` ``"{name} = {gamma}: must be in (0, 1]"``
+    unless ``0 < gamma <= 1`` (NaN and infinities fail too)."""
+    check(0.0 < gamma <= 1.0, name, gamma, "must be in (0, 1]")
