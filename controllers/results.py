@@ -22,7 +22,12 @@ class Status(StrEnum):
 
 
 class Fallback(StrEnum):
-    """Which substitute input was applied when the program had no usable solution."""
+    """Which substitute input was applied when the program had no usable solution.
+
+    The first three are the CBF-CLF controller's (:mod:`controllers.cbf.program`), the others
+    the navigation planner's (:mod:`controllers.navigation.planner`, in the order it tries
+    them). Traces record the value strings.
+    """
 
     NONE = "none"
     """No fallback: the input is the program's solution (status is optimal)."""
@@ -30,3 +35,11 @@ class Fallback(StrEnum):
     """The input within the bounds that maximizes the barrier margin (least violation)."""
     CLOSEST_TO_ZERO = "closest_to_zero"
     """No barrier to protect: the input within the bounds closest to zero."""
+    GRID_HEADING = "grid_heading"
+    """The least-cost heading of a grid over the box that passes every row on the footstep map."""
+    STOP = "stop"
+    """Step in place holding the heading."""
+    TURN_IN_PLACE = "turn_in_place"
+    """Step in place turning by the smallest turn after which a forward step passes."""
+    MAX_MIN_BARRIER = "max_min_barrier"
+    """No choice passes every row: the one with the largest smallest barrier value."""

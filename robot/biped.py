@@ -20,7 +20,6 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from importlib.resources import files
 from typing import Literal
 
 import mujoco
@@ -29,9 +28,10 @@ import numpy as np
 from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
-from robot.gait import SOLE_HALF, Gait, GaitConfig
+from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
+from robot.mjcf import foot_geometry, model_path
 from robot.stride import StrideConfig, StrideController, StrideModel
 
 
@@ -60,11 +60,6 @@ class Touchdown:
     @property
     def footstep(self) -> Footstep:
         return Footstep(self.x, self.y, self.heading, self.side)
-
-
-def model_path() -> str:
-    """Path of the shipped MJCF, robot/biped.xml."""
-    return str(files("robot") / "biped.xml")
 
 
 class Biped:
@@ -122,8 +117,7 @@ class Biped:
         self._foot_body = {s: m.body(f"{s}_foot").id for s in ("left", "right")}
         self._foot_geom = {s: m.geom(f"{s}_foot").id for s in ("left", "right")}
         self._sole_site = {s: m.site(f"{s}_sole").id for s in ("left", "right")}
-        corners = [(sx, sy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]
-        self._corners = np.array(corners) * np.array([*SOLE_HALF, 0.0])
+        self._corners = np.c_[foot_geometry().local_corners(), np.zeros(4)]  # (4, 3) [m]
         self._push_until = -1.0
         # Wall time [s] spent inside mj_step, so benchmarks can compare the stack with the
         # physics of the very same trajectory.

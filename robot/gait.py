@@ -37,7 +37,6 @@ THIGH = 0.38  # [m], robot/biped.xml
 SHANK = 0.38
 HIP_OFFSET = np.array([0.0, 0.10, -0.04])  # left hip in the pelvis frame [m]
 SOLE_TO_ANKLE = np.array([-0.02, 0.0, 0.05])  # in the foot frame [m]
-SOLE_HALF = np.array([0.12, 0.065])  # foot box half extents [m]
 
 
 @dataclass(frozen=True)

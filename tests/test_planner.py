@@ -8,11 +8,12 @@ import pytest
 from controllers.errors import ParameterError
 from controllers.navigation.clf import walking_line_slope
 from controllers.navigation.exact import solve
+from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.planner import FOOT_RADIUS, NavigationPlanner, PlannerConfig
-from controllers.results import Status
+from controllers.navigation.planner import Inflation, NavigationPlanner, PlannerConfig
+from controllers.results import Fallback, Status
 
 FMAP = FootstepMap()
 START = Footstep(0.0, 0.1, 0.0, "left")
@@ -37,7 +38,7 @@ def test_straight_path_is_followed_without_turning_and_ends():
     assert all(d.dphi == pytest.approx(0.0, abs=1e-12) for d in decisions[:-1])
     assert all(abs(d.V) < 1e-20 for d in decisions)
     end = decisions[-1]
-    assert end.reached_end and end.stop and end.fallback is None
+    assert end.reached_end and end.stop and end.fallback is Fallback.NONE
     assert end.next_step == FMAP.next(decisions[-2].next_step, 0.0, stop=True)
     assert len(decisions) == 21  # 0.1 m steps, the centre line passes x = 2.0 at step 20
 
@@ -69,11 +70,11 @@ def test_inflation_is_reported_and_applied():
         config, footstep_map=fmap, path=FunctionPath("line"), obstacles=[obstacle]
     )
     inf = planner.inflation
-    assert inf["footprint"] == pytest.approx(0.5 * math.hypot(0.24, 0.13)) == FOOT_RADIUS
-    assert inf["map_error"] == 0.02 and inf["margin"] == 0.05
-    assert inf["total"] == pytest.approx(FOOT_RADIUS + 0.07)
-    assert inf["centre_offset"] == pytest.approx(0.1)
-    assert planner.inflated_obstacles[0].ellipse == obstacle.ellipse.inflated(inf["total"])
+    radius = 0.5 * math.hypot(0.24, 0.13)
+    assert inf == Inflation(footprint=radius, map_error=0.02, margin=0.05, centre_offset=0.1)
+    assert inf.footprint == BIPED_FOOT.radius
+    assert inf.total == pytest.approx(radius + 0.07)
+    assert planner.inflated_obstacles[0].ellipse == obstacle.ellipse.inflated(inf.total)
     assert planner.inflated_obstacles[0].name == "rock"
     dec = planner.decide(START, 0.0)
     expected = planner.inflated_obstacles[0].ellipse.barrier(dec.next_step.position)
@@ -202,7 +203,7 @@ def test_setters_and_reset():
     planner.set_obstacles([Obstacle(Ellipse((3.0, 0.0), (0.2, 0.2)))])
     assert len(planner.decide(START, 0.0).barriers) == 1
     planner.set_config(PlannerConfig(margin=0.1))
-    assert planner.inflation["margin"] == 0.1
+    assert planner.inflation.margin == 0.1
     planner.set_path(FunctionPath("line", offset=1.0))
     assert planner.decide(START, 0.0).error == pytest.approx(-1.0)
 

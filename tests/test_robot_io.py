@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
-from robot.biped import Biped, model_path
+from robot.biped import Biped
 from robot.io_tracker import IoConfig, IoTracker, io_model
+from robot.mjcf import model_path
 
 N_BASE = 6
 

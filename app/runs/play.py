@@ -75,7 +75,7 @@ def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> t
         if not args.no_plot:
             from app.runs.plot import plot_run
 
-            inflation = float(session.planner.inflation["total"])
+            inflation = float(session.planner.inflation.total)
             plot_run(scene, trace, out / "run.png", inflation=inflation)
     return trace.summary(), trace.interrupted
 

@@ -116,7 +116,7 @@ def touchdown_row(
         min_barrier_obstacle=i_min,
         barriers=tuple(float(b) for b in barriers),
         status=_text(decision.status) if decided else "",
-        fallback=_text(decision.fallback or "none") if decided else "",
+        fallback=_text(decision.fallback) if decided else "",
         stop=bool(decided and decision.stop),
         clearance=clearance if math.isfinite(clearance) else None,
         collision=bool(collision),

@@ -18,7 +18,7 @@ import numpy as np
 from controllers.errors import ParameterError, StepsafeError
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.navigation.paths import PolylinePath
-from controllers.navigation.planner import FOOT_SIZE, PlannerConfig
+from controllers.navigation.planner import PlannerConfig
 
 
 class EditError(StepsafeError):
@@ -224,14 +224,6 @@ def new_obstacle(edit: AddObstacle, t: float, count: int) -> Obstacle:
         raise EditError(f"semi-axes = ({edit.a!r}, {edit.b!r}): must both be > 0")
     name = edit.name or f"obstacle {count + 1}"
     return Obstacle(Ellipse((float(edit.x), float(edit.y)), (edit.a, edit.b)), name=name)
-
-
-def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
-    """(4, 2) corners [m] of a sole centred at ``(x, y)`` [m] and yawed by ``yaw`` [rad]."""
-    half = 0.5 * np.array(FOOT_SIZE)
-    local = np.array([(sx, sy) for sx in (-1, 1) for sy in (-1, 1)]) * half
-    c, s = math.cos(yaw), math.sin(yaw)
-    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
 def refuse_if_on_robot(

@@ -161,7 +161,7 @@ class Frame:
             xquat=b.data.xquat.copy(),
             obstacles=obstacles,
             centres=centres,
-            inflation=float(planner.inflation["total"]),
+            inflation=float(planner.inflation.total),
             path=path,
             path_points=path_points,
             footsteps=r.footsteps,

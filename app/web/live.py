@@ -32,6 +32,7 @@ from app.web import edits
 from app.web.frame import Frame, FrameCache, build_row
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.planner import Decision, NavigationPlanner
+from robot.mjcf import foot_geometry
 
 log = logging.getLogger("stepsafe.live")
 
@@ -230,7 +231,7 @@ class LiveSession:
         if self.decision is None:
             return None
         n = self.decision.next_step
-        return edits.sole_corners(n.x, n.y, n.heading)
+        return foot_geometry().corners(n.x, n.y, n.heading)
 
     def _set_obstacles(self, obstacles: list) -> None:
         self.planner.set_obstacles(obstacles)

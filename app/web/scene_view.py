@@ -19,7 +19,7 @@ from app.web.frame import Frame
 from app.web.mirror import ModelMirror
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.obstacles import Ellipse, Obstacle
-from controllers.navigation.planner import FOOT_SIZE
+from robot.mjcf import foot_geometry
 
 OBSTACLE_HEIGHT = 0.6  # [m] drawn height of the obstacle cylinders
 _FOOT_H = 0.01  # [m] drawn thickness of footstep markers
@@ -41,7 +41,8 @@ def quat_yaw(wxyz: np.ndarray) -> float:
 def _foot_mesh(rgb: tuple[int, int, int], size: float = 1.0) -> trimesh.Trimesh:
     """A footstep marker: the sole, or ``size`` of it (steps are shorter than the sole, so
     full-size markers of successive footsteps would merge into a stripe)."""
-    mesh = trimesh.creation.box(extents=(size * FOOT_SIZE[0], size * FOOT_SIZE[1], _FOOT_H))
+    foot = foot_geometry()
+    mesh = trimesh.creation.box(extents=(size * foot.length, size * foot.width, _FOOT_H))
     mesh.visual.face_colors = (*rgb, 255)
     return mesh
 

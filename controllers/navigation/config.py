@@ -15,14 +15,10 @@ from typing import Literal
 import numpy as np
 
 from controllers.errors import check
+from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep
 from controllers.rates import check_gamma
-from controllers.results import Status
-
-FOOT_SIZE = (0.24, 0.13)
-"""Foot sole length x width [m] of the biped's box feet."""
-FOOT_RADIUS = 0.5 * math.hypot(*FOOT_SIZE)
-"""Half-diagonal of the sole [m]: a disc of this radius about the footstep covers the foot."""
+from controllers.results import Fallback, Status
 
 
 @dataclass(frozen=True)
@@ -43,7 +39,8 @@ class PlannerConfig:
         rows,
             :mod:`controllers.navigation.solver_cvxpy`) or ``"clarabel"`` (the same, clarabel
             directly).
-        footprint: radius covering the foot about the footstep point [m].
+        footprint: radius covering the foot about the footstep point [m]; the default is the
+            shipped biped's sole half-diagonal (:data:`controllers.navigation.foot.BIPED_FOOT`).
         barrier_point: where on a footstep the barriers are evaluated: ``"centre"`` (the
             walking centre line, obstacles then grown by another ``step_width / 2`` so the feet
             stay out) or ``"foot"`` (the stance foot itself, eq. 29 as in the paper).
@@ -63,7 +60,7 @@ class PlannerConfig:
     heading_weight: float = 0.01
     lookahead: float = 1.0
     solver: Literal["exact", "cvxpy", "clarabel"] = "exact"
-    footprint: float = FOOT_RADIUS
+    footprint: float = BIPED_FOOT.radius
     barrier_point: Literal["centre", "foot"] = "centre"
     relinearize: int = 4
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
@@ -133,8 +130,8 @@ class Decision:
             touchdown time (eq. 29) [-].
         active: (K,) bool, barrier rows active at the solver's solution.
         status: what the solver found (after checking on the footstep map).
-        fallback: ``None``, ``"grid_heading"``, ``"stop"``, ``"turn_in_place"`` or
-            ``"max_min_barrier"``.
+        fallback: the substitute applied when the program had no usable solution
+            (``Fallback.NONE`` when the solver's heading passed).
         stop: step in place.
         solve_time: solver wall time, all re-linearizations included [s].
         reached_end: the path's end has been reached (then ``stop`` is True).
@@ -150,7 +147,7 @@ class Decision:
     barriers: np.ndarray
     active: np.ndarray
     status: Status
-    fallback: str | None
+    fallback: Fallback
     stop: bool
     solve_time: float
     reached_end: bool

@@ -35,7 +35,7 @@ import numpy as np
 from controllers.errors import check
 from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.clf import PathClf, centre_affine
-from controllers.navigation.config import FOOT_RADIUS, FOOT_SIZE, Decision, PlannerConfig
+from controllers.navigation.config import Decision, PlannerConfig
 from controllers.navigation.fallback import (
     best_turn_in_place,
     blocked_by_moving,
@@ -44,12 +44,13 @@ from controllers.navigation.fallback import (
     row_rhs,
 )
 from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.inflation import Inflation
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.problem import NavProblem, NavSolution
-from controllers.results import Status
+from controllers.results import Fallback, Status
 
-__all__ = ["FOOT_RADIUS", "FOOT_SIZE", "Decision", "NavigationPlanner", "PlannerConfig"]
+__all__ = ["Decision", "Inflation", "NavigationPlanner", "PlannerConfig"]
 
 _VERIFY_TOL = 1e-9  # accepted violation of a barrier row on the footstep map (relative)
 
@@ -111,13 +112,13 @@ class NavigationPlanner:
         self._rebuild()
 
     def _rebuild(self) -> None:
-        r = self.inflation["total"]
+        inflation = self.inflation
         self.inflated_obstacles = tuple(
-            replace(o, ellipse=o.ellipse.inflated(r)) for o in self.obstacles
+            replace(o, ellipse=o.ellipse.inflated(inflation.total)) for o in self.obstacles
         )
         if self.config.barrier_point == "centre":
             # the feet are within step_width / 2 of the centre point: contain that disc too
-            w = 0.5 * self.footstep_map.step_width
+            w = inflation.centre_offset
             grown = tuple(
                 replace(o, ellipse=o.ellipse.inflated(w)) for o in self.inflated_obstacles
             )
@@ -129,23 +130,10 @@ class NavigationPlanner:
         self._footsteps = EllipseBarrier(self.inflated_obstacles, gamma=self.config.gamma)
 
     @property
-    def inflation(self) -> dict[str, float]:
-        """How much every obstacle is grown [m]: foot footprint + footstep-map error bound +
-        user margin (the ellipse is then made to contain the Minkowski sum with that disc).
-
-        These are the :attr:`inflated_obstacles` the footsteps stay out of. With
-        ``barrier_point="centre"`` the barriers are then taken on those grown again by
-        ``"centre_offset"`` (half the step width; not part of ``"total"``).
-        """
-        parts = {
-            "footprint": self.config.footprint,
-            "map_error": self.footstep_map.error_bound,
-            "margin": self.config.margin,
-        }
-        out = {**parts, "total": sum(parts.values())}
-        if self.config.barrier_point == "centre":
-            out["centre_offset"] = 0.5 * self.footstep_map.step_width
-        return out
+    def inflation(self) -> Inflation:
+        """How much every obstacle is grown [m] (:class:`Inflation`): the
+        :attr:`inflated_obstacles` the footsteps stay out of are grown by its ``total``."""
+        return Inflation.of(self.config, self.footstep_map)
 
     @property
     def tracker(self):
@@ -259,7 +247,7 @@ class NavigationPlanner:
         report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
         stay = fmap.next(step, 0.0, stop=True)
         if not len(bar):  # a solver failure without obstacles: nothing to turn away from
-            return self._decision(stay, time, stop=True, fallback="stop", **report)
+            return self._decision(stay, time, stop=True, fallback=Fallback.STOP, **report)
         later = time + fmap.step_time
         stay_ok = (bar.values(bar.where(stay, fmap), later) - row_rhs(bar, fmap, step, time)).min()
         dphi = grid_heading(
@@ -271,22 +259,22 @@ class NavigationPlanner:
                 time,
                 dphi=dphi,
                 d=max(float(problem.clf_value(dphi)), 0.0),
-                fallback="grid_heading",
+                fallback=Fallback.GRID_HEADING,
                 **report,
             )
-        turning = self.config.fallback == "turn_in_place"
+        turning = self.config.fallback == Fallback.TURN_IN_PLACE
         moving = np.array([o.moving for o in self.obstacles])
         dmax = self.config.dphi_max
         if stay_ok >= 0.0 and (
             not turning or blocked_by_moving(bar, fmap, step, time, moving=moving, dphi_max=dmax)
         ):
-            return self._decision(stay, time, stop=True, fallback="stop", **report)
+            return self._decision(stay, time, stop=True, fallback=Fallback.STOP, **report)
         if turning:
             turn = self.turn_in_place(step, time)
             if turn is not None:
                 nxt = fmap.turn_in_place(step, turn)
                 return self._decision(
-                    nxt, time, dphi=turn, stop=True, fallback="turn_in_place", **report
+                    nxt, time, dphi=turn, stop=True, fallback=Fallback.TURN_IN_PLACE, **report
                 )
         dphi, in_place = max_min_barrier(bar, fmap, step, time, dphi_max=dmax, turning=turning)
         if in_place:
@@ -295,7 +283,7 @@ class NavigationPlanner:
                 time,
                 dphi=dphi,
                 stop=True,
-                fallback="max_min_barrier",
+                fallback=Fallback.MAX_MIN_BARRIER,
                 **report,
             )
         return self._decision(
@@ -303,7 +291,7 @@ class NavigationPlanner:
             time,
             dphi=dphi,
             d=max(float(problem.clf_value(dphi)), 0.0),
-            fallback="max_min_barrier",
+            fallback=Fallback.MAX_MIN_BARRIER,
             **report,
         )
 
@@ -323,7 +311,7 @@ class NavigationPlanner:
         d: float = math.nan,
         active: np.ndarray | None = None,
         status: Status = Status.OPTIMAL,
-        fallback: str | None = None,
+        fallback: Fallback = Fallback.NONE,
         stop: bool = False,
         solve_time: float = 0.0,
         iterations: int = 0,

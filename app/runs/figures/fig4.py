@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
 
     from controllers.errors import check
     from robot.biped import Biped
-    from robot.gait import SOLE_HALF
+    from robot.mjcf import foot_geometry
 
     check(args.steps >= 6, "--steps", args.steps, "must be >= 6")
     out: Path = args.out
@@ -186,13 +186,11 @@ def run(args: argparse.Namespace) -> int:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 6))
-    hx, hy = SOLE_HALF
+    foot = foot_geometry()
     for name, td, _ in feet:
         if name != "circle":
             continue
-        c, s = math.cos(td.yaw), math.sin(td.yaw)
-        corners = [(td.x + c * dx - s * dy, td.y + s * dx + c * dy)
-                   for dx, dy in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]  # fmt: skip
+        corners = foot.corners(td.x, td.y, td.yaw)
         colour = "tab:blue" if td.side == "left" else "tab:red"
         ax.add_patch(Polygon(corners, closed=True, fc=colour, ec="k", alpha=0.5, lw=0.5))
     xs = [p[2] for p in paths if p[0] == "circle"]

@@ -58,7 +58,7 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> tuple[Any, Any,
         raise SystemExit(130)
     summary = {k: session.trace.summary()[k] for k in SUMMARY_KEYS}
     summary["model"] = session.model
-    summary["inflation_m"] = float(session.planner.inflation["total"])
+    summary["inflation_m"] = float(session.planner.inflation.total)
     return scene, session.trace, session, summary
 
 
