@@ -28,6 +28,7 @@ import numpy as np
 from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
+from controllers.navigation.limits import StepLimits
 from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
@@ -124,6 +125,11 @@ class Biped:
         self.physics_wall = 0.0
         self.reset()
 
+    @property
+    def limits(self) -> StepLimits:
+        """What the biped takes in one step (its gait's, :attr:`GaitConfig.limits`)."""
+        return self.gait.config.limits
+
     def kinematic_map(self) -> FootstepMap:
         """The nominal gait's footstep map (before identification)."""
         cfg = self.gait.config
@@ -181,9 +187,11 @@ class Biped:
         stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe.
         Before the swing foot lifts (double support after a touchdown) it sets the footstep
         about to swing; later it applies from the next touchdown on. It persists until changed.
+        A turn beyond :attr:`limits` (``|dphi| > GaitConfig.max_turn``) is refused, not clamped.
         """
         if dphi is not None:
             check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+            self.limits.check_turn(dphi, "Biped.command dphi")
         self._command = dphi
         self._in_place = in_place or dphi is None
         if not self.gait.swing_started():
@@ -191,9 +199,8 @@ class Biped:
 
     def _commit(self) -> None:
         """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""
-        limit = self.gait.config.max_turn
         stop = self._in_place
-        dphi = 0.0 if self._command is None else min(limit, max(-limit, float(self._command)))
+        dphi = 0.0 if self._command is None else float(self._command)
         beta = self.stride.beta()
         step = self.gait.nominal_next(dphi + beta, stop=stop)
         step.x += self._foot_shift[0]

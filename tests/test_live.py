@@ -109,6 +109,10 @@ def test_moving_an_obstacle_while_dragging_moves_it_at_once_and_refreshes_previe
         (edits.MoveObstacle(1, 0.0, 0.0), 'obstacle "crossing": would be dropped onto the robot'),
         (edits.AddObstacle(0.05, 0.1), 'obstacle "obstacle 3": would be dropped onto the robot'),
         (edits.SetParameters(gamma=1.5), "PlannerConfig.gamma = 1.5: must be in (0, 1]"),
+        (
+            edits.SetParameters(dphi_max=0.5),
+            "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.4",
+        ),
         (edits.SetParameters(p=math.inf), "p = inf: must be a finite number"),
         (edits.DeleteObstacle(7), "obstacle 7: no such obstacle (have 2)"),
         (edits.SetSpeed(0.0), "speed = 0.0: must be in (0, 8]"),

@@ -30,8 +30,10 @@ from app.runs.trace import Trace, TraceRow, touchdown_row
 from app.scenes.scene import Scene, scene_to_document
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.planner import NavigationPlanner
+from robot.gait_config import GaitConfig
 
 if TYPE_CHECKING:  # mujoco is imported only when a biped is made
     from robot.biped import Biped, Touchdown
@@ -94,6 +96,11 @@ class Walker(Protocol):
         """The map the planner should plan with (eq. 25)."""
         ...
 
+    @property
+    def limits(self) -> StepLimits:
+        """What the walker takes in one step (the planner's ``dphi_max`` stays within)."""
+        ...
+
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
         """Stand at ``start``; return the initial stance touchdown at t = 0."""
         ...
@@ -119,6 +126,8 @@ class StepWalker:
         seed: seed of that noise.
         creep: forward drift of every in-place step along the heading [m] (the MuJoCo biped
             creeps ~3 mm per in-place step); the planner's map does not predict it.
+
+    It stands in for the biped, so it answers to the biped's step limits.
     """
 
     name = "step"
@@ -138,6 +147,10 @@ class StepWalker:
     @property
     def footstep_map(self) -> FootstepMap:
         return self._map
+
+    @property
+    def limits(self) -> StepLimits:
+        return GaitConfig().limits
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
         self.step, self.time = start, 0.0
@@ -187,6 +200,10 @@ class BipedWalker:
     @property
     def footstep_map(self) -> FootstepMap:
         return self.biped.footstep_map
+
+    @property
+    def limits(self) -> StepLimits:
+        return self.biped.limits
 
     def _landing(self, td: Touchdown) -> Landing:
         return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
@@ -261,6 +278,7 @@ class Session:
             footstep_map=self.walker.footstep_map,
             path=scene.path,
             obstacles=scene.obstacles,
+            limits=self.walker.limits,
         )
         self.tracker = scene.path.tracker()
         self.monitor = CollisionMonitor(scene.obstacles)

@@ -27,6 +27,7 @@ from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import PlannerConfig
+from robot.gait_config import GaitConfig
 
 Model = Literal["step", "mujoco"]
 Path_ = FunctionPath | PolylinePath
@@ -169,6 +170,10 @@ def scene_from_document(doc: dict[str, Any], *, source: str) -> Scene:
             obstacles.append(Obstacle(ellipse=ellipse, motion=_motion_from(motion), name=o["name"]))
     with _field(source, "planner"):
         planner = PlannerConfig(**doc["planner"])
+    try:  # the MuJoCo biped's limits: the step model stands in for it
+        GaitConfig().limits.admit(planner, name="planner")
+    except StepsafeError as exc:
+        raise SceneError(f"{source}: {exc}") from None
     with _field(source, "footstep_map"):
         footstep_map = FootstepMap(**doc["footstep_map"], source="scene")
     # Both feet stand at t = 0: the stance foot and, beside it, the other one.

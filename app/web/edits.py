@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controllers.errors import ParameterError, StepsafeError
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.navigation.paths import PolylinePath
 from controllers.navigation.planner import PlannerConfig
@@ -257,14 +258,20 @@ def path_from_points(edit: SetPath) -> PolylinePath:
         raise EditError(f"path: {exc}") from None
 
 
-def config_after(config: PlannerConfig, edit: SetParameters) -> PlannerConfig:
-    """The planner parameters with ``edit`` applied, validated by :class:`PlannerConfig`."""
+def config_after(
+    config: PlannerConfig, edit: SetParameters, limits: StepLimits | None = None
+) -> PlannerConfig:
+    """The planner parameters with ``edit`` applied, validated by :class:`PlannerConfig` and
+    against the walker's ``limits``."""
     changes = {k: getattr(edit, k) for k in ("gamma", "c3", "p", "dphi_max")}
     changes = {k: v for k, v in changes.items() if v is not None}
     for k, v in changes.items():
         finite(k, v)
     try:
-        return replace(config, **changes)
+        new = replace(config, **changes)
+        if limits is not None:
+            limits.admit(new)
+        return new
     except ParameterError as exc:
         raise EditError(str(exc)) from None
 

@@ -101,7 +101,8 @@ class WebApp:
             self.gamma = gui.add_slider("gamma", 0.01, 1.0, 0.01, cfg.gamma)
             self.c3 = gui.add_slider("c3", 0.0, 1.0, 0.01, cfg.c3)
             self.p = gui.add_number("p", cfg.p, min=1e-3, step=1.0)
-            self.dphi_max = gui.add_slider("dphi_max [rad]", 0.02, 0.4, 0.01, cfg.dphi_max)
+            turn = self.live.biped.limits.max_turn  # the walker takes no larger turn
+            self.dphi_max = gui.add_slider("dphi_max [rad]", 0.02, turn, 0.01, cfg.dphi_max)
             for name in ("gamma", "c3", "p", "dphi_max"):
                 h = getattr(self, name)
                 self._on(h, lambda name=name, h=h: edits.SetParameters(**{name: float(h.value)}))

@@ -91,6 +91,7 @@ class LiveSession:
             footstep_map=self.biped.footstep_map,
             path=scene.path,
             obstacles=scene.obstacles,
+            limits=self.biped.limits,
         )
         self._restart()
 
@@ -195,7 +196,9 @@ class LiveSession:
             self._preview_stale = True
         elif isinstance(edit, edits.SetParameters):
             # The current step's decision is committed already, so this acts at the next one.
-            self.planner.set_config(edits.config_after(self.planner.config, edit))
+            self.planner.set_config(
+                edits.config_after(self.planner.config, edit, self.biped.limits)
+            )
             self._preview_stale = True
         elif isinstance(edit, edits.Play):
             if self.fallen:

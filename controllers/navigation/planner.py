@@ -45,6 +45,7 @@ from controllers.navigation.fallback import (
 )
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.inflation import Inflation
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.problem import NavProblem, NavSolution
@@ -66,6 +67,8 @@ class NavigationPlanner:
         footstep_map: the map predicting touchdowns (eq. 25/26).
         path: the desired path.
         obstacles: the obstacles (as given; the planner inflates them, see :attr:`inflation`).
+        limits: the walker's step limits; a config whose ``dphi_max`` exceeds them is refused
+            (None: no walker to answer to, e.g. a study of the footstep map alone).
     """
 
     def __init__(
@@ -75,10 +78,13 @@ class NavigationPlanner:
         footstep_map: FootstepMap,
         path: Path,
         obstacles: Sequence[Obstacle] = (),
+        limits: StepLimits | None = None,
     ) -> None:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
         check(isinstance(footstep_map, FootstepMap), "footstep_map", footstep_map, "FootstepMap")
+        check(limits is None or isinstance(limits, StepLimits), "limits", limits, "StepLimits")
         self.footstep_map = footstep_map
+        self.limits = limits
         self.set_path(path)
         self.obstacles = _checked_obstacles(obstacles)
         self.set_config(config)  # builds the solver and the barriers
@@ -104,6 +110,8 @@ class NavigationPlanner:
 
     def set_config(self, config: PlannerConfig) -> None:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
+        if self.limits is not None:
+            self.limits.admit(config)
         self.config = config
         self._clf = PathClf(
             config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
