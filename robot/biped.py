@@ -144,7 +144,7 @@ class Biped:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self.gait.reset(x, y, heading)
-        q = self.gait._pose(self.gait.preview.state[0], warm=True)
+        q = self.gait.pose(self.gait.preview.state[0], warm=True)
         pelvis, yaw = self.gait.pelvis_target
         d.qpos[:3] = pelvis
         d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -221,6 +221,21 @@ class Biped:
             if self.fallen:
                 return None
         raise AssertionError("no touchdown within four step periods")  # pragma: no cover
+
+    def shift_next_footstep(self, dx: float, dy: float) -> None:
+        """Displace footstep k+1 by ``(dx, dy)`` [m] (world frame) at its next commit, as the
+        push correction does; the next touchdown's correction replaces it."""
+        check(math.isfinite(dx) and math.isfinite(dy), "shift", (dx, dy), "must be finite")
+        self._foot_shift = (float(dx), float(dy))
+
+    @property
+    def foot_shift(self) -> tuple[float, float]:
+        """The displacement [m] of footstep k+1 from its nominal place (push correction)."""
+        return self._foot_shift
+
+    def pelvis_position(self) -> np.ndarray:
+        """(3,) pelvis position [m] now (a copy)."""
+        return self.data.xpos[self._pelvis].copy()
 
     def push(self, force: tuple[float, float, float], duration: float = 0.2) -> None:
         """Apply ``force`` (3,) [N] at the pelvis for ``duration`` [s] (physics, world frame)."""

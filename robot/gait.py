@@ -88,7 +88,7 @@ class Gait:
         self.preview.reset(np.array([x, y]))
         self._com_offset = (0.0, 0.0)
         self.commit(self.nominal_next(0.0), stop=False, turn=0.0)
-        self._pose(np.array([x, y]), warm=True)
+        self.pose(np.array([x, y]), warm=True)
         return left
 
     def nominal_next(
@@ -194,7 +194,7 @@ class Gait:
             step = self.nominal_next(self.last_turn, stop=self.stopped)
             self.commit(step, stop=self.stopped, turn=self.last_turn)
         state = self.preview.step(self.zmp_reference())
-        return self._pose(state[0], warm=False), touched
+        return self.pose(state[0], warm=False), touched
 
     def feet(self) -> dict[Side, tuple[float, float, float, float]]:
         """Desired sole pose of each foot now: (x, y, z [m], yaw [rad])."""
@@ -219,7 +219,10 @@ class Gait:
         )
         return out
 
-    def _pose(self, com: np.ndarray, *, warm: bool) -> np.ndarray:
+    def pose(self, com: np.ndarray, *, warm: bool) -> np.ndarray:
+        """(15,) joint targets [rad] placing the whole-body CoM at ``com`` (2,) [m] over the
+        desired feet (:meth:`feet`); sets :attr:`pelvis_target`. ``warm`` iterates the
+        CoM-pelvis offset to convergence (3 passes) instead of one pass per tick."""
         cfg = self.config
         feet = self.feet()
         left, right = feet["left"], feet["right"]

@@ -297,7 +297,7 @@ def linearize_capture_point_map(
             biped.data.qvel[0] += c * kx - s * ky
             biped.data.qvel[1] += s * kx + c * ky
             px, py = shift[0], shift[1] * mirror
-            biped._foot_shift = (c * px - s * py, s * px + c * py)
+            biped.shift_next_footstep(c * px - s * py, s * px + c * py)
             biped.command(0.0)
             td = biped.walk_step(0.0)
             if td is None:

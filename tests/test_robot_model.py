@@ -52,7 +52,7 @@ def test_it_stands_for_two_seconds():
     d = mujoco.MjData(m)
     gait = Gait(m)
     gait.reset(0.0, 0.0, 0.0)
-    q = gait._pose(gait.preview.state[0], warm=True)
+    q = gait.pose(gait.preview.state[0], warm=True)
     d.qpos[:3] = gait.pelvis_target[0]
     d.qpos[3] = 1.0
     d.qpos[7:] = q

@@ -186,7 +186,7 @@ def test_push_correction_is_idle_when_undisturbed(biped):
     shifts = []
     for dphi in random_commands(30, seed=5):
         biped.walk_step(float(dphi))
-        shifts.append(biped._foot_shift)
+        shifts.append(biped.foot_shift)
     # the dead band keeps the capture-point correction off in normal walking
     assert sum(1 for s in shifts[4:] if s != (0.0, 0.0)) <= 1
 

@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
             sub = groups[group].add_parser(name, help=help_text, description=help_text)
         module = importlib.import_module(module_name)
         module.add_arguments(sub)
-        sub.set_defaults(_run=module.run)
+        sub.set_defaults(run_command=module.run)
     return parser
 
 
@@ -86,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        return int(args._run(args) or 0)
+        return int(args.run_command(args) or 0)
     except StepsafeError as exc:
         print(f"stepsafe: error: {exc}", file=sys.stderr)
         return 2

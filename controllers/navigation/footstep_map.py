@@ -95,7 +95,9 @@ class FootstepMap:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
-    def _offset(self, side: Side, stop: bool) -> np.ndarray:
+    def offset(self, side: Side, stop: bool) -> np.ndarray:
+        """(2,) the next footstep from stance foot ``side`` in the new heading frame [m]:
+        ``[step_length, -/+ step_width]`` (forward 0 when ``stop``, stepping in place)."""
         lateral = -self.step_width if side == "left" else self.step_width
         return np.array([0.0 if stop else self.step_length, lateral])
 
@@ -106,7 +108,7 @@ class FootstepMap:
         stance foot.
         """
         phi = step.heading if stop else step.heading + self.heading_gain * dphi + self.heading_bias
-        p = step.position + _rot(phi) @ self._offset(step.side, stop)
+        p = step.position + _rot(phi) @ self.offset(step.side, stop)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
     def turn_in_place(self, step: Footstep, dphi: float) -> Footstep:
@@ -118,7 +120,7 @@ class FootstepMap:
         ``next(step, 0, stop=True)``.
         """
         phi = step.heading + self.heading_gain * dphi
-        p = step.position + _rot(phi) @ self._offset(step.side, True)
+        p = step.position + _rot(phi) @ self.offset(step.side, True)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
     def affine(self, step: Footstep, dphi0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +130,7 @@ class FootstepMap:
         ``p_{k+1}(dphi) ~= c + g * dphi``.
         """
         phi = step.heading + self.heading_gain * dphi0 + self.heading_bias
-        o = self._offset(step.side, False)
+        o = self.offset(step.side, False)
         r = _rot(phi)
         dr = np.array([[-r[1, 0], -r[0, 0]], [r[0, 0], -r[1, 0]]])  # d R / d phi
         g = self.heading_gain * (dr @ o)
@@ -137,7 +139,7 @@ class FootstepMap:
 
     def centre(self, step: Footstep) -> np.ndarray:
         """(2,) point on the walking centre line beside the stance foot [m]."""
-        return step.position + _rot(step.heading) @ self._offset(step.side, True) * 0.5
+        return step.position + _rot(step.heading) @ self.offset(step.side, True) * 0.5
 
     def rollout(self, step: Footstep, dphis: np.ndarray) -> list[Footstep]:
         """The touchdowns after commanding each of ``dphis`` (N,) [rad] in turn."""

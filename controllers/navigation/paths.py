@@ -116,7 +116,9 @@ class FunctionPath:
         return np.column_stack((x, self.zeta(x)))
 
     @cached_property
-    def _arc(self) -> tuple[np.ndarray, np.ndarray]:
+    def arc_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arc-length table ``(x, s)``, both (4097,): ``x`` samples [m] from ``x_start`` to
+        ``x_end`` and the arc length [m] from ``x_start`` to each (what the tracker looks up)."""
         x = np.linspace(self.x_start, self.x_end, 4097)
         ds = np.hypot(np.diff(x), np.diff(self.zeta(x)))
         return x, np.concatenate(([0.0], np.cumsum(ds)))
@@ -124,7 +126,7 @@ class FunctionPath:
     @property
     def length(self) -> float:
         """Arc length from ``x_start`` to ``x_end`` [m]."""
-        return float(self._arc[1][-1])
+        return float(self.arc_table[1][-1])
 
     def tracker(self) -> FunctionTracker:
         return FunctionTracker(self)
@@ -135,7 +137,7 @@ class FunctionTracker:
 
     def __init__(self, path: FunctionPath) -> None:
         self.path = path
-        self._x, self._s = path._arc
+        self._x, self._s = path.arc_table
         self.progress: float | None = None
 
     def locate(self, point: np.ndarray) -> PathPoint:

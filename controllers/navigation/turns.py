@@ -32,7 +32,7 @@ def turned_in_place(
     """Headings (n,) [rad] and positions (n, 2) [m] of ``fmap.turn_in_place(step, t)`` for
     each of the (n,) ``turns`` [rad]; the stance side of all of them is the other foot."""
     heading = step.heading + fmap.heading_gain * np.asarray(turns, dtype=float)
-    return heading, step.position + rotate(heading, fmap._offset(step.side, True))
+    return heading, step.position + rotate(heading, fmap.offset(step.side, True))
 
 
 def barrier_points(
@@ -45,7 +45,7 @@ def barrier_points(
     """(n, 2) ``bar.where`` of the n footsteps ``(heading, position)`` on stance ``side`` [m]."""
     if bar.point == "foot":
         return position
-    return position + rotate(heading, fmap._offset(side, True)) * 0.5
+    return position + rotate(heading, fmap.offset(side, True)) * 0.5
 
 
 def next_barrier_points(
@@ -59,7 +59,7 @@ def next_barrier_points(
     """(n, G, 2) ``bar.next_points`` [m] from each of the n stance footsteps
     ``(heading, position)`` on ``side`` for each of the (G,) ``dphis`` [rad]."""
     ref = heading + fmap.heading_gain * 0.0 + fmap.heading_bias  # fmap.next(step, 0)
-    ref_position = position + rotate(ref, fmap._offset(side, False))
+    ref_position = position + rotate(ref, fmap.offset(side, False))
     d = barrier_points(bar, fmap, ref, ref_position, other_side(side)) - position
     c, s = np.cos(ref), np.sin(ref)
     ox = (c * d[:, 0] + s * d[:, 1])[:, None]  # the offset in the heading frame

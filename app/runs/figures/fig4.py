@@ -44,7 +44,7 @@ def _walk(biped, dphi: float, steps: int, name: str, paths: list, feet: list, fr
             td = biped.tick()
             ticks += 1
             if ticks % every == 0:
-                p = biped.data.xpos[biped._pelvis]
+                p = biped.pelvis_position()
                 paths.append((name, biped.time, float(p[0]), float(p[1])))
             if td is not None or biped.fallen:
                 break
