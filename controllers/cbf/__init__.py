@@ -4,7 +4,8 @@
 from controllers.cbf.closed_loop import Trajectory, simulate
 from controllers.cbf.dcbf import AffineRow, AffineSafeSet, ExponentialCBF, ReciprocalCBF
 from controllers.cbf.dclf import QuadraticCLF, QuadraticRow, dare_matrix, lyapunov_matrix
-from controllers.cbf.program import CbfClfConfig, CbfClfController, CbfClfProgram, CbfClfResult
+from controllers.cbf.problem import CbfClfProgram
+from controllers.cbf.program import CbfClfConfig, CbfClfController, CbfClfResult
 from controllers.cbf.systems import ControlAffineSystem, LinearSystem
 from controllers.errors import ParameterError, StepsafeError
 from controllers.results import Fallback, Status

@@ -1,4 +1,5 @@
-"""Solver paths for the CBF-CLF program (14) / (17), all on the same :class:`CbfClfProgram`.
+"""Solver paths for the CBF-CLF program (14) / (17), all on the same
+:class:`~controllers.cbf.problem.CbfClfProgram`.
 
 * :class:`CvxpyDppSolver`: cvxpy + Clarabel, compiled once with Parameters (DPP), re-solved
   per step by assigning parameter values.
@@ -19,16 +20,13 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.cbf.dcbf import ExponentialCBF
+from controllers.cbf.problem import CbfClfProgram
 from controllers.cbf.scalar_program import minimize_scalar_program
 from controllers.results import Status
-
-if TYPE_CHECKING:
-    from controllers.cbf.program import CbfClfProgram
 
 Array = np.ndarray
 # Constraint violation accepted from a solver that reports an inaccurate optimum.
