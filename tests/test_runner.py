@@ -116,6 +116,10 @@ class _Blind:
     def footstep_map(self):
         return self.inner.footstep_map
 
+    @property
+    def limits(self):
+        return self.inner.limits
+
     def reset(self, start, monitor):
         return self.inner.reset(start, monitor)
 
