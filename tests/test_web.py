@@ -82,6 +82,7 @@ def test_run_buttons_do_what_they_say(app):
 
 def test_sliders_set_parameters_speed_and_preview(app):
     _, live, web = app
+    assert web.dphi_max.max == live.biped.limits.max_turn == 0.4  # the walker's largest turn
     web.gamma.value = 0.55  # assigning fires the callbacks, as a browser edit does
     web.dphi_max.value = 0.2
     web.speed.value = 2.5
