@@ -27,7 +27,8 @@ class GaitConfig:
         control_dt: pattern + IK period [s] (a multiple of the physics step; 100 Hz keeps the
             stack within 2x the cost of bare physics, 200 Hz walks the same).
         horizon: ZMP preview horizon [s].
-        max_turn: largest heading change per step the gait accepts [rad].
+        max_turn: largest heading change per step the gait accepts [rad] (:attr:`limits`;
+            the biped refuses a larger command).
         roll_feedback: stance-ankle roll correction per rad of measured pelvis roll [-].
         pitch_feedback: stance-ankle pitch correction per rad of measured pelvis pitch [-].
     """
