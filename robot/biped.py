@@ -20,17 +20,19 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from importlib.resources import files
 from typing import Literal
 
 import mujoco
 import numpy as np
 
+from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
-from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
+from controllers.navigation.limits import StepLimits
+from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
+from robot.mjcf import foot_geometry, model_path
 from robot.stride import StrideConfig, StrideController, StrideModel
 
 
@@ -59,11 +61,6 @@ class Touchdown:
     @property
     def footstep(self) -> Footstep:
         return Footstep(self.x, self.y, self.heading, self.side)
-
-
-def model_path() -> str:
-    """Path of the shipped MJCF, robot/biped.xml."""
-    return str(files("robot") / "biped.xml")
 
 
 class Biped:
@@ -121,13 +118,17 @@ class Biped:
         self._foot_body = {s: m.body(f"{s}_foot").id for s in ("left", "right")}
         self._foot_geom = {s: m.geom(f"{s}_foot").id for s in ("left", "right")}
         self._sole_site = {s: m.site(f"{s}_sole").id for s in ("left", "right")}
-        corners = [(sx, sy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]
-        self._corners = np.array(corners) * np.array([*SOLE_HALF, 0.0])
+        self._corners = np.c_[foot_geometry().local_corners(), np.zeros(4)]  # (4, 3) [m]
         self._push_until = -1.0
         # Wall time [s] spent inside mj_step, so benchmarks can compare the stack with the
         # physics of the very same trajectory.
         self.physics_wall = 0.0
         self.reset()
+
+    @property
+    def limits(self) -> StepLimits:
+        """What the biped takes in one step (its gait's, :attr:`GaitConfig.limits`)."""
+        return self.gait.config.limits
 
     def kinematic_map(self) -> FootstepMap:
         """The nominal gait's footstep map (before identification)."""
@@ -143,7 +144,7 @@ class Biped:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self.gait.reset(x, y, heading)
-        q = self.gait._pose(self.gait.preview.state[0], warm=True)
+        q = self.gait.pose(self.gait.preview.state[0], warm=True)
         pelvis, yaw = self.gait.pelvis_target
         d.qpos[:3] = pelvis
         d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -186,9 +187,11 @@ class Biped:
         stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe.
         Before the swing foot lifts (double support after a touchdown) it sets the footstep
         about to swing; later it applies from the next touchdown on. It persists until changed.
+        A turn beyond :attr:`limits` (``|dphi| > GaitConfig.max_turn``) is refused, not clamped.
         """
         if dphi is not None:
             check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+            self.limits.check_turn(dphi, "Biped.command dphi")
         self._command = dphi
         self._in_place = in_place or dphi is None
         if not self.gait.swing_started():
@@ -196,9 +199,8 @@ class Biped:
 
     def _commit(self) -> None:
         """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""
-        limit = self.gait.config.max_turn
         stop = self._in_place
-        dphi = 0.0 if self._command is None else min(limit, max(-limit, float(self._command)))
+        dphi = 0.0 if self._command is None else float(self._command)
         beta = self.stride.beta()
         step = self.gait.nominal_next(dphi + beta, stop=stop)
         step.x += self._foot_shift[0]
@@ -219,6 +221,21 @@ class Biped:
             if self.fallen:
                 return None
         raise AssertionError("no touchdown within four step periods")  # pragma: no cover
+
+    def shift_next_footstep(self, dx: float, dy: float) -> None:
+        """Displace footstep k+1 by ``(dx, dy)`` [m] (world frame) at its next commit, as the
+        push correction does; the next touchdown's correction replaces it."""
+        check(math.isfinite(dx) and math.isfinite(dy), "shift", (dx, dy), "must be finite")
+        self._foot_shift = (float(dx), float(dy))
+
+    @property
+    def foot_shift(self) -> tuple[float, float]:
+        """The displacement [m] of footstep k+1 from its nominal place (push correction)."""
+        return self._foot_shift
+
+    def pelvis_position(self) -> np.ndarray:
+        """(3,) pelvis position [m] now (a copy)."""
+        return self.data.xpos[self._pelvis].copy()
 
     def push(self, force: tuple[float, float, float], duration: float = 0.2) -> None:
         """Apply ``force`` (3,) [N] at the pelvis for ``duration`` [s] (physics, world frame)."""

@@ -80,6 +80,7 @@ class Session:
             footstep_map=self.walker.footstep_map,
             path=scene.path,
             obstacles=scene.obstacles,
+            limits=self.walker.limits,
         )
         self.tracker = scene.path.tracker()
         self.monitor = CollisionMonitor(scene.obstacles)

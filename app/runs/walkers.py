@@ -23,6 +23,8 @@ from app.runs.monitor import CollisionMonitor
 from app.scenes.scene import Scene
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
+from controllers.navigation.limits import StepLimits
+from robot.gait_config import GaitConfig
 
 if TYPE_CHECKING:  # mujoco is imported only when a biped is made
     from robot.biped import Biped, Touchdown
@@ -56,6 +58,11 @@ class Walker(Protocol):
     @property
     def footstep_map(self) -> FootstepMap:
         """The map the planner should plan with (eq. 25)."""
+        ...
+
+    @property
+    def limits(self) -> StepLimits:
+        """What the walker takes in one step (the planner's ``dphi_max`` stays within)."""
         ...
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
@@ -106,6 +113,11 @@ class StepWalker:
     @property
     def footstep_map(self) -> FootstepMap:
         return self._map
+
+    @property
+    def limits(self) -> StepLimits:
+        # It stands in for the biped, so it answers to the biped's step limits.
+        return GaitConfig().limits
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
         self.step, self.time, self._command = start, 0.0, None
@@ -161,6 +173,10 @@ class BipedWalker:
     @property
     def footstep_map(self) -> FootstepMap:
         return self.biped.footstep_map
+
+    @property
+    def limits(self) -> StepLimits:
+        return self.biped.limits
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
         # The biped stands with its feet either side of a centre point and always starts on

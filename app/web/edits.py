@@ -18,9 +18,10 @@ import numpy as np
 
 from app.scenes.scene import Scene
 from controllers.errors import ParameterError, StepsafeError
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.planner import FOOT_SIZE, PlannerConfig
+from controllers.navigation.planner import PlannerConfig
 
 MAX_SPEED = 8.0
 """Fastest simulation speed the GUI offers [-]."""
@@ -46,6 +47,9 @@ class EditTarget(Protocol):
 
     @property
     def config(self) -> PlannerConfig: ...
+
+    @property
+    def limits(self) -> StepLimits: ...
 
     @property
     def fallen(self) -> bool: ...
@@ -232,20 +236,24 @@ class SetParameters:
     p: float | None = None
     dphi_max: float | None = None
 
-    def config(self, config: PlannerConfig) -> PlannerConfig:
-        """``config`` with these parameters, validated by :class:`PlannerConfig`."""
+    def config(self, config: PlannerConfig, limits: StepLimits | None = None) -> PlannerConfig:
+        """``config`` with these parameters, validated by :class:`PlannerConfig` and against
+        the walker's ``limits``."""
         changes = {k: getattr(self, k) for k in ("gamma", "c3", "p", "dphi_max")}
         changes = {k: v for k, v in changes.items() if v is not None}
         for k, v in changes.items():
             finite(k, v)
         try:
-            return replace(config, **changes)
+            new = replace(config, **changes)
+            if limits is not None:
+                limits.admit(new)
+            return new
         except ParameterError as exc:
             raise EditError(str(exc)) from None
 
     def apply(self, target: EditTarget) -> None:
         # The current step's decision is committed already, so this acts at the next one.
-        target.set_config(self.config(target.config))
+        target.set_config(self.config(target.config, target.limits))
 
 
 # --- the run ------------------------------------------------------------------------------------
@@ -374,14 +382,6 @@ def _translated(motion: Static | ConstantVelocity | Waypoints, delta: np.ndarray
         pts = tuple((float(x + delta[0]), float(y + delta[1])) for x, y in motion.points)
         return replace(motion, points=pts)
     return motion
-
-
-def sole_corners(x: float, y: float, yaw: float) -> np.ndarray:
-    """(4, 2) corners [m] of a sole centred at ``(x, y)`` [m] and yawed by ``yaw`` [rad]."""
-    half = 0.5 * np.array(FOOT_SIZE)
-    local = np.array([(sx, sy) for sx in (-1, 1) for sy in (-1, 1)]) * half
-    c, s = math.cos(yaw), math.sin(yaw)
-    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
 def refuse_if_on_robot(

@@ -151,7 +151,7 @@ def refuse_share_and_uploads(server: Any) -> None:
     log each such request once as refused."""
     from viser import _messages
 
-    interface = server._websock_server  # viser 1.1: no public accessor (pinned, tested)
+    interface = server._websock_server  # noqa: SLF001 (viser 1.1: no public accessor; pinned, tested)
     refused: set[str] = set()
 
     def refuse(kind: str):

@@ -22,9 +22,11 @@ from app.scenes.scene import Scene
 from app.web import edits
 from app.web.frame import Snapshot
 from controllers.navigation.footstep_map import Footstep
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import PlannerConfig
+from robot.mjcf import foot_geometry
 
 
 class LiveRun:
@@ -123,7 +125,7 @@ class LiveRun:
             xquat=self.biped.data.xquat.copy(),
             obstacles=tuple(planner.obstacles),
             path=planner.path,
-            inflation=float(planner.inflation["total"]),
+            inflation=float(planner.inflation.total),
             config=planner.config,
             rows=tuple(s.trace.rows),
             decision=s.decision,
@@ -149,6 +151,10 @@ class LiveRun:
         return self.session.planner.config
 
     @property
+    def limits(self) -> StepLimits:
+        return self.session.walker.limits
+
+    @property
     def fallen(self) -> bool:
         return self.session.fallen
 
@@ -159,7 +165,7 @@ class LiveRun:
         if self.session.decision is None:
             return None
         n = self.session.decision.next_step
-        return edits.sole_corners(n.x, n.y, n.heading)
+        return foot_geometry().corners(n.x, n.y, n.heading)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.session.set_obstacles(obstacles)
