@@ -32,12 +32,40 @@ from app.web.serve import start_app
 
 @pytest.fixture
 def app():
-    """Server + session + GUI, no threads: the test pumps edits and renders frames itself."""
+    """Server + session + GUI, no threads: the test pumps edits and renders frames itself.
+    ``web`` here is one tab's panel built on the server's GUI (a browser tab gets its own on
+    ``client.gui``), with the app's attributes reachable as ``web.app``."""
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     live = LiveSession(default_scene(), preview=6)
-    web = WebApp(server, live)
-    yield server, live, web
+    app = WebApp(server, live)
+    tab = app.open_tab("test", server.gui, server.scene)
+    yield server, live, TabView(app, tab)
     server.stop()
+
+
+class TabView:
+    """A tab's widgets (``web.play``), state (``web.sketch``) and methods, and the app's
+    (``web.view``, ``web.latencies``, ``web.render``)."""
+
+    def __init__(self, app: WebApp, tab) -> None:
+        self.app, self.tab = app, tab
+
+    def __getattr__(self, name):
+        for owner in (self.tab.ui, self.tab, self.app):
+            if hasattr(owner, name):
+                return getattr(owner, name)
+        raise AttributeError(name)
+
+
+def typed(web, key: str, text: str) -> None:
+    """Type ``text`` into field ``key`` (the browser sends the text; nothing is applied)."""
+    web.fields[key].value = text
+
+
+def submit(web, form: str) -> None:
+    """Press Enter in a field of ``form`` (viser fires the form's on_submit)."""
+    for cb in web.forms[form]._submit_cb:
+        cb(GuiEvent(client=None, client_id=None, target=web.forms[form]))
 
 
 def click(handle) -> None:
@@ -46,7 +74,7 @@ def click(handle) -> None:
         cb(GuiEvent(client=None, client_id=None, target=handle))
 
 
-def pump(live: LiveSession, web: WebApp) -> None:
+def pump(live: LiveSession, web) -> None:
     live.apply_pending()
     web.render(live.frame())
 
@@ -54,8 +82,14 @@ def pump(live: LiveSession, web: WebApp) -> None:
 def test_handles_exist_and_the_scene_is_drawn(app):
     _, live, web = app
     pump(live, web)
-    for name in ("play", "pause", "step", "reset", "speed", "preview_n", "gamma", "c3", "p"):
+    for name in ("play", "pause", "step", "reset"):
         assert getattr(web, name) is not None
+    assert set(web.fields) == {"speed", "preview_n", "gamma", "c3", "p", "dphi_max"} | {
+        "a",
+        "b",
+        "vx",
+        "vy",
+    }
     assert len(web.view._gizmos) == 2
     assert web.view.mirror.geom_count > 10
     assert web.obstacle.options == ("0: pillar", "1: crossing")
@@ -80,12 +114,15 @@ def test_run_buttons_do_what_they_say(app):
     assert len(live.trace.rows) == 1
 
 
-def test_sliders_set_parameters_speed_and_preview(app):
+def test_typed_fields_set_parameters_speed_and_preview_on_commit(app):
     _, live, web = app
-    web.gamma.value = 0.55  # assigning fires the callbacks, as a browser edit does
-    web.dphi_max.value = 0.2
-    web.speed.value = 2.5
-    web.preview_n.value = 3
+    typed(web, "gamma", "0.55")
+    typed(web, "dphi_max", "0.2")
+    typed(web, "speed", "2.5")
+    typed(web, "preview_n", "3")
+    assert live._edits.empty()  # typing applies nothing
+    submit(web, "planner")  # Enter in a planner field
+    click(web.apply_run)  # the run form's Apply button
     pump(live, web)
     assert live.planner.config.gamma == 0.55 and live.planner.config.dphi_max == 0.2
     assert live.speed == 2.5
@@ -114,16 +151,21 @@ def test_obstacle_panel_edits_and_refusals(app):
     _, live, web = app
     pump(live, web)
     web.obstacle.value = "1: crossing"
-    web.axis_a.value = 0.45
+    assert web.fields["a"].value == "0.3" and web.fields["b"].value == "0.3"
+    typed(web, "a", "0.45")
+    submit(web, "obstacle")
     pump(live, web)
     assert live.planner.obstacles[1].ellipse.semi_axes == (0.45, 0.3)
-    web.axis_b.value = -1.0
+    typed(web, "b", "-1")
+    submit(web, "obstacle")
     pump(live, web)
     assert live.planner.obstacles[1].ellipse.semi_axes == (0.45, 0.3)
     assert "semi-axes = (0.45, -1.0): must both be > 0" in web.messages_md.content
-    web.vel.value = (0.2, 0.0)
+    assert web.fields["b"].value == "0.3"  # the refused value reverted
+    typed(web, "vx", "0.2")
+    click(web.apply_obstacle)
     pump(live, web)
-    assert live.planner.obstacles[1].motion.velocity == (0.2, 0.0)
+    assert live.planner.obstacles[1].motion.velocity == (0.2, -0.12)  # vy kept
     click(web.delete_obstacle)
     pump(live, web)
     assert [o.name for o in live.planner.obstacles] == ["pillar"]
@@ -170,7 +212,7 @@ def test_edited_points_text_applies_and_bad_text_is_refused(app):
     web.points.value = "0, 0.1; oops"
     click(web.apply_points)
     pump(live, web)
-    assert "path point 2 = 'oops': expected 'x, y'" in web.messages_md.content
+    assert web.toasts[-1] == ("warning", "path point 2 = 'oops': expected 'x, y'")
 
 
 def test_downloads_are_the_session_exports(app):
@@ -202,7 +244,8 @@ def test_rescan_offers_scenes_saved_into_the_user_folder_after_start(tmp_path):
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         live = LiveSession(default_scene(), preview=2)
-        web = WebApp(server, live, user_dir=tmp_path)
+        app = WebApp(server, live, user_dir=tmp_path)
+        web = TabView(app, app.open_tab("test", server.gui, server.scene))
         assert "user: later.toml" not in web.picker.options
         text = default_scene_text().replace('name = "playground"', 'name = "later"', 1)
         (tmp_path / "later.toml").write_text(text)
@@ -227,7 +270,6 @@ def test_served_page_websocket_tabs_and_port_freed():
     try:
         html = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10).read()
         assert b"<html" in html.lower()
-        uuid = served.web.play._impl.uuid
         # The render thread creates the obstacle gizmos on its first frame; a pose update for a
         # gizmo that does not exist yet is dropped by viser, so wait for them (slow under load).
         end = time.monotonic() + 20.0
@@ -238,8 +280,12 @@ def test_served_page_websocket_tabs_and_port_freed():
         async def two_tabs() -> tuple[ViserClient, ViserClient]:
             a, b = ViserClient(f"ws://127.0.0.1:{port}"), ViserClient(f"ws://127.0.0.1:{port}")
             await a.connect()
+            await a.receive_for(1.0)
+            assert len(served.web.tabs) == 1  # a's own panel, built on connect
+            uuid = next(iter(served.web.tabs.values())).ui.play._impl.uuid
             await b.connect()
             await asyncio.gather(a.receive_for(1.0), b.receive_for(1.0))
+            assert len(served.web.tabs) == 2
             await a.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}})
             await a.send(
                 {

@@ -6,6 +6,7 @@ A :class:`Frame` is taken by the simulation thread under its lock and holds only
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -70,6 +71,12 @@ class Status:
     reached_end: bool
     infeasible: bool
     lagging: bool
+    preview_n: int
+    """footsteps the preview plans ahead (the session's setting)"""
+    not_optimal: int
+    """steps of this run whose program was not solved to optimality (infeasible or failed)"""
+    fallbacks: tuple[tuple[str, int], ...]
+    """(fallback kind, steps of this run that applied it), in order of first use"""
 
 
 @dataclass(frozen=True)
@@ -95,6 +102,11 @@ class Frame:
         preview: (N, 3) x, y, heading of the planned next footsteps.
         history: (H, 3) step, min barrier, V of the last steps.
         messages: (id, level, text) of recent messages.
+        edits_done: edits the session has taken from its queue (applied or refused) when the
+            frame was taken; an edit's outcome shows in the first frame whose ``edits_done``
+            reaches the ticket :meth:`~app.web.live.LiveSession.submit` returned.
+        path_closed, path_spline: the path is a closed loop / a spline through its points.
+        scene: the scene as opened (a new object at each scene load; edits are not in it).
     """
 
     version: int
@@ -114,6 +126,10 @@ class Frame:
     status: Status
     messages: tuple[tuple[int, str, str], ...]
     config: dict
+    edits_done: int
+    path_closed: bool
+    path_spline: bool
+    scene: object
 
     @staticmethod
     def capture(
@@ -152,6 +168,9 @@ class Frame:
             reached_end=live.reached_end,
             infeasible=bool(dec is not None and not dec.feasible),
             lagging=live.lagging,
+            preview_n=live.preview_n,
+            not_optimal=r.not_optimal,
+            fallbacks=r.fallbacks,
         )
         cfg = planner.config
         return Frame(
@@ -172,6 +191,10 @@ class Frame:
             status=status,
             messages=messages,
             config={"gamma": cfg.gamma, "c3": cfg.c3, "p": cfg.p, "dphi_max": cfg.dphi_max},
+            edits_done=live.edits_done,
+            path_closed=bool(getattr(planner.path, "closed", False)),
+            path_spline=getattr(planner.path, "interpolation", "linear") == "spline",
+            scene=live.scene,
         )
 
 
@@ -184,13 +207,16 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class RowArrays:
     """What a frame shows of the trace rows: (S, 3) footsteps x, y [m], yaw [rad]; (S,) sides
     (True: left); (H, 3) step, min barrier, V of the last :data:`HISTORY` steps; the smallest
-    clearance [m] so far (None before any) and the number of steps in collision."""
+    clearance [m] so far (None before any) and the number of steps in collision; the steps not
+    solved to optimality and the fallbacks applied, by kind."""
 
     footsteps: np.ndarray
     sides: np.ndarray
     history: np.ndarray
     min_clearance: float | None
     collisions: int
+    not_optimal: int
+    fallbacks: tuple[tuple[str, int], ...]
 
 
 class FrameCache:
@@ -223,6 +249,10 @@ class FrameCache:
                 history=_frozen(np.array(hist, dtype=float).reshape(-1, 3)),
                 min_clearance=min(clear) if clear else None,
                 collisions=sum(r.collision for r in rows),
+                not_optimal=sum(r.status not in ("optimal", "") for r in rows),
+                fallbacks=tuple(
+                    Counter(r.fallback for r in rows if r.fallback not in ("none", "")).items()
+                ),
             )
         return self._rows
 

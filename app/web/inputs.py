@@ -6,6 +6,7 @@ folder; a choice is a key of :func:`scene_catalogue`, so nothing else on disk is
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -61,3 +62,25 @@ def format_points(points: np.ndarray) -> str:
 def path_spacing(samples: np.ndarray) -> float:
     """Mean distance [m] between consecutive (M, 2) path samples."""
     return float(np.linalg.norm(np.diff(samples, axis=0), axis=1).mean())
+
+
+def parse_number(label: str, text: str, *, integer: bool = False) -> float:
+    """A number typed into field ``label``: Python's float syntax (``0.9``, ``-2``, ``1e-3``),
+    finite; with ``integer``, a whole number. The browser's number inputs are not used because
+    they send every keystroke (``0`` of ``0.9``) and drop an exponent's ``e`` (``1e400`` ->
+    ``1400``)."""
+    s = str(text).strip()
+    try:
+        value = float(s)
+    except ValueError:
+        raise edits.EditError(f"{label} = {s!r}: not a number") from None
+    if not math.isfinite(value):
+        raise edits.EditError(f"{label} = {s!r}: must be a finite number")
+    if integer and value != int(value):
+        raise edits.EditError(f"{label} = {s!r}: must be a whole number")
+    return int(value) if integer else value
+
+
+def format_number(value: float) -> str:
+    """A session value as a field shows it (6 significant digits)."""
+    return f"{value:.6g}"

@@ -65,6 +65,9 @@ class LiveSession:
         self.speed = edits.speed_of(edits.SetSpeed(speed))
         self.frame_rate = frame_rate
         self._edits: queue.SimpleQueue = queue.SimpleQueue()
+        self._submit_lock = threading.Lock()
+        self._submitted = 0  # edits submitted so far (the last ticket handed out)
+        self.edits_done = 0  # edits taken from the queue and applied or refused so far
         self._wake = threading.Event()
         self._lock = threading.RLock()
         self._frame_ready = threading.Condition()
@@ -124,10 +127,15 @@ class LiveSession:
         )
 
     # --- edits ---------------------------------------------------------------------------------
-    def submit(self, edit: edits.Edit) -> None:
-        """Queue an edit (any thread); the loop applies it before its next tick."""
-        self._edits.put((edit, time.perf_counter()))
+    def submit(self, edit: edits.Edit) -> int:
+        """Queue an edit (any thread); the loop applies it before its next tick. Returns its
+        ticket: the first frame whose ``edits_done`` reaches it shows the edit's outcome."""
+        with self._submit_lock:  # tickets in queue order
+            self._submitted += 1
+            self._edits.put((edit, time.perf_counter()))
+            ticket = self._submitted
         self._wake.set()
+        return ticket
 
     def apply_pending(self) -> int:
         """Apply every queued edit (the loop calls this; tests may too). Returns how many."""
@@ -167,6 +175,7 @@ class LiveSession:
                     log.exception("preview failed")
                     self.report("error", f"preview: {type(exc).__name__}: {exc}")
             self._edit_stamp = batch[0][1]  # the oldest edit's: the conservative latency
+            self.edits_done += len(batch)
             self._publish()
         return len(batch)
 
@@ -261,10 +270,8 @@ class LiveSession:
             self.preview = ()
             return
         assert decision is not None
-        if decision.status.value != "optimal":
-            self.report(
-                "warning", f"step {row.step}: {decision.status.value}, fallback {decision.fallback}"
-            )
+        # Infeasible steps and fallbacks are counted in the status panel (Status.not_optimal,
+        # Status.fallbacks), not reported one message per step.
         self.reached_end = bool(decision.reached_end or self.tracker.reached_end)
         self.trace.reached_end = self.reached_end
         if self.reached_end:

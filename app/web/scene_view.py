@@ -23,7 +23,10 @@ from controllers.navigation.planner import FOOT_SIZE
 
 OBSTACLE_HEIGHT = 0.6  # [m] drawn height of the obstacle cylinders
 _FOOT_H = 0.01  # [m] drawn thickness of footstep markers
-_MARK = 0.35  # footstep markers are this fraction of the sole
+_BORDER = 0.012  # [m] dark rim around each footprint, so overlapping prints stay apart
+_LIFT = 0.003  # [m] every other print of a side is raised by this (no z-fighting)
+LEFT_RGB, RIGHT_RGB = (60, 110, 220), (220, 80, 60)
+PREVIEW_RGB = (170, 40, 230)  # violet: apart from the green path and the left/right soles
 
 
 def yaw_quat(yaw: float | np.ndarray) -> np.ndarray:
@@ -38,12 +41,17 @@ def quat_yaw(wxyz: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _foot_mesh(rgb: tuple[int, int, int], size: float = 1.0) -> trimesh.Trimesh:
-    """A footstep marker: the sole, or ``size`` of it (steps are shorter than the sole, so
-    full-size markers of successive footsteps would merge into a stripe)."""
-    mesh = trimesh.creation.box(extents=(size * FOOT_SIZE[0], size * FOOT_SIZE[1], _FOOT_H))
-    mesh.visual.face_colors = (*rgb, 255)
-    return mesh
+def _foot_mesh(rgb: tuple[int, int, int], alpha: int = 255) -> trimesh.Trimesh:
+    """A footprint the size of the sole (:data:`FOOT_SIZE`, x along the heading): a dark rim
+    and a coloured inset on top of it. Successive prints of one side overlap (a step is shorter
+    than the sole); the rim keeps each one visible."""
+    length, width = FOOT_SIZE
+    rim = trimesh.creation.box(extents=(length, width, _FOOT_H))
+    rim.visual.face_colors = (*(c // 3 for c in rgb), alpha)
+    inset = trimesh.creation.box(extents=(length - 2 * _BORDER, width - 2 * _BORDER, _FOOT_H))
+    inset.apply_translation((0.0, 0.0, 0.2 * _FOOT_H))
+    inset.visual.face_colors = (*rgb, alpha)
+    return trimesh.util.concatenate([rim, inset])
 
 
 def _ellipse_mesh(a: float, b: float, rgb: tuple[int, int, int]) -> trimesh.Trimesh:
@@ -77,7 +85,8 @@ class _Batch:
             if self._handle is not None:
                 self._handle.visible = False
             return
-        pos = np.column_stack((poses[:, :2], np.full(len(poses), _FOOT_H / 2)))
+        lift = _FOOT_H / 2 + _LIFT * (np.arange(len(poses)) % 2)
+        pos = np.column_stack((poses[:, :2], lift))
         wxyz = yaw_quat(poses[:, 2])
         if self._handle is None:
             self._handle = self._scene.add_batched_meshes_trimesh(
@@ -112,10 +121,10 @@ class SceneView:
         scene.add_grid("/ground", width=20.0, height=20.0, cell_size=0.5, position=(5.0, 0.0, 0.0))
         self.mirror = ModelMirror(scene, model, root="/robot")
         self._taken = {
-            True: _Batch(scene, "/footsteps/left", _foot_mesh((60, 110, 220), _MARK)),
-            False: _Batch(scene, "/footsteps/right", _foot_mesh((220, 80, 60), _MARK)),
+            True: _Batch(scene, "/footsteps/left", _foot_mesh(LEFT_RGB)),
+            False: _Batch(scene, "/footsteps/right", _foot_mesh(RIGHT_RGB)),
         }
-        self._preview = _Batch(scene, "/preview", _foot_mesh((40, 200, 90), _MARK))
+        self._preview = _Batch(scene, "/preview", _foot_mesh(PREVIEW_RGB, 190))
         self._chosen = scene.add_mesh_trimesh(
             "/chosen", _foot_mesh((255, 170, 0)), visible=False, scale=(1.0, 1.0, 2.0)
         )
@@ -218,20 +227,3 @@ class SceneView:
             point_size=0.06,
             visible=bool(len(pts)),
         )
-
-    def draw_sketch(self, points: list[tuple[float, float]]) -> None:
-        """The path being drawn (clicked points so far)."""
-        pts = np.array(points, dtype=float).reshape(-1, 2)
-        p3 = np.column_stack((pts, np.full(len(pts), 0.02)))
-        self.server.scene.add_point_cloud(
-            "/sketch/points", p3, colors=(250, 200, 0), point_size=0.08, visible=bool(len(pts))
-        )
-        if len(pts) >= 2:
-            self.server.scene.add_line_segments(
-                "/sketch/line",
-                np.stack((p3[:-1], p3[1:]), axis=1),
-                colors=(250, 200, 0),
-                thickness=0.03,
-            )
-        else:
-            self.server.scene.remove_by_name("/sketch/line")

@@ -110,8 +110,6 @@ def start_app(
         if port != 0 and server.get_port() != port:
             raise StepsafeError(f"--port = {port}: in use (--port 0 takes any free port)")
         refuse_share_and_uploads(server)
-        server.initial_camera.position = (0.5, -4.5, 4.0)
-        server.initial_camera.look_at = (2.5, 0.3, 0.3)
         web = WebApp(server, live, user_dir=user_dir)
         if playing:
             from app.web.edits import Play

@@ -16,13 +16,21 @@ def _num(value: float | None, fmt: str = ".3g") -> str:
 
 
 def status_markdown(s: Status) -> str:
-    """The status table: step, dphi, solver status and time, fallback, barrier, clearance."""
-    state = "running" if s.playing else "paused"
-    if s.lagging:
-        state += " (slower than real time)"
+    """The status table: state, step, dphi, solver status and time, fallback, barrier,
+    clearance. The state is final when the run stops: fallen, at the path end, or paused at a
+    step (after Step or Pause)."""
+    if s.fallen:
+        state = "fallen, Reset to restart"
+    elif s.reached_end:
+        state = f"reached the path end at step {s.step}, Reset to replay"
+    elif s.playing:
+        state = "running" + (" (slower than real time)" if s.lagging else "")
+    else:
+        state = f"paused at step {s.step}"
     solve = "-" if s.solve_time is None else f"{s.solve_time * 1e3:.2f} ms"
     rows = [
-        ("state", f"{state}, speed {s.speed:g}x"),
+        ("state", state),
+        ("speed", f"{s.speed:g}x real time"),
         ("step / time", f"{s.step} / {s.time:.2f} s"),
         ("dphi", f"{_num(s.dphi)} rad"),
         ("solver", f"{s.solver_status or '-'} ({solve})"),
@@ -44,8 +52,15 @@ def alert_markdown(s: Status) -> str:
     if s.collisions:
         parts.append(f"**COLLISION** ({s.collisions} steps)")
     if s.reached_end:
-        parts.append("reached the end of the path")
+        parts.append("**Reached the path end**: the robot stopped. Press **Reset** to replay.")
     return "; ".join(parts)
+
+
+def counter_markdown(s: Status) -> str:
+    """The run's persistent count of steps not solved to optimality and of fallbacks by kind
+    (replaces one notification per step)."""
+    kinds = ", ".join(f"{kind} {n}" for kind, n in s.fallbacks) or "none"
+    return f"steps not optimal: **{s.not_optimal}**; fallbacks: {kinds}"
 
 
 def messages_markdown(messages: tuple[tuple[int, str, str], ...], n: int = 5) -> str:
