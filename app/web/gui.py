@@ -58,8 +58,9 @@ class WebApp:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._drawn_stamp: float | None = None  # edit stamp of the last frame drawn
-        self._scene_key: object = None  # what the camera was last framed for
-        self.frame_camera(live.frame())
+        first = live.frame()
+        self._scene_key: object = first.scene  # what the camera was last framed for
+        self.frame_camera(first)
         server.on_client_connect(self._connect)
         server.on_client_disconnect(lambda client: self.close_tab(client.client_id))
 
@@ -117,9 +118,8 @@ class WebApp:
         """Whether ``frame`` shows a newly loaded scene (each load is a new start scene)."""
         if frame.scene is self._scene_key:
             return False
-        first = self._scene_key is None
         self._scene_key = frame.scene
-        return not first
+        return True
 
     def _on_gizmo(self, index: int, event: viser.TransformControlsEvent) -> None:
         """An obstacle gizmo moved: planar translation and yaw, at once."""
