@@ -61,7 +61,7 @@ def queued(live: LiveSession) -> list:
 
 
 def test_typing_a_decimal_sends_nothing_until_enter(two_tabs):
-    live, app, a, _ = two_tabs
+    live, _, a, _ = two_tabs
     for text in ("0", "0.", "0.9"):  # what the field holds after each keystroke
         a.ui.fields["gamma"].value = text
     assert live._edits.empty() and not a.toasts
@@ -70,7 +70,7 @@ def test_typing_a_decimal_sends_nothing_until_enter(two_tabs):
 
 
 def test_a_value_that_does_not_parse_is_refused_and_reverts(two_tabs):
-    live, app, a, _ = two_tabs
+    live, _, a, _ = two_tabs
     a.ui.fields["p"].value = "1e400"
     a.ui.fields["c3"].value = "0.2"
     enter(a, "planner")
