@@ -361,11 +361,11 @@ class Tab:
             getattr(self.ui, name).content = text
 
     def _draw_messages(self, frame: Frame) -> None:
+        self._set_text("messages_md", messages_markdown(frame.messages))
         new = [m for m in frame.messages if m[0] > self._seen_message]
         if not new:
             return
         self._seen_message = new[-1][0]
-        self._set_text("messages_md", messages_markdown(frame.messages))
         for _, level, text in new:
             if level != "info":  # refused edits and errors
                 self.toast(level, text)
