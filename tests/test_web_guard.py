@@ -133,12 +133,15 @@ def test_cross_origin_websocket_refused_own_origin_accepted(served):
 def test_share_and_upload_requests_are_refused(served, monkeypatch, caplog):
     shared = []
     monkeypatch.setattr(served.server, "request_share_url", lambda *a, **k: shared.append(a))
-    gamma = served.web.gamma
-    before = gamma.value
+    fields = []
 
     async def hostile():
         c = ViserClient(f"ws://127.0.0.1:{served.port}")
         await c.connect()
+        await c.receive_for(1.0)
+        tab = served.web.tabs[max(served.web.tabs)]  # this client's panel, built on connect
+        gamma = tab.ui.fields["gamma"]
+        fields.append((gamma, gamma.value))
         await c.send({"type": "ShareUrlRequest"})
         await c.send(
             {
@@ -157,6 +160,7 @@ def test_share_and_upload_requests_are_refused(served, monkeypatch, caplog):
     with caplog.at_level(logging.WARNING, logger="stepsafe.web"):
         asyncio.run(hostile())
     assert shared == []
+    ((gamma, before),) = fields
     assert gamma.value == before
     text = caplog.text
     assert "refused a share request" in text and "refused a upload request" in text

@@ -152,6 +152,30 @@ def refuse_share_and_uploads(server: Any) -> None:
     from viser import _messages
 
     interface = server._websock_server  # viser 1.1: no public accessor (pinned, tested)
+    _refuse(
+        interface,
+        (
+            (_messages.ShareUrlRequest, "share"),
+            (_messages.ShareUrlDisconnect, "share"),
+            (_messages.FileTransferStartUpload, "upload"),
+            (_messages.FileTransferPart, "upload"),
+        ),
+    )
+
+
+def refuse_client_uploads(client: Any) -> None:
+    """The same for uploads aimed at a client's own GUI (``client.gui`` registers its upload
+    handlers on the client's connection, not the server's): call once the client's GUI exists."""
+    from viser import _messages
+
+    connection = client._websock_connection  # viser 1.1: no public accessor (pinned, tested)
+    _refuse(
+        connection,
+        ((_messages.FileTransferStartUpload, "upload"), (_messages.FileTransferPart, "upload")),
+    )
+
+
+def _refuse(interface: Any, kinds: tuple) -> None:
     refused: set[str] = set()
 
     def refuse(kind: str):
@@ -162,11 +186,9 @@ def refuse_share_and_uploads(server: Any) -> None:
 
         return handler
 
-    for cls, kind in (
-        (_messages.ShareUrlRequest, "share"),
-        (_messages.ShareUrlDisconnect, "share"),
-        (_messages.FileTransferStartUpload, "upload"),
-        (_messages.FileTransferPart, "upload"),
-    ):
-        interface.unregister_handler(cls)
+    for cls, kind in kinds:
+        try:
+            interface.unregister_handler(cls)
+        except AssertionError:
+            pass  # none registered yet: nothing to remove
         interface.register_handler(cls, refuse(kind))

@@ -26,6 +26,7 @@ import viser
 from app.web import edits
 from app.web.camera import framing_view, scene_box
 from app.web.frame import Frame
+from app.web.guard import refuse_client_uploads
 from app.web.inputs import scene_catalogue
 from app.web.live import LiveSession
 from app.web.scene_view import SceneView, quat_yaw
@@ -80,6 +81,7 @@ class WebApp:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         try:
+            refuse_client_uploads(client)  # no input of this panel asks for a file
             self.open_tab(client.client_id, client.gui, client.scene, client)
         except Exception:
             log.exception("building a tab's panel failed")
