@@ -187,8 +187,6 @@ def _refuse(interface: Any, kinds: tuple) -> None:
         return handler
 
     for cls, kind in kinds:
-        try:
+        with contextlib.suppress(AssertionError, KeyError):  # none registered: none to remove
             interface.unregister_handler(cls)
-        except AssertionError:
-            pass  # none registered yet: nothing to remove
         interface.register_handler(cls, refuse(kind))
