@@ -5,6 +5,7 @@ counted (not toasted), the camera frames the scene left of the panel, footprints
 from __future__ import annotations
 
 import asyncio
+import time
 
 import numpy as np
 import pytest
@@ -286,3 +287,39 @@ def test_footprints_are_soles_at_their_yaw(two_tabs):
     preview = app.view._preview._mesh.visual.face_colors[:, :3]
     path_green = np.array([20, 160, 60])
     assert np.abs(preview.astype(int) - path_green).sum(axis=1).min() > 150  # far from the path
+
+
+def test_loading_a_scene_reframes_the_camera_of_an_open_tab():
+    served = start_app(port=0, playing=False, preview=2)
+    url = f"ws://127.0.0.1:{served.port}"
+
+    async def run() -> dict:
+        c = ViserClient(url)  # its viewport: 640 x 480 (ws_client.CAMERA)
+        await c.connect()
+        await c.receive_for(1.0)
+        tab = served.web.tabs[max(served.web.tabs)]
+        for uuid, value in ((tab.ui.picker._impl.uuid, "corridor"), (tab.ui.load._impl.uuid, True)):
+            await c.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
+        got: dict = {}
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and len(got) < 2:
+            for m in await c.receive(0.5) or ():
+                kind = m.get("type")
+                # This tab's own camera (``initial`` marks the default for new tabs).
+                if kind in ("SetCameraPositionMessage", "SetCameraLookAtMessage") and not m.get(
+                    "initial"
+                ):
+                    got[kind] = m
+        await c.close()
+        return got
+
+    try:
+        got = asyncio.run(run())
+        frame = served.live.frame()
+    finally:
+        served.stop()
+    assert frame.scene.name == "corridor"
+    lo, hi = scene_box(frame)
+    position, look_at = framing_view(lo, hi, aspect=640 / 480, panel=0.6)
+    assert np.array(got["SetCameraLookAtMessage"]["look_at"]) == pytest.approx(look_at)
+    assert np.array(got["SetCameraPositionMessage"]["position"]) == pytest.approx(position)

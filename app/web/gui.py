@@ -24,7 +24,7 @@ import numpy as np
 import viser
 
 from app.web import edits
-from app.web.camera import framing_view, scene_box
+from app.web.camera import PANEL_PX, framing_view, scene_box
 from app.web.frame import Frame
 from app.web.guard import refuse_client_uploads
 from app.web.inputs import scene_catalogue
@@ -108,13 +108,16 @@ class WebApp:
         self.server.initial_camera.look_at = look_at
         for client in clients:
             cam = client.camera
-            aspect = cam.image_width / cam.image_height if cam.image_height else None
-            if aspect:
-                panel = min(0.6, 400.0 / max(cam.image_width, 1))
-                position, look_at = framing_view(lo, hi, aspect=aspect, panel=panel)
-            # look_at first: viser keeps the orbit target and moves the camera to position.
-            cam.look_at = look_at
-            cam.position = position
+            try:
+                width, height = cam.image_width, cam.image_height
+            except AssertionError:  # viser: no camera reported yet (a new tab: initial camera)
+                continue
+            pose = (position, look_at)
+            if width > 0 and height > 0:
+                panel = min(0.6, PANEL_PX / width)
+                pose = framing_view(lo, hi, aspect=width / height, panel=panel)
+            # viser moves look_at along with position: set position first, then look_at.
+            cam.position, cam.look_at = pose
 
     def _scene_loaded(self, frame: Frame) -> bool:
         """Whether ``frame`` shows a newly loaded scene (each load is a new start scene)."""
