@@ -213,6 +213,7 @@ def test_edited_points_text_applies_and_bad_text_is_refused(app):
     click(web.apply_points)
     pump(live, web)
     assert web.toasts[-1] == ("warning", "path point 2 = 'oops': expected 'x, y'")
+    assert web.points.value == "0.00, 0.10; 2.00, 0.10; 3.00, -1.00"  # reverted
 
 
 def test_downloads_are_the_session_exports(app):

@@ -141,7 +141,14 @@ class Tab:
         """Apply what the fields of ``form`` hold: an edit per changed value. A field that does
         not parse is refused and reverted; the others still apply."""
         if form == "path":
-            self.submit(self._path_edit(parse_points(str(self.ui.points.value))))
+            try:
+                points = parse_points(str(self.ui.points.value))
+            except edits.EditError:
+                with self._lock:  # show the session's path again
+                    if self._frame is not None:
+                        self._sync_path(self._frame, None, force=True)
+                raise
+            self.submit(self._path_edit(points))
             return
         values, refused = {}, []
         for key in field_keys(form):
