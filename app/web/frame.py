@@ -7,6 +7,7 @@ while the loop goes on.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,9 @@ class Snapshot:
         decision: the decision taken at the last touchdown (None: fallen).
         preview: the planned next footsteps.
         playing, speed, fallen, reached_end, lagging: the run's state.
+        preview_n: footsteps the preview plans ahead.
+        edits_done: edits the live loop has taken from its queue so far.
+        scene: the scene as opened (a new object at each scene load; edits are not in it).
     """
 
     restarts: int
@@ -56,6 +60,9 @@ class Snapshot:
     fallen: bool
     reached_end: bool
     lagging: bool
+    preview_n: int
+    edits_done: int
+    scene: object
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,12 @@ class Status:
     reached_end: bool
     infeasible: bool
     lagging: bool
+    preview_n: int
+    """footsteps the preview plans ahead (the session's setting)"""
+    not_optimal: int
+    """steps of this run whose program was not solved to optimality (infeasible or failed)"""
+    fallbacks: tuple[tuple[str, int], ...]
+    """(fallback kind, steps of this run that applied it), in order of first use"""
 
 
 @dataclass(frozen=True)
@@ -103,6 +116,11 @@ class Frame:
         preview: (N, 3) x, y, heading of the planned next footsteps.
         history: (H, 3) step, min barrier, V of the last steps.
         messages: (id, level, text) of recent messages.
+        edits_done: edits the session has taken from its queue (applied or refused) when the
+            frame was taken; an edit's outcome shows in the first frame whose ``edits_done``
+            reaches the ticket :meth:`~app.web.live.LiveSession.submit` returned.
+        path_closed, path_spline: the path is a closed loop / a spline through its points.
+        scene: the scene as opened (a new object at each scene load; edits are not in it).
     """
 
     version: int
@@ -122,6 +140,10 @@ class Frame:
     status: Status
     messages: tuple[tuple[int, str, str], ...]
     config: dict
+    edits_done: int
+    path_closed: bool
+    path_spline: bool
+    scene: object
 
     @staticmethod
     def capture(
@@ -157,6 +179,9 @@ class Frame:
             reached_end=snap.reached_end,
             infeasible=bool(dec is not None and not dec.feasible),
             lagging=snap.lagging,
+            preview_n=snap.preview_n,
+            not_optimal=r.not_optimal,
+            fallbacks=r.fallbacks,
         )
         cfg = snap.config
         return Frame(
@@ -177,6 +202,10 @@ class Frame:
             status=status,
             messages=messages,
             config={"gamma": cfg.gamma, "c3": cfg.c3, "p": cfg.p, "dphi_max": cfg.dphi_max},
+            edits_done=snap.edits_done,
+            path_closed=bool(getattr(snap.path, "closed", False)),
+            path_spline=getattr(snap.path, "interpolation", "linear") == "spline",
+            scene=snap.scene,
         )
 
 
@@ -189,13 +218,16 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class RowArrays:
     """What a frame shows of the trace rows: (S, 3) footsteps x, y [m], yaw [rad]; (S,) sides
     (True: left); (H, 3) step, min barrier, V of the last :data:`HISTORY` steps; the smallest
-    clearance [m] so far (None before any) and the number of steps in collision."""
+    clearance [m] so far (None before any) and the number of steps in collision; the steps not
+    solved to optimality and the fallbacks applied, by kind."""
 
     footsteps: np.ndarray
     sides: np.ndarray
     history: np.ndarray
     min_clearance: float | None
     collisions: int
+    not_optimal: int
+    fallbacks: tuple[tuple[str, int], ...]
 
 
 class FrameCache:
@@ -228,6 +260,10 @@ class FrameCache:
                 history=_frozen(np.array(hist, dtype=float).reshape(-1, 3)),
                 min_clearance=min(clear) if clear else None,
                 collisions=sum(r.collision for r in rows),
+                not_optimal=sum(r.status not in ("optimal", "") for r in rows),
+                fallbacks=tuple(
+                    Counter(r.fallback for r in rows if r.fallback not in ("none", "")).items()
+                ),
             )
         return self._rows
 

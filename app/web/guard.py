@@ -151,7 +151,31 @@ def refuse_share_and_uploads(server: Any) -> None:
     log each such request once as refused."""
     from viser import _messages
 
-    interface = server._websock_server  # noqa: SLF001 (viser 1.1: no public accessor; pinned, tested)
+    interface = server._websock_server  # noqa: SLF001 (viser 1.1: no public accessor; pinned)
+    _refuse(
+        interface,
+        (
+            (_messages.ShareUrlRequest, "share"),
+            (_messages.ShareUrlDisconnect, "share"),
+            (_messages.FileTransferStartUpload, "upload"),
+            (_messages.FileTransferPart, "upload"),
+        ),
+    )
+
+
+def refuse_client_uploads(client: Any) -> None:
+    """The same for uploads aimed at a client's own GUI (``client.gui`` registers its upload
+    handlers on the client's connection, not the server's): call once the client's GUI exists."""
+    from viser import _messages
+
+    connection = client._websock_connection  # noqa: SLF001 (viser 1.1: no public accessor)
+    _refuse(
+        connection,
+        ((_messages.FileTransferStartUpload, "upload"), (_messages.FileTransferPart, "upload")),
+    )
+
+
+def _refuse(interface: Any, kinds: tuple) -> None:
     refused: set[str] = set()
 
     def refuse(kind: str):
@@ -162,11 +186,7 @@ def refuse_share_and_uploads(server: Any) -> None:
 
         return handler
 
-    for cls, kind in (
-        (_messages.ShareUrlRequest, "share"),
-        (_messages.ShareUrlDisconnect, "share"),
-        (_messages.FileTransferStartUpload, "upload"),
-        (_messages.FileTransferPart, "upload"),
-    ):
-        interface.unregister_handler(cls)
+    for cls, kind in kinds:
+        with contextlib.suppress(AssertionError, KeyError):  # none registered: none to remove
+            interface.unregister_handler(cls)
         interface.register_handler(cls, refuse(kind))

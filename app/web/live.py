@@ -61,6 +61,9 @@ class LiveSession:
     ) -> None:
         self.frame_rate = frame_rate
         self._edits: queue.SimpleQueue = queue.SimpleQueue()
+        self._submit_lock = threading.Lock()
+        self._submitted = 0  # edits submitted so far (the last ticket handed out)
+        self.edits_done = 0  # edits taken from the queue and applied or refused so far
         self._wake = threading.Event()
         self._lock = threading.RLock()
         self._frame_ready = threading.Condition()
@@ -126,10 +129,15 @@ class LiveSession:
         return self.run.session.current_scene()
 
     # --- edits ---------------------------------------------------------------------------------
-    def submit(self, edit: edits.Edit) -> None:
-        """Queue an edit (any thread); the loop applies it before its next tick."""
-        self._edits.put((edit, time.perf_counter()))
+    def submit(self, edit: edits.Edit) -> int:
+        """Queue an edit (any thread); the loop applies it before its next tick. Returns its
+        ticket: the first frame whose ``edits_done`` reaches it shows the edit's outcome."""
+        with self._submit_lock:  # tickets in queue order
+            self._submitted += 1
+            self._edits.put((edit, time.perf_counter()))
+            ticket = self._submitted
         self._wake.set()
+        return ticket
 
     def apply_pending(self) -> int:
         """Apply every queued edit (the loop calls this; tests may too). Returns how many."""
@@ -171,6 +179,7 @@ class LiveSession:
                     log.exception("preview failed")
                     self.report("error", f"preview: {type(exc).__name__}: {exc}")
             self._edit_stamp = batch[0][1]  # the oldest edit's: the conservative latency
+            self.edits_done += len(batch)
             self._publish()
         return len(batch)
 
@@ -258,7 +267,7 @@ class LiveSession:
     def snapshot(self) -> Snapshot:
         """Copies of the run's state now."""
         with self._lock:
-            return self.run.snapshot(lagging=self.lagging)
+            return self.run.snapshot(lagging=self.lagging, edits_done=self.edits_done)
 
     def _publish(self) -> None:
         with self._lock:

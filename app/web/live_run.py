@@ -86,12 +86,8 @@ class LiveRun:
             self.report("error", f"the robot fell at t = {row.time:.2f} s: press Reset")
             self.preview = ()
             return
-        decision = self.session.decision
-        assert decision is not None
-        if decision.status.value != "optimal":
-            self.report(
-                "warning", f"step {row.step}: {decision.status.value}, fallback {decision.fallback}"
-            )
+        # Infeasible steps and fallbacks are counted in the status panel (Status.not_optimal,
+        # Status.fallbacks), not reported one message per step.
         if self.session.reached_end:
             self.playing = False
             self.report("info", f"reached the end of the path at step {row.step}")
@@ -115,7 +111,7 @@ class LiveRun:
         """Restart the pacing here: wall time and simulation time [s] that run in step."""
         self.anchor = (time.perf_counter(), self.biped.time)
 
-    def snapshot(self, *, lagging: bool) -> Snapshot:
+    def snapshot(self, *, lagging: bool, edits_done: int) -> Snapshot:
         """Copies of what a frame shows, now."""
         s, planner = self.session, self.session.planner
         return Snapshot(
@@ -135,6 +131,9 @@ class LiveRun:
             fallen=s.fallen,
             reached_end=s.reached_end,
             lagging=lagging,
+            preview_n=self.preview_n,
+            edits_done=edits_done,
+            scene=self.scene,
         )
 
     # --- edits.EditTarget ---------------------------------------------------------------------
