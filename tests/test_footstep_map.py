@@ -44,8 +44,12 @@ def test_stop_steps_in_place_and_holds_heading():
 
 
 def test_bad_parameter_is_named():
-    with pytest.raises(ParameterError, match=r"^FootstepMap.step_time = -1.0: must be > 0$"):
+    with pytest.raises(ParameterError, match=r"^FootstepMap.step_time = -1.0: must be >= 0.01$"):
         FootstepMap(step_time=-1.0)
+    with pytest.raises(
+        ParameterError, match=r"^FootstepMap.heading_gain = 1e-300: must be >= 0.001$"
+    ):
+        FootstepMap(heading_gain=1e-300)
 
 
 @pytest.mark.parametrize("side", ["left", "right"])

@@ -124,13 +124,17 @@ def test_waypoints_must_start_at_the_ellipse_centre():
 
 
 def test_bad_parameters_are_named():
-    with pytest.raises(
-        ParameterError, match=r"^Ellipse.semi_axes = \(1.0, -0.1\): must both be > 0$"
-    ):
+    with pytest.raises(ParameterError, match=r"^Ellipse.semi_axes\[1\] = -0.1: must be >= 0.01$"):
         Ellipse((0, 0), (1.0, -0.1))
+    with pytest.raises(ParameterError, match=r"^Ellipse.semi_axes\[0\] = 1e-170: must be >= 0.01$"):
+        Ellipse((0, 0), (1e-170, 1.0))  # 1 / a^2 would overflow
+    with pytest.raises(
+        ParameterError, match=r"^ConstantVelocity.velocity\[1\] = 101.0: must be <= 100$"
+    ):
+        ConstantVelocity((0.0, 101.0))
     with pytest.raises(ParameterError, match=r"^Ellipse.center = \(0, nan\): must be finite$"):
         Ellipse((0, float("nan")), (1, 1))
-    with pytest.raises(ParameterError, match=r"^Waypoints.speed = -1.0: must be finite and >= 0$"):
+    with pytest.raises(ParameterError, match=r"^Waypoints.speed = -1.0: must be >= 0$"):
         Waypoints(((0, 0), (1, 0)), speed=-1.0)
     with pytest.raises(
         ParameterError, match=r"^Waypoints.points = .*: must hold at least 2 points$"

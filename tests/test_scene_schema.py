@@ -72,7 +72,7 @@ def test_defaults_are_filled_in():
     [
         (
             lambda d: d["obstacles"][3]["semi_axes"].__setitem__(1, -0.2),
-            "crowd.toml: obstacles[3].semi_axes[1] = -0.2: must be > 0",
+            "crowd.toml: obstacles[3].semi_axes[1] = -0.2: must be >= 0.01",
         ),
         (
             lambda d: d["obstacles"][0].__setitem__("colour", "red"),

@@ -10,20 +10,35 @@ from __future__ import annotations
 from typing import Any
 
 from app.scenes.schema import MISSING, Arr, Bool, Int, Num, Str, Table, Tagged, Vec2
-from controllers.navigation.footstep_map import FootstepMap
+from controllers.navigation.config import PLANNER_RANGES
+from controllers.navigation.footstep_map import MAP_RANGES, FootstepMap
+from controllers.navigation.obstacles import SEMI_AXIS, SPEED, VELOCITY
+from controllers.navigation.paths import FUNCTION_PATH_RANGES
 from controllers.navigation.planner import PlannerConfig
+from controllers.ranges import Range
 
 # Defaults come from the planner's and the map's own, so a scene that omits a key runs exactly
-# what the library would.
+# what the library would; so do the ranges (``*_RANGES``, declared next to each dataclass).
 _PC = PlannerConfig()
 _FM = FootstepMap()
 
 # Coordinates are bounded so that a typo (1e300) fails here rather than as an overflow mid-run.
 _COORD = 1.0e4
+SCENE_AXIS_MAX = _COORD
+"""Largest semi-axis a scene may give [m] (the library has none: inflation grows ellipses)."""
 
 
 def _xy(doc: str, default: Any = MISSING) -> Arr:
     return Vec2(doc, default, ge=-_COORD, le=_COORD)
+
+
+def _num(doc: str, default: float, rng: Range) -> Num:
+    return Num(doc=doc, default=default, **rng.bounds())
+
+
+def _ranged(ranges: dict[str, Range], defaults: object, **docs: str) -> dict[str, Num]:
+    """Number fields ``docs`` (name -> description) with the dataclass's ranges and defaults."""
+    return {k: _num(doc, getattr(defaults, k), ranges[k]) for k, doc in docs.items()}
 
 
 def _point_list(doc: str, min_items: int) -> Arr:
@@ -31,7 +46,7 @@ def _point_list(doc: str, min_items: int) -> Arr:
 
 
 _FUNCTION_PATH = {
-    "slope": Num(doc="slope of the line part of zeta [-]", default=0.0, ge=-1e3, le=1e3),
+    "slope": _num("slope of the line part of zeta [-]", 0.0, FUNCTION_PATH_RANGES["slope"]),
     "offset": Num(doc="zeta(0) of the line part [m]", default=0.0, ge=-_COORD, le=_COORD),
     "x_start": Num(doc="where the path starts along x [m]", default=0.0, ge=-_COORD, le=_COORD),
     "x_end": Num(doc="where the path ends along x [m]", default=10.0, ge=-_COORD, le=_COORD),
@@ -45,9 +60,9 @@ PATH = Tagged(
             doc="zeta(x) = slope * x + offset + amplitude * sin(2 pi x / wavelength + phase)",
             fields={
                 **_FUNCTION_PATH,
-                "amplitude": Num(doc="sine amplitude [m]", default=0.5, ge=-1e3, le=1e3),
-                "wavelength": Num(doc="sine wavelength [m]", default=4.0, gt=0.0, le=_COORD),
-                "phase": Num(doc="sine phase [rad]", default=0.0, ge=-1e3, le=1e3),
+                "amplitude": _num("sine amplitude [m]", 0.5, FUNCTION_PATH_RANGES["amplitude"]),
+                "wavelength": _num("sine wavelength [m]", 4.0, FUNCTION_PATH_RANGES["wavelength"]),
+                "phase": _num("sine phase [rad]", 0.0, FUNCTION_PATH_RANGES["phase"]),
             },
         ),
         "points": Table(
@@ -70,13 +85,14 @@ MOTION = Tagged(
         "static": Table(doc="does not move"),
         "constant_velocity": Table(
             doc="moves at a constant velocity from its centre at t = 0",
-            fields={"velocity": Vec2("velocity [vx, vy] [m/s]", ge=-100.0, le=100.0)},
+            fields={"velocity": Vec2("velocity [vx, vy] [m/s]", **VELOCITY.bounds())},
         ),
         "waypoints": Table(
             doc="starts at points[0] and moves through the points at a constant speed",
             fields={
                 "points": _point_list("waypoints [[x, y], ...] [m]", 2),
-                "speed": Num(doc="speed along the waypoints [m/s]", gt=0.0, le=100.0),
+                # A waypoint motion must move (speed 0 would be a static obstacle).
+                "speed": Num(doc="speed along the waypoints [m/s]", gt=0.0, le=SPEED.upper),
                 "loop": Bool(doc="go round again from the last point to the first", default=False),
             },
         ),
@@ -88,7 +104,7 @@ OBSTACLE = Table(
     fields={
         "name": Str(doc="label shown in plots and traces", default="", max_length=200),
         "center": _xy("centre [x, y] at t = 0 [m]"),
-        "semi_axes": Vec2("semi-axes [a, b] [m]", gt=0.0, le=_COORD),
+        "semi_axes": Vec2("semi-axes [a, b] [m]", **SEMI_AXIS.bounds(), le=SCENE_AXIS_MAX),
         "yaw": Num(doc="rotation of the a axis from x [rad]", default=0.0, ge=-1e3, le=1e3),
         "motion": MOTION,
     },
@@ -129,34 +145,19 @@ SCENE = Table(
             doc="D-CBF/D-CLF planner parameters (eq. 30)",
             default={},
             fields={
-                "gamma": Num(
-                    doc="barrier decay rate gamma (eq. 30) [-]", default=_PC.gamma, gt=0, le=1
-                ),
-                "c3": Num(doc="CLF decay c3 (eq. 28) [-]", default=_PC.c3, ge=0.0, le=1.0),
-                "p": Num(doc="weight p of the CLF slack d (eq. 30) [-]", default=_PC.p, gt=0.0),
-                "dphi_max": Num(
-                    doc="heading change bound [rad]", default=_PC.dphi_max, gt=0.0, le=3.2
-                ),
-                "margin": Num(doc="extra safety margin [m]", default=_PC.margin, ge=0.0, le=100.0),
-                "heading_weight": Num(
-                    doc="weight of the heading error in V = e^2 + w psi^2 (0: the paper's V = e^2) "
-                    "[m^2/rad^2]",
-                    default=_PC.heading_weight,
-                    ge=0.0,
-                    le=1e3,
-                ),
-                "lookahead": Num(
-                    doc="line-of-sight distance of the heading term: psi is the heading error "
-                    "to path heading - atan(e / lookahead) [m]",
-                    default=_PC.lookahead,
-                    gt=0.0,
-                    le=1e6,
-                ),
-                "footprint": Num(
-                    doc="radius covering a foot about its footstep point [m]",
-                    default=_PC.footprint,
-                    ge=0.0,
-                    le=10.0,
+                **_ranged(
+                    PLANNER_RANGES,
+                    _PC,
+                    gamma="barrier decay rate gamma (eq. 30) [-]",
+                    c3="CLF decay c3 (eq. 28) [-]",
+                    p="weight p of the CLF slack d (eq. 30) [-]",
+                    dphi_max="heading change bound [rad]",
+                    margin="extra safety margin [m]",
+                    heading_weight="weight of the heading error in V = e^2 + w psi^2 "
+                    "(0: the paper's V = e^2) [m^2/rad^2]",
+                    lookahead="line-of-sight distance of the heading term: psi is the heading "
+                    "error to path heading - atan(e / lookahead) [m]",
+                    footprint="radius covering a foot about its footstep point [m]",
                 ),
                 "barrier_point": Str(
                     doc='where the barriers are taken: "centre" (walking centre line, obstacles '
@@ -178,24 +179,16 @@ SCENE = Table(
         "footstep_map": Table(
             doc="footstep map of the step model (the MuJoCo model identifies its own)",
             default={},
-            fields={
-                "step_length": Num(
-                    doc="advance per step [m]", default=_FM.step_length, ge=0.0, le=10.0
-                ),
-                "step_width": Num(
-                    doc="lateral foot spacing [m]", default=_FM.step_width, ge=0.0, le=10.0
-                ),
-                "heading_gain": Num(
-                    doc="realized/commanded dphi [-]", default=_FM.heading_gain, gt=0, le=10
-                ),
-                "heading_bias": Num(
-                    doc="heading drift [rad/step]", default=_FM.heading_bias, ge=-1, le=1
-                ),
-                "step_time": Num(doc="time per step [s]", default=_FM.step_time, gt=0.0, le=100.0),
-                "error_bound": Num(
-                    doc="map error bound [m]", default=_FM.error_bound, ge=0.0, le=10.0
-                ),
-            },
+            fields=_ranged(
+                MAP_RANGES,
+                _FM,
+                step_length="advance per step [m]",
+                step_width="lateral foot spacing [m]",
+                heading_gain="realized/commanded dphi [-]",
+                heading_bias="heading drift [rad/step]",
+                step_time="time per step [s]",
+                error_bound="map error bound [m]",
+            ),
         ),
         "obstacles": Arr(doc="ellipse obstacles", default=[], items=OBSTACLE, max_items=1000),
     },

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from controllers.errors import ParameterError
+from controllers.ranges import Range
 
 
 class SceneError(ParameterError):
@@ -130,14 +131,9 @@ class Num(Node):
         x = float(value)
         if not math.isfinite(x):
             raise err.value(path, value, "must be a finite number")
-        for bound, ok, word in (
-            (self.gt, lambda b: x > b, ">"),
-            (self.ge, lambda b: x >= b, ">="),
-            (self.lt, lambda b: x < b, "<"),
-            (self.le, lambda b: x <= b, "<="),
-        ):
-            if bound is not None and not ok(bound):
-                raise err.value(path, value, f"must be {word} {bound:g}")
+        problem = Range(gt=self.gt, ge=self.ge, lt=self.lt, le=self.le).problem(x)
+        if problem is not None:
+            raise err.value(path, value, problem)
         return x
 
     def schema(self) -> dict[str, Any]:

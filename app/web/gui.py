@@ -21,12 +21,21 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from app.scenes.format import SCENE_AXIS_MAX
 from app.web import edits
 from app.web.frame import Frame
-from app.web.inputs import format_points, parse_points, path_spacing, scene_catalogue
+from app.web.inputs import (
+    format_points,
+    parse_points,
+    path_spacing,
+    scene_catalogue,
+    slider_limits,
+)
 from app.web.live import LiveSession
 from app.web.scene_view import SceneView, quat_yaw
 from controllers.errors import StepsafeError
+from controllers.navigation.config import PLANNER_RANGES
+from controllers.navigation.obstacles import SEMI_AXIS, VELOCITY
 
 log = logging.getLogger("stepsafe.web")
 
@@ -98,19 +107,26 @@ class WebApp:
             self._on(self.preview_n, lambda: edits.SetPreview(int(self.preview_n.value)))
         with gui.add_folder("Planner (next step)"):
             cfg = self.live.planner.config
-            self.gamma = gui.add_slider("gamma", 0.01, 1.0, 0.01, cfg.gamma)
-            self.c3 = gui.add_slider("c3", 0.0, 1.0, 0.01, cfg.c3)
-            self.p = gui.add_number("p", cfg.p, min=1e-3, step=1.0)
-            self.dphi_max = gui.add_slider("dphi_max [rad]", 0.02, 0.4, 0.01, cfg.dphi_max)
+            r = PLANNER_RANGES
+            self.gamma = gui.add_slider("gamma", *slider_limits(r["gamma"], 0.01), 0.01, cfg.gamma)
+            self.c3 = gui.add_slider("c3", *slider_limits(r["c3"], 0.01), 0.01, cfg.c3)
+            self.p = gui.add_number("p", cfg.p, min=r["p"].lower, max=r["p"].upper, step=1.0)
+            # The slider ends at the biped's largest turn per step (0.4 rad), not the range's.
+            lo, hi = slider_limits(r["dphi_max"], 0.01, top=0.4)
+            self.dphi_max = gui.add_slider("dphi_max [rad]", lo, hi, 0.01, cfg.dphi_max)
             for name in ("gamma", "c3", "p", "dphi_max"):
                 h = getattr(self, name)
                 self._on(h, lambda name=name, h=h: edits.SetParameters(**{name: float(h.value)}))
         with gui.add_folder("Obstacles"):
             self.obstacle = gui.add_dropdown("Obstacle", ("-",))
             self.obstacle.on_update(lambda _: self._sync_obstacle_panel(force=True))
-            self.axis_a = gui.add_number("a [m]", 0.3, step=0.05)
-            self.axis_b = gui.add_number("b [m]", 0.3, step=0.05)
-            self.vel = gui.add_vector2("velocity [m/s]", (0.0, 0.0), step=0.01)
+            lo, hi = SEMI_AXIS.lower, SCENE_AXIS_MAX
+            self.axis_a = gui.add_number("a [m]", 0.3, min=lo, max=hi, step=0.05)
+            self.axis_b = gui.add_number("b [m]", 0.3, min=lo, max=hi, step=0.05)
+            vlo, vhi = VELOCITY.lower, VELOCITY.upper
+            self.vel = gui.add_vector2(
+                "velocity [m/s]", (0.0, 0.0), min=(vlo, vlo), max=(vhi, vhi), step=0.01
+            )
             self._on(self.axis_a, self._shape_edit)
             self._on(self.axis_b, self._shape_edit)
             self._on(self.vel, self._velocity_edit)

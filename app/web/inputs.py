@@ -13,6 +13,7 @@ import numpy as np
 
 from app.scenes.scene import Scene, load_scene, load_shipped, shipped_scenes
 from app.web import edits
+from controllers.ranges import Range
 
 
 def scene_catalogue(user_dir: Path | None) -> dict[str, Callable[[], Scene]]:
@@ -59,3 +60,13 @@ def format_points(points: np.ndarray) -> str:
 def path_spacing(samples: np.ndarray) -> float:
     """Mean distance [m] between consecutive (M, 2) path samples."""
     return float(np.linalg.norm(np.diff(samples, axis=0), axis=1).mean())
+
+
+def slider_limits(rng: Range, step: float, top: float | None = None) -> tuple[float, float]:
+    """(min, max) of a slider over ``rng``: an open end moved in by one ``step``, the top capped
+    at ``top``."""
+    if rng.lower is None or rng.upper is None:
+        raise ValueError(f"{rng}: a slider needs both bounds")
+    lo = rng.lower + (step if rng.gt is not None else 0.0)
+    hi = rng.upper - (step if rng.lt is not None else 0.0)
+    return lo, hi if top is None else min(hi, top)

@@ -16,12 +16,28 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep
+from controllers.ranges import Range
 from controllers.results import Status
 
 FOOT_SIZE = (0.24, 0.13)
 """Foot sole length x width [m] of the biped's box feet."""
 FOOT_RADIUS = 0.5 * math.hypot(*FOOT_SIZE)
 """Half-diagonal of the sole [m]: a disc of this radius about the footstep covers the foot."""
+
+PLANNER_RANGES: dict[str, Range] = {
+    "gamma": Range(gt=0.0, le=1.0),  # eq. 30: 1 - gamma in [0, 1)
+    "c3": Range(ge=0.0, le=1.0),  # eq. 28: V may not grow
+    # The slack weight: below 1e-3 the CLF row is ignored, above 1e8 eq. 30 is badly scaled.
+    "p": Range(ge=1.0e-3, le=1.0e8),
+    "dphi_max": Range(gt=0.0, le=3.2),  # a half turn per step at most [rad]
+    "margin": Range(ge=0.0, le=100.0),  # [m]
+    "heading_weight": Range(ge=0.0, le=1.0e3),  # [m^2/rad^2]
+    # [m]: atan(e / lookahead) is meaningless below a centimetre (e is a path error in metres).
+    "lookahead": Range(ge=0.01, le=1.0e6),
+    "footprint": Range(ge=0.0, le=10.0),  # [m]
+}
+"""Allowed values of :class:`PlannerConfig`'s numeric fields (the scene format and the GUI read
+them too)."""
 
 
 @dataclass(frozen=True)
@@ -68,31 +84,8 @@ class PlannerConfig:
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
 
     def __post_init__(self) -> None:
-        for name in (
-            "gamma",
-            "c3",
-            "p",
-            "dphi_max",
-            "margin",
-            "footprint",
-            "heading_weight",
-            "lookahead",
-        ):
-            value = getattr(self, name)
-            check(math.isfinite(value), f"PlannerConfig.{name}", value, "must be finite")
-        check(0.0 < self.gamma <= 1.0, "PlannerConfig.gamma", self.gamma, "must be in (0, 1]")
-        check(0.0 <= self.c3 <= 1.0, "PlannerConfig.c3", self.c3, "must be in [0, 1]")
-        check(self.p > 0.0, "PlannerConfig.p", self.p, "must be > 0")
-        check(self.dphi_max > 0.0, "PlannerConfig.dphi_max", self.dphi_max, "must be > 0")
-        check(self.margin >= 0.0, "PlannerConfig.margin", self.margin, "must be >= 0")
-        check(
-            self.heading_weight >= 0.0,
-            "PlannerConfig.heading_weight",
-            self.heading_weight,
-            "must be >= 0",
-        )
-        check(self.lookahead > 0.0, "PlannerConfig.lookahead", self.lookahead, "must be > 0")
-        check(self.footprint >= 0.0, "PlannerConfig.footprint", self.footprint, "must be >= 0")
+        for name, rng in PLANNER_RANGES.items():
+            rng.check(f"PlannerConfig.{name}", getattr(self, name))
         check(
             self.solver in ("exact", "cvxpy", "clarabel"),
             "PlannerConfig.solver",

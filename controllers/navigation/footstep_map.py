@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from controllers.errors import check
+from controllers.ranges import Range
 
 Side = Literal["left", "right"]
 
@@ -51,6 +51,20 @@ def _rot(phi: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+MAP_RANGES: dict[str, Range] = {
+    "step_length": Range(ge=0.0, le=10.0),  # [m]
+    "step_width": Range(ge=0.0, le=10.0),  # [m]
+    # [-]: below 1e-3 a commanded turn does nothing and the planner divides by it (clf.py).
+    "heading_gain": Range(ge=1.0e-3, le=10.0),
+    "heading_bias": Range(ge=-1.0, le=1.0),  # [rad/step]
+    # [s]: a step shorter than 10 ms is no gait, and a duration / step_time steps run must stay
+    # a bounded number of steps.
+    "step_time": Range(ge=0.01, le=100.0),
+    "error_bound": Range(ge=0.0, le=10.0),  # [m]
+}
+"""Allowed values of :class:`FootstepMap`'s fields (the scene format reads them too)."""
+
+
 @dataclass(frozen=True)
 class FootstepMap:
     """Touchdown-to-touchdown map of the closed-loop biped (eq. 25).
@@ -75,21 +89,8 @@ class FootstepMap:
     source: str = "kinematic"
 
     def __post_init__(self) -> None:
-        for name in (
-            "step_length",
-            "step_width",
-            "heading_gain",
-            "heading_bias",
-            "step_time",
-            "error_bound",
-        ):
-            value = getattr(self, name)
-            check(math.isfinite(value), f"FootstepMap.{name}", value, "must be finite")
-        check(self.step_length >= 0.0, "FootstepMap.step_length", self.step_length, "must be >= 0")
-        check(self.step_width >= 0.0, "FootstepMap.step_width", self.step_width, "must be >= 0")
-        check(self.heading_gain > 0.0, "FootstepMap.heading_gain", self.heading_gain, "must be > 0")
-        check(self.step_time > 0.0, "FootstepMap.step_time", self.step_time, "must be > 0")
-        check(self.error_bound >= 0.0, "FootstepMap.error_bound", self.error_bound, "must be >= 0")
+        for name, rng in MAP_RANGES.items():
+            rng.check(f"FootstepMap.{name}", getattr(self, name))
 
     def with_(self, **changes: object) -> FootstepMap:
         """A copy with some fields changed (validated again)."""

@@ -19,6 +19,15 @@ from functools import cached_property
 import numpy as np
 
 from controllers.errors import check
+from controllers.ranges import Range
+
+SEMI_AXIS = Range(ge=0.01)
+"""Allowed ellipse semi-axes [m]: a centimetre at least, below that ``M = diag(1/a^2, 1/b^2)``
+is no obstacle a foot could meet, and at ~1e-162 ``1/a^2`` overflows."""
+VELOCITY = Range(ge=-100.0, le=100.0)
+"""Allowed components of a :class:`ConstantVelocity` [m/s]."""
+SPEED = Range(ge=0.0, le=100.0)
+"""Allowed :class:`Waypoints` speed [m/s]."""
 
 
 def _pair(value: object, name: str) -> tuple[float, float]:
@@ -45,7 +54,8 @@ class Ellipse:
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _pair(self.center, "Ellipse.center"))
         axes = _pair(self.semi_axes, "Ellipse.semi_axes")
-        check(min(axes) > 0.0, "Ellipse.semi_axes", self.semi_axes, "must both be > 0")
+        for i, a in enumerate(axes):
+            SEMI_AXIS.check(f"Ellipse.semi_axes[{i}]", a)
         object.__setattr__(self, "semi_axes", axes)
         check(math.isfinite(self.yaw), "Ellipse.yaw", self.yaw, "must be finite")
         object.__setattr__(self, "yaw", float(self.yaw))
@@ -160,7 +170,10 @@ class ConstantVelocity:
     velocity: tuple[float, float]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "velocity", _pair(self.velocity, "ConstantVelocity.velocity"))
+        velocity = _pair(self.velocity, "ConstantVelocity.velocity")
+        for i, v in enumerate(velocity):
+            VELOCITY.check(f"ConstantVelocity.velocity[{i}]", v)
+        object.__setattr__(self, "velocity", velocity)
 
     def offset(self, t: float) -> np.ndarray:
         """(2,) displacement from the pose at ``t = 0`` [m]."""
@@ -184,12 +197,7 @@ class Waypoints:
         pts = tuple(_pair(p, f"Waypoints.points[{i}]") for i, p in enumerate(self.points))
         check(len(pts) >= 2, "Waypoints.points", self.points, "must hold at least 2 points")
         object.__setattr__(self, "points", pts)
-        check(
-            math.isfinite(self.speed) and self.speed >= 0.0,
-            "Waypoints.speed",
-            self.speed,
-            "must be finite and >= 0",
-        )
+        SPEED.check("Waypoints.speed", self.speed)
 
     @cached_property
     def _table(self) -> tuple[np.ndarray, np.ndarray]:

@@ -25,6 +25,7 @@ from typing import Literal, NamedTuple, Protocol
 import numpy as np
 
 from controllers.errors import check
+from controllers.ranges import Range
 
 _SPLINE_SAMPLES = 24  # vertices per drawn segment when a spline is flattened to a polyline
 
@@ -66,6 +67,18 @@ class PathTracker(Protocol):
     def reset(self) -> None: ...
 
 
+FUNCTION_PATH_RANGES: dict[str, Range] = {
+    "slope": Range(ge=-1.0e3, le=1.0e3),  # [-]
+    "amplitude": Range(ge=-1.0e3, le=1.0e3),  # [m]
+    # [m]: a sine shorter than a footstep (~0.1 m) is no path to follow, and 2 pi x / 1e-300
+    # is inf.
+    "wavelength": Range(ge=0.1, le=1.0e4),
+    "phase": Range(ge=-1.0e3, le=1.0e3),  # [rad]
+}
+"""Allowed values of :class:`FunctionPath`'s shape parameters (the scene format reads them);
+its coordinates ``offset``, ``x_start``, ``x_end`` need only be finite."""
+
+
 @dataclass(frozen=True)
 class FunctionPath:
     """The paper's path ``p_y = zeta(p_x)`` for ``x_start <= p_x <= x_end`` (eq. 27).
@@ -86,10 +99,11 @@ class FunctionPath:
 
     def __post_init__(self) -> None:
         check(self.kind in ("line", "sine"), "FunctionPath.kind", self.kind, "'line' or 'sine'")
-        for name in ("slope", "offset", "amplitude", "wavelength", "phase", "x_start", "x_end"):
+        for name in ("offset", "x_start", "x_end"):
             value = getattr(self, name)
             check(math.isfinite(value), f"FunctionPath.{name}", value, "must be finite")
-        check(self.wavelength > 0.0, "FunctionPath.wavelength", self.wavelength, "must be > 0")
+        for name, rng in FUNCTION_PATH_RANGES.items():
+            rng.check(f"FunctionPath.{name}", getattr(self, name))
         check(self.x_end > self.x_start, "FunctionPath.x_end", self.x_end, "must be > x_start")
 
     def zeta(self, x: np.ndarray | float) -> np.ndarray:
