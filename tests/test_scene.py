@@ -1,13 +1,21 @@
 """Scene files: loading, exact error messages, TOML round trip, and a fuzzed loader."""
 
 import math
+import os
 import tomllib
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.scenes.scene import dump_scene, load_scene, loads_scene, shipped_scenes
+from app.scenes.scene import (
+    MAX_SCENE_BYTES,
+    dump_scene,
+    load_scene,
+    loads_scene,
+    shipped_scenes,
+)
 from app.scenes.schema import SceneError
 from controllers.navigation.obstacles import ConstantVelocity, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
@@ -61,6 +69,47 @@ def test_directory_is_not_a_scene(tmp_path, monkeypatch):
     with pytest.raises(SceneError) as info:
         load_scene("d")
     assert str(info.value) == "d: is a directory, not a scene file"
+
+
+def test_only_regular_files_are_read(tmp_path, monkeypatch):
+    """A device or a FIFO may never end (``/dev/zero`` grew to 2 GB); neither is opened for
+    reading past a check of the opened descriptor."""
+    monkeypatch.chdir(tmp_path)
+    os.mkfifo("pipe.toml")
+    for name in ("/dev/zero", "pipe.toml"):
+        with pytest.raises(SceneError) as info:
+            load_scene(name)
+        assert str(info.value) == f"{name}: cannot read: not a regular file"
+
+
+def test_large_files_are_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    Path("big.toml").write_text(BASE + "#" * MAX_SCENE_BYTES)
+    with pytest.raises(SceneError) as info:
+        load_scene("big.toml")
+    assert str(info.value) == f"big.toml: too large (more than {MAX_SCENE_BYTES} bytes)"
+    assert error_of("#" * (MAX_SCENE_BYTES + 1)).startswith("bad.toml: too large (")
+
+
+NESTED_TOO_DEEPLY = "bad.toml: invalid TOML: arrays or tables nested too deeply"
+
+
+@pytest.mark.parametrize(
+    ("depth", "array", "table"),
+    [
+        (
+            300,  # parses; the message printer must not recurse 300 levels
+            "bad.toml: path.x_end = [[[[[[[[[...]]]]]]]]]: must be a number, not an array",
+            "bad.toml: path.x_end = {a = {a = {a = {a = {a = {a = {a = {a = {a = ...}}}}}}}}}: "
+            "must be a number, not a table",
+        ),
+        (600, NESTED_TOO_DEEPLY, NESTED_TOO_DEEPLY),  # tomllib: RecursionError past ~490
+        (5000, NESTED_TOO_DEEPLY, NESTED_TOO_DEEPLY),
+    ],
+)
+def test_deep_nesting_is_one_line(depth, array, table):
+    assert error_of(BASE + "x_end = " + "[" * depth + "]" * depth) == array
+    assert error_of(BASE + "x_end = " + "{a = " * depth + "1" + "}" * depth) == table
 
 
 def test_malformed_toml():

@@ -9,7 +9,10 @@ that loads to an equal :class:`Scene`. Shipped scenes live in the ``static_scene
 
 from __future__ import annotations
 
+import errno
 import math
+import os
+import stat
 import tomllib
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -278,13 +281,57 @@ def dump_scene(scene: Scene) -> str:
     return "\n".join(lines) + "\n"
 
 
+MAX_SCENE_BYTES = 4 * 1024 * 1024
+"""Largest scene file read [bytes]: 10,000 path points and 1,000 obstacles fit many times over."""
+
+
 def loads_scene(text: str, *, source: str = "<string>") -> Scene:
     """Parse and validate TOML ``text``; ``source`` names it in errors."""
+    if len(text) > MAX_SCENE_BYTES:
+        raise SceneError(f"{source}: too large ({len(text)} characters, at most {MAX_SCENE_BYTES})")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise SceneError(f"{source}: invalid TOML: arrays or tables nested too deeply") from None
     return scene_from_document(doc, source=source)
+
+
+def read_scene_text(path: str | Path) -> str:
+    """The text of a scene file: a regular file (not a FIFO or device, which may never end) of
+    at most :data:`MAX_SCENE_BYTES`, in UTF-8. Every scene file is read through here."""
+    try:
+        with open(path, "rb", opener=_open_regular) as f:
+            data = f.read(MAX_SCENE_BYTES + 1)
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise SceneError(f"{path}: is a directory, not a scene file") from None
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_SCENE_BYTES:
+        raise SceneError(f"{path}: too large (more than {MAX_SCENE_BYTES} bytes)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: invalid TOML: not UTF-8 (byte {exc.start})") from None
+
+
+def _open_regular(path: str, flags: int) -> int:
+    """``os.open`` that refuses anything but a regular file (checked on the opened descriptor,
+    so a file swapped after a check cannot slip through; O_NONBLOCK so a FIFO does not hang)."""
+    fd = os.open(path, flags | os.O_NONBLOCK)
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise IsADirectoryError(errno.EISDIR, "is a directory", path)
+        if not stat.S_ISREG(mode):
+            raise OSError(errno.EINVAL, "not a regular file", path)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -292,19 +339,7 @@ def load_scene(path: str | Path) -> Scene:
     p = Path(path)
     if not p.exists() and str(path).removesuffix(".toml") in shipped_scenes():
         return load_shipped(str(path))
-    if p.is_dir():
-        raise SceneError(f"{path}: is a directory, not a scene file")
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise SceneError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"{path}: invalid TOML: not UTF-8 (byte {exc.start})") from None
-    return loads_scene(text, source=str(path))
+    return loads_scene(read_scene_text(p), source=str(path))
 
 
 def shipped_scenes() -> list[str]:

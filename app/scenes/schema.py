@@ -12,6 +12,7 @@ Errors name the file, the field path, the value and what was expected, e.g.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,21 +32,37 @@ class _Missing:
 MISSING: Any = _Missing()
 
 
-def format_value(value: object, limit: int = 60) -> str:
-    """A value as TOML would spell it, shortened to ``limit`` characters."""
-    if isinstance(value, bool):
+def format_value(value: object, limit: int = 60, _depth: int = 0) -> str:
+    """A value as TOML would spell it, shortened to ``limit`` characters (and to a few levels
+    of nesting, so a deeply nested array cannot exhaust the stack)."""
+    if _depth > 8:
+        text = "..."
+    elif isinstance(value, bool):
         text = "true" if value else "false"
     elif isinstance(value, float):
         text = "nan" if math.isnan(value) else repr(value)
     elif isinstance(value, str):
         text = toml_string(value)
     elif isinstance(value, list | tuple):
-        text = "[" + ", ".join(format_value(v, limit) for v in value) + "]"
+        text = "[" + _join((format_value(v, limit, _depth + 1) for v in value), limit) + "]"
     elif isinstance(value, dict):
-        text = "{" + ", ".join(f"{k} = {format_value(v, limit)}" for k, v in value.items()) + "}"
+        items = (f"{k} = {format_value(v, limit, _depth + 1)}" for k, v in value.items())
+        text = "{" + _join(items, limit) + "}"
     else:
         text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _join(parts: Iterator[str], limit: int) -> str:
+    """``", ".join(parts)``, stopping once it is longer than ``limit`` (a huge array)."""
+    out, length = [], 0
+    for part in parts:
+        out.append(part)
+        length += len(part) + 2
+        if length > limit:
+            out.append("...")
+            break
+    return ", ".join(out)
 
 
 def toml_string(text: str) -> str:
