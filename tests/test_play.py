@@ -4,7 +4,9 @@ output when piped, and Ctrl-C keeping a valid partial trace."""
 import csv
 import io
 import json
+import os
 import shutil
+import signal
 from pathlib import Path
 
 import pytest
@@ -111,6 +113,48 @@ def test_ctrl_c_keeps_the_trace_so_far(tmp_path, monkeypatch, capsys):
     assert len(list(csv.DictReader(io.StringIO((out_dir / "trace.csv").read_text())))) == 7
 
 
+def test_second_ctrl_c_while_writing_still_leaves_every_file(tmp_path, monkeypatch, capsys):
+    """A double Ctrl-C: the first stops the run, the second lands while the plot is drawn; it
+    waits until every file is written."""
+    import app.runs.plot
+
+    real_step, real_plot = Session.step, app.runs.plot.plot_run
+
+    def step(self):
+        if len(self.trace.rows) == 7:
+            raise KeyboardInterrupt
+        return real_step(self)
+
+    def plot(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)
+        return real_plot(*args, **kwargs)
+
+    monkeypatch.setattr(Session, "step", step)
+    monkeypatch.setattr(app.runs.plot, "plot_run", plot)
+    out_dir = tmp_path / "cut"
+    code, _, err = run_cli(capsys, "play", "fig5", "--model", "step", "--out", str(out_dir))
+    assert code == 130
+    assert err == (
+        "stepsafe: finishing the output files first\n"
+        f"stepsafe: interrupted after 7 steps; the trace so far is in {out_dir}\n"
+    )
+    names = ("run.png", "summary.json", "timings.csv", "trace.csv", "trace.json")
+    assert sorted(p.name for p in out_dir.iterdir()) == list(names)
+    assert len(json.loads((out_dir / "trace.json").read_text())["rows"]) == 7
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_ctrl_c_while_starting_up_is_one_line(monkeypatch, capsys):
+    """Building the parser imports every command module: a Ctrl-C then is no traceback."""
+    import app.commands.cli
+
+    def interrupted(name):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(app.commands.cli.importlib, "import_module", interrupted)
+    assert run_cli(capsys, "play", "fig5") == (130, "", "stepsafe: interrupted\n")
+
+
 def test_scene_check_and_schema(tmp_path, capsys):
     fig8 = str(SCENES / "fig8.toml")
     code, out, _ = run_cli(capsys, "scene", "check", fig8)
@@ -122,7 +166,7 @@ def test_scene_check_and_schema(tmp_path, capsys):
     )
     code, out, err = run_cli(capsys, "scene", "check", str(bad))
     assert code == 2
-    assert err == f"stepsafe: error: {bad}: obstacles[0].semi_axes[1] = -0.2: must be > 0\n"
+    assert err == f"stepsafe: error: {bad}: obstacles[0].semi_axes[1] = -0.2: must be >= 0.01\n"
     code, out, _ = run_cli(capsys, "scene", "schema")
     schema = json.loads(out)
     assert code == 0 and schema["title"] == "stepsafe scene"
@@ -170,11 +214,12 @@ def test_paper_figures_write_pngs_traces_and_summary(tmp_path, capsys, fig, pngs
         assert (tmp_path / key / "trace.csv").exists()
 
 
-def test_real_sigint_keeps_a_valid_trace(tmp_path):
-    """A real Ctrl-C (SIGINT) mid-run, with stderr on a terminal so the progress bar shows."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_real_sigint_keeps_a_valid_trace(tmp_path, signum):
+    """A real Ctrl-C (SIGINT) or SIGTERM mid-run, with stderr on a terminal so the progress bar
+    shows."""
     import os
     import pty
-    import signal
     import subprocess
     import sys
     import time
@@ -203,7 +248,7 @@ def test_real_sigint_keeps_a_valid_trace(tmp_path):
     seen, deadline = b"", time.monotonic() + 60
     while b"steps/s" not in seen and time.monotonic() < deadline:
         seen += os.read(master, 4096)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     proc.wait(timeout=60)
     tail = b""
     try:

@@ -4,15 +4,18 @@ Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
 ``run(args) -> int``. Those modules keep heavy imports (cvxpy, mujoco, viser) inside ``run`` so
 ``stepsafe --help`` stays fast. Any :class:`controllers.errors.StepsafeError`, and any
 ``OSError`` (an output folder that cannot be written), becomes one line on stderr and exit
-code 2; argparse usage errors also exit 2.
+code 2; argparse usage errors also exit 2. Ctrl-C and SIGTERM exit 130.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from typing import Any
 
 # (group, name) -> module. A group of None is a top-level command.
 COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
@@ -82,6 +85,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # SIGTERM (kill, a service manager) stops a command as Ctrl-C does: `play` keeps its trace.
+    # Set first, and the parser built inside the try, so a signal during start-up (importing
+    # the commands) ends in one line too, not a traceback.
+    previous = _on_sigterm(signal.default_int_handler)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("stepsafe: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        _on_sigterm(previous)
+
+
+def _on_sigterm(handler: Any) -> Any:
+    """Set the SIGTERM handler (main thread only); return the previous one."""
+    if handler is None or threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, handler)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     from controllers.errors import StepsafeError
 
     args = build_parser().parse_args(argv)
@@ -94,9 +118,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"stepsafe: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("stepsafe: interrupted", file=sys.stderr)
-        return 130
 
 
 if __name__ == "__main__":

@@ -5,14 +5,19 @@ it runs and one table is printed). With ``--out DIR`` it writes ``trace.csv``, `
 (byte-identical for the same scene and seed), ``timings.csv`` (wall-clock solve times),
 ``summary.json`` and ``run.png``; a folder writes one sub-folder per scene. A progress bar is
 drawn on a terminal only. Exit code 0, 1 if any run collided or fell, 2 on bad input, 130 when
-interrupted (the trace so far is written).
+interrupted by Ctrl-C or SIGTERM (the trace so far is written; while the files are written,
+further signals wait, so a second Ctrl-C cannot leave them half done).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -59,6 +64,31 @@ def run_with_progress(session, label: str) -> None:
         bar.close()
 
 
+@contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while the block runs (writing a trace and its plot); one that
+    arrived is raised as :class:`KeyboardInterrupt` when the block ends. Off the main thread,
+    where no handler can be set, the block runs as is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+
+    def hold(signum: int, _frame: object) -> None:
+        if not held:
+            print("stepsafe: finishing the output files first", file=sys.stderr, flush=True)
+        held.append(signum)
+
+    previous = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if held:
+        raise KeyboardInterrupt
+
+
 def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> tuple[dict, bool]:
     """Run one scene; write its files into ``out``; return (summary, interrupted)."""
     from app.runs.session import Session
@@ -71,12 +101,16 @@ def play_one(scene, args: argparse.Namespace, out: Path | None, label: str) -> t
     run_with_progress(session, label)
     trace = session.trace
     if out is not None:
-        trace.write(out, timings_inline=args.timings_inline)
-        if not args.no_plot:
-            from app.runs.plot import plot_run
+        try:
+            with signals_deferred():
+                trace.write(out, timings_inline=args.timings_inline)
+                if not args.no_plot:
+                    from app.runs.plot import plot_run
 
-            inflation = float(session.planner.inflation["total"])
-            plot_run(scene, trace, out / "run.png", inflation=inflation)
+                    inflation = float(session.planner.inflation["total"])
+                    plot_run(scene, trace, out / "run.png", inflation=inflation)
+        except KeyboardInterrupt:  # held while writing: the run stops here, its files complete
+            trace.interrupted = True
     return trace.summary(), trace.interrupted
 
 

@@ -41,14 +41,18 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> tuple[Any, Any,
 
     Returns ``(scene, trace, session, summary)``.
     """
-    from app.runs.play import run_with_progress
+    from app.runs.play import run_with_progress, signals_deferred
     from app.runs.session import Session
     from app.scenes.scene import load_shipped
 
     scene = load_shipped(name)
     session = Session(scene, model=args.model, steps=args.steps)
     run_with_progress(session, name)
-    session.trace.write(out / name)
+    try:
+        with signals_deferred():
+            session.trace.write(out / name)
+    except KeyboardInterrupt:
+        session.trace.interrupted = True
     if session.trace.interrupted:
         n = len(session.trace.rows)
         print(
