@@ -333,7 +333,7 @@ def test_bench_server_reports_its_figures_as_json(capsys):
 
     assert main(["bench", "server", "--json", "--clients", "2", "--seconds", "2"]) == 0
     out = capsys.readouterr().out
-    report = json.loads(out[out.index("{") :])
+    report = json.loads(out)  # stdout is the report only (viser's banner goes to stderr)
     for run in ("baseline", "loaded"):
         r = report[run]
         assert r["realtime_ratio"] > 0 and r["frames_per_s"] > 0

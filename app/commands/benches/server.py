@@ -23,6 +23,7 @@ a noisy quantity, and ratios are against the no-client baseline of the same run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import subprocess
 import sys
@@ -142,8 +143,11 @@ def run(args: argparse.Namespace) -> int:
 
     check(args.clients >= 1, "--clients", args.clients, "must be >= 1")
     check(args.seconds >= 2.0, "--seconds", args.seconds, "must be >= 2")
-    base = _run_one(0, args.seconds)
-    loaded = _run_one(args.clients, args.seconds)
+    # viser prints a banner and "Server stopped" (rich, to whatever sys.stdout is then, from its
+    # server thread too): with --json, stdout carries the report only, so they go to stderr.
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
+        base = _run_one(0, args.seconds)
+        loaded = _run_one(args.clients, args.seconds)
     report = {
         "scene": "playground (default)",
         "clients_in": "a separate process",
