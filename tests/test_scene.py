@@ -145,6 +145,10 @@ def test_robot_inside_an_obstacle():
     assert error_of(text) == (
         'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("rock")'
     )
+    text = text.replace('"rock"', '"two\\nlines"')  # the name is escaped: one line
+    assert error_of(text) == (
+        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("two\\nlines")'
+    )
 
 
 @pytest.mark.parametrize(

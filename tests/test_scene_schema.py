@@ -145,6 +145,40 @@ def test_defaults_are_filled_in():
             lambda d: d["obstacles"][0].__setitem__("center", [1e5, 0.0]),
             "crowd.toml: obstacles[0].center[0] = 100000.0: must be <= 10000",
         ),
+        (
+            lambda d: d["path"].__setitem__("amplitude", "0.5"),
+            'crowd.toml: path.amplitude = "0.5": must be a number, not a string',
+        ),
+        (
+            lambda d: d["obstacles"][1]["motion"].__setitem__("loop", 1),
+            "crowd.toml: obstacles[1].motion.loop = 1: must be true or false, not a number",
+        ),
+        (
+            lambda d: d.__setitem__("model", 3),
+            "crowd.toml: model = 3: must be a string, not a number",
+        ),
+        (
+            lambda d: d.__setitem__("name", "x" * 201),
+            "crowd.toml: name = " + '"' + "x" * 56 + "...: must be at most 200 characters",
+        ),
+        (
+            lambda d: d["obstacles"][1]["motion"].__setitem__("points", [[0.0, 0.0]] * 10_001),
+            "crowd.toml: obstacles[1].motion.points = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], "
+            "[0.0, 0.0], [0.0, 0....: must have at most 10000 items",
+        ),
+        (  # a whole array is checked before its items, unknown keys before known ones
+            lambda d: d.update(colour=1, steps=[True]),
+            "crowd.toml: colour: unknown key (allowed: name, description, model, steps, "
+            "duration, seed, footstep_noise, robot, path, planner, footstep_map, obstacles)",
+        ),
+        (
+            lambda d: d["obstacles"][2]["motion"].__setitem__("velocity", [0.0, 1e3]),
+            "crowd.toml: obstacles[2].motion.velocity[1] = 1000.0: must be <= 100",
+        ),
+        (
+            lambda d: d.__setitem__("footstep_map", {"heading_gain": 1e-300}),
+            "crowd.toml: footstep_map.heading_gain = 1e-300: must be >= 0.001",
+        ),
     ],
 )
 def test_error_messages_word_for_word(edit, message):

@@ -1,6 +1,6 @@
 """``stepsafe scene schema``: print the JSON Schema of the scene format.
 
-It is generated from :data:`app.scenes.schema.SCENE`, the same description the validator uses.
+It is generated from :data:`app.scenes.format.SCENE`, the same models the validator uses.
 """
 
 from __future__ import annotations

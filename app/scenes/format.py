@@ -1,15 +1,23 @@
-"""The scene file format: one :class:`~app.scenes.schema.Table` describing every key.
+"""The scene file format: pydantic models describing every key (:data:`SCENE` is the root).
 
 The validator (:func:`app.scenes.schema.validate`) and ``stepsafe scene schema`` (the JSON
-Schema) both read :data:`SCENE`, so the documentation, the checks and the schema agree.
-Units are in each field's description.
+Schema, :func:`app.scenes.schema.json_schema`) both read these models, so the documentation,
+the checks and the schema agree. Units are in each field's description. The numeric ranges of
+the planner, the footstep map, the obstacles and the paths are the library's own (``*_RANGES``,
+``SEMI_AXIS``, ... declared next to each dataclass); so are the defaults, so a scene that omits
+a key runs exactly what the library would. Coordinates are bounded (+-1e4 m) so that a typo
+(1e300) fails here rather than as an overflow mid-run.
+
+The models are strict (a string is never read as a number, nor a float as an integer; TOML
+integers are accepted as floats), closed (unknown keys are errors) and refuse NaN and inf.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any, Literal
 
-from app.scenes.schema import MISSING, Arr, Bool, Int, Num, Str, Table, Tagged, Vec2
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
 from controllers.navigation.config import PLANNER_RANGES
 from controllers.navigation.footstep_map import MAP_RANGES, FootstepMap
 from controllers.navigation.obstacles import SEMI_AXIS, SPEED, VELOCITY
@@ -17,179 +25,200 @@ from controllers.navigation.paths import FUNCTION_PATH_RANGES
 from controllers.navigation.planner import PlannerConfig
 from controllers.ranges import Range
 
-# Defaults come from the planner's and the map's own, so a scene that omits a key runs exactly
-# what the library would; so do the ranges (``*_RANGES``, declared next to each dataclass).
 _PC = PlannerConfig()
 _FM = FootstepMap()
-
-# Coordinates are bounded so that a typo (1e300) fails here rather than as an overflow mid-run.
 _COORD = 1.0e4
 SCENE_AXIS_MAX = _COORD
 """Largest semi-axis a scene may give [m] (the library has none: inflation grows ellipses)."""
 
 
-def _xy(doc: str, default: Any = MISSING) -> Arr:
-    return Vec2(doc, default, ge=-_COORD, le=_COORD)
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
-def _num(doc: str, default: float, rng: Range) -> Num:
-    return Num(doc=doc, default=default, **rng.bounds())
+def _num(doc: str, default: Any = ..., rng: Range | None = None, **bounds: float) -> Any:
+    """A number field: description ``doc``, ``default`` (``...``: required), the bounds of
+    ``rng`` and/or ``bounds``."""
+    return Field(default, description=doc, **(rng.bounds() if rng else {}), **bounds)
 
 
-def _ranged(ranges: dict[str, Range], defaults: object, **docs: str) -> dict[str, Num]:
-    """Number fields ``docs`` (name -> description) with the dataclass's ranges and defaults."""
-    return {k: _num(doc, getattr(defaults, k), ranges[k]) for k, doc in docs.items()}
+def _pair(**bounds: float) -> Any:
+    """The type of a pair ``[x, y]`` of numbers within ``bounds``."""
+    return Annotated[list[Annotated[float, Field(**bounds)]], Field(min_length=2, max_length=2)]
 
 
-def _point_list(doc: str, min_items: int) -> Arr:
-    return Arr(doc=doc, items=_xy("a point [x, y] [m]"), min_items=min_items, max_items=10_000)
+XY = _pair(ge=-_COORD, le=_COORD)
+PointList = Annotated[list[XY], Field(min_length=2, max_length=10_000)]
+_FP, _P, _M = FUNCTION_PATH_RANGES, PLANNER_RANGES, MAP_RANGES
 
 
-_FUNCTION_PATH = {
-    "slope": _num("slope of the line part of zeta [-]", 0.0, FUNCTION_PATH_RANGES["slope"]),
-    "offset": Num(doc="zeta(0) of the line part [m]", default=0.0, ge=-_COORD, le=_COORD),
-    "x_start": Num(doc="where the path starts along x [m]", default=0.0, ge=-_COORD, le=_COORD),
-    "x_end": Num(doc="where the path ends along x [m]", default=10.0, ge=-_COORD, le=_COORD),
-}
+class Line(_Table):
+    """zeta(x) = slope * x + offset (eq. 27)"""
 
-PATH = Tagged(
-    doc="the desired path: the paper's p_y = zeta(p_x) (line, sine) or a list of points",
-    variants={
-        "line": Table(doc="zeta(x) = slope * x + offset (eq. 27)", fields=dict(_FUNCTION_PATH)),
-        "sine": Table(
-            doc="zeta(x) = slope * x + offset + amplitude * sin(2 pi x / wavelength + phase)",
-            fields={
-                **_FUNCTION_PATH,
-                "amplitude": _num("sine amplitude [m]", 0.5, FUNCTION_PATH_RANGES["amplitude"]),
-                "wavelength": _num("sine wavelength [m]", 4.0, FUNCTION_PATH_RANGES["wavelength"]),
-                "phase": _num("sine phase [rad]", 0.0, FUNCTION_PATH_RANGES["phase"]),
-            },
-        ),
-        "points": Table(
-            doc="a path drawn as points, followed by arc length",
-            fields={
-                "points": _point_list("the path's points [[x, y], ...] [m]", 2),
-                "closed": Bool(doc="join the last point to the first", default=False),
-                "interpolation": Str(
-                    doc="how to join the points", choices=("linear", "spline"), default="linear"
-                ),
-            },
-        ),
-    },
-)
+    kind: Literal["line"] = Field(description="kind of this variant")
+    slope: float = _num("slope of the line part of zeta [-]", 0.0, _FP["slope"])
+    offset: float = _num("zeta(0) of the line part [m]", 0.0, ge=-_COORD, le=_COORD)
+    x_start: float = _num("where the path starts along x [m]", 0.0, ge=-_COORD, le=_COORD)
+    x_end: float = _num("where the path ends along x [m]", 10.0, ge=-_COORD, le=_COORD)
 
-MOTION = Tagged(
-    doc="how the obstacle moves",
-    default={"kind": "static"},
-    variants={
-        "static": Table(doc="does not move"),
-        "constant_velocity": Table(
-            doc="moves at a constant velocity from its centre at t = 0",
-            fields={"velocity": Vec2("velocity [vx, vy] [m/s]", **VELOCITY.bounds())},
-        ),
-        "waypoints": Table(
-            doc="starts at points[0] and moves through the points at a constant speed",
-            fields={
-                "points": _point_list("waypoints [[x, y], ...] [m]", 2),
-                # A waypoint motion must move (speed 0 would be a static obstacle).
-                "speed": Num(doc="speed along the waypoints [m/s]", gt=0.0, le=SPEED.upper),
-                "loop": Bool(doc="go round again from the last point to the first", default=False),
-            },
-        ),
-    },
-)
 
-OBSTACLE = Table(
-    doc="an ellipse obstacle (eq. 29, with a rotation)",
-    fields={
-        "name": Str(doc="label shown in plots and traces", default="", max_length=200),
-        "center": _xy("centre [x, y] at t = 0 [m]"),
-        "semi_axes": Vec2("semi-axes [a, b] [m]", **SEMI_AXIS.bounds(), le=SCENE_AXIS_MAX),
-        "yaw": Num(doc="rotation of the a axis from x [rad]", default=0.0, ge=-1e3, le=1e3),
-        "motion": MOTION,
-    },
-)
+class Sine(Line):
+    """zeta(x) = slope * x + offset + amplitude * sin(2 pi x / wavelength + phase)"""
 
-SCENE = Table(
-    doc="a stepsafe scenario: start, path, obstacles, planner parameters and the model to run",
-    one_of=(("steps", "duration"),),
-    fields={
-        "name": Str(doc="short name", default="", max_length=200),
-        "description": Str(doc="what the scene shows", default="", max_length=10_000),
-        "model": Str(
-            doc="what walks: the footstep map alone or the MuJoCo biped",
-            choices=("step", "mujoco"),
-            default="step",
-        ),
-        "steps": Int(doc="number of footsteps to run", ge=1, le=100_000),
-        "duration": Num(doc="simulated time to run [s]", gt=0.0, le=36_000.0),
-        "seed": Int(doc="random seed (footstep noise)", default=0, ge=0, le=2**32 - 1),
-        "footstep_noise": Num(
-            doc="std of Gaussian noise added to each footstep on the step model [m]",
-            default=0.0,
-            ge=0.0,
-            le=1.0,
-        ),
-        "robot": Table(
-            doc="the start: stance foot position, walking heading and stance side",
-            default={},
-            fields={
-                "x": Num(doc="stance foot x [m]", default=0.0, ge=-_COORD, le=_COORD),
-                "y": Num(doc="stance foot y [m]", default=0.0, ge=-_COORD, le=_COORD),
-                "heading": Num(doc="walking heading [rad]", default=0.0, ge=-1e3, le=1e3),
-                "side": Str(doc="stance foot", choices=("left", "right"), default="left"),
-            },
-        ),
-        "path": PATH,
-        "planner": Table(
-            doc="D-CBF/D-CLF planner parameters (eq. 30)",
-            default={},
-            fields={
-                **_ranged(
-                    PLANNER_RANGES,
-                    _PC,
-                    gamma="barrier decay rate gamma (eq. 30) [-]",
-                    c3="CLF decay c3 (eq. 28) [-]",
-                    p="weight p of the CLF slack d (eq. 30) [-]",
-                    dphi_max="heading change bound [rad]",
-                    margin="extra safety margin [m]",
-                    heading_weight="weight of the heading error in V = e^2 + w psi^2 "
-                    "(0: the paper's V = e^2) [m^2/rad^2]",
-                    lookahead="line-of-sight distance of the heading term: psi is the heading "
-                    "error to path heading - atan(e / lookahead) [m]",
-                    footprint="radius covering a foot about its footstep point [m]",
-                ),
-                "barrier_point": Str(
-                    doc='where the barriers are taken: "centre" (walking centre line, obstacles '
-                    'grown by half the step width) or "foot" (eq. 29 at the stance foot)',
-                    choices=("centre", "foot"),
-                    default=_PC.barrier_point,
-                ),
-                "solver": Str(
-                    doc="eq. 30 solver", choices=("exact", "cvxpy", "clarabel"), default=_PC.solver
-                ),
-                "fallback": Str(
-                    doc='what an infeasible step does: "turn_in_place" (step in place turning '
-                    'toward a feasible next step) or "stop" (step in place)',
-                    choices=("turn_in_place", "stop"),
-                    default=_PC.fallback,
-                ),
-            },
-        ),
-        "footstep_map": Table(
-            doc="footstep map of the step model (the MuJoCo model identifies its own)",
-            default={},
-            fields=_ranged(
-                MAP_RANGES,
-                _FM,
-                step_length="advance per step [m]",
-                step_width="lateral foot spacing [m]",
-                heading_gain="realized/commanded dphi [-]",
-                heading_bias="heading drift [rad/step]",
-                step_time="time per step [s]",
-                error_bound="map error bound [m]",
-            ),
-        ),
-        "obstacles": Arr(doc="ellipse obstacles", default=[], items=OBSTACLE, max_items=1000),
-    },
-)
+    kind: Literal["sine"] = Field(description="kind of this variant")  # type: ignore[assignment]
+    amplitude: float = _num("sine amplitude [m]", 0.5, _FP["amplitude"])
+    wavelength: float = _num("sine wavelength [m]", 4.0, _FP["wavelength"])
+    phase: float = _num("sine phase [rad]", 0.0, _FP["phase"])
+
+
+class Points(_Table):
+    """a path drawn as points, followed by arc length"""
+
+    kind: Literal["points"] = Field(description="kind of this variant")
+    points: PointList = Field(description="the path's points [[x, y], ...] [m]")
+    closed: bool = Field(False, description="join the last point to the first")
+    interpolation: Literal["linear", "spline"] = Field(
+        "linear", description="how to join the points"
+    )
+
+
+class Static(_Table):
+    """does not move"""
+
+    kind: Literal["static"] = Field(description="kind of this variant")
+
+
+class ConstantVelocity(_Table):
+    """moves at a constant velocity from its centre at t = 0"""
+
+    kind: Literal["constant_velocity"] = Field(description="kind of this variant")
+    velocity: _pair(**VELOCITY.bounds()) = Field(description="velocity [vx, vy] [m/s]")
+
+
+class Waypoints(_Table):
+    """starts at points[0] and moves through the points at a constant speed"""
+
+    kind: Literal["waypoints"] = Field(description="kind of this variant")
+    points: PointList = Field(description="waypoints [[x, y], ...] [m]")
+    # A waypoint motion must move (speed 0 would be a static obstacle).
+    speed: float = _num("speed along the waypoints [m/s]", gt=0.0, le=SPEED.upper)
+    loop: bool = Field(False, description="go round again from the last point to the first")
+
+
+class Obstacle(_Table):
+    """an ellipse obstacle (eq. 29, with a rotation)"""
+
+    name: str = Field("", max_length=200, description="label shown in plots and traces")
+    center: XY = Field(description="centre [x, y] at t = 0 [m]")
+    semi_axes: _pair(**SEMI_AXIS.bounds(), le=SCENE_AXIS_MAX) = Field(
+        description="semi-axes [a, b] [m]"
+    )
+    yaw: float = _num("rotation of the a axis from x [rad]", 0.0, ge=-1e3, le=1e3)
+    motion: Annotated[Static | ConstantVelocity | Waypoints, Field(discriminator="kind")] = Field(
+        default_factory=lambda: Static(kind="static"), description="how the obstacle moves"
+    )
+
+
+class Robot(_Table):
+    """the start: stance foot position, walking heading and stance side"""
+
+    x: float = _num("stance foot x [m]", 0.0, ge=-_COORD, le=_COORD)
+    y: float = _num("stance foot y [m]", 0.0, ge=-_COORD, le=_COORD)
+    heading: float = _num("walking heading [rad]", 0.0, ge=-1e3, le=1e3)
+    side: Literal["left", "right"] = Field("left", description="stance foot")
+
+
+class Planner(_Table):
+    """D-CBF/D-CLF planner parameters (eq. 30)"""
+
+    gamma: float = _num("barrier decay rate gamma (eq. 30) [-]", _PC.gamma, _P["gamma"])
+    c3: float = _num("CLF decay c3 (eq. 28) [-]", _PC.c3, _P["c3"])
+    p: float = _num("weight p of the CLF slack d (eq. 30) [-]", _PC.p, _P["p"])
+    dphi_max: float = _num("heading change bound [rad]", _PC.dphi_max, _P["dphi_max"])
+    margin: float = _num("extra safety margin [m]", _PC.margin, _P["margin"])
+    heading_weight: float = _num(
+        "weight of the heading error in V = e^2 + w psi^2 (0: the paper's V = e^2) [m^2/rad^2]",
+        _PC.heading_weight,
+        _P["heading_weight"],
+    )
+    lookahead: float = _num(
+        "line-of-sight distance of the heading term: psi is the heading error to path heading "
+        "- atan(e / lookahead) [m]",
+        _PC.lookahead,
+        _P["lookahead"],
+    )
+    footprint: float = _num(
+        "radius covering a foot about its footstep point [m]", _PC.footprint, _P["footprint"]
+    )
+    barrier_point: Literal["centre", "foot"] = Field(
+        _PC.barrier_point,
+        description='where the barriers are taken: "centre" (walking centre line, obstacles '
+        'grown by half the step width) or "foot" (eq. 29 at the stance foot)',
+    )
+    solver: Literal["exact", "cvxpy", "clarabel"] = Field(_PC.solver, description="eq. 30 solver")
+    fallback: Literal["turn_in_place", "stop"] = Field(
+        _PC.fallback,
+        description='what an infeasible step does: "turn_in_place" (step in place turning '
+        'toward a feasible next step) or "stop" (step in place)',
+    )
+
+
+class Map(_Table):
+    """footstep map of the step model (the MuJoCo model identifies its own)"""
+
+    step_length: float = _num("advance per step [m]", _FM.step_length, _M["step_length"])
+    step_width: float = _num("lateral foot spacing [m]", _FM.step_width, _M["step_width"])
+    heading_gain: float = _num("realized/commanded dphi [-]", _FM.heading_gain, _M["heading_gain"])
+    heading_bias: float = _num("heading drift [rad/step]", _FM.heading_bias, _M["heading_bias"])
+    step_time: float = _num("time per step [s]", _FM.step_time, _M["step_time"])
+    error_bound: float = _num("map error bound [m]", _FM.error_bound, _M["error_bound"])
+
+
+ONE_OF = ("steps", "duration")
+"""Exactly one of these keys must be given."""
+
+
+class SceneFile(_Table):
+    """a stepsafe scenario: start, path, obstacles, planner parameters and the model to run"""
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "allOf": [{"oneOf": [{"required": ["steps"]}, {"required": ["duration"]}]}]
+        }
+    )
+
+    name: str = Field("", max_length=200, description="short name")
+    description: str = Field("", max_length=10_000, description="what the scene shows")
+    model: Literal["step", "mujoco"] = Field(
+        "step", description="what walks: the footstep map alone or the MuJoCo biped"
+    )
+    steps: int | None = Field(None, ge=1, le=100_000, description="number of footsteps to run")
+    duration: float | None = _num("simulated time to run [s]", None, gt=0.0, le=36_000.0)
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="random seed (footstep noise)")
+    footstep_noise: float = _num(
+        "std of Gaussian noise added to each footstep on the step model [m]", 0.0, ge=0.0, le=1.0
+    )
+    robot: Robot = Field(default_factory=Robot, description=Robot.__doc__)
+    path: Annotated[Line | Sine | Points, Field(discriminator="kind")] = Field(
+        description="the desired path: the paper's p_y = zeta(p_x) (line, sine) or a list of points"
+    )
+    planner: Planner = Field(default_factory=Planner, description=Planner.__doc__)
+    footstep_map: Map = Field(default_factory=Map, description=Map.__doc__)
+    obstacles: Annotated[list[Obstacle], Field(max_length=1000)] = Field(
+        default_factory=list, description="ellipse obstacles"
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _exactly_one_of(cls, value: Any) -> Any:
+        # After the unknown keys (as a reader fixes those first): pydantic reports them then.
+        if isinstance(value, dict) and set(value) <= set(cls.model_fields):
+            present = [k for k in ONE_OF if k in value]
+            if len(present) != 1:
+                found = f"found {', '.join(present)}" if present else "found neither"
+                raise ValueError(f"exactly one of {' or '.join(ONE_OF)} is required ({found})")
+        return value
+
+
+SCENE = SceneFile
+"""The root of the scene format."""

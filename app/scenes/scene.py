@@ -1,10 +1,10 @@
 """Scenes: a start, a desired path, obstacles, planner parameters and the model to run.
 
-A scene is read from TOML (:func:`load_scene`, :func:`loads_scene`), validated against
-:data:`app.scenes.schema.SCENE` and turned into the planner's own objects (paths, obstacles,
-:class:`~controllers.navigation.planner.PlannerConfig`). :func:`dump_scene` writes it back as TOML
-text
-that loads to an equal :class:`Scene`. Shipped scenes live in the ``static_scenes`` package.
+A scene is read from TOML (:func:`load_scene`, :func:`loads_scene`; every file through
+:func:`read_scene_text`), validated against :data:`app.scenes.format.SCENE` (pydantic models)
+and turned into the planner's own objects (paths, obstacles,
+:class:`~controllers.navigation.planner.PlannerConfig`). :func:`dump_scene` writes it back as
+TOML text that loads to an equal :class:`Scene`. Shipped scenes live in ``static_scenes``.
 """
 
 from __future__ import annotations
@@ -179,7 +179,7 @@ def scene_from_document(doc: dict[str, Any], *, source: str) -> Scene:
     for i, obstacle in enumerate(obstacles):
         inside = obstacle.ellipse_at(0.0).contains(np.array([start.position, other.position]))
         if inside.any():
-            label = f' ("{obstacle.name}")' if obstacle.name else ""
+            label = f" ({toml_string(obstacle.name)})" if obstacle.name else ""  # escaped: one line
             foot = "" if inside[0] else f"the {other.side} foot beside it "
             raise SceneError(
                 f"{source}: robot = [{start.x!r}, {start.y!r}]: "
