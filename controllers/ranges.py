@@ -46,19 +46,30 @@ class Range:
         names = ("gt", "ge", "lt", "le")
         return {k: getattr(self, k) for k in names if getattr(self, k) is not None}
 
+    def describe(self) -> str:
+        """What a value must be: ``"must be in (0, 1]"``, ``"must be >= 0.01"``, ..."""
+        lo, hi = self.lower, self.upper
+        if lo is not None and hi is not None:
+            left, right = "(" if self.gt is not None else "[", ")" if self.lt is not None else "]"
+            return f"must be in {left}{lo:g}, {hi:g}{right}"
+        words = ((">", self.gt), (">=", self.ge), ("<", self.lt), ("<=", self.le))
+        return next((f"must be {w} {b:g}" for w, b in words if b is not None), "must be finite")
+
+    def contains(self, x: float) -> bool:
+        """Whether ``x`` is a finite number within the bounds."""
+        return (
+            math.isfinite(x)
+            and (self.gt is None or x > self.gt)
+            and (self.ge is None or x >= self.ge)
+            and (self.lt is None or x < self.lt)
+            and (self.le is None or x <= self.le)
+        )
+
     def problem(self, x: float) -> str | None:
-        """What is wrong with ``x`` (``"must be > 0"``, the first bound it breaks), or None."""
+        """What is wrong with ``x`` (``"must be finite"`` or :meth:`describe`), or None."""
         if not math.isfinite(x):
             return "must be finite"
-        for word, bound, ok in (
-            (">", self.gt, lambda b: x > b),
-            (">=", self.ge, lambda b: x >= b),
-            ("<", self.lt, lambda b: x < b),
-            ("<=", self.le, lambda b: x <= b),
-        ):
-            if bound is not None and not ok(bound):
-                return f"must be {word} {bound:g}"
-        return None
+        return None if self.contains(x) else self.describe()
 
     def check(self, name: str, value: float) -> None:
         """Raise :class:`ParameterError` ``"{name} = {value}: must be ..."`` unless in range."""

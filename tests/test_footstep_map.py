@@ -44,10 +44,12 @@ def test_stop_steps_in_place_and_holds_heading():
 
 
 def test_bad_parameter_is_named():
-    with pytest.raises(ParameterError, match=r"^FootstepMap.step_time = -1.0: must be >= 0.01$"):
+    with pytest.raises(
+        ParameterError, match=r"^FootstepMap.step_time = -1.0: must be in \[0.01, 100\]$"
+    ):
         FootstepMap(step_time=-1.0)
     with pytest.raises(
-        ParameterError, match=r"^FootstepMap.heading_gain = 1e-300: must be >= 0.001$"
+        ParameterError, match=r"^FootstepMap.heading_gain = 1e-300: must be in \[0.001, 10\]$"
     ):
         FootstepMap(heading_gain=1e-300)
 

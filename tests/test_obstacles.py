@@ -129,12 +129,12 @@ def test_bad_parameters_are_named():
     with pytest.raises(ParameterError, match=r"^Ellipse.semi_axes\[0\] = 1e-170: must be >= 0.01$"):
         Ellipse((0, 0), (1e-170, 1.0))  # 1 / a^2 would overflow
     with pytest.raises(
-        ParameterError, match=r"^ConstantVelocity.velocity\[1\] = 101.0: must be <= 100$"
+        ParameterError, match=r"^ConstantVelocity.velocity\[1\] = 101.0: must be in \[-100, 100\]$"
     ):
         ConstantVelocity((0.0, 101.0))
     with pytest.raises(ParameterError, match=r"^Ellipse.center = \(0, nan\): must be finite$"):
         Ellipse((0, float("nan")), (1, 1))
-    with pytest.raises(ParameterError, match=r"^Waypoints.speed = -1.0: must be >= 0$"):
+    with pytest.raises(ParameterError, match=r"^Waypoints.speed = -1.0: must be in \[0, 100\]$"):
         Waypoints(((0, 0), (1, 0)), speed=-1.0)
     with pytest.raises(
         ParameterError, match=r"^Waypoints.points = .*: must hold at least 2 points$"

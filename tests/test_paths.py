@@ -146,7 +146,9 @@ def test_path_parameters_are_validated():
         PolylinePath(((0, 0), (1, 0), (0, 0)), closed=True)
     with pytest.raises(ParameterError, match=r"^FunctionPath.x_end = 0.0: must be > x_start$"):
         FunctionPath("line", x_end=0.0)
-    with pytest.raises(ParameterError, match=r"^FunctionPath.wavelength = 1e-300: must be >= 0.1$"):
+    with pytest.raises(
+        ParameterError, match=r"^FunctionPath.wavelength = 1e-300: must be in \[0.1, 10000\]$"
+    ):
         FunctionPath("sine", wavelength=1e-300)
     with pytest.raises(ParameterError, match=r"^FunctionPath.kind = 'circle': 'line' or 'sine'$"):
         FunctionPath("circle")

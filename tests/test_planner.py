@@ -208,12 +208,14 @@ def test_setters_and_reset():
 
 
 def test_bad_config_is_named():
-    with pytest.raises(ParameterError, match=r"^PlannerConfig.gamma = 0.0: must be > 0$"):
+    with pytest.raises(ParameterError, match=r"^PlannerConfig.gamma = 0.0: must be in \(0, 1\]$"):
         PlannerConfig(gamma=0.0)
-    with pytest.raises(ParameterError, match=r"^PlannerConfig.dphi_max = -0.1: must be > 0$"):
+    with pytest.raises(
+        ParameterError, match=r"^PlannerConfig.dphi_max = -0.1: must be in \(0, 3.2\]$"
+    ):
         PlannerConfig(dphi_max=-0.1)
     with pytest.raises(
-        ParameterError, match=r"^PlannerConfig.lookahead = 1e-300: must be >= 0.01$"
+        ParameterError, match=r"^PlannerConfig.lookahead = 1e-300: must be in \[0.01, 1e\+06\]$"
     ):
         PlannerConfig(lookahead=1e-300)  # atan(e / lookahead) would divide by ~0
     with pytest.raises(ParameterError, match=r"^PlannerConfig.solver = 'osqp': 'exact', "):

@@ -262,3 +262,23 @@ def test_json_schema_required_and_closed_tables_match_the_validator():
             validate(doc, SCENE, source="x.toml")
     kinds = [v["properties"]["kind"]["const"] for v in schema["properties"]["path"]["oneOf"]]
     assert kinds == ["line", "sine", "points"]
+
+
+def test_ranges_are_declared_once_next_to_the_dataclasses():
+    """The file format's bounds are the library's: each range's bounds appear as-is in the JSON
+    Schema, and the dataclass refuses just past them as the scene does."""
+    from controllers.navigation.config import PLANNER_RANGES
+    from controllers.navigation.footstep_map import MAP_RANGES
+    from controllers.navigation.paths import FUNCTION_PATH_RANGES
+
+    words = {"gt": "exclusiveMinimum", "ge": "minimum", "lt": "exclusiveMaximum", "le": "maximum"}
+    props = json_schema(SCENE, title="t")["properties"]
+    sine = next(v for v in props["path"]["oneOf"] if v["properties"]["kind"]["const"] == "sine")
+    for table, ranges in (
+        (props["planner"]["properties"], PLANNER_RANGES),
+        (props["footstep_map"]["properties"], MAP_RANGES),
+        (sine["properties"], FUNCTION_PATH_RANGES),
+    ):
+        for name, rng in ranges.items():
+            stated = {k: v for k, v in table[name].items() if k in words.values()}
+            assert stated == {words[k]: v for k, v in rng.bounds().items()}, name
