@@ -182,9 +182,7 @@ class SceneFile(_Table):
     """a stepsafe scenario: start, path, obstacles, planner parameters and the model to run"""
 
     model_config = ConfigDict(
-        json_schema_extra={
-            "allOf": [{"oneOf": [{"required": ["steps"]}, {"required": ["duration"]}]}]
-        }
+        json_schema_extra={"allOf": [{"oneOf": [{"required": [k]} for k in ONE_OF]}]}
     )
 
     name: str = Field("", max_length=200, description="short name")
