@@ -7,10 +7,19 @@ D-CBF (eq. 13) only needs ``gamma > 0``; stepsafe keeps one range for every barr
 
 from __future__ import annotations
 
-from controllers.errors import check
+from controllers.errors import ParameterError
+from controllers.ranges import Range
+
+GAMMA = Range(gt=0.0, le=1.0)
+"""The range of ``gamma`` [-] (the planner's config and the scene format read it too)."""
 
 
 def check_gamma(gamma: float, name: str = "gamma") -> None:
     """Raise :class:`~controllers.errors.ParameterError` ``"{name} = {gamma}: must be in (0, 1]"``
     unless ``0 < gamma <= 1`` (NaN and infinities fail too)."""
-    check(0.0 < gamma <= 1.0, name, gamma, "must be in (0, 1]")
+    try:
+        ok = GAMMA.contains(float(gamma))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ParameterError(f"{name} = {gamma!r}: {GAMMA.describe()}")
