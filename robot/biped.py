@@ -27,7 +27,8 @@ import mujoco
 import numpy as np
 
 from controllers.errors import check
-from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
+from controllers.navigation.footstep_map import Footstep, FootstepMap, Side, other_side
+from robot.commands import CommandLimits
 from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
@@ -81,6 +82,7 @@ class Biped:
         stride_model: StrideModel | None = None,
         footstep_map: FootstepMap | None = None,
         fall_height: float = 0.55,
+        limits: CommandLimits | None = None,
         tracker: Literal["servo", "io"] = "servo",
         io_config: IoConfig | None = None,
     ) -> None:
@@ -116,6 +118,10 @@ class Biped:
             footstep_map = identified.footstep_map if identified else self.kinematic_map()
         self.footstep_map = footstep_map
         self.fall_height = fall_height
+        # The published command ranges; max_turn is the gait's (GaitConfig.max_turn).
+        self.limits = dataclasses.replace(
+            limits or CommandLimits(), max_turn=self.gait.config.max_turn
+        )
         m = self.model
         self._pelvis = m.body("pelvis").id
         self._foot_body = {s: m.body(f"{s}_foot").id for s in ("left", "right")}
@@ -159,6 +165,9 @@ class Biped:
         self.stride.reset(heading)
         self._command: float | None = 0.0
         self._in_place = False
+        self._length: float | None = None
+        self._side = 0.0
+        self._side_step = -1
         self._desired_next = heading
         self.fallen = False
         self.step_index = 0
@@ -179,38 +188,73 @@ class Biped:
         return float(self.data.time)
 
     # -- commands ------------------------------------------------------------------------------
-    def command(self, dphi: float | None, *, in_place: bool = False) -> None:
-        """Heading change [rad] for the next uncommitted footstep; ``None`` steps in place.
+    def command(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> None:
+        """Step command for the next uncommitted footstep (robot.commands): heading change
+        ``dphi`` [rad] (``None`` steps in place), step ``length`` [m] (default: the gait's
+        ``step_length``) and ``side`` offset [m] (left positive, towards the swing foot).
 
         ``in_place=True`` steps in place while turning by ``dphi`` (the foot lands beside the
-        stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe.
-        Before the swing foot lifts (double support after a touchdown) it sets the footstep
-        about to swing; later it applies from the next touchdown on. It persists until changed.
+        stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe; it
+        counts as length 0. Before the swing foot lifts (the double support after a touchdown,
+        ``GaitConfig.double_support`` = 0.1 s: the latest time a command reaches the next
+        touchdown) it sets the footstep about to swing; later it applies from the following
+        touchdown on. ``dphi`` and ``length`` persist until changed, ``side`` applies to one
+        step. Commands outside :attr:`limits` raise ``ParameterError`` naming the limit.
         """
-        if dphi is not None:
-            check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+        if self.gait.swing_started():  # applies to footstep k+2, after footstep k+1
+            base = self.gait.steps[self.gait.k + 1]
+        else:
+            base = self.gait.steps[self.gait.k]
+        if in_place or dphi is None:
+            effective = 0.0
+        else:
+            effective = self.gait.config.step_length if length is None else float(length)
+        self.limits.check(
+            0.0 if dphi is None else float(dphi),
+            effective,
+            float(side),
+            other_side(base.side),
+            base.length,
+        )
         self._command = dphi
         self._in_place = in_place or dphi is None
+        self._length = length
+        self._side = side
+        self._side_step = self.gait.k + (2 if self.gait.swing_started() else 1)
         if not self.gait.swing_started():
             self._commit()
 
     def _commit(self) -> None:
         """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""
-        limit = self.gait.config.max_turn
         stop = self._in_place
-        dphi = 0.0 if self._command is None else min(limit, max(-limit, float(self._command)))
+        dphi = 0.0 if self._command is None else float(self._command)
         beta = self.stride.beta()
-        step = self.gait.nominal_next(dphi + beta, stop=stop)
+        side = self._side if self._side_step == self.gait.k + 1 else 0.0
+        step = self.gait.nominal_next(dphi + beta, stop=stop, length=self._length, side=side)
         step.x += self._foot_shift[0]
         step.y += self._foot_shift[1]
-        self.gait.commit(step, stop=stop, turn=dphi)
+        self.gait.commit(step, stop=stop, turn=dphi, length=self._length)
         self._desired_next = self.stride.desired + dphi
 
-    def walk_step(self, dphi: float | None, *, in_place: bool = False) -> Touchdown | None:
+    def walk_step(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> Touchdown | None:
         """Command ``dphi`` [rad] (``None``: step in place; ``in_place``: turn in place, see
         :meth:`command`) and simulate until the next touchdown; returns it, or ``None`` if the
         robot fell."""
-        self.command(dphi, in_place=in_place)
+        self.command(dphi, length=length, side=side, in_place=in_place)
         limit = 4 * round(self.gait.config.step_time / self.gait.config.control_dt) + 200
         for _ in range(limit):
             td = self.tick()
@@ -386,6 +430,9 @@ class Biped:
     _STATE = (
         "_command",
         "_in_place",
+        "_length",
+        "_side",
+        "_side_step",
         "_desired_next",
         "fallen",
         "step_index",

@@ -118,7 +118,8 @@ class GaitConfig:
 
 @dataclass
 class PlannedStep:
-    """A footstep of the schedule in the plan frame: sole centre [m], yaw [rad], side, touchdown."""
+    """A footstep of the schedule in the plan frame: sole centre [m], yaw [rad], side, touchdown
+    time [s], whether it is a step in place, and its commanded forward length [m]."""
 
     x: float
     y: float
@@ -126,6 +127,7 @@ class PlannedStep:
     side: Side
     time: float
     stop: bool = False
+    length: float = 0.0
 
 
 class Gait:
@@ -151,6 +153,7 @@ class Gait:
         cfg = self.config
         self.time = 0.0
         self.last_turn = 0.0
+        self.last_length: float | None = None
         self.stopped = False
         half = cfg.step_width / 2
         c, s = math.cos(heading), math.sin(heading)
@@ -169,15 +172,23 @@ class Gait:
         return left
 
     def nominal_next(
-        self, turn: float, base: PlannedStep | None = None, *, stop: bool = False
+        self,
+        turn: float,
+        base: PlannedStep | None = None,
+        *,
+        stop: bool = False,
+        length: float | None = None,
+        side: float = 0.0,
     ) -> PlannedStep:
         """The next footstep after ``base`` (default: the current stance), yaw turned by ``turn``
-        [rad]; ``stop=True`` lands beside the stance foot (stepping in place)."""
+        [rad], ``length`` [m] ahead along the new yaw (default ``step_length``; negative steps
+        back) and ``step_width`` across it, shifted by ``side`` [m] (left positive, in the new
+        yaw's frame); ``stop=True`` lands beside the stance foot (stepping in place)."""
         cfg = self.config
         base = base or self.steps[self.k]
         yaw = base.yaw + turn
-        lateral = -cfg.step_width if base.side == "left" else cfg.step_width
-        forward = 0.0 if stop else cfg.step_length
+        lateral = (-cfg.step_width if base.side == "left" else cfg.step_width) + side
+        forward = 0.0 if stop else (cfg.step_length if length is None else length)
         c, s = math.cos(yaw), math.sin(yaw)
         return PlannedStep(
             base.x + c * forward - s * lateral,
@@ -186,23 +197,37 @@ class Gait:
             other_side(base.side),
             base.time + cfg.step_time,
             stop,
+            forward,
         )
 
-    def commit(self, step: PlannedStep, *, stop: bool, turn: float = 0.0) -> None:
+    def commit(
+        self, step: PlannedStep, *, stop: bool, turn: float = 0.0, length: float | None = None
+    ) -> None:
         """Fix footstep k+1 (the foot about to swing); the preview assumes the later steps
-        repeat ``turn`` [rad] (or step in place when ``stop``)."""
+        repeat ``turn`` [rad] and ``length`` [m] (or step in place when ``stop``) with no side
+        offset."""
         del self.steps[self.k + 1 :]
         step.time = self.steps[self.k].time + self.config.step_time
         self.steps.append(step)
         self.stopped = stop
         self.last_turn = 0.0 if stop else turn
+        self.last_length = length
         self._knots = self._zmp_knots(self._assumed())
 
     def swing_started(self) -> bool:
         """Whether the foot of footstep k+1 has left the ground (its footstep is then fixed)."""
         return self.time >= self.steps[self.k].time + self.config.double_support
 
-    _STATE = ("time", "last_turn", "stopped", "k", "_com_offset", "_knots", "pelvis_target")
+    _STATE = (
+        "time",
+        "last_turn",
+        "last_length",
+        "stopped",
+        "k",
+        "_com_offset",
+        "_knots",
+        "pelvis_target",
+    )
 
     def get_state(self) -> dict:
         """A copy of everything :meth:`tick` changes (for save/restore around rollouts)."""
@@ -223,7 +248,11 @@ class Gait:
         out = self.steps[self.k :]
         horizon_end = self.time + self.config.horizon + 2.0 * self.config.step_time
         while out[-1].time < horizon_end:
-            out.append(self.nominal_next(self.last_turn, out[-1], stop=self.stopped))
+            out.append(
+                self.nominal_next(
+                    self.last_turn, out[-1], stop=self.stopped, length=self.last_length
+                )
+            )
         return out
 
     def _zmp_knots(self, steps: list[PlannedStep]) -> tuple[np.ndarray, np.ndarray]:
@@ -268,8 +297,8 @@ class Gait:
         if self.time >= self.steps[self.k + 1].time - 1e-9:
             self.k += 1
             touched = True
-            step = self.nominal_next(self.last_turn, stop=self.stopped)
-            self.commit(step, stop=self.stopped, turn=self.last_turn)
+            step = self.nominal_next(self.last_turn, stop=self.stopped, length=self.last_length)
+            self.commit(step, stop=self.stopped, turn=self.last_turn, length=self.last_length)
         state = self.preview.step(self.zmp_reference())
         return self._pose(state[0], warm=False), touched
 

@@ -1,0 +1,123 @@
+"""Per-step commands of the biped and the limits it publishes (what it was measured to hold).
+
+A step command is ``(dphi, length, side)``: heading change [rad], forward step length along the
+new heading [m] (negative: a short step back, 0: in place) and a lateral offset [m] of the
+landing foot in the new heading frame (left positive). The footstep k+1 lands at
+
+    p_{k+1} = p_k + R(phi_{k+1}) [length, -/+ step_width + side]
+
+(``-`` when the stance foot is the left one), the form of the footstep map (eq. 25). ``side``
+must point towards the swing foot's side (right swing: ``side <= 0``; left swing: ``>= 0``), so
+a side step widens the stance and the legs never cross; the following step closes it again.
+
+:class:`CommandLimits` are the ranges the closed loop walked without a fall (measured in
+/tmp experiments, then by ``stepsafe bench robot``): commands outside them are refused with a
+message naming the limit, never clamped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from controllers.errors import check
+from controllers.navigation.footstep_map import Side
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """The per-step command ranges the walker accepts.
+
+    Attributes:
+        max_turn: largest ``|dphi|`` [rad] for steps up to ``full_turn_length``.
+        min_length: shortest (most backward) step length [m] (< 0).
+        max_length: longest forward step length [m].
+        full_turn_length: step length up to which ``max_turn`` holds [m].
+        fast_turn: largest ``|dphi|`` at ``max_length`` [rad]; linear in between (long steps
+            with large turns fell).
+        max_length_change: largest change of the step length from one step to the next
+            [m/step] (a stop counts as length 0; larger jumps under random turns fell).
+        max_side: largest ``|side|`` [m].
+    """
+
+    max_turn: float = 0.4
+    min_length: float = -0.07
+    max_length: float = 0.16
+    full_turn_length: float = 0.10
+    fast_turn: float = 0.10
+    max_length_change: float = 0.10
+    max_side: float = 0.08
+
+    def __post_init__(self) -> None:
+        for name in ("max_turn", "max_length", "fast_turn", "max_length_change", "max_side"):
+            v = getattr(self, name)
+            check(math.isfinite(v) and v > 0, f"CommandLimits.{name}", v, "must be finite and > 0")
+        check(
+            math.isfinite(self.min_length) and self.min_length <= 0,
+            "CommandLimits.min_length",
+            self.min_length,
+            "must be finite and <= 0",
+        )
+        check(
+            0 <= self.full_turn_length < self.max_length,
+            "CommandLimits.full_turn_length",
+            self.full_turn_length,
+            f"must be in [0, max_length = {self.max_length})",
+        )
+        check(
+            self.fast_turn <= self.max_turn,
+            "CommandLimits.fast_turn",
+            self.fast_turn,
+            f"must be <= max_turn = {self.max_turn}",
+        )
+
+    def turn_limit(self, length: float) -> float:
+        """Largest ``|dphi|`` [rad] accepted with step length ``length`` [m]."""
+        if length <= self.full_turn_length:
+            return self.max_turn
+        frac = (length - self.full_turn_length) / (self.max_length - self.full_turn_length)
+        return self.max_turn + min(1.0, frac) * (self.fast_turn - self.max_turn)
+
+    def check(self, dphi: float, length: float, side: float, swing: Side, previous: float) -> None:
+        """Refuse (``ParameterError`` naming the limit) a command for the step whose swing foot
+        is ``swing``, after a step of length ``previous`` [m]."""
+        tol = 1e-9
+        check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+        check(math.isfinite(length), "length", length, "must be finite")
+        check(math.isfinite(side), "side", side, "must be finite")
+        check(
+            self.min_length - tol <= length <= self.max_length + tol,
+            "length",
+            length,
+            f"must be in [min_length, max_length] = [{self.min_length}, {self.max_length}] m",
+        )
+        check(
+            abs(length - previous) <= self.max_length_change + tol,
+            "length",
+            length,
+            f"must be within max_length_change = {self.max_length_change} m of the previous "
+            f"step's {previous:.4g} m",
+        )
+        turn = self.turn_limit(length)
+        check(
+            abs(dphi) <= turn + tol,
+            "dphi",
+            dphi,
+            f"must be within the turn limit {turn:.4g} rad at length {length:.4g} m "
+            f"(max_turn = {self.max_turn} up to {self.full_turn_length} m, fast_turn = "
+            f"{self.fast_turn} at {self.max_length} m)",
+        )
+        check(
+            abs(side) <= self.max_side + tol,
+            "side",
+            side,
+            f"must be within max_side = {self.max_side} m",
+        )
+        outward = side <= tol if swing == "right" else side >= -tol
+        check(
+            outward,
+            "side",
+            side,
+            f"must point towards the swing foot ({swing}: side {'<=' if swing == 'right' else '>='}"
+            " 0), the legs never cross",
+        )
