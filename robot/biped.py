@@ -202,16 +202,14 @@ class Biped:
 
         ``in_place=True`` steps in place while turning by ``dphi`` (the foot lands beside the
         stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe; it
-        counts as length 0. Before the swing foot lifts (the double support after a touchdown,
-        ``GaitConfig.double_support`` = 0.1 s: the latest time a command reaches the next
-        touchdown) it sets the footstep about to swing; later it applies from the following
-        touchdown on. ``dphi`` and ``length`` persist until changed, ``side`` applies to one
-        step. Commands outside :attr:`limits` raise ``ParameterError`` naming the limit.
+        counts as length 0. Up to ``limits.command_deadline`` (0.06 s) after a touchdown it
+        sets the footstep about to swing (the ZMP preview needs the rest of the double support
+        to see it); later it applies from the following touchdown on. ``dphi`` and ``length``
+        persist until changed, ``side`` applies to one step. Commands outside :attr:`limits`
+        raise ``ParameterError`` naming the limit.
         """
-        if self.gait.swing_started():  # applies to footstep k+2, after footstep k+1
-            base = self.gait.steps[self.gait.k + 1]
-        else:
-            base = self.gait.steps[self.gait.k]
+        late = self.command_is_late()  # then it applies to footstep k+2, after k+1
+        base = self.gait.steps[self.gait.k + (1 if late else 0)]
         if in_place or dphi is None:
             effective = 0.0
         else:
@@ -222,14 +220,20 @@ class Biped:
             float(side),
             other_side(base.side),
             base.length,
+            first=self.gait.k == 0 and not late,
         )
         self._command = dphi
         self._in_place = in_place or dphi is None
         self._length = length
         self._side = side
-        self._side_step = self.gait.k + (2 if self.gait.swing_started() else 1)
-        if not self.gait.swing_started():
+        self._side_step = self.gait.k + (2 if late else 1)
+        if not late:
             self._commit()
+
+    def command_is_late(self) -> bool:
+        """Whether a command now misses footstep k+1 (``limits.command_deadline`` passed)."""
+        since = self.gait.time - self.gait.steps[self.gait.k].time
+        return since > self.limits.command_deadline + 1e-9
 
     def _commit(self) -> None:
         """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""

@@ -36,20 +36,39 @@ class CommandLimits:
         fast_turn: largest ``|dphi|`` at ``max_length`` [rad]; linear in between (long steps
             with large turns fell).
         max_length_change: largest change of the step length from one step to the next
-            [m/step] (a stop counts as length 0; larger jumps under random turns fell).
+            [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20).
+        restart_change: the same for a step from or to length 0 (starting, stopping in place,
+            restarting) [m]: the gait's nominal start and stop, 0.10 m.
         max_side: largest ``|side|`` [m].
+        command_deadline: latest time after a touchdown [s] a command still sets the next
+            footstep; later ones apply from the following touchdown on. The swing foot lifts
+            at 0.10 s, but the ZMP preview then sees the footstep too late: issued 0.09 s
+            after the touchdown the one-step map error's p99 grew from 19 to 70 mm, at 0.06 s
+            it was unchanged (``stepsafe bench robot``, late_commands).
     """
 
     max_turn: float = 0.4
     min_length: float = -0.07
-    max_length: float = 0.16
+    max_length: float = 0.165
     full_turn_length: float = 0.10
     fast_turn: float = 0.10
-    max_length_change: float = 0.10
+    max_length_change: float = 0.08
+    restart_change: float = 0.10
     max_side: float = 0.08
+    side_length: float = 0.10
+    command_deadline: float = 0.06
 
     def __post_init__(self) -> None:
-        for name in ("max_turn", "max_length", "fast_turn", "max_length_change", "max_side"):
+        for name in (
+            "max_turn",
+            "max_length",
+            "fast_turn",
+            "max_length_change",
+            "restart_change",
+            "max_side",
+            "side_length",
+            "command_deadline",
+        ):
             v = getattr(self, name)
             check(math.isfinite(v) and v > 0, f"CommandLimits.{name}", v, "must be finite and > 0")
         check(
@@ -78,9 +97,19 @@ class CommandLimits:
         frac = (length - self.full_turn_length) / (self.max_length - self.full_turn_length)
         return self.max_turn + min(1.0, frac) * (self.fast_turn - self.max_turn)
 
-    def check(self, dphi: float, length: float, side: float, swing: Side, previous: float) -> None:
+    def check(
+        self,
+        dphi: float,
+        length: float,
+        side: float,
+        swing: Side,
+        previous: float,
+        *,
+        first: bool = False,
+    ) -> None:
         """Refuse (``ParameterError`` naming the limit) a command for the step whose swing foot
-        is ``swing``, after a step of length ``previous`` [m]."""
+        is ``swing``, after a step of length ``previous`` [m]; ``first``: the first step from
+        standing (a side step there, with a turn, fell)."""
         tol = 1e-9
         check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
         check(math.isfinite(length), "length", length, "must be finite")
@@ -91,12 +120,18 @@ class CommandLimits:
             length,
             f"must be in [min_length, max_length] = [{self.min_length}, {self.max_length}] m",
         )
+        allowed = (
+            max(self.max_length_change, self.restart_change)
+            if abs(previous) <= tol or abs(length) <= tol
+            else self.max_length_change
+        )
         check(
-            abs(length - previous) <= self.max_length_change + tol,
+            abs(length - previous) <= allowed + tol,
             "length",
             length,
-            f"must be within max_length_change = {self.max_length_change} m of the previous "
-            f"step's {previous:.4g} m",
+            f"must be within {allowed:.4g} m of the previous step's {previous:.4g} m "
+            f"(max_length_change = {self.max_length_change}, restart_change = "
+            f"{self.restart_change} from or to length 0)",
         )
         turn = self.turn_limit(length)
         check(
@@ -112,6 +147,19 @@ class CommandLimits:
             "side",
             side,
             f"must be within max_side = {self.max_side} m",
+        )
+        check(
+            abs(side) <= tol or abs(length) <= self.side_length + tol,
+            "side",
+            side,
+            f"must be 0 at length {length:.4g} m (side steps up to side_length = "
+            f"{self.side_length} m)",
+        )
+        check(
+            not first or abs(side) <= tol,
+            "side",
+            side,
+            "must be 0 on the first step from standing",
         )
         outward = side <= tol if swing == "right" else side >= -tol
         check(

@@ -5,10 +5,7 @@
   forcing the landing-yaw offset to +-eps; both central differences of one simulated step from
   a saved state (mj_getState/mj_setState; rollouts are deterministic). The period-two offset of
   the landed foot's yaw (left vs right) is the fixed point ``x*`` of eq. 24 per side.
-* :func:`identify_footstep_map`: ``heading_gain`` by central differences of the closed loop in
-  the commanded ``dphi``; ``heading_bias``, ``step_length``, ``step_width`` and ``step_time`` by
-  least-squares fits over a run under random commands; ``error_bound`` is the largest distance
-  between predicted and simulated footsteps over that run and a second, independent one.
+* the footstep map over the step commands ``(dphi, l, s)``: robot.step_map.
 """
 
 from __future__ import annotations
@@ -19,9 +16,9 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 
-from controllers.navigation.footstep_map import FootstepMap
 from robot.biped import Biped, Touchdown
 from robot.identified import Identified
+from robot.step_map import identify_step_map
 from robot.stride import StrideConfig, StrideModel
 
 
@@ -153,110 +150,16 @@ def random_commands(steps: int, seed: int, *, bound: float = 0.3) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-bound, bound, steps)
 
 
-def prediction_errors(fmap: FootstepMap, tds: list[Touchdown], dphis: np.ndarray) -> np.ndarray:
-    """(N,) distances [m] between each simulated footstep and the map's one-step prediction."""
-    errs = [
-        np.linalg.norm(fmap.next(a.footstep, float(u)).position - b.footstep.position)
-        for a, b, u in zip(tds[:-1], tds[1:], dphis, strict=True)
-    ]
-    return np.array(errs)
-
-
-def error_summary(errors: np.ndarray) -> dict[str, float]:
-    """Mean, 99th percentile and max of prediction errors [m]."""
-    return {
-        "mean": float(np.mean(errors)),
-        "p99": float(np.percentile(errors, 99)),
-        "max": float(np.max(errors)),
-    }
-
-
-def heading_gain(biped: Biped, tds_states: list[tuple], *, eps: float = 0.05) -> float:
-    """Mean central difference d(heading_{k+1}) / d(dphi_k) of the closed loop [-]."""
-    gains = []
-    for state in tds_states:
-        out = []
-        for sign in (1.0, -1.0):
-            biped.set_state(state)
-            td = biped.walk_step(sign * eps)
-            out.append(td.heading)
-        gains.append((out[0] - out[1]) / (2 * eps))
-    return float(np.mean(gains))
-
-
-def identify_footstep_map(
-    biped: Biped,
-    *,
-    steps: int = 200,
-    seed: int = 0,
-    validation_seeds: tuple[int, ...] = (1, 2, 3),
-    fd_points: int = 8,
-) -> tuple[FootstepMap, dict]:
-    """Fit the footstep map (eq. 26) to the closed loop under random commands."""
-    dphis = random_commands(steps, seed)
-    biped.reset()
-    tds = [biped.last_touchdown]
-    snapshots = []
-    every = max(1, steps // fd_points)
-    for k, dphi in enumerate(dphis):
-        if k % every == every // 2 and len(snapshots) < fd_points:
-            biped.command(float(dphi))
-            snapshots.append((biped.get_state(), k))
-        tds.extend(run_commands(biped, dphis[k : k + 1])[1:])
-    gain = heading_gain(biped, [s for s, _ in snapshots])
-    skip = 2  # the first steps start from standing
-    head = np.array([td.heading for td in tds])
-    bias = float(np.mean(head[skip + 1 :] - head[skip:-1] - gain * dphis[skip:]))
-    local = []
-    for a, b in zip(tds[skip:-1], tds[skip + 1 :], strict=True):
-        c, s = math.cos(b.heading), math.sin(b.heading)
-        dx, dy = b.x - a.x, b.y - a.y
-        lateral = -s * dx + c * dy
-        local.append((c * dx + s * dy, lateral if a.side == "right" else -lateral))
-    local = np.array(local)
-    times = np.array([td.time for td in tds[skip:]])
-    fmap = FootstepMap(
-        step_length=float(np.mean(local[:, 0])),
-        step_width=float(np.mean(local[:, 1])),
-        heading_gain=gain,
-        heading_bias=bias,
-        step_time=float(np.mean(np.diff(times))),
-        source="identified",
-    )
-    # The errors include the start-up steps (the planner uses those too), over the fitting run
-    # and independent validation runs.
-    fit_err = prediction_errors(fmap, tds, dphis)
-    val_err = []
-    for vseed in validation_seeds:
-        val_dphis = random_commands(steps, vseed)
-        biped.reset()
-        val_err.append(prediction_errors(fmap, run_commands(biped, val_dphis), val_dphis))
-    val_err = np.concatenate(val_err) if val_err else fit_err
-    bound = float(max(fit_err.max(), val_err.max()))
-    record = {
-        "steps": steps,
-        "seed": seed,
-        "validation_seeds": list(validation_seeds),
-        "dphi_range": 0.3,
-        "fd_points": len(snapshots),
-        "fit_error": error_summary(fit_err),
-        "validation_error": error_summary(val_err),
-    }
-    source = (
-        f"identified: {steps} random steps seed {seed}, validated on seeds {list(validation_seeds)}"
-    )
-    return fmap.with_(error_bound=bound, source=source), record
-
-
-def identify(*, steps: int = 200, eps: float = 0.02) -> Identified:
-    """Run the whole identification (stride model, then the footstep map under it)."""
+def identify(*, steps: int = 400, eps: float = 0.02) -> Identified:
+    """Run the whole identification (stride model, then the footstep map over the step
+    commands under it, robot.step_map)."""
     # Independent of any previously shipped file, and with the push correction off while its
     # zero (the nominal capture-point error) is measured.
     probe = Biped(stride_model=StrideModel(), stride=StrideConfig(foothold_gain=0, state_blend=0))
     stride = identify_stride_model(probe, eps=eps)
     a_xi, b_xi = linearize_capture_point_map(probe)
     biped = Biped(stride_model=stride)
-    fmap, record = identify_footstep_map(biped, steps=steps)
+    fmap, record = identify_step_map(biped, steps=steps)
     record["capture_point_A"] = a_xi.tolist()
     record["capture_point_B"] = b_xi.tolist()
     record["capture_point_A_spectral_radius"] = float(np.max(np.abs(np.linalg.eigvals(a_xi))))

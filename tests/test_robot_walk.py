@@ -14,12 +14,16 @@ from controllers.navigation.footstep_map import FootstepMap
 from robot.biped import Biped, Touchdown
 from robot.identified import load_identified
 from robot.identify import (
-    identify_footstep_map,
     linearize_capture_point_map,
     linearize_stride_map,
-    prediction_errors,
     random_commands,
     run_commands,
+)
+from robot.step_map import (
+    identify_step_map,
+    random_step_commands,
+    run_step_commands,
+    step_prediction_errors,
 )
 from robot.stride import StrideController
 
@@ -147,25 +151,36 @@ def test_tick_api_reports_touchdowns(biped):
 
 
 def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
+    # fresh seeds (identification used 0-3): random (dphi, l, s) within the published limits
     fmap = biped.footstep_map
     assert fmap.source.startswith("identified")
-    dphis = random_commands(40, seed=7)
-    biped.reset()
-    tds = run_commands(biped, dphis)
-    errors = prediction_errors(fmap, tds, dphis)
-    assert errors.max() < fmap.error_bound + 0.003
-    # and the identified map beats the purely kinematic one
-    kin = FootstepMap(step_length=0.1, step_width=0.2)
-    assert errors.mean() < prediction_errors(kin, tds, dphis).mean()
+    for seed in (7, 8):
+        commands = random_step_commands(30, seed, biped.limits)
+        biped.reset()
+        tds = run_step_commands(biped, commands)
+        errors = step_prediction_errors(fmap, tds, commands)
+        assert errors.max() < fmap.error_bound
+        # and the identified map beats the purely kinematic one
+        kin = FootstepMap(step_length=0.1, step_width=0.2)
+        assert errors.mean() < step_prediction_errors(kin, tds, commands).mean()
+
+
+def test_heading_only_map_is_the_nominal_command(biped):
+    fmap, step = biped.footstep_map, biped.reset()
+    for dphi in (-0.3, 0.0, 0.2):
+        nominal = fmap.next(step, dphi, length=fmap.nominal_length, side=0.0)
+        assert nominal == fmap.next(step, dphi)
 
 
 def test_reidentification_agrees_with_the_shipped_map(biped):
     shipped = biped.footstep_map
-    fmap, _ = identify_footstep_map(biped, steps=40, fd_points=2, validation_seeds=())
+    fmap, _ = identify_step_map(biped, steps=40, fd_points=2, validation_seeds=())
     assert fmap.step_length == pytest.approx(shipped.step_length, abs=0.005)
     assert fmap.step_width == pytest.approx(shipped.step_width, abs=0.005)
     assert fmap.heading_gain == pytest.approx(shipped.heading_gain, abs=0.05)
     assert fmap.heading_bias == pytest.approx(shipped.heading_bias, abs=0.01)
+    assert fmap.length_gain == pytest.approx(shipped.length_gain, abs=0.1)
+    assert fmap.side_gain == pytest.approx(shipped.side_gain, abs=0.15)
     assert fmap.step_time == pytest.approx(shipped.step_time, abs=1e-6)
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("action", choices=["identify"], help="what to do")
-    parser.add_argument("--steps", type=int, default=200, help="random steps per run")
+    parser.add_argument("--steps", type=int, default=400, help="random steps per run")
     parser.add_argument("--eps", type=float, default=0.02, help="finite-difference step [rad]")
     parser.add_argument("--out", type=Path, default=None, help="output file (default: shipped)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -40,17 +40,20 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     else:
         fm, st, rec = result.footstep_map, result.stride, result.record
-        val = rec["validation_error"]
         print(f"wrote {path}")
         print(
-            f"footstep map: L={fm.step_length:.4f} m W={fm.step_width:.4f} m "
-            f"gain={fm.heading_gain:.4f} bias={fm.heading_bias:+.5f} rad T={fm.step_time:.3f} s"
+            f"footstep map: L={fm.step_length:.4f} m at l={fm.nominal_length:.3f} m, "
+            f"length gain={fm.length_gain:.4f}, W={fm.step_width:.4f} m, "
+            f"side gain={fm.side_gain:.4f}, heading gain={fm.heading_gain:.4f}, "
+            f"bias={fm.heading_bias:+.5f} rad, T={fm.step_time:.3f} s"
         )
-        print(
-            f"prediction error (validation): mean {1000 * val['mean']:.1f} mm, "
-            f"p99 {1000 * val['p99']:.1f} mm, max {1000 * val['max']:.1f} mm; "
-            f"bound {1000 * fm.error_bound:.1f} mm"
-        )
+        print(f"prediction error (validation), bound {1000 * fm.error_bound:.1f} mm:")
+        for name, val in rec["validation_error"].items():
+            if val["n"]:
+                print(
+                    f"  {name:>12} ({val['n']:4d} steps): mean {1000 * val['mean']:.1f} mm, "
+                    f"p99 {1000 * val['p99']:.1f} mm, max {1000 * val['max']:.1f} mm"
+                )
         print(
             f"stride model: a={st.a:.4f} b={st.b:.4f} c={st.c:+.5f} "
             f"side offset={st.side_offset:+.4f} rad; DLQR K={rec['dlqr_gain']}, "

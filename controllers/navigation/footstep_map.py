@@ -1,13 +1,15 @@
 """The footstep map the planner plans with (paper eqs. 25-26).
 
 A :class:`Footstep` is a touchdown: where the new stance foot is, the walking heading, and which
-foot it is. :class:`FootstepMap` predicts the next touchdown from the current one and the
-commanded heading change ``dphi``::
+foot it is. :class:`FootstepMap` predicts the next touchdown from the current one and the step
+command: heading change ``dphi`` [rad], step length ``l`` [m] and side offset ``s`` [m]::
 
     phi_{k+1} = phi_k + heading_gain * dphi + heading_bias
-    p_{k+1}   = p_k + R(phi_{k+1}) @ [step_length, -/+ step_width]
+    p_{k+1}   = p_k + R(phi_{k+1}) @ [step_length + length_gain (l - nominal_length),
+                                      -/+ step_width + side_gain s]
 
-(``-`` when the current stance foot is the left one: the next foot lands to its right). The
+(``-`` when the current stance foot is the left one: the next foot lands to its right). At the
+nominal command ``l = nominal_length, s = 0`` it is the paper's heading-only map. The
 parameters are identified from the MuJoCo closed loop (``robot.identify``); the defaults are the
 nominal gait's, i.e. the purely kinematic map. ``affine`` gives the linearization in ``dphi``
 used by the planner, the paper's ``p_{k+1} = A~ p_k + B~ dphi`` with ``A~ = I`` plus the affine
@@ -63,6 +65,9 @@ class FootstepMap:
         step_time: time between consecutive touchdowns [s].
         error_bound: largest measured distance between predicted and simulated footsteps [m];
             the planner inflates obstacles by it.
+        nominal_length: the commanded step length ``step_length`` was measured at [m].
+        length_gain: realized forward advance per metre of commanded length [-].
+        side_gain: realized lateral shift per metre of commanded side offset [-].
         source: where the numbers come from (``"kinematic"`` or an identification record).
     """
 
@@ -73,6 +78,9 @@ class FootstepMap:
     step_time: float = 0.45
     error_bound: float = 0.0
     source: str = "kinematic"
+    nominal_length: float = 0.10
+    length_gain: float = 1.0
+    side_gain: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -82,6 +90,9 @@ class FootstepMap:
             "heading_bias",
             "step_time",
             "error_bound",
+            "nominal_length",
+            "length_gain",
+            "side_gain",
         ):
             value = getattr(self, name)
             check(math.isfinite(value), f"FootstepMap.{name}", value, "must be finite")
@@ -95,18 +106,36 @@ class FootstepMap:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
-    def _offset(self, side: Side, stop: bool) -> np.ndarray:
-        lateral = -self.step_width if side == "left" else self.step_width
-        return np.array([0.0 if stop else self.step_length, lateral])
+    def forward(self, length: float | None) -> float:
+        """Predicted forward advance [m] for the commanded step ``length`` [m] (``None``:
+        nominal)."""
+        if length is None:
+            return self.step_length
+        return self.step_length + self.length_gain * (length - self.nominal_length)
 
-    def next(self, step: Footstep, dphi: float, *, stop: bool = False) -> Footstep:
-        """The predicted next touchdown after commanding ``dphi`` [rad] (eq. 25).
+    def _offset(
+        self, side: Side, stop: bool, length: float | None = None, offset: float = 0.0
+    ) -> np.ndarray:
+        lateral = -self.step_width if side == "left" else self.step_width
+        return np.array([0.0 if stop else self.forward(length), lateral + self.side_gain * offset])
+
+    def next(
+        self,
+        step: Footstep,
+        dphi: float,
+        *,
+        stop: bool = False,
+        length: float | None = None,
+        side: float = 0.0,
+    ) -> Footstep:
+        """The predicted next touchdown after commanding ``dphi`` [rad], step ``length`` [m]
+        (``None``: nominal) and ``side`` offset [m] (eq. 25).
 
         ``stop=True`` is stepping in place: the heading is held and the foot lands beside the
         stance foot.
         """
         phi = step.heading if stop else step.heading + self.heading_gain * dphi + self.heading_bias
-        p = step.position + _rot(phi) @ self._offset(step.side, stop)
+        p = step.position + _rot(phi) @ self._offset(step.side, stop, length, side)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
     def turn_in_place(self, step: Footstep, dphi: float) -> Footstep:
@@ -121,14 +150,22 @@ class FootstepMap:
         p = step.position + _rot(phi) @ self._offset(step.side, True)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
-    def affine(self, step: Footstep, dphi0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Linearization of the next footstep position in ``dphi`` about ``dphi0`` (eq. 26).
+    def affine(
+        self,
+        step: Footstep,
+        dphi0: float = 0.0,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Linearization of the next footstep position in ``dphi`` about ``dphi0`` (eq. 26),
+        at the step ``length`` and ``side`` of :meth:`next`.
 
         Returns ``(c, g)``, both (2,) [m] and [m/rad], with
         ``p_{k+1}(dphi) ~= c + g * dphi``.
         """
         phi = step.heading + self.heading_gain * dphi0 + self.heading_bias
-        o = self._offset(step.side, False)
+        o = self._offset(step.side, False, length, side)
         r = _rot(phi)
         dr = np.array([[-r[1, 0], -r[0, 0]], [r[0, 0], -r[1, 0]]])  # d R / d phi
         g = self.heading_gain * (dr @ o)

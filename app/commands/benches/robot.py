@@ -1,13 +1,19 @@
 """``stepsafe bench robot``: endurance, heading tracking, footstep-map error, speed and pushes.
 
-Walks the closed-loop biped for ``--minutes`` simulated minutes under random heading changes in
-[-0.3, 0.3] rad/step (fixed seed) and reports falls, the heading error at touchdown (RMS, max),
-the footstep map's one-step prediction error (mean, p99, max), and speed: the real-time factor
-of the whole robot stack and its cost as a ratio to bare ``mj_step`` measured in the same run
-(a standing robot stepped with constant controls) and to the ``mj_step`` time inside the walk
-itself (walking contacts cost more than standing ones, so both are reported).
-Then it pushes the pelvis (0.2 s, ``data.xfrc_applied``) sideways and forwards with growing
-impulses and reports the largest one survived in both directions of each axis.
+Walks the closed-loop biped for ``--minutes`` simulated minutes under random step commands
+``(dphi, l, s)`` within the limits it publishes (robot.step_map.random_step_commands: stops,
+both ends of the length range, reversals, side steps; fixed seed) and reports falls, the heading
+error at touchdown (RMS, max), the footstep map's one-step prediction error (mean, p99, max) per
+input region and how many steps exceeded the stored bound, the forward speed walked (over two
+steps), and speed: the real-time factor of the whole robot stack and its cost as a ratio to bare
+``mj_step`` measured in the same run (a standing robot stepped with constant controls) and to the
+``mj_step`` time inside the walk itself (walking contacts cost more than standing ones, so both
+are reported). It then walks 20 steps at each end of every range (fastest, backward, turning,
+side steps) and reports the speed held, and measures late commands: the same random run with
+each command issued 0 to 0.09 s after the touchdown and still accepted (the swing foot lifts at
+0.1 s): the map error it causes is why ``CommandLimits.command_deadline`` is where it is. Then it
+pushes the pelvis (0.2 s, ``data.xfrc_applied``) sideways and forwards with growing impulses and
+reports the largest one survived in both directions of each axis.
 ``--tracker io`` runs all of it with the computed-torque mode (``Biped(tracker="io")``); bare
 physics stays the standing servo robot, so the two trackers' ratios share one baseline.
 """
@@ -44,11 +50,16 @@ def _endurance(minutes: float, seed: int, tracker: str = "servo") -> dict:
     import numpy as np
 
     from robot.biped import Biped
-    from robot.identify import error_summary, prediction_errors
+    from robot.step_map import (
+        random_step_commands,
+        region_summary,
+        step_prediction_errors,
+        stride_speed,
+    )
 
     biped = Biped(tracker=tracker)
     steps = max(4, round(minutes * 60.0 / biped.gait.config.step_time))
-    dphis = np.random.default_rng(seed).uniform(-0.3, 0.3, steps)
+    commands = random_step_commands(steps, seed, biped.limits)
     biped.reset()
     # Bare physics is always the standing servo robot, so both trackers share one baseline.
     standing = biped if tracker == "servo" else Biped()
@@ -58,39 +69,153 @@ def _endurance(minutes: float, seed: int, tracker: str = "servo") -> dict:
     mujoco.mj_forward(m, bare)
     n_bare = round(biped.gait.config.step_time / m.opt.timestep)
     biped.physics_wall = 0.0
-    tds, used, errors, falls = [biped.last_touchdown], [], [], 0
+    tds, errors, falls = [biped.last_touchdown], [], 0
+    pred, pred_cmds, speeds = [], [], []
     wall = bare_wall = 0.0
-    for dphi in dphis:
+    n_iter = 0
+    for k, (dphi, length, side) in enumerate(commands):
+        n_iter += 1
         start = time.perf_counter()
-        td = biped.walk_step(float(dphi))
+        td = biped.walk_step(float(dphi), length=float(length), side=float(side))
         wall += time.perf_counter() - start
         start = time.perf_counter()
         mujoco.mj_step(m, bare, nstep=n_bare)
         bare_wall += time.perf_counter() - start
-        if td is None:  # count it, stand up again and carry on
+        if td is None:  # count it, stand up again and carry on (the commands restart too)
             falls += 1
             biped.reset(biped.last_touchdown.x, biped.last_touchdown.y)
-            tds, used = [biped.last_touchdown], []
-            continue
+            break
+        prev = tds[-1]
         tds.append(td)
-        used.append(dphi)
+        if k >= 3:  # the first steps start from standing
+            speeds.append(stride_speed(tds[-3], td)[0])
         errors.append(biped.stride.error)
-    sim = biped.time if falls == 0 else steps * biped.gait.config.step_time
+        if k >= 2:  # the first steps start from standing
+            u = (float(dphi), float(length), float(side))
+            pred.append(step_prediction_errors(biped.footstep_map, [prev, td], np.array([u]))[0])
+            pred_cmds.append(u)
+    sim = biped.time
     heading = np.array(errors[4:])
-    pred = prediction_errors(biped.footstep_map, tds[2:], np.array(used[2:]))
+    pred, speeds = np.array(pred), np.array(speeds)
     return {
-        "steps": int(steps),
+        "steps": len(tds) - 1,
+        "steps_planned": int(steps),
         "simulated_s": float(sim),
         "falls": falls,
+        "limits": {k: getattr(biped.limits, k) for k in biped.limits.__dataclass_fields__},
         "heading_error_rms_rad": float(np.sqrt(np.mean(heading**2))),
         "heading_error_max_rad": float(np.max(np.abs(heading))),
-        "footstep_error_m": error_summary(pred),
+        "footstep_error_m": region_summary(pred, np.array(pred_cmds), biped.limits),
         "footstep_error_bound_m": biped.footstep_map.error_bound,
+        "steps_above_bound": int(np.sum(pred > biped.footstep_map.error_bound)),
+        # over two steps (same foot to same foot), see stride_speed
+        "forward_speed_m_s": {
+            "min": float(speeds.min()),
+            "p1": float(np.percentile(speeds, 1)),
+            "p99": float(np.percentile(speeds, 99)),
+            "max": float(speeds.max()),
+        },
         "stack_wall_s": wall,
         "physics_in_stack_wall_s": biped.physics_wall,
         # bare physics for the same simulated time, interleaved with the walk
-        "bare_physics_wall_s": bare_wall * sim / (steps * n_bare * m.opt.timestep),
+        "bare_physics_wall_s": bare_wall * sim / (n_iter * n_bare * m.opt.timestep),
     }
+
+
+def _walk_range(commands: list[tuple[float, float | None, float, bool]]) -> dict:
+    """Walk ``commands`` ``(dphi, length, side, in_place)`` from standing; the speeds
+    (:func:`stride_speed`, turn rate [rad/s]) from the sixth touchdown to the last of the same
+    foot."""
+    from robot.biped import Biped
+    from robot.step_map import stride_speed
+
+    biped = Biped()
+    biped.reset()
+    tds = [biped.last_touchdown]
+    for dphi, length, side, in_place in commands:
+        td = biped.walk_step(dphi, length=length, side=side, in_place=in_place)
+        if td is None:
+            return {"fell": True, "steps": len(tds) - 1}
+        tds.append(td)
+    a = tds[6]
+    b = tds[-1] if (len(tds) - 7) % 2 == 0 else tds[-2]
+    forward, left = stride_speed(a, b)
+    return {
+        "fell": False,
+        "steps": len(commands),
+        "forward_m_s": forward,
+        "left_m_s": left,
+        "turn_rad_s": (b.heading - a.heading) / (b.time - a.time),
+    }
+
+
+def _ranges(n: int = 20) -> dict:
+    """20 steps at each end of every command range (ramped within ``max_length_change``)."""
+    from robot.biped import Biped
+
+    lim = Biped().limits
+    fast, back = lim.max_length, lim.min_length
+    side = [(0.0, 0.0, -lim.max_side if k % 2 == 0 and k else 0.0, False) for k in range(n)]
+    ramp, step = [], 0.0  # from standing within max_length_change
+    while step < fast:
+        step = min(fast, step + lim.max_length_change)
+        ramp.append((0.0, step, 0.0, False))
+    return {
+        "fastest": _walk_range(ramp + [(0.0, fast, 0.0, False)] * n),
+        "fastest_turning": _walk_range(ramp + [(lim.fast_turn, fast, 0.0, False)] * n),
+        "backward": _walk_range([(0.0, back, 0.0, False)] * n),
+        "in_place": _walk_range([(0.0, 0.0, 0.0, False)] * n),
+        "max_turn": _walk_range([(lim.max_turn, None, 0.0, False)] * n),
+        "turn_in_place": _walk_range([(lim.max_turn, None, 0.0, True)] * n),
+        "side_steps_right": _walk_range(side),
+        "side_steps_left": _walk_range(
+            [(0.0, 0.0, 0.0, False)] + [(0.0, 0.0, -s, False) for _, _, s, _ in side]
+        ),
+    }
+
+
+def _late_commands(seed: int, steps: int = 200) -> dict:
+    """Each random command issued ``delay`` after its touchdown, accepted for the next
+    footstep until just before the swing foot lifts (0.1 s; the shipped deadline is
+    ``CommandLimits.command_deadline``): falls and the map error against the commanded step."""
+    import dataclasses
+
+    from controllers.errors import ParameterError
+    from robot.biped import Biped
+    from robot.commands import CommandLimits
+    from robot.step_map import error_summary, random_step_commands, step_prediction_errors
+
+    lift = Biped().gait.config.double_support
+    biped = Biped(limits=dataclasses.replace(CommandLimits(), command_deadline=lift - 1e-3))
+    dt = biped.gait.config.control_dt
+    commands = random_step_commands(steps, seed, biped.limits)
+    out = {}
+    for delay in (0.0, 0.03, 0.06, 0.07, 0.08, 0.09):
+        biped.reset()
+        tds, falls, refused = [biped.last_touchdown], 0, 0
+        for k, (dphi, length, side) in enumerate(commands):
+            if k:
+                for _ in range(round(delay / dt)):
+                    biped.tick()
+            try:
+                biped.command(float(dphi), length=float(length), side=float(side))
+            except ParameterError:  # too late, it is checked against the step after
+                refused += 1
+            while (td := biped.tick()) is None and not biped.fallen:
+                pass
+            if td is None:
+                falls += 1
+                break
+            tds.append(td)
+        n = len(tds) - 1
+        err = step_prediction_errors(biped.footstep_map, tds[2:], commands[2:n])
+        out[f"{delay:.2f}s"] = {
+            "falls": falls,
+            "refused": refused,
+            "steps": n,
+            "footstep_error_m": error_summary(err),
+        }
+    return out
 
 
 def _survives(direction: tuple[float, float], impulse: float, tracker: str = "servo") -> bool:
@@ -139,12 +264,13 @@ def run(args: argparse.Namespace) -> int:
     result["stack_over_bare"] = result["stack_wall_s"] / bare
     # the same trajectory's own physics: mj_step timed inside the stack
     result["stack_over_own_physics"] = result["stack_wall_s"] / result["physics_in_stack_wall_s"]
+    result["ranges"] = _ranges()
+    result["late_commands"] = _late_commands(args.seed + 1)
     if not args.no_push:
         result["push"] = _pushes(args.tracker)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    fe = result["footstep_error_m"]
     print(
         f"tracker {result['tracker']}: walked {result['simulated_s']:.0f} s "
         f"({result['steps']} steps): falls {result['falls']}"
@@ -154,10 +280,29 @@ def run(args: argparse.Namespace) -> int:
         f"max {result['heading_error_max_rad']:.4f} rad"
     )
     print(
-        f"footstep map error: mean {1000 * fe['mean']:.1f} mm, p99 {1000 * fe['p99']:.1f} mm, "
-        f"max {1000 * fe['max']:.1f} mm "
-        f"(stored bound {1000 * result['footstep_error_bound_m']:.1f} mm)"
+        f"footstep map error (stored bound {1000 * result['footstep_error_bound_m']:.1f} mm, "
+        f"exceeded by {result['steps_above_bound']} steps):"
     )
+    for name, fe in result["footstep_error_m"].items():
+        if fe["n"]:
+            print(
+                f"  {name:>12} ({fe['n']:4d}): mean {1000 * fe['mean']:.1f} mm, "
+                f"p99 {1000 * fe['p99']:.1f} mm, max {1000 * fe['max']:.1f} mm"
+            )
+    sp = result["forward_speed_m_s"]
+    print(f"forward speed walked: {sp['min']:+.3f} .. {sp['max']:+.3f} m/s")
+    for name, r in result["ranges"].items():
+        if r["fell"]:
+            print(f"  {name:>16}: FELL at step {r['steps']}")
+        else:
+            print(
+                f"  {name:>16}: forward {r['forward_m_s']:+.3f} m/s, left "
+                f"{r['left_m_s']:+.3f} m/s, turn {r['turn_rad_s']:+.3f} rad/s"
+            )
+    print("late commands (delay after touchdown: falls, map error p99 / max):")
+    for delay, r in result["late_commands"].items():
+        fe = r["footstep_error_m"]
+        print(f"  {delay}: {r['falls']} falls, {1000 * fe['p99']:.1f} / {1000 * fe['max']:.1f} mm")
     print(
         f"speed: stack {result['realtime_factor']:.1f}x real time, bare mj_step "
         f"{result['bare_realtime_factor']:.1f}x (standing); stack / bare = "

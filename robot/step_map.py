@@ -1,0 +1,237 @@
+"""Identification of the footstep map over the step commands ``(dphi, l, s)`` (eqs. 25-26).
+
+The closed loop walks random command sequences within the published :class:`CommandLimits`
+(robot.commands): stops, the ends of the length range, reversals and side steps included. Then
+
+* ``heading_gain``: central differences of the closed loop in ``dphi`` at snapshots of the run
+  (each at that step's own length and side command);
+* ``heading_bias``: the mean realized heading change less ``heading_gain * dphi``;
+* ``step_length``, ``length_gain`` (forward advance = step_length + length_gain (l - l_nom)),
+  ``step_width`` and ``side_gain`` (lateral = step_width + side_gain * s, mirrored per side):
+  least squares over the run in the frame of the new heading;
+* ``error_bound``: the largest one-step prediction error over the fitting run and the
+  held-out validation seeds, reported per input region (:func:`regions`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from controllers.navigation.footstep_map import FootstepMap
+from robot.biped import Biped, Touchdown
+from robot.commands import CommandLimits
+
+#: Turn range of the random commands [rad] (the planner's default box; the gait accepts more).
+RANDOM_TURN = 0.3
+#: Lengths closer to 0 than this count as "in place" in the error regions [m].
+IN_PLACE = 0.005
+
+
+def random_step_commands(
+    steps: int, seed: int, limits: CommandLimits, *, turn: float = RANDOM_TURN
+) -> np.ndarray:
+    """(steps, 3) commands ``(dphi [rad], length [m], side [m])`` within ``limits``.
+
+    Each step's length is 0 (a stop), either end of the range or uniform (10/10/10/70 %),
+    drawn within ``max_length_change`` of the previous one (``restart_change`` to or from 0;
+    the robot starts from standing, length 0); ``dphi`` is uniform within ``turn`` and the
+    length's turn limit; 30 % of the steps up to ``side_length`` side-step outwards by up to
+    ``max_side`` (the first swing foot is the right one; the first step takes none).
+    """
+    rng = np.random.default_rng(seed)
+    out = np.zeros((steps, 3))
+    previous = 0.0
+    lo, hi = limits.min_length, limits.max_length
+    for k in range(steps):
+        r = rng.uniform()
+        target = 0.0 if r < 0.1 else lo if r < 0.2 else hi if r < 0.3 else rng.uniform(lo, hi)
+        dl = limits.max_length_change
+        restart = max(dl, limits.restart_change)  # to or from length 0
+        if target == 0.0 and abs(previous) <= restart:
+            length = 0.0
+        else:
+            dl = restart if previous == 0.0 else dl
+            length = min(previous + dl, max(previous - dl, target))
+        bound = min(turn, limits.turn_limit(length))
+        dphi = rng.uniform(-bound, bound)
+        outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
+        side = outward * rng.uniform(0.0, limits.max_side) if rng.uniform() < 0.3 else 0.0
+        side = side if k and abs(length) <= limits.side_length else 0.0
+        out[k] = (dphi, length, side)
+        previous = length
+    return out
+
+
+def run_step_commands(biped: Biped, commands: np.ndarray) -> list[Touchdown]:
+    """Touchdowns (len(commands) + 1, from the current stance) under ``commands`` (N, 3)."""
+    tds = [biped.last_touchdown]
+    for dphi, length, side in commands:
+        td = biped.walk_step(float(dphi), length=float(length), side=float(side))
+        if td is None:
+            raise RuntimeError(f"the robot fell at step {len(tds)}")
+        tds.append(td)
+    return tds
+
+
+def step_prediction_errors(
+    fmap: FootstepMap, tds: list[Touchdown], commands: np.ndarray
+) -> np.ndarray:
+    """(N,) distances [m] between each simulated footstep and the map's one-step prediction."""
+    errs = [
+        np.linalg.norm(
+            fmap.next(a.footstep, float(u[0]), length=float(u[1]), side=float(u[2])).position
+            - b.footstep.position
+        )
+        for a, b, u in zip(tds[:-1], tds[1:], commands, strict=True)
+    ]
+    return np.array(errs)
+
+
+def stride_speed(a: Touchdown, b: Touchdown) -> tuple[float, float]:
+    """Forward and leftward speed [m/s] from touchdown ``a`` to ``b`` of the same foot (an even
+    number of steps, so the left/right offsets cancel), in the mean heading's frame."""
+    heading = (a.heading + b.heading) / 2
+    c, s = math.cos(heading), math.sin(heading)
+    dx, dy, dt = b.x - a.x, b.y - a.y, b.time - a.time
+    return (c * dx + s * dy) / dt, (-s * dx + c * dy) / dt
+
+
+def regions(commands: np.ndarray, limits: CommandLimits) -> dict[str, np.ndarray]:
+    """Boolean masks (N,) of the input regions the error is reported for: by length
+    (backward < 0, in place, slow up to ``full_turn_length``, fast beyond) and side steps."""
+    length, side = commands[:, 1], commands[:, 2]
+    return {
+        "backward": length < -IN_PLACE,
+        "in_place": np.abs(length) <= IN_PLACE,
+        "slow": (length > IN_PLACE) & (length <= limits.full_turn_length + 1e-9),
+        "fast": length > limits.full_turn_length + 1e-9,
+        "side_step": side != 0.0,
+        "no_side_step": side == 0.0,
+    }
+
+
+def error_summary(errors: np.ndarray) -> dict[str, float]:
+    """Count, mean, 99th percentile and max of prediction errors [m]."""
+    if errors.size == 0:
+        return {"n": 0}
+    return {
+        "n": int(errors.size),
+        "mean": float(np.mean(errors)),
+        "p99": float(np.percentile(errors, 99)),
+        "max": float(np.max(errors)),
+    }
+
+
+def region_summary(
+    errors: np.ndarray, commands: np.ndarray, limits: CommandLimits
+) -> dict[str, dict]:
+    """:func:`error_summary` of ``errors`` (N,) overall and per region of ``commands`` (N, 3)."""
+    out = {"all": error_summary(errors)}
+    for name, mask in regions(commands, limits).items():
+        out[name] = error_summary(errors[mask])
+    return out
+
+
+def _heading_gain(biped: Biped, snapshots: list[tuple], *, eps: float = 0.05) -> float:
+    """Mean central difference d(heading_{k+1}) / d(dphi_k) of the closed loop [-]."""
+    gains = []
+    for state, (dphi, length, side) in snapshots:
+        room = biped.limits.turn_limit(length) - eps  # both probes within the turn limit
+        centre = max(-room, min(room, dphi))
+        out = []
+        for sign in (1.0, -1.0):
+            biped.set_state(state)
+            td = biped.walk_step(centre + sign * eps, length=length, side=side)
+            out.append(td.heading)
+        gains.append((out[0] - out[1]) / (2 * eps))
+    return float(np.mean(gains))
+
+
+def _local(tds: list[Touchdown]) -> np.ndarray:
+    """(N, 2) forward and mirrored lateral advance of each step in its new heading frame [m];
+    the lateral is positive outwards (away from the stance foot)."""
+    rows = []
+    for a, b in itertools.pairwise(tds):
+        c, s = math.cos(b.heading), math.sin(b.heading)
+        dx, dy = b.x - a.x, b.y - a.y
+        lateral = -s * dx + c * dy
+        rows.append((c * dx + s * dy, lateral if a.side == "right" else -lateral))
+    return np.array(rows)
+
+
+def identify_step_map(
+    biped: Biped,
+    *,
+    steps: int = 400,
+    seed: int = 0,
+    validation_seeds: tuple[int, ...] = tuple(range(1, 13)),
+    fd_points: int = 8,
+    nominal_length: float | None = None,
+) -> tuple[FootstepMap, dict]:
+    """Fit the footstep map over ``(dphi, l, s)`` to the closed loop (module docstring)."""
+    limits = biped.limits
+    nominal = biped.gait.config.step_length if nominal_length is None else nominal_length
+    commands = random_step_commands(steps, seed, limits)
+    biped.reset()
+    tds = [biped.last_touchdown]
+    snapshots = []
+    every = max(1, steps // max(1, fd_points))
+    for k, (dphi, length, side) in enumerate(commands):
+        if k % every == every // 2 and len(snapshots) < fd_points:
+            snapshots.append((biped.get_state(), (float(dphi), float(length), float(side))))
+        tds.extend(run_step_commands(biped, commands[k : k + 1])[1:])
+    gain = _heading_gain(biped, snapshots)
+    skip = 2  # the first steps start from standing
+    head = np.array([td.heading for td in tds])
+    bias = float(np.mean(head[skip + 1 :] - head[skip:-1] - gain * commands[skip:, 0]))
+    local = _local(tds[skip:])
+    cmd = commands[skip:]
+    outward = np.array([1.0 if td.side == "right" else -1.0 for td in tds[skip:-1]])
+    fwd_design = np.column_stack([np.ones(len(cmd)), cmd[:, 1] - nominal])
+    (length0, length_gain), *_ = np.linalg.lstsq(fwd_design, local[:, 0], rcond=None)
+    lat_design = np.column_stack([np.ones(len(cmd)), outward * cmd[:, 2]])
+    (width, side_gain), *_ = np.linalg.lstsq(lat_design, local[:, 1], rcond=None)
+    times = np.array([td.time for td in tds[skip:]])
+    fmap = FootstepMap(
+        step_length=float(length0),
+        step_width=float(width),
+        heading_gain=gain,
+        heading_bias=bias,
+        step_time=float(np.mean(np.diff(times))),
+        nominal_length=float(nominal),
+        length_gain=float(length_gain),
+        side_gain=float(side_gain),
+        source="identified",
+    )
+    forward_residual = local[:, 0] - fwd_design @ np.array([length0, length_gain])
+    # The errors include the start-up steps (the planner uses those too), over the fitting run
+    # and independent validation runs.
+    fit_err = step_prediction_errors(fmap, tds, commands)
+    val_err, val_cmds = [], []
+    for vseed in validation_seeds:
+        vcmds = random_step_commands(steps, vseed, limits)
+        biped.reset()
+        val_err.append(step_prediction_errors(fmap, run_step_commands(biped, vcmds), vcmds))
+        val_cmds.append(vcmds)
+    val_err = np.concatenate(val_err) if val_err else fit_err
+    val_cmds = np.concatenate(val_cmds) if val_cmds else commands
+    bound = float(max(fit_err.max(), val_err.max()))
+    record = {
+        "steps": steps,
+        "seed": seed,
+        "validation_seeds": list(validation_seeds),
+        "dphi_range": RANDOM_TURN,
+        "limits": {k: getattr(limits, k) for k in limits.__dataclass_fields__},
+        "fd_points": len(snapshots),
+        "forward_residual_std": float(np.std(forward_residual)),
+        "fit_error": region_summary(fit_err, commands, limits),
+        "validation_error": region_summary(val_err, val_cmds, limits),
+    }
+    source = (
+        f"identified: {steps} random (dphi, l, s) steps seed {seed}, "
+        f"validated on seeds {list(validation_seeds)}"
+    )
+    return fmap.with_(error_bound=bound, source=source), record

@@ -1,0 +1,169 @@
+"""Per-step commands (dphi, length, side): the published limits, the ends of every range,
+reversals, stop-and-go, side steps and late commands.
+
+MuJoCo runs are deterministic and short (10-20 steps, a few simulated seconds); the speed
+bounds are margins under the values ``stepsafe bench robot`` measured (stated per test).
+"""
+
+import dataclasses
+import itertools
+import math
+
+import pytest
+
+from controllers.errors import ParameterError
+from robot.biped import Biped, Touchdown
+from robot.commands import CommandLimits
+from robot.gait import GaitConfig
+from robot.identified import load_identified
+from robot.step_map import random_step_commands, stride_speed
+
+
+@pytest.fixture(scope="module")
+def biped() -> Biped:
+    return Biped()
+
+
+def _walk(biped: Biped, commands) -> list[Touchdown]:
+    """Touchdowns (from the initial stance) under ``(dphi, length, side)`` commands; asserts
+    no fall."""
+    biped.reset()
+    tds = [biped.last_touchdown]
+    for k, (dphi, length, side) in enumerate(commands):
+        td = biped.walk_step(dphi, length=length, side=side)
+        assert td is not None, f"fell at step {k}"
+        tds.append(td)
+    return tds
+
+
+def _local(a: Touchdown, b: Touchdown) -> tuple[float, float]:
+    """Forward and leftward advance [m] from ``a`` to ``b`` in ``b``'s heading frame."""
+    c, s = math.cos(b.heading), math.sin(b.heading)
+    dx, dy = b.x - a.x, b.y - a.y
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def _speed(tds: list[Touchdown], start: int = 6) -> tuple[float, float]:
+    """Forward and leftward speed [m/s] from touchdown ``start`` to the last of the same foot."""
+    end = len(tds) - 1 if (len(tds) - 1 - start) % 2 == 0 else len(tds) - 2
+    return stride_speed(tds[start], tds[end])
+
+
+def test_the_walker_publishes_the_limits_it_enforces(biped):
+    lim = biped.limits
+    assert lim == dataclasses.replace(CommandLimits(), max_turn=GaitConfig().max_turn)
+    assert lim.min_length < 0 < lim.max_length
+    # the shipped identification was made under the same limits
+    assert load_identified().record["limits"] == dataclasses.asdict(lim)
+    # the random commands of identification and bench stay within them
+    commands = random_step_commands(300, 5, lim)
+    previous = 0.0
+    for k, (dphi, length, side) in enumerate(commands):
+        swing = "right" if k % 2 == 0 else "left"
+        lim.check(float(dphi), float(length), float(side), swing, previous, first=k == 0)
+        previous = length
+
+
+def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
+    biped.reset()
+    with pytest.raises(
+        ParameterError,
+        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.165\] m$",
+    ):
+        biped.command(0.0, length=0.2)
+    with pytest.raises(
+        ParameterError,
+        match=r"^length = 0.12: must be within 0.1 m of the previous step's 0 m "
+        r"\(max_length_change = 0.08, restart_change = 0.1 from or to length 0\)$",
+    ):
+        biped.command(0.0, length=0.12)
+    with pytest.raises(ParameterError, match=r"^side = -0.05: must be 0 on the first step from"):
+        biped.command(0.0, length=0.05, side=-0.05)
+    with pytest.raises(ParameterError, match=r"^dphi = 0.41: must be within the turn limit 0.4"):
+        biped.command(0.41)
+    with pytest.raises(ParameterError, match=r"^side = 0.09: must be within max_side = 0.08 m$"):
+        biped.command(0.0, side=0.09)
+    # refused commands change nothing; the limits themselves are accepted
+    assert biped.gait.steps[-1].length == pytest.approx(0.1)
+    biped.command(0.4, length=0.08)
+    biped.walk_step(0.0, length=0.08)
+    # the second swing foot is the left one: a right side step would cross the legs
+    with pytest.raises(
+        ParameterError, match=r"^side = -0.01: must point towards the swing foot \(left: side >= 0"
+    ):
+        biped.command(0.0, length=0.08, side=-0.01)
+    with pytest.raises(
+        ParameterError,
+        match=r"^side = 0.05: must be 0 at length 0.16 m \(side steps up to side_length = 0.1 m\)$",
+    ):
+        biped.command(0.0, length=0.16, side=0.05)
+    biped.command(0.0, length=0.0, side=0.08)
+    assert CommandLimits().turn_limit(0.165) == pytest.approx(0.1)
+    assert CommandLimits().turn_limit(0.1325) == pytest.approx(0.25)
+
+
+def test_walks_fastest_and_turning_at_the_longest_step(biped):
+    lim = biped.limits
+    ramp = [(0.0, 0.08, 0.0), (0.0, 0.16, 0.0)]
+    tds = _walk(biped, ramp + [(0.0, lim.max_length, 0.0)] * 18)
+    forward, _ = _speed(tds, start=10)
+    assert forward > 0.38  # measured 0.41 m/s (bench robot: ranges.fastest)
+    tds = _walk(biped, ramp + [(-lim.fast_turn, lim.max_length, 0.0)] * 12)
+    # measured -1.32 rad for the -1.2 commanded: fast turning steps overshoot by ~10 %
+    assert tds[-1].heading == pytest.approx(-12 * lim.fast_turn, abs=0.2)
+
+
+def test_walks_backward_in_place_and_at_the_largest_turn(biped):
+    lim = biped.limits
+    tds = _walk(biped, [(0.0, lim.min_length, 0.0)] * 14)
+    forward, _ = _speed(tds)
+    assert forward < -0.1  # measured -0.12 m/s
+    tds = _walk(biped, [(0.0, 0.0, 0.0)] * 10)
+    assert abs(_speed(tds)[0]) < 0.03  # measured 0.014 m/s
+    for turn in (lim.max_turn, -lim.max_turn):
+        tds = _walk(biped, [(turn, None, 0.0)] * 10)
+        assert tds[-1].heading == pytest.approx(10 * turn, abs=0.15)
+
+
+@pytest.mark.parametrize("direction", [-1.0, 1.0])
+def test_side_step_sequence_moves_sideways_by_the_side_offset(biped, direction):
+    lim = biped.limits
+    # right swing on even steps: side steps right there (direction -1) or left on odd ones
+    outward = 0 if direction < 0 else 1
+    commands = [
+        (0.0, 0.0, direction * lim.max_side if k % 2 == outward and k else 0.0) for k in range(15)
+    ]
+    tds = _walk(biped, commands)
+    per_pair = _speed(tds, start=2)[1] * 2 * biped.gait.config.step_time
+    # measured 0.077 m per side step; the feet never cross (each step lands on its side)
+    assert direction * per_pair > 0.06
+    for a, b in itertools.pairwise(tds):
+        lateral = _local(a, b)[1]
+        assert (lateral < -0.1) if a.side == "left" else (lateral > 0.1)
+
+
+def test_direction_reversals_and_stop_and_go(biped):
+    lim = biped.limits
+    lengths = [0.08, 0.0, -0.07, 0.01, 0.09, 0.01, 0.0, 0.08, 0.16, 0.165, 0.085, 0.005, -0.07]
+    tds = _walk(biped, [(0.0, length, 0.0) for length in lengths])
+    for (a, b), length in zip(itertools.pairwise(tds), lengths, strict=True):
+        forward = _local(a, b)[0]
+        # each step goes the commanded way, within the map's error bound
+        assert forward == pytest.approx(length, abs=biped.footstep_map.error_bound + 0.01)
+    assert all(abs(b - a) <= lim.max_length_change for a, b in itertools.pairwise(lengths))
+
+
+def test_a_command_after_the_deadline_applies_one_step_later(biped):
+    biped.reset()
+    biped.walk_step(0.0, length=0.1)
+    dt = biped.gait.config.control_dt
+    deadline = biped.limits.command_deadline
+    for _ in range(round(deadline / dt) + 1):
+        biped.tick()
+    assert biped.command_is_late()
+    biped.command(0.0, length=0.03)
+    steps = biped.gait.steps
+    assert steps[biped.gait.k + 1].length == pytest.approx(0.1)  # already committed
+    td = biped.walk_step(0.0, length=0.03)
+    assert td is not None
+    assert biped.gait.steps[biped.gait.k + 1].length == pytest.approx(0.03)
