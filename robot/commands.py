@@ -39,12 +39,16 @@ class CommandLimits:
             [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20).
         restart_change: the same for a step from or to length 0 (starting, stopping in place,
             restarting) [m]: the gait's nominal start and stop, 0.10 m.
-        max_side: largest ``|side|`` [m].
+        max_side: largest ``|side|`` [m]; the first step from standing takes none (with a
+            turn it fell).
+        side_length: side steps only at ``|length| <= side_length`` [m] (fast side steps with
+            turns fell, 1 run in 24).
         command_deadline: latest time after a touchdown [s] a command still sets the next
             footstep; later ones apply from the following touchdown on. The swing foot lifts
-            at 0.10 s, but the ZMP preview then sees the footstep too late: issued 0.09 s
-            after the touchdown the one-step map error's p99 grew from 19 to 70 mm, at 0.06 s
-            it was unchanged (``stepsafe bench robot``, late_commands).
+            at 0.10 s, but the ZMP preview then sees the footstep late: accepted until 0.099 s,
+            a command issued 0.06 / 0.08 / 0.09 s after the touchdown raised the one-step map
+            error's p99 from 21.0 to 23.9 / 26.4 / 28.5 mm (``stepsafe bench robot``,
+            late_commands; under looser length limits 0.09 s gave 70 mm).
     """
 
     max_turn: float = 0.4
