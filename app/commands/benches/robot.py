@@ -124,18 +124,28 @@ def _endurance(minutes: float, seed: int, tracker: str = "servo") -> dict:
 
 def _walk_range(commands: list[tuple[float, float | None, float, bool]]) -> dict:
     """Walk ``commands`` ``(dphi, length, side, in_place)`` from standing; the speeds
-    (:func:`stride_speed`, turn rate [rad/s]) from the sixth touchdown to the last of the same
-    foot."""
+    (:func:`robot.step_map.stride_speed`, turn rate [rad/s]) from the sixth touchdown to the
+    last of the same foot, and the footstep map's mean and max one-step error there [m]."""
+    import numpy as np
+
     from robot.biped import Biped
     from robot.step_map import stride_speed
 
     biped = Biped()
     biped.reset()
-    tds = [biped.last_touchdown]
+    tds, errors = [biped.last_touchdown], []
+    fmap = biped.footstep_map
     for dphi, length, side, in_place in commands:
         td = biped.walk_step(dphi, length=length, side=side, in_place=in_place)
         if td is None:
             return {"fell": True, "steps": len(tds) - 1}
+        if len(tds) > 6:
+            step = tds[-1].footstep
+            if in_place:
+                nxt = fmap.turn_in_place(step, dphi)
+            else:
+                nxt = fmap.next(step, 0.0 if dphi is None else dphi, length=length, side=side)
+            errors.append(float(np.linalg.norm(nxt.position - td.footstep.position)))
         tds.append(td)
     a = tds[6]
     b = tds[-1] if (len(tds) - 7) % 2 == 0 else tds[-2]
@@ -146,6 +156,8 @@ def _walk_range(commands: list[tuple[float, float | None, float, bool]]) -> dict
         "forward_m_s": forward,
         "left_m_s": left,
         "turn_rad_s": (b.heading - a.heading) / (b.time - a.time),
+        "map_error_mean_m": float(np.mean(errors)),
+        "map_error_max_m": float(np.max(errors)),
     }
 
 
@@ -297,7 +309,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(
                 f"  {name:>16}: forward {r['forward_m_s']:+.3f} m/s, left "
-                f"{r['left_m_s']:+.3f} m/s, turn {r['turn_rad_s']:+.3f} rad/s"
+                f"{r['left_m_s']:+.3f} m/s, turn {r['turn_rad_s']:+.3f} rad/s; map error mean "
+                f"{1000 * r['map_error_mean_m']:.1f} mm, max {1000 * r['map_error_max_m']:.1f} mm"
             )
     print("late commands (delay after touchdown: falls, map error p99 / max):")
     for delay, r in result["late_commands"].items():
