@@ -87,4 +87,4 @@ class GaitConfig:
     @property
     def limits(self) -> StepLimits:
         """What this gait takes in one step (the planner's ``dphi_max`` must stay within)."""
-        return StepLimits(max_turn=self.max_turn)
+        return StepLimits(max_turn=self.max_turn)  # the other ranges: the measured defaults

@@ -26,7 +26,7 @@ def test_the_gait_publishes_its_max_turn_and_the_step_model_answers_to_it():
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, math.nan, math.inf])
 def test_bad_limits_are_refused(bad):
-    with pytest.raises(ParameterError, match=rf"^StepLimits.max_turn = {bad!r}: must be > 0$"):
+    with pytest.raises(ParameterError, match=rf"^StepLimits.max_turn = {bad!r}: must be finite and > 0$"):
         StepLimits(max_turn=bad)
 
 
@@ -71,7 +71,10 @@ def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
     committed = biped.gait.steps[k + 1]
     with pytest.raises(ParameterError) as err:
         biped.command(-0.45)
-    assert str(err.value) == "Biped.command dphi = -0.45: exceeds the walker's max_turn = 0.4"
+    assert str(err.value) == (
+        "dphi = -0.45: must be within the turn limit 0.4 rad at length 0.1 m "
+        "(max_turn = 0.4 up to 0.1 m, fast_turn = 0.1 at 0.165 m)"
+    )
     assert biped.gait.steps[k + 1] is committed  # the refused command changed nothing
     biped.command(0.39)  # before the swing starts: sets the footstep about to swing
     turned, stance = biped.gait.steps[k + 1], biped.gait.steps[k]

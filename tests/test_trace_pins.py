@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "ffc0cebb8f7d0e49ba93208b467a2b4a963d7b5ae53ef19681813dd122540834",
-        "61cc90f68e4a21df94e0c56ab6b3f8707fc96d4fb8dab97d4b65248d2a3b28c1",
+        "2df43f7b530066397ead1e5425e776a5a51a5973189dfb03b24343edc76257f9",
+        "58fc492f12d0893eded649f924c274667c439069f17e5a6cc154b595c070f182",
     ),
 ]
 

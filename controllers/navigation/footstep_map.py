@@ -1,13 +1,15 @@
 """The footstep map the planner plans with (paper eqs. 25-26).
 
 A :class:`Footstep` is a touchdown: where the new stance foot is, the walking heading, and which
-foot it is. :class:`FootstepMap` predicts the next touchdown from the current one and the
-commanded heading change ``dphi``::
+foot it is. :class:`FootstepMap` predicts the next touchdown from the current one and the step
+command: heading change ``dphi`` [rad], step length ``l`` [m] and side offset ``s`` [m]::
 
     phi_{k+1} = phi_k + heading_gain * dphi + heading_bias
-    p_{k+1}   = p_k + R(phi_{k+1}) @ [step_length, -/+ step_width]
+    p_{k+1}   = p_k + R(phi_{k+1}) @ [step_length + length_gain (l - nominal_length),
+                                      -/+ step_width + side_gain s]
 
-(``-`` when the current stance foot is the left one: the next foot lands to its right). The
+(``-`` when the current stance foot is the left one: the next foot lands to its right). At the
+nominal command ``l = nominal_length, s = 0`` it is the paper's heading-only map. The
 parameters are identified from the MuJoCo closed loop (``robot.identify``); the defaults are the
 nominal gait's, i.e. the purely kinematic map. ``affine`` gives the linearization in ``dphi``
 used by the planner, the paper's ``p_{k+1} = A~ p_k + B~ dphi`` with ``A~ = I`` plus the affine
@@ -64,6 +66,14 @@ MAP_RANGES: dict[str, Range] = {
 }
 """Allowed values of :class:`FootstepMap`'s fields (the scene format reads them too)."""
 
+COMMAND_MAP_RANGES: dict[str, Range] = {
+    "nominal_length": Range(ge=-1.0, le=10.0),  # [m] the commanded length step_length is at
+    "length_gain": Range(ge=0.0, le=10.0),  # [-] advance per commanded length
+    "side_gain": Range(ge=0.0, le=10.0),  # [-] lateral shift per commanded side offset
+}
+"""Allowed values of the map's step-length and side-step terms (identified on the biped; not
+in the scene format yet: scenes command the nominal step)."""
+
 
 @dataclass(frozen=True)
 class FootstepMap:
@@ -77,6 +87,9 @@ class FootstepMap:
         step_time: time between consecutive touchdowns [s].
         error_bound: largest measured distance between predicted and simulated footsteps [m];
             the planner inflates obstacles by it.
+        nominal_length: the commanded step length ``step_length`` was measured at [m].
+        length_gain: realized forward advance per metre of commanded length [-].
+        side_gain: realized lateral shift per metre of commanded side offset [-].
         source: where the numbers come from (``"kinematic"`` or an identification record).
     """
 
@@ -87,29 +100,51 @@ class FootstepMap:
     step_time: float = 0.45
     error_bound: float = 0.0
     source: str = "kinematic"
+    nominal_length: float = 0.10
+    length_gain: float = 1.0
+    side_gain: float = 1.0
 
     def __post_init__(self) -> None:
-        for name, rng in MAP_RANGES.items():
+        for name, rng in (*MAP_RANGES.items(), *COMMAND_MAP_RANGES.items()):
             rng.check(f"FootstepMap.{name}", getattr(self, name))
 
     def with_(self, **changes: object) -> FootstepMap:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
-    def offset(self, side: Side, stop: bool) -> np.ndarray:
-        """(2,) the next footstep from stance foot ``side`` in the new heading frame [m]:
-        ``[step_length, -/+ step_width]`` (forward 0 when ``stop``, stepping in place)."""
-        lateral = -self.step_width if side == "left" else self.step_width
-        return np.array([0.0 if stop else self.step_length, lateral])
+    def forward(self, length: float | None) -> float:
+        """Predicted forward advance [m] for the commanded step ``length`` [m] (``None``:
+        nominal)."""
+        if length is None:
+            return self.step_length
+        return self.step_length + self.length_gain * (length - self.nominal_length)
 
-    def next(self, step: Footstep, dphi: float, *, stop: bool = False) -> Footstep:
-        """The predicted next touchdown after commanding ``dphi`` [rad] (eq. 25).
+    def offset(
+        self, side: Side, stop: bool, length: float | None = None, lateral: float = 0.0
+    ) -> np.ndarray:
+        """(2,) the next footstep from stance foot ``side`` in the new heading frame [m]:
+        ``[forward(length), -/+ step_width + side_gain * lateral]`` (forward 0 when ``stop``,
+        stepping in place)."""
+        base = -self.step_width if side == "left" else self.step_width
+        return np.array([0.0 if stop else self.forward(length), base + self.side_gain * lateral])
+
+    def next(
+        self,
+        step: Footstep,
+        dphi: float,
+        *,
+        stop: bool = False,
+        length: float | None = None,
+        side: float = 0.0,
+    ) -> Footstep:
+        """The predicted next touchdown after commanding ``dphi`` [rad], step ``length`` [m]
+        (``None``: nominal) and ``side`` offset [m] (eq. 25).
 
         ``stop=True`` is stepping in place: the heading is held and the foot lands beside the
         stance foot.
         """
         phi = step.heading if stop else step.heading + self.heading_gain * dphi + self.heading_bias
-        p = step.position + _rot(phi) @ self.offset(step.side, stop)
+        p = step.position + _rot(phi) @ self.offset(step.side, stop, length, side)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
     def turn_in_place(self, step: Footstep, dphi: float) -> Footstep:
@@ -124,14 +159,22 @@ class FootstepMap:
         p = step.position + _rot(phi) @ self.offset(step.side, True)
         return Footstep(float(p[0]), float(p[1]), float(phi), other_side(step.side))
 
-    def affine(self, step: Footstep, dphi0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Linearization of the next footstep position in ``dphi`` about ``dphi0`` (eq. 26).
+    def affine(
+        self,
+        step: Footstep,
+        dphi0: float = 0.0,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Linearization of the next footstep position in ``dphi`` about ``dphi0`` (eq. 26),
+        at the step ``length`` and ``side`` of :meth:`next`.
 
         Returns ``(c, g)``, both (2,) [m] and [m/rad], with
         ``p_{k+1}(dphi) ~= c + g * dphi``.
         """
         phi = step.heading + self.heading_gain * dphi0 + self.heading_bias
-        o = self.offset(step.side, False)
+        o = self.offset(step.side, False, length, side)
         r = _rot(phi)
         dr = np.array([[-r[1, 0], -r[0, 0]], [r[0, 0], -r[1, 0]]])  # d R / d phi
         g = self.heading_gain * (dr @ o)
