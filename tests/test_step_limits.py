@@ -26,7 +26,9 @@ def test_the_gait_publishes_its_max_turn_and_the_step_model_answers_to_it():
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, math.nan, math.inf])
 def test_bad_limits_are_refused(bad):
-    with pytest.raises(ParameterError, match=rf"^StepLimits.max_turn = {bad!r}: must be finite and > 0$"):
+    with pytest.raises(
+        ParameterError, match=rf"^StepLimits.max_turn = {bad!r}: must be finite and > 0$"
+    ):
         StepLimits(max_turn=bad)
 
 
