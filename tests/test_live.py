@@ -246,12 +246,17 @@ def test_the_loop_thread_survives_an_exception_and_stops_cleanly(live, monkeypat
         deadline = time.monotonic() + 20
         while "boom" not in last_message(live) and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert last_message(live) == "simulation: RuntimeError: boom (paused)"
-        assert not live.playing
-        live.submit(edits.Play())  # still alive: it plays on
+        assert last_message(live) == "simulation: RuntimeError: boom (paused: press Reset or Load)"
+        assert not live.playing and live.frame().status.fault == "simulation: RuntimeError: boom"
+        live.submit(edits.Play())  # refused until Reset or Load: the state may be broken
+        while "first" not in last_message(live) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert last_message(live) == "stopped on an error: press Reset or Load first"
+        live.submit(edits.Reset())
+        live.submit(edits.Play())  # alive: it plays on after the reset
         while len(live.trace.rows) < 3 and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert len(live.trace.rows) >= 3
+        assert len(live.trace.rows) >= 3 and live.frame().status.fault == ""
     finally:
         live.stop()
     assert not any(t.name == "stepsafe-live" for t in threading.enumerate())

@@ -208,12 +208,27 @@ class SetPath:
     interpolation: str = "linear"
 
     def path(self) -> PolylinePath:
-        """The drawn path; refuses fewer than two distinct points or non-finite ones."""
-        pts = np.asarray(self.points, dtype=float)
+        """The drawn path; refuses fewer than two distinct points, more than the scene format
+        holds, or non-finite ones."""
+        from app.web.bounds import MAX_POINTS, check_points  # bounds reads the scene format
+
+        n = len(self.points) if isinstance(self.points, tuple | list) else -1
+        if n > MAX_POINTS:
+            raise EditError(f"path: {n} points: at most {MAX_POINTS} allowed")
+        if self.interpolation not in ("linear", "spline") or not isinstance(self.closed, bool):
+            raise EditError(
+                f"path: interpolation = {_short(self.interpolation)}, closed = "
+                f"{_short(self.closed)}: expected 'linear' or 'spline', and a boolean"
+            )
+        try:
+            pts = np.asarray(self.points, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            pts = np.zeros((0, 3))
         if pts.ndim != 2 or pts.shape[1] != 2 or not len(pts):
-            raise EditError(f"path: {len(self.points)} point(s): need at least 2 distinct points")
+            raise EditError(f"path: {max(n, 0)} point(s): need at least 2 distinct points")
         if not np.all(np.isfinite(pts)):
             raise EditError("path: points must be finite numbers")
+        check_points(pts.tolist(), self.closed, self.interpolation)
         try:
             return PolylinePath(
                 points=tuple(map(tuple, pts.tolist())),
@@ -317,8 +332,9 @@ class SetPreview:
     n: int
 
     def value(self) -> int:
-        if not (isinstance(self.n, int) and 0 <= self.n <= MAX_PREVIEW):
-            raise EditError(f"preview = {self.n!r}: must be an integer in [0, {MAX_PREVIEW}]")
+        ok = isinstance(self.n, int) and not isinstance(self.n, bool)
+        if not (ok and 0 <= self.n <= MAX_PREVIEW):
+            raise EditError(f"preview = {_short(self.n)}: must be an integer in [0, {MAX_PREVIEW}]")
         return self.n
 
     def apply(self, target: EditTarget) -> None:
@@ -359,10 +375,26 @@ Edit = (
 
 
 def finite(name: str, *values: float) -> None:
-    """Refuse NaN and infinities, naming the field."""
+    """Refuse anything but finite real numbers (NaN, infinities, booleans, strings, an int
+    too large for a float), naming the field."""
     for v in values:
-        if not (isinstance(v, int | float) and math.isfinite(v)):
-            raise EditError(f"{name} = {v!r}: must be a finite number")
+        ok = isinstance(v, int | float) and not isinstance(v, bool)
+        try:
+            ok = ok and math.isfinite(float(v))
+        except OverflowError:
+            ok = False
+        if not ok:
+            raise EditError(f"{name} = {_short(v)}: must be a finite number")
+
+
+def _short(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a refused value may be huge)."""
+    text = (
+        repr(value)
+        if not isinstance(value, list | tuple | dict) or len(value) < 100
+        else (f"<{type(value).__name__} of {len(value)} items>")
+    )
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def semi_axes(a: float, b: float) -> None:
@@ -373,8 +405,9 @@ def semi_axes(a: float, b: float) -> None:
 
 
 def obstacle_index(obstacles: Sequence[Obstacle], index: int) -> None:
-    if not (isinstance(index, int) and 0 <= index < len(obstacles)):
-        raise EditError(f"obstacle {index!r}: no such obstacle (have {len(obstacles)})")
+    ok = isinstance(index, int) and not isinstance(index, bool)
+    if not (ok and 0 <= index < len(obstacles)):
+        raise EditError(f"obstacle {_short(index)}: no such obstacle (have {len(obstacles)})")
 
 
 def _translated(motion: Static | ConstantVelocity | Waypoints, delta: np.ndarray):

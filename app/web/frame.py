@@ -7,6 +7,7 @@ while the loop goes on.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,17 @@ from controllers.navigation.planner import Decision, PlannerConfig
 
 HISTORY = 120
 """Steps kept for the live plot of the barriers and V."""
+MAX_PATH_SAMPLES = 8192
+"""Most points a frame samples the path at, whatever its length (a long path is drawn coarser
+than every 5 cm rather than sent to every tab as megabytes)."""
+
+
+def path_samples(length: float | None) -> int:
+    """How many points a frame samples a path of ``length`` [m] at: every ~5 cm, at least 64,
+    at most :data:`MAX_PATH_SAMPLES` (``None`` or a non-finite length: 200)."""
+    if length is None or not math.isfinite(length):
+        return 200
+    return int(min(MAX_PATH_SAMPLES, max(64.0, length / 0.05)))
 
 
 @dataclass(frozen=True)
@@ -78,6 +90,8 @@ class Status:
     reached_end: bool
     infeasible: bool
     lagging: bool
+    fault: str = ""
+    """what stopped the session on an error (:mod:`app.web.supervisor`); empty while healthy"""
 
 
 @dataclass(frozen=True)
@@ -234,7 +248,7 @@ class FrameCache:
     def path(self, path) -> tuple[np.ndarray, np.ndarray]:
         """(M, 2) the path sampled every ~5 cm [m], and (P, 2) its drawn points (or empty)."""
         if path is not self._path:
-            n = max(64, int(path.length / 0.05)) if hasattr(path, "length") else 200
+            n = path_samples(getattr(path, "length", None))
             pts = np.asarray(getattr(path, "points", ()), dtype=float).reshape(-1, 2)
             sampled = np.array(path.sample(n), dtype=float)
             self._path, self._path_arrays = path, (_frozen(sampled), _frozen(pts))

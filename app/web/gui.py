@@ -171,8 +171,7 @@ class WebApp:
             except StepsafeError as exc:  # a bad value, or a scene file that does not load
                 self.live.report("warning", str(exc))
             except Exception as exc:
-                log.exception("GUI callback failed")
-                self.live.report("error", f"{type(exc).__name__}: {exc}")
+                self.live.fault("GUI callback", exc)
 
         if isinstance(handle, viser.GuiButtonHandle):
             handle.on_click(callback)
@@ -292,9 +291,8 @@ class WebApp:
             last = frame.version
             try:
                 self.render(frame)
-            except Exception as exc:  # drawing must never stop the app
-                log.exception("render failed")
-                self.live.report("error", f"render: {type(exc).__name__}: {exc}")
+            except Exception as exc:  # drawing must never stop the app: a fault, logged once
+                self.live.fault("render", exc)
 
     def render(self, frame: Frame) -> None:
         """Draw ``frame`` (one atomic block), then flush."""

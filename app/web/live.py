@@ -12,8 +12,10 @@ applied edits the footstep preview is planned again, once.
 The loop runs in real time times ``speed`` on a wall-clock budget: it ticks until the
 simulation catches up with the wall clock or one frame period runs out, then publishes a
 :class:`~app.web.frame.Frame` derived from a :class:`~app.web.frame.Snapshot` of copies (never
-live ``MjData`` views) for the renderer. Any exception in an edit or a tick is caught, logged
-and reported in the frame; a fall pauses the run until a reset.
+live ``MjData`` views) for the renderer. A fall pauses the run until a reset. Any unexpected
+exception (a tick, the planner, an edit, the preview, a frame, the renderer) is a fault
+(:mod:`app.web.supervisor`): the run pauses where it was, the error is logged and shown once,
+and only Reset (to the last scene published without error) or Load go on.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import logging
 import queue
 import threading
 import time
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from app.runs.trace import Trace
@@ -29,6 +32,8 @@ from app.scenes.scene import Scene, dump_scene, loads_scene, scene_to_document
 from app.web import edits
 from app.web.frame import Frame, FrameCache, Snapshot
 from app.web.live_run import LiveRun
+from app.web.supervisor import RECOVER_HINT, Supervisor
+from controllers.errors import StepsafeError
 from controllers.navigation.planner import Decision, NavigationPlanner
 
 if TYPE_CHECKING:  # mujoco is imported only when the run makes its biped
@@ -71,11 +76,14 @@ class LiveSession:
         self._messages: list[tuple[int, str, str]] = []  # (id, level, text)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self.supervisor = Supervisor()
+        """the fault state (:mod:`app.web.supervisor`)"""
         self.ticked_wall = 0.0  # wall time spent ticking [s]
         self.lagging = False  # the loop dropped time to keep up (see _run_budget)
         self.run = LiveRun(scene, preview=preview, speed=speed, report=self.report)
         """the run (only the loop thread, holding the lock, may touch it)"""
         self.run.playing = playing
+        self._good_scene = scene  # the last scene published without error (Reset's target)
         self._publish()
 
     # --- read-only views of the run (GUI set-up, benches, tests) ------------------------------
@@ -132,7 +140,10 @@ class LiveSession:
         self._wake.set()
 
     def apply_pending(self) -> int:
-        """Apply every queued edit (the loop calls this; tests may too). Returns how many."""
+        """Apply every queued edit (the loop calls this; tests may too). Returns how many.
+
+        An edit that raises anything but :class:`~app.web.edits.EditError` is a fault
+        (:meth:`fault`): the rest of the batch is refused until Reset or Load."""
         batch = []
         while True:
             try:
@@ -155,29 +166,56 @@ class LiveSession:
         ]
         with self._lock:
             for edit, _ in keep:
-                try:
-                    if not callable(getattr(edit, "apply", None)):
-                        raise edits.EditError(f"unknown edit {edit!r}")
-                    edit.apply(self.run)
-                except edits.EditError as exc:
-                    self.report("warning", str(exc))
-                except Exception as exc:  # a bug must not kill the session
-                    log.exception("edit %r failed", edit)
-                    self.report("error", f"{type(exc).__name__}: {exc}")
-            if self.run.preview_stale:  # once for the batch, not once per edit in it
-                try:
+                self._apply_one(edit)
+            if self.run.preview_stale and self.supervisor.fault is None:
+                try:  # once for the batch, not once per edit in it
                     self.run.refresh_preview()
                 except Exception as exc:
-                    log.exception("preview failed")
-                    self.report("error", f"preview: {type(exc).__name__}: {exc}")
+                    self.fault("preview", exc)
             self._edit_stamp = batch[0][1]  # the oldest edit's: the conservative latency
             self._publish()
         return len(batch)
+
+    def _apply_one(self, edit: edits.Edit) -> None:
+        recovers = isinstance(edit, edits.Reset | edits.LoadScene)
+        if self.supervisor.fault is not None and not (recovers or isinstance(edit, edits.Pause)):
+            self.report("warning", f"stopped on an error: {RECOVER_HINT} first")
+            return
+        try:
+            if not callable(getattr(edit, "apply", None)):
+                raise edits.EditError(f"unknown edit {edit!r}")
+            if recovers and self.supervisor.fault is not None:
+                # Back to the last scene drawn without error, not to the edits that failed.
+                if isinstance(edit, edits.Reset):
+                    self.run.restart(self._good_scene)
+                else:
+                    edit.apply(self.run)
+                self.supervisor.clear()
+            else:
+                edit.apply(self.run)
+        except StepsafeError as exc:  # a refused value (EditError, or a constructor's check)
+            self.report("warning", str(exc))
+        except Exception as exc:  # a bug must not kill the session
+            self.fault(f"edit {type(edit).__name__}", exc)
+
+    def fault(self, where: str, exc: BaseException) -> None:
+        """An unexpected exception ``where`` (tick, edit, preview, render, ...): pause, keep the
+        last good state, tell the user once (:class:`~app.web.supervisor.Supervisor`). Safe
+        from any thread; never raises."""
+        text = self.supervisor.record(where, exc)
+        with self._lock:
+            self.run.pause()
+            if text is not None:
+                self._keep_message("error", f"{text} (paused: {RECOVER_HINT})")
+            self._publish()
 
     def report(self, level: str, text: str) -> None:
         """Keep a message for the UI (``level``: info, warning, error)."""
         if level != "info":
             log.warning("%s", text)
+        self._keep_message(level, text)
+
+    def _keep_message(self, level: str, text: str) -> None:
         with self._lock:
             mid = self._messages[-1][0] + 1 if self._messages else 1
             self._messages = [*self._messages[-19:], (mid, level, text)]
@@ -243,11 +281,7 @@ class LiveSession:
                     if self.playing and self._run_budget():
                         self._publish()
             except Exception as exc:  # keep the loop (and the app) alive
-                log.exception("simulation loop failed")
-                with self._lock:
-                    self.run.pause()
-                    self.report("error", f"simulation: {type(exc).__name__}: {exc} (paused)")
-                    self._publish()
+                self.fault("simulation", exc)
             # Sleep to the next frame, waking at once for an edit.
             now = time.perf_counter()
             next_frame = max(next_frame + period, now)
@@ -261,15 +295,37 @@ class LiveSession:
             return self.run.snapshot(lagging=self.lagging)
 
     def _publish(self) -> None:
+        """Publish a frame of the run now; if that fails, the last good frame again with the
+        fault and the messages (a fault, once)."""
         with self._lock:
             self._frame_version += 1
-            frame = Frame.capture(
-                self.snapshot(),
-                self._frame_version,
-                self._edit_stamp,
-                tuple(self._messages),
-                cache=self._frame_cache,
-            )
+            fault = self.supervisor.fault
+            try:
+                frame = Frame.capture(
+                    self.snapshot(),
+                    self._frame_version,
+                    self._edit_stamp,
+                    tuple(self._messages),
+                    cache=self._frame_cache,
+                )
+                if fault is None:
+                    self._good_scene = self.run.session.current_scene()
+            except Exception as exc:
+                if self._frame is None:
+                    raise  # nothing good to show yet: the scene cannot be opened
+                if self.supervisor.record("frame", exc) is not None:
+                    self.run.pause()
+                    text = f"{self.supervisor.fault} (paused: {RECOVER_HINT})"
+                    self._keep_message("error", text)
+                frame = replace(
+                    self._frame,
+                    version=self._frame_version,
+                    messages=tuple(self._messages),
+                    status=replace(self._frame.status, playing=False),
+                )
+                fault = self.supervisor.fault
+            if fault is not None:
+                frame = replace(frame, status=replace(frame.status, playing=False, fault=fault))
         with self._frame_ready:
             self._frame = frame
             self._frame_ready.notify_all()

@@ -19,7 +19,7 @@ import numpy as np
 from app.runs.session import BipedWalker, Session
 from app.runs.trace import TraceRow
 from app.scenes.scene import Scene
-from app.web import edits
+from app.web import bounds, edits
 from app.web.frame import Snapshot
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.limits import StepLimits
@@ -167,15 +167,20 @@ class LiveRun:
         n = self.session.decision.next_step
         return foot_geometry().corners(n.x, n.y, n.heading)
 
+    # Every change of the scene passes app.web.bounds first, whichever edit makes it.
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        old = self.obstacles
+        bounds.check_obstacles([o for o in obstacles if not any(o is p for p in old)])
         self.session.set_obstacles(obstacles)
         self.preview_stale = True
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
+        bounds.check_path(path)
         self.session.set_path(path)
         self.preview_stale = True
 
     def set_config(self, config: PlannerConfig) -> None:
+        bounds.check_config(config)
         self.session.set_config(config)
         self.preview_stale = True
 
@@ -186,9 +191,10 @@ class LiveRun:
     def pause(self) -> None:
         self.playing = False
 
-    def restart(self) -> None:
+    def restart(self, scene: Scene | None = None) -> None:
+        """Back to the start of ``scene`` (default: the scene as edited so far)."""
         self.playing = False
-        self._start(self.session.current_scene())
+        self._start(scene if scene is not None else self.session.current_scene())
 
     def set_speed(self, speed: float) -> None:
         self.speed = speed

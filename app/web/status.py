@@ -18,7 +18,9 @@ def _num(value: float | None, fmt: str = ".3g") -> str:
 def status_markdown(s: Status) -> str:
     """The status table: step, dphi, solver status and time, fallback, barrier, clearance."""
     state = "running" if s.playing else "paused"
-    if s.lagging:
+    if s.fault:
+        state = f"stopped on an error ({s.fault}): press Reset or Load"
+    elif s.lagging:
         state += " (slower than real time)"
     solve = "-" if s.solve_time is None else f"{s.solve_time * 1e3:.2f} ms"
     rows = [
@@ -36,6 +38,8 @@ def status_markdown(s: Status) -> str:
 
 def alert_markdown(s: Status) -> str:
     """One plain line when something is wrong (fall, infeasible step, collision), else empty."""
+    if s.fault:
+        return f"**ERROR**: {s.fault}. The session is paused: press **Reset** or **Load**."
     if s.fallen:
         return "**FALLEN**: the robot fell. Press **Reset**."
     parts = []

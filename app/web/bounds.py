@@ -1,0 +1,128 @@
+"""The bounds every live edit passes, whatever sent it (a GUI field, a raw websocket message, a
+gizmo drag, a click): the scene file format's, plus physical limits of an editor.
+
+:class:`~app.web.live_run.LiveRun` calls :func:`check_obstacles`, :func:`check_path` and
+:func:`check_config` before it changes its run, so no edit reaches the planner with a value a
+scene file could not hold. The changed part is written as a scene document
+(:func:`app.scenes.scene.scene_to_document`) and validated against the format's own nodes
+(:data:`app.scenes.format.OBSTACLE`, :data:`~app.scenes.format.PATH`, the ``planner`` table): the
+same ranges and messages as a TOML file (coordinates within +-1e4 m, at most 10,000 points, the
+planner's parameter ranges). A scene loaded from a file is validated by the format already.
+
+On top of the format, values typed into the live editor are held to what a walking biped can
+meet (the biped walks ~0.24 m/s on 0.1 m steps; the drawn ground is 20 m wide); a scene file
+may hold larger ones:
+
+- :data:`MAX_OBSTACLE_SPEED`: an obstacle's speed, 10 m/s (a sprinting person; the biped
+  cannot step away from anything faster within one 0.45 s step anyway);
+- :data:`MAX_SEMI_AXIS`: an obstacle's semi-axes, 10 m (an obstacle as wide as the ground);
+- :data:`MAX_PATH_LENGTH`: a drawn path's length, 1 km (over an hour of walking);
+- :data:`MAX_P`: the CLF slack weight p of eq. 30, 1e8 (beyond it the slack is numerically
+  zero and the program only loses conditioning).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from app.scenes.format import OBSTACLE, PATH, SCENE
+from app.scenes.scene import Scene, scene_to_document
+from app.scenes.schema import SceneError, validate
+from app.web.edits import EditError
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import PlannerConfig
+
+MAX_OBSTACLE_SPEED = 10.0
+"""Fastest obstacle a live edit may set [m/s] (see the module docstring)."""
+MAX_SEMI_AXIS = 10.0
+"""Largest obstacle semi-axis a live edit may set [m]."""
+MAX_PATH_LENGTH = 1000.0
+"""Longest path a live edit may draw [m]."""
+MAX_P = 1.0e8
+"""Largest CLF slack weight p (eq. 30) a live edit may set [-]."""
+MAX_POINTS: int = PATH.fields_of("points")["points"].max_items
+"""Most points of a drawn path (the scene format's limit)."""
+MAX_TEXT = 40 * MAX_POINTS
+"""Longest text a GUI field may hold [characters]: the points field at ~40 per point."""
+
+_PLANNER = SCENE.fields["planner"]
+_TEMPLATE = Scene(
+    name="",
+    description="",
+    start=Footstep(0.0, 0.0, 0.0, "left"),
+    path=PolylinePath(points=((0.0, 0.0), (1.0, 0.0))),
+    obstacles=(),
+    planner=PlannerConfig(),
+    footstep_map=FootstepMap(),
+    steps=1,
+)
+
+
+def _refused(exc: SceneError) -> EditError:
+    return EditError(str(exc))
+
+
+def check_obstacles(obstacles: Sequence[Obstacle]) -> None:
+    """Refuse obstacles a scene file could not hold or that exceed the editor's limits."""
+    if not obstacles:
+        return
+    doc = scene_to_document(_TEMPLATE.with_(obstacles=tuple(obstacles)))
+    for o, item in zip(obstacles, doc["obstacles"], strict=True):
+        label = f'obstacle "{o.name}"' if o.name else "obstacle"
+        try:
+            validate(item, OBSTACLE, source=label)
+        except SceneError as exc:
+            raise _refused(exc) from None
+        a, b = o.ellipse.semi_axes
+        if max(a, b) > MAX_SEMI_AXIS:
+            raise EditError(f"{label}: semi-axes = ({a!r}, {b!r}): must be <= {MAX_SEMI_AXIS:g} m")
+        speed = _speed(o)
+        if speed > MAX_OBSTACLE_SPEED:
+            raise EditError(f"{label}: speed = {speed:.6g}: must be <= {MAX_OBSTACLE_SPEED:g} m/s")
+
+
+def _speed(o: Obstacle) -> float:
+    if isinstance(o.motion, ConstantVelocity):
+        return math.hypot(*o.motion.velocity)
+    if isinstance(o.motion, Waypoints):
+        return float(o.motion.speed)
+    return 0.0
+
+
+def check_points(points: list[list[float]], closed: bool, interpolation: str) -> None:
+    """Refuse drawn points [[x, y], ...] [m] a scene file could not hold (before a path is
+    built from them: a path through 1e308 would overflow). Fewer than two are left to
+    :class:`~controllers.navigation.paths.PolylinePath`'s own message."""
+    if len(points) < 2:
+        return
+    doc = {"kind": "points", "points": points, "closed": closed, "interpolation": interpolation}
+    try:
+        validate(doc, PATH, source="path")
+    except SceneError as exc:
+        raise _refused(exc) from None
+
+
+def check_path(path: FunctionPath | PolylinePath, *, drawn: bool = True) -> None:
+    """Refuse a path a scene file could not hold; a ``drawn`` one also longer than
+    :data:`MAX_PATH_LENGTH`."""
+    doc = scene_to_document(_TEMPLATE.with_(path=path))["path"]
+    try:
+        validate(doc, PATH, source="path")
+    except SceneError as exc:
+        raise _refused(exc) from None
+    if drawn and not path.length <= MAX_PATH_LENGTH:
+        raise EditError(f"path: length = {path.length:.6g}: must be <= {MAX_PATH_LENGTH:g} m")
+
+
+def check_config(config: PlannerConfig) -> None:
+    """Refuse planner parameters a scene file could not hold, or ``p`` above :data:`MAX_P`."""
+    doc = scene_to_document(_TEMPLATE.with_(planner=config))["planner"]
+    try:
+        validate(doc, _PLANNER, source="planner")
+    except SceneError as exc:
+        raise _refused(exc) from None
+    if not config.p <= MAX_P:
+        raise EditError(f"planner: p = {config.p!r}: must be <= {MAX_P:g}")
