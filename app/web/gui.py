@@ -22,8 +22,15 @@ import numpy as np
 import viser
 
 from app.web import edits
+from app.web.bounds import MAX_POINTS
 from app.web.frame import Frame
-from app.web.inputs import format_points, parse_points, path_spacing, scene_catalogue
+from app.web.inputs import (
+    format_points,
+    parse_points,
+    path_spacing,
+    pick_scene,
+    scene_catalogue,
+)
 from app.web.live import LiveSession
 from app.web.scene_view import SceneView, quat_yaw
 from controllers.errors import StepsafeError
@@ -135,7 +142,9 @@ class WebApp:
             labels = tuple(self.catalogue)
             self.picker = gui.add_dropdown("Scene", labels, initial_value=labels[0])
             self.load = gui.add_button("Load scene")
-            self._on(self.load, lambda: edits.LoadScene(self.catalogue[self.picker.value]()))
+            self._on(
+                self.load, lambda: edits.LoadScene(pick_scene(self.catalogue, self.picker.value))
+            )
             self.rescan = gui.add_button("Rescan user folder")
             self.rescan.on_click(lambda _: self._rescan())
             self.csv = gui.add_button("Download trace CSV")
@@ -170,6 +179,10 @@ class WebApp:
                 self.live.submit(make())
             except StepsafeError as exc:  # a bad value, or a scene file that does not load
                 self.live.report("warning", str(exc))
+            except (TypeError, ValueError, OverflowError):  # a value of the wrong kind
+                value = repr(getattr(handle, "value", None))
+                value = value if len(value) <= 40 else value[:37] + "..."
+                self.live.report("warning", f"{handle.label} = {value}: expected a valid value")
             except Exception as exc:
                 self.live.fault("GUI callback", exc)
 
@@ -234,6 +247,9 @@ class WebApp:
             self.server.scene.remove_click_callback()
             self.live.submit(edits.AddObstacle(float(x), float(y)))
         elif self._click_mode == "path" and self._sketch is not None:
+            if len(self._sketch) >= MAX_POINTS:
+                self.live.report("warning", f"path: at most {MAX_POINTS} points: press Finish")
+                return
             self._sketch.append((float(x), float(y)))
             self.view.draw_sketch(self._sketch)
             self.points.value = format_points(np.array(self._sketch))

@@ -13,6 +13,7 @@ import numpy as np
 
 from app.scenes.scene import Scene, load_scene, load_shipped, shipped_scenes
 from app.web import edits
+from app.web.bounds import MAX_POINTS, MAX_TEXT
 
 
 def scene_catalogue(user_dir: Path | None) -> dict[str, Callable[[], Scene]]:
@@ -29,6 +30,15 @@ def scene_catalogue(user_dir: Path | None) -> dict[str, Callable[[], Scene]]:
     return out
 
 
+def pick_scene(catalogue: dict[str, Callable[[], Scene]], label: object) -> Scene:
+    """Load the scene the picker's ``label`` names; anything not listed is refused."""
+    loader = catalogue.get(label) if isinstance(label, str) else None
+    if loader is None:
+        shown = repr(label) if len(repr(label)) <= 60 else repr(label)[:57] + "..."
+        raise edits.EditError(f"scene = {shown}: expected one of the listed scenes")
+    return loader()
+
+
 def default_scene() -> Scene:
     """The app's default scene (app/scenes/default.toml)."""
     from importlib.resources import files
@@ -40,7 +50,13 @@ def default_scene() -> Scene:
 
 
 def parse_points(text: str) -> tuple[tuple[float, float], ...]:
-    """``"x, y; x, y; ..."`` -> points [m]; refuses anything else with a message."""
+    """``"x, y; x, y; ..."`` -> points [m]; refuses anything else with a message, and text
+    longer than :data:`app.web.bounds.MAX_TEXT` or with more points than a scene holds."""
+    if not isinstance(text, str) or len(text) > MAX_TEXT:
+        size = len(text) if isinstance(text, str) else type(text).__name__
+        raise edits.EditError(f"path points = <text of {size} characters>: at most {MAX_TEXT}")
+    if text.count(";") + text.count("\n") > MAX_POINTS:
+        raise edits.EditError(f"path points: more than {MAX_POINTS} points")
     out = []
     for i, part in enumerate(p for p in text.replace("\n", ";").split(";") if p.strip()):
         try:

@@ -98,6 +98,7 @@ def start_app(
     """
     import viser
 
+    from app.web import intake
     from app.web.guard import OriginPolicy, guarded_server, refuse_share_and_uploads
     from app.web.gui import WebApp
     from app.web.inputs import default_scene
@@ -110,6 +111,7 @@ def start_app(
         if port != 0 and server.get_port() != port:
             raise StepsafeError(f"--port = {port}: in use (--port 0 takes any free port)")
         refuse_share_and_uploads(server)
+        intake.install(server, live.report)
         server.initial_camera.position = (0.5, -4.5, 4.0)
         server.initial_camera.look_at = (2.5, 0.3, 0.3)
         web = WebApp(server, live, user_dir=user_dir)
