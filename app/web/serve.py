@@ -62,6 +62,8 @@ class ServedApp:
     server: Any
     live: Any
     web: Any
+    intake: Any = None
+    """the :mod:`app.web.intake` door (its ``refused`` counts refused client messages)"""
 
     @property
     def port(self) -> int:
@@ -111,7 +113,7 @@ def start_app(
         if port != 0 and server.get_port() != port:
             raise StepsafeError(f"--port = {port}: in use (--port 0 takes any free port)")
         refuse_share_and_uploads(server)
-        intake.install(server, live.report)
+        door = intake.install(server, live.report)
         server.initial_camera.position = (0.5, -4.5, 4.0)
         server.initial_camera.look_at = (2.5, 0.3, 0.3)
         web = WebApp(server, live, user_dir=user_dir)
@@ -125,7 +127,7 @@ def start_app(
         live.stop()
         server.stop()
         raise
-    return ServedApp(server, live, web)
+    return ServedApp(server, live, web, door)
 
 
 def run(args: argparse.Namespace) -> int:
