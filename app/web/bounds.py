@@ -3,7 +3,10 @@ gizmo drag, a click): the scene file format's, plus physical limits of an editor
 
 :class:`~app.web.live_run.LiveRun` calls :func:`check_obstacles`, :func:`check_path` and
 :func:`check_config` before it changes its run, so no edit reaches the planner with a value a
-scene file could not hold. The changed part is written as a scene document
+scene file could not hold; the edits check the obstacle they make here too, before they test it
+against the robot (a 1e308 semi-axis would overflow there). Refusals are
+:class:`~app.scenes.schema.SceneError` or :class:`~controllers.errors.ParameterError`.
+The changed part is written as a scene document
 (:func:`app.scenes.scene.scene_to_document`) and validated against the format's own nodes
 (:data:`app.scenes.format.OBSTACLE`, :data:`~app.scenes.format.PATH`, the ``planner`` table): the
 same ranges and messages as a TOML file (coordinates within +-1e4 m, at most 10,000 points, the
@@ -28,8 +31,8 @@ from collections.abc import Sequence
 
 from app.scenes.format import OBSTACLE, PATH, SCENE
 from app.scenes.scene import Scene, scene_to_document
-from app.scenes.schema import SceneError, validate
-from app.web.edits import EditError
+from app.scenes.schema import validate
+from controllers.errors import ParameterError
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
@@ -61,10 +64,6 @@ _TEMPLATE = Scene(
 )
 
 
-def _refused(exc: SceneError) -> EditError:
-    return EditError(str(exc))
-
-
 def check_obstacles(obstacles: Sequence[Obstacle]) -> None:
     """Refuse obstacles a scene file could not hold or that exceed the editor's limits."""
     if not obstacles:
@@ -72,16 +71,17 @@ def check_obstacles(obstacles: Sequence[Obstacle]) -> None:
     doc = scene_to_document(_TEMPLATE.with_(obstacles=tuple(obstacles)))
     for o, item in zip(obstacles, doc["obstacles"], strict=True):
         label = f'obstacle "{o.name}"' if o.name else "obstacle"
-        try:
-            validate(item, OBSTACLE, source=label)
-        except SceneError as exc:
-            raise _refused(exc) from None
+        validate(item, OBSTACLE, source=label)
         a, b = o.ellipse.semi_axes
         if max(a, b) > MAX_SEMI_AXIS:
-            raise EditError(f"{label}: semi-axes = ({a!r}, {b!r}): must be <= {MAX_SEMI_AXIS:g} m")
+            raise ParameterError(
+                f"{label}: semi-axes = ({a!r}, {b!r}): must be <= {MAX_SEMI_AXIS:g} m"
+            )
         speed = _speed(o)
         if speed > MAX_OBSTACLE_SPEED:
-            raise EditError(f"{label}: speed = {speed:.6g}: must be <= {MAX_OBSTACLE_SPEED:g} m/s")
+            raise ParameterError(
+                f"{label}: speed = {speed:.6g}: must be <= {MAX_OBSTACLE_SPEED:g} m/s"
+            )
 
 
 def _speed(o: Obstacle) -> float:
@@ -99,30 +99,21 @@ def check_points(points: list[list[float]], closed: bool, interpolation: str) ->
     if len(points) < 2:
         return
     doc = {"kind": "points", "points": points, "closed": closed, "interpolation": interpolation}
-    try:
-        validate(doc, PATH, source="path")
-    except SceneError as exc:
-        raise _refused(exc) from None
+    validate(doc, PATH, source="path")
 
 
 def check_path(path: FunctionPath | PolylinePath, *, drawn: bool = True) -> None:
     """Refuse a path a scene file could not hold; a ``drawn`` one also longer than
     :data:`MAX_PATH_LENGTH`."""
     doc = scene_to_document(_TEMPLATE.with_(path=path))["path"]
-    try:
-        validate(doc, PATH, source="path")
-    except SceneError as exc:
-        raise _refused(exc) from None
+    validate(doc, PATH, source="path")
     if drawn and not path.length <= MAX_PATH_LENGTH:
-        raise EditError(f"path: length = {path.length:.6g}: must be <= {MAX_PATH_LENGTH:g} m")
+        raise ParameterError(f"path: length = {path.length:.6g}: must be <= {MAX_PATH_LENGTH:g} m")
 
 
 def check_config(config: PlannerConfig) -> None:
     """Refuse planner parameters a scene file could not hold, or ``p`` above :data:`MAX_P`."""
     doc = scene_to_document(_TEMPLATE.with_(planner=config))["planner"]
-    try:
-        validate(doc, _PLANNER, source="planner")
-    except SceneError as exc:
-        raise _refused(exc) from None
+    validate(doc, _PLANNER, source="planner")
     if not config.p <= MAX_P:
-        raise EditError(f"planner: p = {config.p!r}: must be <= {MAX_P:g}")
+        raise ParameterError(f"planner: p = {config.p!r}: must be <= {MAX_P:g}")

@@ -17,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from app.scenes.scene import Scene
+from app.web import bounds
 from controllers.errors import ParameterError, StepsafeError
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
@@ -94,6 +95,7 @@ class _ObstacleEdit:
         obstacles, t = list(target.obstacles), target.time
         obstacle_index(obstacles, self.index)
         new = self.after(obstacles[self.index], t)
+        bounds.check_obstacles([new])
         refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
         obstacles[self.index] = new
         target.set_obstacles(obstacles)
@@ -181,6 +183,7 @@ class AddObstacle:
     def apply(self, target: EditTarget) -> None:
         obstacles, t = target.obstacles, target.time
         new = self.obstacle(len(obstacles))
+        bounds.check_obstacles([new])
         refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
         target.set_obstacles([*obstacles, new])
 
@@ -210,11 +213,9 @@ class SetPath:
     def path(self) -> PolylinePath:
         """The drawn path; refuses fewer than two distinct points, more than the scene format
         holds, or non-finite ones."""
-        from app.web.bounds import MAX_POINTS, check_points  # bounds reads the scene format
-
         n = len(self.points) if isinstance(self.points, tuple | list) else -1
-        if n > MAX_POINTS:
-            raise EditError(f"path: {n} points: at most {MAX_POINTS} allowed")
+        if n > bounds.MAX_POINTS:
+            raise EditError(f"path: {n} points: at most {bounds.MAX_POINTS} allowed")
         if self.interpolation not in ("linear", "spline") or not isinstance(self.closed, bool):
             raise EditError(
                 f"path: interpolation = {_short(self.interpolation)}, closed = "
@@ -228,7 +229,7 @@ class SetPath:
             raise EditError(f"path: {max(n, 0)} point(s): need at least 2 distinct points")
         if not np.all(np.isfinite(pts)):
             raise EditError("path: points must be finite numbers")
-        check_points(pts.tolist(), self.closed, self.interpolation)
+        bounds.check_points(pts.tolist(), self.closed, self.interpolation)
         try:
             return PolylinePath(
                 points=tuple(map(tuple, pts.tolist())),

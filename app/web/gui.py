@@ -56,6 +56,8 @@ class WebApp:
         self.view = SceneView(server, live.biped.model, on_gizmo=self._on_gizmo)
         self._sync = threading.local()
         self._sketch: list[tuple[float, float]] | None = None
+        # Clicks arrive on viser's thread pool: one at a time may redraw the sketch.
+        self._sketch_lock = threading.RLock()
         self._click_mode: str | None = None
         self.latencies: deque[float] = deque(maxlen=10_000)  # [s] edit -> preview flushed
         self.frames_sent = 0
@@ -123,16 +125,16 @@ class WebApp:
             self._on(self.axis_b, self._shape_edit)
             self._on(self.vel, self._velocity_edit)
             self.add_obstacle = gui.add_button("Add (click ground)")
-            self.add_obstacle.on_click(lambda _: self._start_click("add"))
+            self.add_obstacle.on_click(lambda _: self._serial(self._start_click, "add"))
             self.delete_obstacle = gui.add_button("Delete selected")
             self._on(self.delete_obstacle, lambda: edits.DeleteObstacle(self._selected()))
         with gui.add_folder("Path"):
             self.draw_path = gui.add_button("Draw (click points)")
-            self.draw_path.on_click(lambda _: self._start_click("path"))
+            self.draw_path.on_click(lambda _: self._serial(self._start_click, "path"))
             self.finish_path = gui.add_button("Finish drawing")
-            self.finish_path.on_click(lambda _: self._finish_path())
+            self.finish_path.on_click(lambda _: self._serial(self._finish_path))
             self.clear_path = gui.add_button("Clear drawing")
-            self.clear_path.on_click(lambda _: self._clear_sketch())
+            self.clear_path.on_click(lambda _: self._serial(self._clear_sketch))
             self.points = gui.add_text("Points x, y; ...", "")
             self.spline = gui.add_checkbox("Spline", False)
             self.closed = gui.add_checkbox("Closed", False)
@@ -255,7 +257,15 @@ class WebApp:
             self.points.value = format_points(np.array(self._sketch))
 
     def _on_ground_click(self, event) -> None:
-        self.ground_click(event.ray_origin, event.ray_direction)
+        self._serial(self.ground_click, event.ray_origin, event.ray_direction)
+
+    def _serial(self, fn: Callable[..., None], *args) -> None:
+        """Run a click-mode callback alone (they share the sketch); a failure is a fault."""
+        try:
+            with self._sketch_lock:
+                fn(*args)
+        except Exception as exc:
+            self.live.fault("GUI callback", exc)
 
     def _finish_path(self) -> None:
         self.server.scene.remove_click_callback()

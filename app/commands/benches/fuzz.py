@@ -209,8 +209,11 @@ async def fuzz_tab(url: str, fuzzer: Fuzzer, count: int | None, seconds: float, 
         client = ViserClient(url)
         await client.connect()
         try:
-            while (msgs := await client.receive(0.5)) is not None:
-                learn_inputs(msgs, fuzzer.inputs)  # the initial scene and GUI
+            learn_end = time.perf_counter() + 1.0  # the initial scene and GUI
+            while (left := learn_end - time.perf_counter()) > 0:
+                if (msgs := await client.receive(left)) is None:
+                    break
+                learn_inputs(msgs, fuzzer.inputs)
             while time.perf_counter() < end and (count is None or sent < count):
                 await client.send(fuzzer.message())
                 sent += 1
@@ -228,10 +231,15 @@ async def fuzz_tab(url: str, fuzzer: Fuzzer, count: int | None, seconds: float, 
     return packets, reconnects
 
 
-async def run_fuzz(url: str, clients: int, seconds: float, rate: float, hostile: float, seed: int):
-    fuzzers = [Fuzzer(seed + i, hostile=hostile, run_buttons=0.05) for i in range(clients)]
+async def run_fuzz(args: argparse.Namespace) -> dict[str, Any]:
+    """``args.clients`` tabs fuzzing ``args.url`` (see :func:`main`'s options)."""
+    fuzzers = [
+        Fuzzer(args.seed + i, hostile=args.hostile, run_buttons=args.run_buttons)
+        for i in range(args.clients)
+    ]
     results = await asyncio.gather(
-        *(fuzz_tab(url, f, None, seconds, rate) for f in fuzzers), return_exceptions=True
+        *(fuzz_tab(args.url, f, args.count, args.seconds, args.rate) for f in fuzzers),
+        return_exceptions=True,
     )
     sent: Counter[str] = Counter()
     for f in fuzzers:
@@ -253,8 +261,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate", type=float, default=4.0, help="messages per second per tab")
     parser.add_argument("--hostile", type=float, default=0.2)
     parser.add_argument("--seed", type=int, default=0)
-    a = parser.parse_args(argv)
-    result = asyncio.run(run_fuzz(a.url, a.clients, a.seconds, a.rate, a.hostile, a.seed))
+    parser.add_argument("--count", type=int, default=None, help="messages per tab (or --seconds)")
+    parser.add_argument(
+        "--run-buttons", type=float, default=0.05, help="share of Pause/Step/Reset/Load kept"
+    )
+    result = asyncio.run(run_fuzz(parser.parse_args(argv)))
     print(RESULT, json.dumps(result), flush=True)
     return 0
 
