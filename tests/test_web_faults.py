@@ -87,7 +87,8 @@ def test_a_fault_pauses_once_and_reset_recovers(where, monkeypatch, caplog):
         drawn = served.web.frames_sent
         live.submit(edits.Reset())
         live.submit(edits.Play())
-        assert wait_for(lambda: live.frame().status.fault == "" and live.biped.time > 0.5)
+        ok = wait_for(lambda: live.frame().status.fault == "" and live.biped.time > 0.5)
+        assert ok, (live.supervisor.fault, live.supervisor.episodes, live.frame().messages[-3:])
         assert live.playing and live.biped.time != time_before
         assert wait_for(lambda: served.web.frames_sent > drawn + 3)  # drawing again
         assert "Reset or Load" not in served.web.status_md.content

@@ -318,7 +318,7 @@ class WebApp:
             try:
                 self.render(frame)
             except Exception as exc:  # drawing must never stop the app: a fault, logged once
-                self.live.fault("render", exc)
+                self.live.fault("render", exc, frame.version)
 
     def render(self, frame: Frame) -> None:
         """Draw ``frame`` (one atomic block), then flush."""

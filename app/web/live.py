@@ -78,6 +78,7 @@ class LiveSession:
         self._stop = threading.Event()
         self.supervisor = Supervisor()
         """the fault state (:mod:`app.web.supervisor`)"""
+        self._recovered_version = 0  # the last frame published before the last recovery
         self.ticked_wall = 0.0  # wall time spent ticking [s]
         self.lagging = False  # the loop dropped time to keep up (see _run_budget)
         self.run = LiveRun(scene, preview=preview, speed=speed, report=self.report)
@@ -191,6 +192,7 @@ class LiveSession:
                 else:
                     edit.apply(self.run)
                 self.supervisor.clear()
+                self._recovered_version = self._frame_version  # later frames are new
             else:
                 edit.apply(self.run)
         except StepsafeError as exc:  # a refused value (EditError, or a constructor's check)
@@ -198,12 +200,16 @@ class LiveSession:
         except Exception as exc:  # a bug must not kill the session
             self.fault(f"edit {type(edit).__name__}", exc)
 
-    def fault(self, where: str, exc: BaseException) -> None:
+    def fault(self, where: str, exc: BaseException, version: int | None = None) -> None:
         """An unexpected exception ``where`` (tick, edit, preview, render, ...): pause, keep the
         last good state, tell the user once (:class:`~app.web.supervisor.Supervisor`). Safe
-        from any thread; never raises."""
-        text = self.supervisor.record(where, exc)
+        from any thread; never raises. ``version``: the frame it happened with (the renderer's);
+        a frame from before the last recovery is no new fault."""
         with self._lock:
+            if version is not None and version <= self._recovered_version:
+                log.debug("%s with frame %d, from before the recovery: ignored", where, version)
+                return
+            text = self.supervisor.record(where, exc)
             self.run.pause()
             if text is not None:
                 self._keep_message("error", f"{text} (paused: {RECOVER_HINT})")
