@@ -47,6 +47,10 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
         "app.runs.figures.fig2",
         "Fig. 2: CBF-CLF on the linear (18), nonlinear (19)",
     ),
+    ("bench", "soak"): (
+        "app.commands.benches.soak",
+        "web app: minutes of random edits from tabs (memory, time, tracebacks)",
+    ),
     ("bench", "controllers"): (
         "app.commands.benches.controllers",
         "CBF-CLF (17) solve time per solver",

@@ -24,6 +24,7 @@ import logging
 import math
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -148,6 +149,9 @@ def install(server: Any, report: Callable[[str, str], None]) -> _Throttle:
     handles = server.gui._gui_input_handle_from_uuid  # noqa: SLF001 (same)
     dispatch = interface._handle_incoming_message  # noqa: SLF001 (same)
     throttle = _Throttle(report)
+    # viser's decoder warns with the whole value when a field has the wrong shape (megabytes for
+    # a hostile list); such messages are refused here anyway.
+    warnings.filterwarnings("ignore", message=r"\[viser\] .* does not match annotation")
 
     async def vetted(client_id: int, message: Any) -> None:
         try:
