@@ -55,10 +55,11 @@ def parse_points(text: str) -> tuple[tuple[float, float], ...]:
     if not isinstance(text, str) or len(text) > MAX_TEXT:
         size = len(text) if isinstance(text, str) else type(text).__name__
         raise edits.EditError(f"path points = <text of {size} characters>: at most {MAX_TEXT}")
-    if text.count(";") + text.count("\n") > MAX_POINTS:
+    parts = [p for p in text.replace("\n", ";").split(";") if p.strip()]
+    if len(parts) > MAX_POINTS:
         raise edits.EditError(f"path points: more than {MAX_POINTS} points")
     out = []
-    for i, part in enumerate(p for p in text.replace("\n", ";").split(";") if p.strip()):
+    for i, part in enumerate(parts):
         try:
             x, y = (float(v) for v in part.split(","))
         except ValueError:
