@@ -52,6 +52,17 @@ MAX_TEXT = 40 * MAX_POINTS
 """Longest text a GUI field may hold [characters]: the points field at ~40 per point."""
 
 _PLANNER = SCENE.fields["planner"]
+
+
+def short(value: object, limit: int = 60) -> str:
+    """``value`` as a refusal message quotes it: its ``repr`` cut to ``limit`` characters, or
+    ``<list of N items>`` for a longer container or string (a refused value may be huge)."""
+    if isinstance(value, list | tuple | dict | str | bytes) and len(value) > limit:
+        return f"<{type(value).__name__} of {len(value)} items>"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 _TEMPLATE = Scene(
     name="",
     description="",

@@ -211,16 +211,11 @@ class SetPath:
     interpolation: str = "linear"
 
     def path(self) -> PolylinePath:
-        """The drawn path; refuses fewer than two distinct points, more than the scene format
-        holds, or non-finite ones."""
+        """The drawn path; refuses fewer than two distinct points, non-finite ones, and what
+        the scene format would not hold (:func:`app.web.bounds.check_points`)."""
         n = len(self.points) if isinstance(self.points, tuple | list) else -1
         if n > bounds.MAX_POINTS:
             raise EditError(f"path: {n} points: at most {bounds.MAX_POINTS} allowed")
-        if self.interpolation not in ("linear", "spline") or not isinstance(self.closed, bool):
-            raise EditError(
-                f"path: interpolation = {_short(self.interpolation)}, closed = "
-                f"{_short(self.closed)}: expected 'linear' or 'spline', and a boolean"
-            )
         try:
             pts = np.asarray(self.points, dtype=float)
         except (TypeError, ValueError, OverflowError):
@@ -335,7 +330,9 @@ class SetPreview:
     def value(self) -> int:
         ok = isinstance(self.n, int) and not isinstance(self.n, bool)
         if not (ok and 0 <= self.n <= MAX_PREVIEW):
-            raise EditError(f"preview = {_short(self.n)}: must be an integer in [0, {MAX_PREVIEW}]")
+            raise EditError(
+                f"preview = {bounds.short(self.n)}: must be an integer in [0, {MAX_PREVIEW}]"
+            )
         return self.n
 
     def apply(self, target: EditTarget) -> None:
@@ -385,17 +382,7 @@ def finite(name: str, *values: float) -> None:
         except OverflowError:
             ok = False
         if not ok:
-            raise EditError(f"{name} = {_short(v)}: must be a finite number")
-
-
-def _short(value: object, limit: int = 60) -> str:
-    """``repr(value)`` cut to ``limit`` characters (a refused value may be huge)."""
-    text = (
-        repr(value)
-        if not isinstance(value, list | tuple | dict) or len(value) < 100
-        else (f"<{type(value).__name__} of {len(value)} items>")
-    )
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+            raise EditError(f"{name} = {bounds.short(v)}: must be a finite number")
 
 
 def semi_axes(a: float, b: float) -> None:
@@ -408,7 +395,7 @@ def semi_axes(a: float, b: float) -> None:
 def obstacle_index(obstacles: Sequence[Obstacle], index: int) -> None:
     ok = isinstance(index, int) and not isinstance(index, bool)
     if not (ok and 0 <= index < len(obstacles)):
-        raise EditError(f"obstacle {_short(index)}: no such obstacle (have {len(obstacles)})")
+        raise EditError(f"obstacle {bounds.short(index)}: no such obstacle (have {len(obstacles)})")
 
 
 def _translated(motion: Static | ConstantVelocity | Waypoints, delta: np.ndarray):

@@ -22,7 +22,7 @@ import numpy as np
 import viser
 
 from app.web import edits
-from app.web.bounds import MAX_POINTS
+from app.web.bounds import MAX_POINTS, short
 from app.web.frame import Frame
 from app.web.inputs import (
     format_points,
@@ -182,8 +182,7 @@ class WebApp:
             except StepsafeError as exc:  # a bad value, or a scene file that does not load
                 self.live.report("warning", str(exc))
             except (TypeError, ValueError, OverflowError):  # a value of the wrong kind
-                value = repr(getattr(handle, "value", None))
-                value = value if len(value) <= 40 else value[:37] + "..."
+                value = short(getattr(handle, "value", None), 40)
                 self.live.report("warning", f"{handle.label} = {value}: expected a valid value")
             except Exception as exc:
                 self.live.fault("GUI callback", exc)

@@ -13,7 +13,7 @@ import numpy as np
 
 from app.scenes.scene import Scene, load_scene, load_shipped, shipped_scenes
 from app.web import edits
-from app.web.bounds import MAX_POINTS, MAX_TEXT
+from app.web.bounds import MAX_POINTS, MAX_TEXT, short
 
 
 def scene_catalogue(user_dir: Path | None) -> dict[str, Callable[[], Scene]]:
@@ -34,8 +34,7 @@ def pick_scene(catalogue: dict[str, Callable[[], Scene]], label: object) -> Scen
     """Load the scene the picker's ``label`` names; anything not listed is refused."""
     loader = catalogue.get(label) if isinstance(label, str) else None
     if loader is None:
-        shown = repr(label) if len(repr(label)) <= 60 else repr(label)[:57] + "..."
-        raise edits.EditError(f"scene = {shown}: expected one of the listed scenes")
+        raise edits.EditError(f"scene = {short(label)}: expected one of the listed scenes")
     return loader()
 
 

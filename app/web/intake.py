@@ -28,16 +28,13 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-from app.web.bounds import MAX_TEXT
+from app.web.bounds import MAX_TEXT, short
 
 log = logging.getLogger("stepsafe.web")
 
 
-def _short(value: object, limit: int = 40) -> str:
-    if isinstance(value, list | tuple | dict | str | bytes) and len(value) > limit:
-        return f"<{type(value).__name__} of {len(value)} items>"
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+def _shown(value: object) -> str:
+    return short(value, 40)
 
 
 def _number(v: object) -> bool:
@@ -62,9 +59,9 @@ def gui_value_problem(handle: Any, updates: object) -> str | None:
     (``"label = value: expected ..."``), or None."""
     label = getattr(handle, "label", "input")
     if not isinstance(updates, dict) or set(updates) != {"value"}:
-        return f"{label}: only its value may be set (got {_short(updates)})"
+        return f"{label}: only its value may be set (got {_shown(updates)})"
     new, cur = updates["value"], handle.value
-    shown = f"{label} = {_short(new)}"
+    shown = f"{label} = {_shown(new)}"
     lo, hi = getattr(handle, "min", None), getattr(handle, "max", None)
     if isinstance(cur, bool):
         return None if isinstance(new, bool) else f"{shown}: expected true or false"
@@ -104,8 +101,8 @@ def message_problem(message: Any, gui_handle: Callable[[str], Any]) -> str | Non
         return None if handle is None else gui_value_problem(handle, message.updates)
     if kind == "TransformControlsUpdateMessage":
         if not (_numbers(message.wxyz, 4) and _numbers(message.position, 3)):
-            pose = f"({_short(message.wxyz)}, {_short(message.position)})"
-            return f"gizmo {_short(message.name)} pose = {pose}: expected 4 and 3 finite numbers"
+            pose = f"({_shown(message.wxyz)}, {_shown(message.position)})"
+            return f"gizmo {_shown(message.name)} pose = {pose}: expected 4 and 3 finite numbers"
         return None
     if kind == "ScenePointerMessage":
         ray = (message.ray_origin, message.ray_direction)
@@ -114,7 +111,7 @@ def message_problem(message: Any, gui_handle: Callable[[str], Any]) -> str | Non
         ok = ok and isinstance(screen, list | tuple) and 0 < len(screen) <= 2
         ok = ok and all(_numbers(p, 2) for p in screen)
         if not ok:
-            return f"click ray = {_short(ray)}: expected 3 and 3 finite numbers"
+            return f"click ray = {_shown(ray)}: expected 3 and 3 finite numbers"
         return None
     return None
 
