@@ -48,7 +48,9 @@ def _pair(**bounds: float) -> Any:
 
 
 XY = _pair(ge=-_COORD, le=_COORD)
-PointList = Annotated[list[XY], Field(min_length=2, max_length=10_000)]
+MAX_POINTS = 10_000
+"""Most points of a path or a waypoint motion (a drawn path in the web app too)."""
+PointList = Annotated[list[XY], Field(min_length=2, max_length=MAX_POINTS)]
 _FP, _P, _M = FUNCTION_PATH_RANGES, PLANNER_RANGES, MAP_RANGES
 
 

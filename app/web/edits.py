@@ -17,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from app.scenes.scene import Scene
+from app.web import bounds
 from controllers.errors import ParameterError, StepsafeError
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
@@ -94,6 +95,7 @@ class _ObstacleEdit:
         obstacles, t = list(target.obstacles), target.time
         obstacle_index(obstacles, self.index)
         new = self.after(obstacles[self.index], t)
+        bounds.check_obstacles([new])
         refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
         obstacles[self.index] = new
         target.set_obstacles(obstacles)
@@ -181,6 +183,7 @@ class AddObstacle:
     def apply(self, target: EditTarget) -> None:
         obstacles, t = target.obstacles, target.time
         new = self.obstacle(len(obstacles))
+        bounds.check_obstacles([new])
         refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
         target.set_obstacles([*obstacles, new])
 
@@ -208,12 +211,20 @@ class SetPath:
     interpolation: str = "linear"
 
     def path(self) -> PolylinePath:
-        """The drawn path; refuses fewer than two distinct points or non-finite ones."""
-        pts = np.asarray(self.points, dtype=float)
+        """The drawn path; refuses fewer than two distinct points, non-finite ones, and what
+        the scene format would not hold (:func:`app.web.bounds.check_points`)."""
+        n = len(self.points) if isinstance(self.points, tuple | list) else -1
+        if n > bounds.MAX_POINTS:
+            raise EditError(f"path: {n} points: at most {bounds.MAX_POINTS} allowed")
+        try:
+            pts = np.asarray(self.points, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            pts = np.zeros((0, 3))
         if pts.ndim != 2 or pts.shape[1] != 2 or not len(pts):
-            raise EditError(f"path: {len(self.points)} point(s): need at least 2 distinct points")
+            raise EditError(f"path: {max(n, 0)} point(s): need at least 2 distinct points")
         if not np.all(np.isfinite(pts)):
             raise EditError("path: points must be finite numbers")
+        bounds.check_points(pts.tolist(), self.closed, self.interpolation)
         try:
             return PolylinePath(
                 points=tuple(map(tuple, pts.tolist())),
@@ -317,8 +328,11 @@ class SetPreview:
     n: int
 
     def value(self) -> int:
-        if not (isinstance(self.n, int) and 0 <= self.n <= MAX_PREVIEW):
-            raise EditError(f"preview = {self.n!r}: must be an integer in [0, {MAX_PREVIEW}]")
+        ok = isinstance(self.n, int) and not isinstance(self.n, bool)
+        if not (ok and 0 <= self.n <= MAX_PREVIEW):
+            raise EditError(
+                f"preview = {bounds.short(self.n)}: must be an integer in [0, {MAX_PREVIEW}]"
+            )
         return self.n
 
     def apply(self, target: EditTarget) -> None:
@@ -359,10 +373,16 @@ Edit = (
 
 
 def finite(name: str, *values: float) -> None:
-    """Refuse NaN and infinities, naming the field."""
+    """Refuse anything but finite real numbers (NaN, infinities, booleans, strings, an int
+    too large for a float), naming the field."""
     for v in values:
-        if not (isinstance(v, int | float) and math.isfinite(v)):
-            raise EditError(f"{name} = {v!r}: must be a finite number")
+        ok = isinstance(v, int | float) and not isinstance(v, bool)
+        try:
+            ok = ok and math.isfinite(float(v))
+        except OverflowError:
+            ok = False
+        if not ok:
+            raise EditError(f"{name} = {bounds.short(v)}: must be a finite number")
 
 
 def semi_axes(a: float, b: float) -> None:
@@ -373,8 +393,9 @@ def semi_axes(a: float, b: float) -> None:
 
 
 def obstacle_index(obstacles: Sequence[Obstacle], index: int) -> None:
-    if not (isinstance(index, int) and 0 <= index < len(obstacles)):
-        raise EditError(f"obstacle {index!r}: no such obstacle (have {len(obstacles)})")
+    ok = isinstance(index, int) and not isinstance(index, bool)
+    if not (ok and 0 <= index < len(obstacles)):
+        raise EditError(f"obstacle {bounds.short(index)}: no such obstacle (have {len(obstacles)})")
 
 
 def _translated(motion: Static | ConstantVelocity | Waypoints, delta: np.ndarray):

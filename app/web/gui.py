@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import viser
 
-from app.web import edits
+from app.web import edits, intake
 from app.web.camera import PANEL_PX, framing_view, scene_box
 from app.web.frame import Frame
 from app.web.guard import refuse_client_uploads
@@ -45,9 +45,16 @@ class WebApp:
     """
 
     def __init__(
-        self, server: viser.ViserServer, live: LiveSession, *, user_dir: Path | None = None
+        self,
+        server: viser.ViserServer,
+        live: LiveSession,
+        *,
+        user_dir: Path | None = None,
+        door: object | None = None,
     ) -> None:
         self.server, self.live = server, live
+        self.door = door
+        """the :mod:`app.web.intake` throttle of the server's message check (None: unchecked)"""
         self.user_dir = user_dir
         self.catalogue = scene_catalogue(user_dir)
         server.gui.configure_theme(control_width="large", show_share_button=False)
@@ -83,6 +90,8 @@ class WebApp:
         try:
             refuse_client_uploads(client)  # no input of this panel asks for a file
             self.open_tab(client.client_id, client.gui, client.scene, client)
+            if self.door is not None:  # the tab's own inputs pass the same check
+                intake.install_client(client, self.door)
         except Exception:
             log.exception("building a tab's panel failed")
 
@@ -162,9 +171,8 @@ class WebApp:
             last = frame.version
             try:
                 self.render(frame)
-            except Exception as exc:  # drawing must never stop the app
-                log.exception("render failed")
-                self.live.report("error", f"render: {type(exc).__name__}: {exc}")
+            except Exception as exc:  # drawing must never stop the app: a fault, logged once
+                self.live.fault("render", exc, frame.version)
 
     def render(self, frame: Frame) -> None:
         """Draw ``frame`` into the scene and every tab's panel (one atomic block), then flush."""

@@ -62,6 +62,8 @@ class ServedApp:
     server: Any
     live: Any
     web: Any
+    intake: Any = None
+    """the :mod:`app.web.intake` door (its ``refused`` counts refused client messages)"""
 
     @property
     def port(self) -> int:
@@ -98,6 +100,7 @@ def start_app(
     """
     import viser
 
+    from app.web import intake
     from app.web.guard import OriginPolicy, guarded_server, refuse_share_and_uploads
     from app.web.gui import WebApp
     from app.web.inputs import default_scene
@@ -110,7 +113,8 @@ def start_app(
         if port != 0 and server.get_port() != port:
             raise StepsafeError(f"--port = {port}: in use (--port 0 takes any free port)")
         refuse_share_and_uploads(server)
-        web = WebApp(server, live, user_dir=user_dir)
+        door = intake.install(server, live.report)
+        web = WebApp(server, live, user_dir=user_dir, door=door)
         if playing:
             from app.web.edits import Play
 
@@ -121,7 +125,7 @@ def start_app(
         live.stop()
         server.stop()
         raise
-    return ServedApp(server, live, web)
+    return ServedApp(server, live, web, door)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -17,9 +17,11 @@ def _num(value: float | None, fmt: str = ".3g") -> str:
 
 def status_markdown(s: Status) -> str:
     """The status table: state, step, dphi, solver status and time, fallback, barrier,
-    clearance. The state is final when the run stops: fallen, at the path end, or paused at a
-    step (after Step or Pause)."""
-    if s.fallen:
+    clearance. The state is final when the run stops: stopped on an error, fallen, at the path
+    end, or paused at a step (after Step or Pause)."""
+    if s.fault:
+        state = f"stopped on an error ({s.fault}): press Reset or Load"
+    elif s.fallen:
         state = "fallen, Reset to restart"
     elif s.reached_end:
         state = f"reached the path end at step {s.step}, Reset to replay"
@@ -44,6 +46,8 @@ def status_markdown(s: Status) -> str:
 
 def alert_markdown(s: Status) -> str:
     """One plain line when something is wrong (fall, infeasible step, collision), else empty."""
+    if s.fault:
+        return f"**ERROR**: {s.fault}. The session is paused: press **Reset** or **Load**."
     if s.fallen:
         return "**FALLEN**: the robot fell. Press **Reset**."
     parts = []

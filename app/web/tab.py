@@ -22,8 +22,16 @@ import numpy as np
 import viser
 
 from app.web import edits
+from app.web.bounds import MAX_POINTS, short
 from app.web.frame import Frame
-from app.web.inputs import format_number, format_points, parse_number, parse_points, path_spacing
+from app.web.inputs import (
+    format_number,
+    format_points,
+    parse_number,
+    parse_points,
+    path_spacing,
+    pick_scene,
+)
 from app.web.panel import FIELDS, Panel, edit_for, field_keys
 from app.web.status import (
     alert_markdown,
@@ -71,6 +79,7 @@ class Tab:
         self.toasts: deque[tuple[str, str]] = deque(maxlen=100)  # (level, text) shown
         self.last_download: tuple[str, bytes] | None = None
         self._lock = threading.RLock()  # draws (render thread) vs callbacks (thread pool)
+        self._serial = threading.RLock()  # one callback action at a time in this tab
         self._frame: Frame | None = None  # the frame drawn last
         self._shown: dict[str, str] = {}  # field -> text written from the session
         self._session: dict[str, str] = {}  # field -> the session's value, formatted
@@ -93,7 +102,10 @@ class Tab:
             (ui.step, edits.SingleStep),
             (ui.reset, edits.Reset),
             (ui.delete_obstacle, lambda: edits.DeleteObstacle(self._selected())),
-            (ui.load, lambda: edits.LoadScene(self.app.catalogue[self.ui.picker.value]())),
+            (
+                ui.load,
+                lambda: edits.LoadScene(pick_scene(self.app.catalogue, self.ui.picker.value)),
+            ),
         ):
             handle.on_click(lambda _e, make=make: self._guarded(lambda: self.submit(make())))
         for name, form in ui.forms.items():
@@ -106,10 +118,10 @@ class Tab:
         ):
             button.on_click(lambda _e, name=name: self._guarded(lambda: self.commit(name)))
         ui.obstacle.on_update(lambda _e: self._obstacle_selected())
-        ui.add_obstacle.on_click(lambda _e: self.start_click("add"))
-        ui.draw_path.on_click(lambda _e: self.start_click("path"))
+        ui.add_obstacle.on_click(lambda _e: self._guarded(lambda: self.start_click("add")))
+        ui.draw_path.on_click(lambda _e: self._guarded(lambda: self.start_click("path")))
         ui.finish_path.on_click(lambda _e: self._guarded(self.finish_path))
-        ui.clear_path.on_click(lambda _e: self.clear_sketch())
+        ui.clear_path.on_click(lambda _e: self._guarded(self.clear_sketch))
         ui.rescan.on_click(lambda _e: self.app.rescan())
         live = self.live
         for button, name, make in (
@@ -119,15 +131,23 @@ class Tab:
         ):
             button.on_click(lambda e, name=name, make=make: self._download(e, name, make))
 
+    def _load_edit(self) -> edits.Edit:
+        """Load the picked scene (only the picker's allow-list: a crafted label is refused)."""
+        return edits.LoadScene(pick_scene(self.app.catalogue, self.ui.picker.value))
+
     def _guarded(self, action: Callable[[], None]) -> None:
-        """Run a callback's action; a refused value becomes a toast in this tab."""
+        """Run a callback's action, one at a time in this tab (viser runs callbacks on a thread
+        pool; clicks share the sketch): a refused value becomes a toast in this tab, a value of
+        the wrong kind a warning, anything else a fault of the session (paused, shown once)."""
         try:
-            action()
+            with self._serial:
+                action()
         except StepsafeError as exc:  # a bad value, or a scene file that does not load
             self.toast("warning", str(exc))
+        except (TypeError, ValueError, OverflowError) as exc:  # a value of the wrong kind
+            self.toast("warning", f"expected a valid value ({short(str(exc), 80)})")
         except Exception as exc:
-            log.exception("GUI callback failed")
-            self.toast("error", f"{type(exc).__name__}: {exc}")
+            self.live.fault("GUI callback", exc)
 
     def submit(self, edit: edits.Edit) -> None:
         """Queue ``edit``; the panel shows the session's values again once it is applied."""
@@ -269,6 +289,8 @@ class Tab:
             self.scene.remove_click_callback(self._on_ground_click)
             self.submit(edits.AddObstacle(float(x), float(y)))
         elif self.click_mode == "path" and self.sketch is not None:
+            if len(self.sketch) >= MAX_POINTS:
+                raise edits.EditError(f"path: at most {MAX_POINTS} points: press Finish drawing")
             self.sketch.append((float(x), float(y)))
             self._draw_sketch()
             self.ui.points.value = format_points(np.array(self.sketch))
