@@ -25,6 +25,7 @@ import numpy as np
 
 from controllers.cbf.dcbf import ExponentialCBF
 from controllers.cbf.scalar_program import minimize_scalar_program
+from controllers.cbf.scaling import ScaledProgram, solve_rescaled
 from controllers.results import Status
 
 if TYPE_CHECKING:
@@ -54,19 +55,16 @@ def _certified_infeasible(program: CbfClfProgram) -> bool:
     return program.cbf is not None and program.cbf.value(program.max_margin_input()) > 0
 
 
-def _from_cvxpy(problem, u, program: CbfClfProgram) -> RawSolution:
-    import cvxpy as cp
-
-    status = problem.status
-    if status == cp.OPTIMAL:
-        return RawSolution(Status.OPTIMAL, np.asarray(u.value, float).reshape(-1), status)
-    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        return RawSolution(Status.INFEASIBLE, None, status)
-    if status == cp.OPTIMAL_INACCURATE and u.value is not None:
-        u_val = np.asarray(u.value, float).reshape(-1)
-        if _feasible(program, u_val):
-            return RawSolution(Status.OPTIMAL, u_val, status)
-    return _failure(program, str(status))
+# Clarabel's stopping tolerances on the scaled program (defaults 1e-8): every datum and the
+# optimal cost are O(1) there, so 1e-10 is reachable, and it is what agreement with the exact
+# path to 1e-6 in u needs on programs whose u enters the cost with weight w_u << 1.
+CLARABEL_TOLERANCES = {
+    "tol_gap_abs": 1e-10,
+    "tol_gap_rel": 1e-10,
+    "tol_feas": 1e-10,
+    "tol_infeas_abs": 1e-10,
+    "tol_infeas_rel": 1e-10,
+}
 
 
 def _failure(program: CbfClfProgram, message: str) -> RawSolution:
@@ -80,55 +78,66 @@ def _failure(program: CbfClfProgram, message: str) -> RawSolution:
     return RawSolution(Status.SOLVER_FAILURE, None, message)
 
 
-def _scaled_clf(program: CbfClfProgram) -> tuple[Array, Array, float, float]:
-    """The CLF row and weight with ``d = sigma d'``, ``sigma = 1 + |r|``: (L, q, r, p) scaled.
+def _answer(program: CbfClfProgram, status: str, u: Array | None) -> RawSolution:
+    """A conic solver's status (cvxpy's or Clarabel's names) and input as a RawSolution."""
+    if status in ("optimal", "Solved"):
+        return RawSolution(Status.OPTIMAL, u, status)
+    if status in (
+        "infeasible",
+        "infeasible_inaccurate",
+        "PrimalInfeasible",
+        "AlmostPrimalInfeasible",
+    ):
+        return RawSolution(Status.INFEASIBLE, None, status)
+    inaccurate = status == "optimal_inaccurate" or status.startswith("Almost")
+    if inaccurate and u is not None and _feasible(program, u):
+        return RawSolution(Status.OPTIMAL, u, status)
+    return _failure(program, status)
 
-    ``|L u|^2 + q.u + r <= sigma d'`` divided by sigma, cost ``p sigma^2 d'^2``: the same
-    program with the row of order 1. Far from the origin r reaches 1e4, and unscaled, Clarabel
-    through cvxpy returned inputs 6e-5 off the exact optimum; scaled, 3e-8.
-    """
-    clf = program.clf
-    sigma = 1.0 + abs(clf.r)
-    return clf.L / math.sqrt(sigma), clf.q / sigma, clf.r / sigma, program.p * sigma * sigma
 
-
-def _formulate(cp, m: int, L, q, r, qb, rb, p, u_min, u_max, *, with_clf: bool = True):
-    """Program (14) in cvxpy: ``|L u|^2 + q.u + r <= d`` keeps DPP with L a Parameter.
+def _formulate(cp, m: int, L, q, r, c_e, qb, rb, w, v_min, v_max, *, with_clf: bool = True):
+    """The scaled program (:class:`ScaledProgram`) in cvxpy; DPP with any of the data Parameters.
 
     With ``p = 0`` the relaxation is free and the CLF row vacuous; it is left out
     (``with_clf=False``) because a free, costless ``d`` leaves interior-point methods unbounded.
     """
-    u, d = cp.Variable(m), cp.Variable()
-    constraints = [u >= u_min, u <= u_max]
-    cost = cp.sum_squares(u)
+    v, e = cp.Variable(m), cp.Variable()
+    constraints = [v >= v_min, v <= v_max]
+    cost = w[0] * cp.sum_squares(v)
     if with_clf:
-        constraints.append(cp.sum_squares(L @ u) + q @ u + r <= d)
-        cost = cost + p * cp.square(d)
+        constraints.append(cp.sum_squares(L @ v) + q @ v + r <= c_e * e)
+        cost = cost + w[1] * cp.square(e)
     if qb is not None:
-        constraints.append(qb @ u + rb <= 0)
-    return cp.Problem(cp.Minimize(cost), constraints), u
+        constraints.append(qb @ v + rb <= 0)
+    return cp.Problem(cp.Minimize(cost), constraints), v
 
 
-def _solve_with_clarabel(problem, u, program: CbfClfProgram) -> RawSolution:
-    """Solve a cvxpy formulation of ``program`` with Clarabel; a solver error is a failure."""
+def _solve_with_clarabel(problem, v, scaled: ScaledProgram, program: CbfClfProgram):
+    """Solve a cvxpy formulation with Clarabel: (answer, last iterate), both in units of u.
+
+    ``warm_start=False``: with it cvxpy re-uses the Clarabel solver of the previous call
+    through its data update, which keeps the previous program's equilibration; a DPP
+    controller then failed on programs that a fresh one solved (solve-history dependence).
+    """
     import cvxpy as cp
 
     try:
         with warnings.catch_warnings():
-            # "Solution may be inaccurate": _from_cvxpy checks such answers itself.
+            # "Solution may be inaccurate": _answer checks such answers itself.
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=cp.CLARABEL)
+            problem.solve(solver=cp.CLARABEL, warm_start=False, **CLARABEL_TOLERANCES)
     except cp.error.SolverError as exc:
-        return _failure(program, str(exc))
-    return _from_cvxpy(problem, u, program)
+        return _failure(program, str(exc)), None
+    u = None if v.value is None else scaled.u(v.value)
+    return _answer(program, str(problem.status), u), u
 
 
 class CvxpyDppSolver:
     """cvxpy + Clarabel, compiled once per problem structure; parameters assigned per step.
 
-    All program data but ``p`` travel in one parameter vector ``theta`` (sliced into L, q, r,
-    the barrier row and the bounds): assigning one cvxpy Parameter costs about as much as
-    assigning seven, so packing them saves ~0.1-0.3 ms per step.
+    All scaled program data but the weights travel in one parameter vector ``theta`` (sliced
+    into L, q, r, c_e, the barrier row and the bounds): assigning one cvxpy Parameter costs
+    about as much as assigning seven, so packing them saves ~0.1-0.3 ms per step.
     """
 
     def __init__(self, *, n: int, m: int) -> None:
@@ -139,36 +148,38 @@ class CvxpyDppSolver:
         import cvxpy as cp
 
         m = self.m
-        sizes = {"L": k * m, "q": m, "r": 1, "qb": m if has_cbf else 0, "rb": int(has_cbf)}
-        sizes |= {"u_min": m, "u_max": m}
+        sizes = {"L": k * m, "q": m, "r": 1, "c_e": 1, "qb": m if has_cbf else 0}
+        sizes |= {"rb": int(has_cbf), "v_min": m, "v_max": m}
         theta = cp.Parameter(sum(sizes.values()))
         part, i = {}, 0
         for name, size in sizes.items():
             part[name] = theta[i : i + size]
             i += size
-        p = cp.Parameter(nonneg=True)
+        w = cp.Parameter(2, nonneg=True)
         L = cp.reshape(part["L"], (k, m), order="C")
-        problem, u = _formulate(
-            cp, m, L, part["q"], part["r"][0], part["qb"] if has_cbf else None,
-            part["rb"][0] if has_cbf else None, p, part["u_min"], part["u_max"],
+        problem, v = _formulate(
+            cp, m, L, part["q"], part["r"][0], part["c_e"][0], part["qb"] if has_cbf else None,
+            part["rb"][0] if has_cbf else None, w, part["v_min"], part["v_max"],
             with_clf=with_clf,
         )  # fmt: skip
         assert problem.is_dcp(dpp=True)
-        return problem, u, theta, p
+        return problem, v, theta, w
 
     def solve(self, program: CbfClfProgram) -> RawSolution:
-
         key = (program.cbf is not None, program.p > 0)
         if key not in self._built:
             self._built[key] = self._build(*key, program.clf.L.shape[0])
-        problem, u, theta, p = self._built[key]
-        L, q, r, p_scaled = _scaled_clf(program)
-        values = [L.reshape(-1), q, [r]]
-        if program.cbf is not None:
-            values += [program.cbf.q, [program.cbf.r]]
-        theta.value = np.concatenate([*values, program.u_min, program.u_max])
-        p.value = p_scaled
-        return _solve_with_clarabel(problem, u, program)
+        problem, v, theta, w = self._built[key]
+
+        def solve_scaled(sp: ScaledProgram):
+            values = [sp.L.reshape(-1), sp.q, [sp.r, sp.c_e]]
+            if sp.q_b is not None:
+                values += [sp.q_b, [sp.r_b]]
+            theta.value = np.concatenate([*values, sp.v_min, sp.v_max])
+            w.value = np.array([sp.w_u, sp.w_d])
+            return _solve_with_clarabel(problem, v, sp, program)
+
+        return solve_rescaled(program, solve_scaled)
 
 
 class CvxpyRebuiltSolver:
@@ -180,22 +191,21 @@ class CvxpyRebuiltSolver:
     def solve(self, program: CbfClfProgram) -> RawSolution:
         import cvxpy as cp
 
-        cbf = program.cbf
-        L, q, r, p = _scaled_clf(program)
-        problem, u = _formulate(
-            cp, self.m, L, q, r, None if cbf is None else cbf.q, None if cbf is None else cbf.r,
-            p, program.u_min, program.u_max, with_clf=program.p > 0,
-        )  # fmt: skip
-        return _solve_with_clarabel(problem, u, program)
+        def solve_scaled(sp: ScaledProgram):
+            problem, v = _formulate(
+                cp, self.m, sp.L, sp.q, sp.r, sp.c_e, sp.q_b, sp.r_b, [sp.w_u, sp.w_d],
+                sp.v_min, sp.v_max, with_clf=sp.with_clf,
+            )  # fmt: skip
+            return _solve_with_clarabel(problem, v, sp, program)
+
+        return solve_rescaled(program, solve_scaled)
 
 
 class ClarabelSolver:
-    """Program (14) as a second-order cone program for Clarabel's API, z = (u, d).
+    """The scaled program (14) as a second-order cone program for Clarabel's API, z = (v, e).
 
-    The CLF row ``|L u|^2 <= t`` with ``t = d - q.u - r`` is the rotated cone written as the
-    standard cone ``|(t - 1, 2 L u)| <= t + 1``; box and barrier rows go to the nonnegative cone.
-    The CLF row is scaled as in the cvxpy paths (:func:`_scaled_clf`); unscaled, Clarabel hit
-    its iteration limit on some well-posed instances with ``|r| ~ 25``.
+    The CLF row ``|L v|^2 <= t`` with ``t = c_e e - q.v - r`` is the rotated cone written as the
+    standard cone ``|(t - 1, 2 L v)| <= t + 1``; box and barrier rows go to the nonnegative cone.
     """
 
     def __init__(self, *, n: int, m: int) -> None:
@@ -206,51 +216,49 @@ class ClarabelSolver:
         self._clarabel, self._sp = clarabel, sp
         self._settings = clarabel.DefaultSettings()
         self._settings.verbose = False
+        for name, value in CLARABEL_TOLERANCES.items():
+            setattr(self._settings, name, value)
 
     def solve(self, program: CbfClfProgram) -> RawSolution:
+        return solve_rescaled(program, lambda scaled: self._solve_scaled(scaled, program))
+
+    def _solve_scaled(self, s: ScaledProgram, program: CbfClfProgram):
         clarabel, sp = self._clarabel, self._sp
-        m = self.m
-        L, q, r, p = _scaled_clf(program)
-        k = L.shape[0]
+        m, k = self.m, s.L.shape[0]
         eye = np.hstack([np.eye(m), np.zeros((m, 1))])
         rows = [eye, -eye]
-        b = [program.u_max, -program.u_min]
-        if program.cbf is not None:
-            rows.append(np.append(program.cbf.q, 0.0)[None, :])
-            b.append([-program.cbf.r])
+        b = [s.v_max, -s.v_min]
+        if s.q_b is not None:
+            rows.append(np.append(s.q_b, 0.0)[None, :])
+            b.append([-s.r_b])
         n_lin = sum(len(bi) for bi in b)
         cones = [clarabel.NonnegativeConeT(n_lin)]
-        if program.p > 0:  # with p = 0 the CLF row is vacuous (d is free and costless)
-            clf_row = np.append(q, -1.0)[None, :]
-            rows += [clf_row, clf_row, np.hstack([-2.0 * L, np.zeros((k, 1))])]
-            b += [[1.0 - r], [-1.0 - r], np.zeros(k)]
+        if s.with_clf:
+            clf_row = np.append(s.q, -s.c_e)[None, :]
+            rows += [clf_row, clf_row, np.hstack([-2.0 * s.L, np.zeros((k, 1))])]
+            b += [[1.0 - s.r], [-1.0 - s.r], np.zeros(k)]
             cones.append(clarabel.SecondOrderConeT(k + 2))
         A = sp.csc_matrix(np.vstack(rows))
-        P = sp.csc_matrix(np.diag(np.append(np.full(m, 2.0), 2.0 * p)))
+        P = sp.csc_matrix(np.diag(np.append(np.full(m, 2.0 * s.w_u), 2.0 * s.w_d)))
         try:
             solver = clarabel.DefaultSolver(
                 P, np.zeros(m + 1), A, np.concatenate(b), cones, self._settings
             )
             sol = solver.solve()
         except Exception as exc:  # Clarabel raises plain exceptions from Rust
-            return _failure(program, str(exc))
-        status = str(sol.status)
-        u = np.asarray(sol.x[:m], float)
-        if status == "Solved":
-            return RawSolution(Status.OPTIMAL, u, status)
-        if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-            return RawSolution(Status.INFEASIBLE, None, status)
-        if status.startswith("Almost") and _feasible(program, u):
-            return RawSolution(Status.OPTIMAL, u, status)
-        return _failure(program, status)
+            return _failure(program, str(exc)), None
+        u = s.u(np.asarray(sol.x[:m], float))
+        return _answer(program, str(sol.status), u), u
 
 
 class NlpSolver:
-    """scipy SLSQP on program (14) with the barrier's raw condition (eq. 13 for reciprocal).
+    """scipy SLSQP on the scaled program (14) with the barrier's raw condition (eq. 13).
 
-    Outside the barrier's domain (``h_{k+1}`` below half the admissible bound) ``1/h_{k+1}`` is
-    continued by its tangent, which keeps the constraint C^1 and violated there, so SLSQP never
-    mistakes ``h_{k+1} < 0`` (where the raw ``1/h`` is negative) for a safe step.
+    The reciprocal condition ``1/h_{k+1} <= c`` (``c = 1/h_k + gamma h_k``) is kept raw, only
+    multiplied by ``1/c`` to read ``1/h' <= 1`` with ``h' = c h_{k+1}``. Outside the barrier's
+    domain (``h' < 1/2``) ``1/h'`` is continued by its tangent, which keeps the constraint C^1
+    and violated there, so SLSQP never mistakes ``h_{k+1} < 0`` (where the raw ``1/h`` is
+    negative) for a safe step.
     """
 
     def __init__(self, *, n: int, m: int, ftol: float = 1e-12, maxiter: int = 200) -> None:
@@ -258,83 +266,71 @@ class NlpSolver:
         self.ftol, self.maxiter = ftol, maxiter
 
     def solve(self, program: CbfClfProgram) -> RawSolution:
+        return solve_rescaled(program, lambda scaled: self._solve_scaled(scaled, program))
+
+    def _solve_scaled(self, s: ScaledProgram, program: CbfClfProgram):
         from scipy.optimize import minimize
 
-        m, p = self.m, program.p
-        L, q, r = program.clf.L, program.clf.q, program.clf.r
-        Q = L.T @ L
-        sc = 1.0 / (1.0 + abs(r))  # the CLF row's terms cancel at the optimum: scale it to O(1)
+        m = self.m
+        Q = s.L.T @ s.L
         constraints = []
-        if p > 0:  # with p = 0 the CLF row is vacuous (d is free and costless)
+        if s.with_clf:
             constraints.append(
                 {
                     "type": "ineq",
-                    "fun": lambda z: sc * (z[m] - (z[:m] @ Q @ z[:m] + q @ z[:m] + r)),
-                    "jac": lambda z: sc * np.append(-(2.0 * Q @ z[:m] + q), 1.0),
+                    "fun": lambda z: s.c_e * z[m] - (z[:m] @ Q @ z[:m] + s.q @ z[:m] + s.r),
+                    "jac": lambda z: np.append(-(2.0 * Q @ z[:m] + s.q), s.c_e),
                 }
             )
         if program.cbf is not None:
-            constraints.append(self._barrier_constraint(program))
-        bounds = [(lo, hi) for lo, hi in zip(program.u_min, program.u_max, strict=True)]
-        best, best_cost, message = None, np.inf, ""
+            constraints.append(self._barrier_constraint(s, program))
+        bounds = [(lo, hi) for lo, hi in zip(s.v_min, s.v_max, strict=True)]
+        best, best_cost, message, last = None, np.inf, "", None
         # Two starts: the input closest to zero, and the one maximizing h_{k+1} (feasible
         # whenever anything is).
         for u0 in (np.clip(0.0, program.u_min, program.u_max), program.max_margin_input()):
-            z = np.append(u0, program.relaxation(u0))
-            # SLSQP stalls on costs of order 1e5, which a large relaxation d reaches easily, and
-            # its ftol is absolute: scale the cost by its value at the start, then restart from
-            # the answer with the cost scaled by its value there, until the answer repeats.
-            for _ in range(3):
-                s = 1.0 / (1.0 + program.objective(z[:m], z[m]))
-                res = minimize(
-                    lambda z, s=s: s * (z[:m] @ z[:m] + p * z[m] ** 2),
-                    z,
-                    jac=lambda z, s=s: s * np.append(2.0 * z[:m], 2.0 * p * z[m]),
-                    bounds=[*bounds, (None, None)],
-                    constraints=constraints,
-                    method="SLSQP",
-                    options={"ftol": self.ftol, "maxiter": self.maxiter},
-                )
-                message = res.message
-                u = np.asarray(res.x[:m], float)
-                ok = program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6)
-                # Exit mode 8 ("positive directional derivative in line search") is SLSQP
-                # failing to improve a point, typically one already optimal to rounding; the
-                # second start and the agreement tests guard against accepting a poor one.
-                if not (res.status in (0, 8) and ok):
-                    break
-                cost = program.objective(u, program.relaxation(u))
-                repeat = np.allclose(res.x, z, rtol=1e-10, atol=1e-12)
-                if cost < best_cost:
-                    best, best_cost = u, cost
-                z = res.x
-                if repeat:
-                    break
+            res = minimize(
+                lambda z: s.w_u * (z[:m] @ z[:m]) + s.w_d * z[m] ** 2,
+                np.append(s.v(u0), s.e(u0, program)),
+                jac=lambda z: np.append(2.0 * s.w_u * z[:m], 2.0 * s.w_d * z[m]),
+                bounds=[*bounds, (None, None)],
+                constraints=constraints,
+                method="SLSQP",
+                options={"ftol": self.ftol, "maxiter": self.maxiter},
+            )
+            message, u = res.message, s.u(res.x[:m])
+            last = u if last is None else last
+            ok = program.cbf_condition(u) <= FEAS_TOL and _feasible(program, u, 1e-6)
+            # Exit mode 8 ("positive directional derivative in line search") is SLSQP
+            # failing to improve a point, typically one already optimal to rounding; the
+            # second start and the agreement tests guard against accepting a poor one.
+            if res.status in (0, 8) and ok:
+                c = program.objective(u, program.relaxation(u))
+                if c < best_cost:
+                    best, best_cost = u, c
         if best is not None:
-            return RawSolution(Status.OPTIMAL, best, message)
-        return _failure(program, message)
+            return RawSolution(Status.OPTIMAL, best, message), best
+        return _failure(program, message), last
 
-    def _barrier_constraint(self, program: CbfClfProgram) -> dict:
+    def _barrier_constraint(self, s: ScaledProgram, program: CbfClfProgram) -> dict:
         m = self.m
         if isinstance(program.barrier, ExponentialCBF):
-            qb, rb = program.cbf.q, program.cbf.r
             return {
                 "type": "ineq",
-                "fun": lambda z: -(qb @ z[:m] + rb),
-                "jac": lambda z: np.append(-qb, 0.0),
+                "fun": lambda z: -(s.q_b @ z[:m] + s.r_b),
+                "jac": lambda z: np.append(-s.q_b, 0.0),
             }
-        a, b = program.h_next.q, program.h_next.r
         h, gamma = program.h, program.barrier.gamma
-        c = 1.0 / h + gamma * h  # raw (13): 1/h_{k+1} <= c
-        e0 = 0.5 / c
+        c = 1.0 / h + gamma * h  # raw (13): 1/h_{k+1} <= c, read as 1/h' <= 1, h' = c h_{k+1}
+        a, b = c * s.s_u * program.h_next.q, c * program.h_next.r
 
         def inv(hn: float) -> tuple[float, float]:
-            if hn >= e0:
+            if hn >= 0.5:
                 return 1.0 / hn, -1.0 / hn**2
-            return 1.0 / e0 - (hn - e0) / e0**2, -1.0 / e0**2
+            return 2.0 - 4.0 * (hn - 0.5), -4.0
 
         def fun(z):
-            return c - inv(a @ z[:m] + b)[0]
+            return 1.0 - inv(a @ z[:m] + b)[0]
 
         def jac(z):
             return np.append(-inv(a @ z[:m] + b)[1] * a, 0.0)
