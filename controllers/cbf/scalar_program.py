@@ -7,6 +7,8 @@ relaxation ``d = max(0, clf(u))`` leaves a strictly convex 1-D cost (see
 
 from __future__ import annotations
 
+from controllers.scalar_newton import increasing_root
+
 
 def minimize_scalar_program(
     a2: float, b1: float, c0: float, p: float, lo: float, hi: float
@@ -16,7 +18,7 @@ def minimize_scalar_program(
     ``a2 >= 0``, so ``c(u) = a2 u^2 + b1 u + c0`` is convex, ``max(0, c)^2`` is convex and C^1,
     and ``phi`` is strictly convex: ``phi'`` is increasing and continuous, and the minimizer is an
     end point or the unique root of ``phi'``, found by Newton steps safeguarded by bisection to
-    machine precision.
+    machine precision (:func:`controllers.scalar_newton.increasing_root`).
     """
 
     def dphi(u: float) -> tuple[float, float]:
@@ -32,18 +34,4 @@ def minimize_scalar_program(
     g_hi, _ = dphi(hi)
     if g_hi <= 0.0:
         return hi
-    u = min(max(0.0, lo), hi)
-    for _ in range(200):
-        g, dg = dphi(u)
-        if g == 0.0:
-            return u
-        if g > 0.0:
-            hi = u
-        else:
-            lo = u
-        step = u - g / dg
-        u_new = step if lo < step < hi else 0.5 * (lo + hi)
-        if abs(u_new - u) <= 4e-16 * max(1.0, abs(u)) or hi - lo <= 4e-16 * max(1.0, abs(u)):
-            return u_new
-        u = u_new
-    return u
+    return increasing_root(dphi, lo, hi, min(max(0.0, lo), hi))

@@ -115,9 +115,10 @@ def _formulate(cp, m: int, L, q, r, c_e, qb, rb, w, v_min, v_max, *, with_clf: b
 def _solve_with_clarabel(problem, v, scaled: ScaledProgram, program: CbfClfProgram):
     """Solve a cvxpy formulation with Clarabel: (answer, last iterate), both in units of u.
 
-    ``warm_start=False``: with it cvxpy re-uses the Clarabel solver of the previous call
-    through its data update, which keeps the previous program's equilibration; a DPP
-    controller then failed on programs that a fresh one solved (solve-history dependence).
+    ``warm_start=False``: with warm starts cvxpy hands each call to the previous call's Clarabel
+    solver through its data update (its solver cache), and the answer depended on what was
+    solved before: unscaled, 62 of 192 settings gave ``solver_failure`` at x = (5.64, 32)
+    right after a solve at (4.83, -5.54) and optimal from a fresh controller; none without.
     """
     import cvxpy as cp
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from controllers.navigation.problem import NavProblem, NavSolution, failed
 from controllers.results import Status
+from controllers.scalar_newton import increasing_root
 
 _NUDGE = 1e-10  # candidates move this far [rad] out of the forbidden intervals
 
@@ -26,7 +27,7 @@ def clf_minimizer(problem: NavProblem) -> float:
     """Minimizer over the box of ``J(x) = x^2 + p max(0, (e0 + e1 x)^2 - bound)^2`` [rad].
 
     ``J'' >= 2`` everywhere, so with ``J'(0) != 0`` the root of ``J'`` lies between 0 and
-    ``-J'(0) / 2``; safeguarded Newton on that bracket.
+    ``-J'(0) / 2``; safeguarded Newton on that bracket (:func:`increasing_root`).
     """
     e0, e1, bound, _ = problem.clf
     p, m = problem.p, problem.dphi_max
@@ -47,19 +48,7 @@ def clf_minimizer(problem: NavProblem) -> float:
     edge = hi if g0 < 0.0 else lo
     if (grad(edge)[0] <= 0.0) == (g0 < 0.0):  # J still falls at the box edge
         return edge
-    x = 0.0
-    for _ in range(60):
-        g, h = grad(x)
-        if g > 0.0:
-            hi = x
-        else:
-            lo = x
-        step = x - g / h
-        x_new = step if lo < step < hi else 0.5 * (lo + hi)
-        if abs(x_new - x) <= 1e-15 * (1.0 + abs(x)):
-            return x_new
-        x = x_new
-    return x
+    return increasing_root(grad, lo, hi, 0.0)
 
 
 def solve(problem: NavProblem) -> NavSolution:

@@ -1,0 +1,56 @@
+"""The one safeguarded scalar Newton method of stepsafe (shared by both controller stacks).
+
+Both exact 1-D solvers, the CBF-CLF program (14) for a scalar input
+(:mod:`controllers.cbf.scalar_program`) and the navigation program (30) for the heading change
+(:mod:`controllers.navigation.exact`), minimize a strictly convex C^1 cost on an interval by
+finding the root of its increasing derivative. This module holds that root finder once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+RTOL = 1e-15
+"""Stop when a step moves x by at most ``RTOL (1 + |x|)``: a few ulps, i.e. machine precision."""
+MAX_ITER = 60
+"""Bisection alone shrinks any bracket below ``RTOL`` in fewer steps for brackets up to ~1e3."""
+
+
+def increasing_root(
+    derivative: Callable[[float], tuple[float, float]],
+    lo: float,
+    hi: float,
+    x: float,
+    *,
+    rtol: float = RTOL,
+    max_iter: int = MAX_ITER,
+) -> float:
+    """Root of an increasing ``g`` in the bracket ``[lo, hi]`` (``g(lo) < 0 < g(hi)``), from ``x``.
+
+    ``derivative(x)`` returns ``(g(x), g'(x))`` (``g' > 0``). Each Newton step that leaves the
+    current bracket is replaced by bisection, and every evaluation shrinks the bracket by its
+    sign, so the method converges from any start inside it. An exact ``g(x) == 0`` is not
+    returned at once: it closes the bracket from below, the Newton step then lands on its end and
+    is replaced by bisection, and Newton comes back to the root within ``rtol``. Returning early
+    would be cleaner, but the navigation planner's shipped-scene traces depend on this path bit
+    for bit (they changed in the 16th digit when it returned early), so both users keep it.
+
+    Args:
+        derivative: ``x -> (g(x), g'(x))``.
+        lo, hi: The bracket.
+        x: Start, ``lo <= x <= hi``.
+        rtol: Relative step size at which to stop.
+        max_iter: Cap on evaluations; the last iterate is returned when it is reached.
+    """
+    for _ in range(max_iter):
+        g, dg = derivative(x)
+        if g > 0.0:
+            hi = x
+        else:
+            lo = x
+        step = x - g / dg
+        x_new = step if lo < step < hi else 0.5 * (lo + hi)
+        if abs(x_new - x) <= rtol * (1.0 + abs(x)):
+            return x_new
+        x = x_new
+    return x
