@@ -10,8 +10,8 @@ The programs come from the paper's systems (18) and (19) at random states with
 ``gamma``, ``c3``, ``p <= 1e6`` and input box: the range the solver paths must agree on.
 
 The oracle knows nothing of the solvers: the feasible interval from the rows, then the cost
-``phi(u) = u^2 + p max(0, clf(u))^2`` (d eliminated) on a dense grid, then golden-section
-refinement around the best grid point (phi is convex, so the bracket holds the minimizer).
+``phi(u) = u^2 + p max(0, clf(u))^2`` (d eliminated) on a dense grid, then bisection on the
+sign of phi' around the best grid point (phi is convex, so that bracket holds the minimizer).
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from controllers.cbf.solvers import SOLVERS
 
 PATHS = ("dpp", "rebuilt", "clarabel", "nlp", "exact")
 U_TOL = 1e-6  # agreement in u: |u - u_exact| <= U_TOL * max(1, |u_exact|)
+ORACLE_TOL = 1e-9  # the exact path against the brute-force oracle, in the same measure
 P_VALUES = (0.0, 0.1, 1.0, 100.0, 1e4, 1e6)
 SYSTEMS = {"eq18": system_18, "eq19": system_19}
 
@@ -107,32 +108,43 @@ def feasible_interval(program: CbfClfProgram) -> tuple[float, float] | None:
     return (lo, hi) if lo <= hi else None
 
 
+def dphi(program: CbfClfProgram, u: float) -> float:
+    """``phi'(u) = 2 u + 2 p max(0, clf(u)) clf'(u)`` (increasing: phi is strictly convex)."""
+    L, q, r = program.clf.L[:, 0], float(program.clf.q[0]), program.clf.r
+    a2 = float(L @ L)
+    c = a2 * u * u + q * u + r
+    return 2.0 * u + 2.0 * program.p * max(0.0, c) * (2.0 * a2 * u + q)
+
+
 def brute_force(program: CbfClfProgram, grid: int = 2001) -> float | None:
-    """argmin of phi over the feasible interval: dense grid, then golden section; None if empty."""
+    """argmin of phi over the feasible interval, None if it is empty.
+
+    The best of a dense grid brackets the minimizer between its neighbours (phi is convex);
+    bisection on the sign of phi' then narrows the bracket to rounding (plain bisection, no
+    Newton step: nothing shared with the exact path's method).
+    """
     interval = feasible_interval(program)
     if interval is None:
         return None
     lo, hi = interval
     us = np.linspace(lo, hi, grid)
-    costs = [phi(program, u) for u in us]
-    i = int(np.argmin(costs))
+    L, q, r = program.clf.L[:, 0], float(program.clf.q[0]), program.clf.r
+    c = np.maximum(0.0, float(L @ L) * us * us + q * us + r)
+    i = int(np.argmin(us * us + program.p * c * c))  # phi on the grid
     a, b = float(us[max(i - 1, 0)]), float(us[min(i + 1, grid - 1)])
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - g * (b - a), a + g * (b - a)
-    fc, fd = phi(program, c), phi(program, d)
+    if dphi(program, a) >= 0.0:
+        return a  # only possible at the interval's lower end
+    if dphi(program, b) <= 0.0:
+        return b
     for _ in range(200):
-        if b - a <= 1e-15 * max(1.0, abs(a)):
+        mid = 0.5 * (a + b)
+        if not a < mid < b:
             break
-        if fc <= fd:
-            b, d, fd = d, c, fc
-            c = b - g * (b - a)
-            fc = phi(program, c)
+        if dphi(program, mid) > 0.0:
+            b = mid
         else:
-            a, c, fc = c, d, fd
-            d = a + g * (b - a)
-            fd = phi(program, d)
-    best = min((lo, hi, 0.5 * (a + b)), key=lambda u: phi(program, u))
-    return float(best)
+            a = mid
+    return min((a, b), key=lambda u: phi(program, u))
 
 
 def disagreement(program: CbfClfProgram, raw, exact) -> str | None:
@@ -175,8 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         ref = brute_force(program)
         feasible += ref is not None
         if (ref is None) != (exact.status is not Status.OPTIMAL) or (
-            ref is not None
-            and phi(program, float(exact.u[0])) > phi(program, ref) * (1 + 1e-12) + 1e-12
+            ref is not None and abs(float(exact.u[0]) - ref) > ORACLE_TOL * max(1.0, abs(ref))
         ):
             oracle_bad += 1
         for name in PATHS:

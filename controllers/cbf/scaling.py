@@ -87,16 +87,21 @@ def cost(program: CbfClfProgram, u: Array) -> float:
     return program.objective(u, program.relaxation(u))
 
 
-def cost_estimate(program: CbfClfProgram) -> float:
-    """The least cost among a few cheap inputs: the box point closest to 0, the clipped
-    minimizer of the CLF row, and the max-margin input; only those meeting the barrier row
-    count if any does (then it bounds the optimum from above)."""
+def candidate_inputs(program: CbfClfProgram) -> list[Array]:
+    """A few cheap inputs, each shape (m,): the box point closest to 0, the box-clipped
+    minimizer of the CLF row and the max-margin input (feasible whenever any input is)."""
     lo, hi = program.u_min, program.u_max
     centre = np.linalg.lstsq(program.clf.hessian, program.clf.q, rcond=None)[0]
-    margin = program.max_margin_input()
-    candidates = [np.clip(0.0, lo, hi), np.clip(-0.5 * centre, lo, hi), margin]
+    return [np.clip(0.0, lo, hi), np.clip(-0.5 * centre, lo, hi), program.max_margin_input()]
+
+
+def cost_estimate(program: CbfClfProgram) -> float:
+    """The least cost among :func:`candidate_inputs`; only those meeting the barrier row count
+    if any does (then it bounds the optimum from above)."""
+    candidates = candidate_inputs(program)
     if program.cbf is not None:
-        candidates = [u for u in candidates if program.cbf.value(u) <= 0.0] or [margin]
+        feasible = [u for u in candidates if program.cbf.value(u) <= 0.0]
+        candidates = feasible or candidates[-1:]
     return min(cost(program, u) for u in candidates)
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from controllers.cbf.dcbf import ExponentialCBF
 from controllers.cbf.scalar_program import minimize_scalar_program
-from controllers.cbf.scaling import ScaledProgram, solve_rescaled
+from controllers.cbf.scaling import ScaledProgram, candidate_inputs, solve_rescaled
 from controllers.results import Status
 
 if TYPE_CHECKING:
@@ -286,10 +286,12 @@ class NlpSolver:
         if program.cbf is not None:
             constraints.append(self._barrier_constraint(s, program))
         bounds = [(lo, hi) for lo, hi in zip(s.v_min, s.v_max, strict=True)]
-        best, best_cost, message, last = None, np.inf, "", None
-        # Two starts: the input closest to zero, and the one maximizing h_{k+1} (feasible
-        # whenever anything is).
-        for u0 in (np.clip(0.0, program.u_min, program.u_max), program.max_margin_input()):
+        best, best_cost, best_message, message, last = None, np.inf, "", "", None
+        # Three starts: the input closest to zero, the clipped minimizer of the CLF row (near
+        # the optimum when the relaxation dominates the cost; from the other two alone SLSQP
+        # found its linearized constraints incompatible on such a program) and the input
+        # maximizing h_{k+1} (feasible whenever anything is).
+        for u0 in candidate_inputs(program):
             res = minimize(
                 lambda z: s.w_u * (z[:m] @ z[:m]) + s.w_d * z[m] ** 2,
                 np.append(s.v(u0), s.e(u0, program)),
@@ -308,9 +310,9 @@ class NlpSolver:
             if res.status in (0, 8) and ok:
                 c = program.objective(u, program.relaxation(u))
                 if c < best_cost:
-                    best, best_cost = u, c
+                    best, best_cost, best_message = u, c, message
         if best is not None:
-            return RawSolution(Status.OPTIMAL, best, message), best
+            return RawSolution(Status.OPTIMAL, best, best_message), best
         return _failure(program, message), last
 
     def _barrier_constraint(self, s: ScaledProgram, program: CbfClfProgram) -> dict:
