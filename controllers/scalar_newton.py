@@ -24,16 +24,13 @@ def increasing_root(
     *,
     rtol: float = RTOL,
     max_iter: int = MAX_ITER,
+    stop_at_exact_root: bool = True,
 ) -> float:
     """Root of an increasing ``g`` in the bracket ``[lo, hi]`` (``g(lo) < 0 < g(hi)``), from ``x``.
 
     ``derivative(x)`` returns ``(g(x), g'(x))`` (``g' > 0``). Each Newton step that leaves the
     current bracket is replaced by bisection, and every evaluation shrinks the bracket by its
-    sign, so the method converges from any start inside it. An exact ``g(x) == 0`` is not
-    returned at once: it closes the bracket from below, the Newton step then lands on its end and
-    is replaced by bisection, and Newton comes back to the root within ``rtol``. Returning early
-    would be cleaner, but the navigation planner's shipped-scene traces depend on this path bit
-    for bit (they changed in the 16th digit when it returned early), so both users keep it.
+    sign, so the method converges from any start inside it.
 
     Args:
         derivative: ``x -> (g(x), g'(x))``.
@@ -41,9 +38,16 @@ def increasing_root(
         x: Start, ``lo <= x <= hi``.
         rtol: Relative step size at which to stop.
         max_iter: Cap on evaluations; the last iterate is returned when it is reached.
+        stop_at_exact_root: Return x at once when ``g(x) == 0``. With False (the navigation
+            planner's historical behaviour, kept so that its shipped-scene traces stay
+            byte-identical: they changed in the 16th digit otherwise) an exact root closes the
+            bracket from below, the Newton step lands on its end and is replaced by bisection,
+            and Newton returns to the root within ``rtol`` (e.g. 7e-16 instead of 0).
     """
     for _ in range(max_iter):
         g, dg = derivative(x)
+        if g == 0.0 and stop_at_exact_root:
+            return x
         if g > 0.0:
             hi = x
         else:

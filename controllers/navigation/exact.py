@@ -48,7 +48,7 @@ def clf_minimizer(problem: NavProblem) -> float:
     edge = hi if g0 < 0.0 else lo
     if (grad(edge)[0] <= 0.0) == (g0 < 0.0):  # J still falls at the box edge
         return edge
-    return increasing_root(grad, lo, hi, 0.0)
+    return increasing_root(grad, lo, hi, 0.0, stop_at_exact_root=False)  # traces bit for bit
 
 
 def solve(problem: NavProblem) -> NavSolution:
