@@ -23,19 +23,23 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol, TypeVar
 
 import numpy as np
 
+from controllers.cbf.problem import CbfClfProgram
 from controllers.results import Status
-
-if TYPE_CHECKING:
-    from controllers.cbf.program import CbfClfProgram
-    from controllers.cbf.solvers import RawSolution
 
 Array = np.ndarray
 RESCALE_FACTOR = 4.0
 MAX_PASSES = 3
+
+
+class _Answer(Protocol):
+    status: Status
+
+
+A = TypeVar("A", bound=_Answer)  # a solver's answer (controllers.cbf.solvers.RawSolution)
 
 
 @dataclass(frozen=True)
@@ -137,8 +141,8 @@ def scale(program: CbfClfProgram, J: float) -> ScaledProgram:
 
 def solve_rescaled(
     program: CbfClfProgram,
-    solve_scaled: Callable[[ScaledProgram], tuple[RawSolution, Array | None]],
-) -> RawSolution:
+    solve_scaled: Callable[[ScaledProgram], tuple[A, Array | None]],
+) -> A:
     """Solve the scaled program, re-scaling with the answer's cost until the scale settles.
 
     ``solve_scaled`` returns the solver's answer (input in original units) and its last
