@@ -12,7 +12,7 @@ from controllers.scalar_newton import RTOL, increasing_root
 
 @settings(max_examples=200, deadline=None)
 @given(
-    a=st.floats(0.0, 50.0),
+    a=st.floats(0.5, 50.0),  # g' = 3 x^2 + a > 0, as the method requires
     b=st.floats(-1e3, 1e3),
     start=st.floats(0.0, 1.0),
 )
