@@ -92,21 +92,35 @@ def cost(program: CbfClfProgram, u: Array) -> float:
 
 
 def candidate_inputs(program: CbfClfProgram) -> list[Array]:
-    """A few cheap inputs, each shape (m,): the box point closest to 0, the box-clipped
-    minimizer of the CLF row and the max-margin input (feasible whenever any input is)."""
+    """A few cheap inputs, each shape (m,): the box point closest to 0 and the box-clipped
+    minimizer of the CLF row, each also moved onto the barrier row if it violates it (the
+    optimum often lies there), and the max-margin input (feasible whenever any input is)."""
     lo, hi = program.u_min, program.u_max
     centre = np.linalg.lstsq(program.clf.hessian, program.clf.q, rcond=None)[0]
-    return [np.clip(0.0, lo, hi), np.clip(-0.5 * centre, lo, hi), program.max_margin_input()]
+    points = [np.clip(0.0, lo, hi), np.clip(-0.5 * centre, lo, hi)]
+    row = program.cbf
+    if row is not None and float(row.q @ row.q) > 0.0:
+        points += [
+            np.clip(u - (row.value(u) / float(row.q @ row.q)) * row.q, lo, hi)
+            for u in points
+            if row.value(u) > 0.0
+        ]
+    return [*points, program.max_margin_input()]
 
 
-def cost_estimate(program: CbfClfProgram) -> float:
-    """The least cost among :func:`candidate_inputs`; only those meeting the barrier row count
-    if any does (then it bounds the optimum from above)."""
+def best_candidate(program: CbfClfProgram) -> Array:
+    """The cheapest of :func:`candidate_inputs`; only those meeting the barrier row count if
+    any does (then its cost bounds the optimum from above)."""
     candidates = candidate_inputs(program)
     if program.cbf is not None:
         feasible = [u for u in candidates if program.cbf.value(u) <= 0.0]
         candidates = feasible or candidates[-1:]
-    return min(cost(program, u) for u in candidates)
+    return min(candidates, key=lambda u: cost(program, u))
+
+
+def cost_estimate(program: CbfClfProgram) -> float:
+    """The cost of :func:`best_candidate`: the first pass's estimate of the optimal cost."""
+    return cost(program, best_candidate(program))
 
 
 def scale(program: CbfClfProgram, J: float) -> ScaledProgram:
@@ -147,21 +161,23 @@ def solve_rescaled(
 
     ``solve_scaled`` returns the solver's answer (input in original units) and its last
     iterate in original units (or None), whose cost sets the next pass's scale even when the
-    pass failed.
+    pass failed. Infeasibility ends the passes (the box and barrier rows do not depend on J);
+    the latest optimal answer stands if a later pass is not optimal.
     """
     J = cost_estimate(program)
-    raw = None
+    optimal = None
     for _ in range(MAX_PASSES):
-        scaled = scale(program, J)
-        raw, iterate = solve_scaled(scaled)
+        raw, iterate = solve_scaled(scale(program, J))
+        if raw.status is Status.OPTIMAL:
+            optimal = raw
         if raw.status is Status.INFEASIBLE or iterate is None or not np.all(np.isfinite(iterate)):
-            return raw
+            break
         J_next = cost(program, np.clip(iterate, program.u_min, program.u_max))
         ratio = _input_scale(program, J_next)[1] / _input_scale(program, J)[1]
         if raw.status is Status.OPTIMAL and 1.0 / RESCALE_FACTOR <= ratio <= RESCALE_FACTOR:
-            return raw
+            break
         J = J_next
-    return raw
+    return raw if optimal is None else optimal
 
 
 def _input_scale(program: CbfClfProgram, J: float) -> tuple[float, float]:

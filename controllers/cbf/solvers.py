@@ -26,7 +26,7 @@ import numpy as np
 from controllers.cbf.dcbf import ExponentialCBF
 from controllers.cbf.problem import CbfClfProgram
 from controllers.cbf.scalar_program import minimize_scalar_program
-from controllers.cbf.scaling import ScaledProgram, candidate_inputs, solve_rescaled
+from controllers.cbf.scaling import ScaledProgram, best_candidate, solve_rescaled
 from controllers.results import Status
 
 Array = np.ndarray
@@ -285,11 +285,15 @@ class NlpSolver:
             constraints.append(self._barrier_constraint(s, program))
         bounds = [(lo, hi) for lo, hi in zip(s.v_min, s.v_max, strict=True)]
         best, best_cost, best_message, message, last = None, np.inf, "", "", None
-        # Three starts: the input closest to zero, the clipped minimizer of the CLF row (near
-        # the optimum when the relaxation dominates the cost; from the other two alone SLSQP
-        # found its linearized constraints incompatible on such a program) and the input
-        # maximizing h_{k+1} (feasible whenever anything is).
-        for u0 in candidate_inputs(program):
+        # Three starts: the cheapest candidate input (near the optimum when the relaxation
+        # dominates the cost; from the other two alone SLSQP found its linearized constraints
+        # incompatible on such a program), the input closest to zero and the one maximizing
+        # h_{k+1} (feasible whenever anything is).
+        starts = [best_candidate(program), np.clip(0.0, program.u_min, program.u_max)]
+        starts.append(program.max_margin_input())
+        for i, u0 in enumerate(starts):
+            if any(np.array_equal(u0, other) for other in starts[:i]):
+                continue
             res = minimize(
                 lambda z: s.w_u * (z[:m] @ z[:m]) + s.w_d * z[m] ** 2,
                 np.append(s.v(u0), s.e(u0, program)),
