@@ -15,7 +15,8 @@ Each row is divided by its largest coefficient (the CLF row by
 data are O(1). :func:`solve_rescaled` starts from the cheapest of a few candidate inputs' cost
 (an upper bound on the optimum when one is feasible) and re-solves with ``J`` = the cost of the
 answer while that moves ``J_eff`` by more than :data:`RESCALE_FACTOR` (at most
-:data:`MAX_PASSES` solves; on the random programs of ``tests/cbf_oracle.py`` ~10 % need a second).
+:data:`MAX_PASSES` solves). Measured with Clarabel: 5 of 1,240 random programs of
+``tests/cbf_oracle.py`` (seed 1) needed a second solve, none of ``bench controllers``' 400.
 """
 
 from __future__ import annotations
