@@ -51,6 +51,10 @@ COMMANDS: dict[tuple[str | None, str], tuple[str, str]] = {
         "app.commands.benches.controllers",
         "CBF-CLF (17) solve time per solver",
     ),
+    (None, "sweep"): (
+        "app.commands.sweep",
+        "generated scene families at scale (local cores or Dask): rows and a safety table",
+    ),
 }
 
 GROUPS = {
