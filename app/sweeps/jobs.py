@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from app.scenes.scene import Scene, dump_scene, load_scene, loads_scene
 from app.sweeps.family import Sweep, generate, scene_features, scene_hash
 from app.sweeps.format import ROBOT_SPEED
@@ -132,14 +134,14 @@ def folder_jobs(folder: Path, n: int | None = None, model: str | None = None) ->
 
 
 def longest_stall(progress: list[float], eps: float) -> int:
-    """Longest run of footsteps [steps] over which the best path progress so far [m] did not
-    grow by ``eps`` [m] (a robot turning in place, or walking in circles, stalls)."""
-    anchor, anchor_k, best, longest = None, 0, -float("inf"), 0
-    for k, s in enumerate(progress):
-        best = max(best, s)
-        if anchor is None or best - anchor >= eps:
-            anchor, anchor_k = best, k
-        longest = max(longest, k - anchor_k)
+    """Longest stretch ``j - i`` [footsteps] over which the best path progress so far [m]
+    grew by less than ``eps`` [m]: a robot turning in place, or walking in circles, stalls."""
+    best = np.maximum.accumulate(np.asarray(progress, dtype=float)) if progress else []
+    i, longest = 0, 0
+    for j in range(len(best)):
+        while best[j] - best[i] >= eps:  # best is non-decreasing: i only moves forward
+            i += 1
+        longest = max(longest, j - i)
     return longest
 
 

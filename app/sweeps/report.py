@@ -35,7 +35,8 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # At k = 0 (k = n) the low (high) end is exactly 0 (1); rounding would leave 1e-17.
+    return (0.0 if k == 0 else centre - half, 1.0 if k == n else centre + half)
 
 
 def _key(row: dict[str, Any]) -> tuple[str, str, str]:
