@@ -169,3 +169,18 @@ def test_summary_counts_and_table():
     assert t["stuck_rate"] == pytest.approx(1 / 3)
     assert t["collision_ci"] == pytest.approx(list(wilson(1, 3)))
     assert "| f | p | step | 3 | 33.3% | 33.3% [" in format_table([t])
+
+
+def test_progress_line_counts_collisions_and_errors():
+    import io
+
+    from app.sweeps.runner import SweepProgress
+
+    stream = io.StringIO()
+    bar = SweepProgress(10, stream=stream, log_every=0.0)
+    for row in [{"collisions": 2, "error": None}, {"collisions": 0, "error": "Boom"}]:
+        bar.add(row)
+    line = bar.line(bar.start + 4.0)
+    assert "2/10 scenes" in line and "0.5 scenes/s" in line and "ETA 16s" in line
+    assert line.endswith("collisions 1  errors 1")
+    assert stream.getvalue().count("\n") == 2  # not a terminal: one plain line per log period

@@ -116,7 +116,7 @@ def test_rows_already_there_need_resume(tmp_path, capsys):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_sweep_resumes_without_losing_or_duplicating_rows(tmp_path, sig):
     sweep = tmp_path / "small.toml"
-    sweep.write_text(SMALL.replace("count = 6", "count = 40"))
+    sweep.write_text(SMALL.replace("count = 6", "count = 24"))
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "app", "sweep", "run", str(sweep), "--workers", "2"]
     cmd += ["--out", str(out), "--no-report"]
@@ -131,7 +131,7 @@ def test_an_interrupted_sweep_resumes_without_losing_or_duplicating_rows(tmp_pat
     assert "interrupted; continue with --resume" in err
     before = (out / ROWS).read_bytes()
     first = read_rows(out)
-    assert 4 <= len(first) < 80  # it stopped part-way
+    assert 4 <= len(first) < 48  # it stopped part-way
     resumed = subprocess.run(
         [*cmd, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
     )
