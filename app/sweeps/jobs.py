@@ -11,7 +11,8 @@ Row fields (one JSON object per job; units in the names): ``key``, ``family``, `
 ``max_steps``, ``steps``, ``reached_end``, ``collisions`` (touchdowns that collided),
 ``min_clearance_m``, ``falls``, ``stuck`` and ``longest_stall_steps``, ``infeasible_steps``,
 ``fallbacks`` (count per fallback), ``solve_p50_ms``, ``solve_p99_ms``, ``wall_s``,
-``success`` (reached the end, no collision, no fall), ``error``.
+``success`` (reached the end, no collision, no fall), ``error``; the runner adds ``saved``
+(the replayable scene file) to runs that collided, fell or got stuck.
 """
 
 from __future__ import annotations
