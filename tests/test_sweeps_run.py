@@ -58,7 +58,8 @@ def local_run(tmp_path_factory):
 
 
 def test_dask_local_cluster_gives_the_rows_of_the_local_pool(local_run, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed
+
     jobs, out = local_run
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
