@@ -20,17 +20,19 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from importlib.resources import files
 from typing import Literal
 
 import mujoco
 import numpy as np
 
+from controllers.angles import wrap
 from controllers.errors import check
-from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
-from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
+from controllers.navigation.footstep_map import Footstep, FootstepMap, Side, other_side
+from controllers.navigation.limits import StepLimits
+from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
+from robot.mjcf import foot_geometry, model_path
 from robot.stride import StrideConfig, StrideController, StrideModel
 
 
@@ -61,11 +63,6 @@ class Touchdown:
         return Footstep(self.x, self.y, self.heading, self.side)
 
 
-def model_path() -> str:
-    """Path of the shipped MJCF, robot/biped.xml."""
-    return str(files("robot") / "biped.xml")
-
-
 class Biped:
     """The simulated biped; see the module docstring for the step semantics.
 
@@ -81,6 +78,7 @@ class Biped:
         stride_model: StrideModel | None = None,
         footstep_map: FootstepMap | None = None,
         fall_height: float = 0.55,
+        limits: StepLimits | None = None,
         tracker: Literal["servo", "io"] = "servo",
         io_config: IoConfig | None = None,
     ) -> None:
@@ -116,13 +114,18 @@ class Biped:
             footstep_map = identified.footstep_map if identified else self.kinematic_map()
         self.footstep_map = footstep_map
         self.fall_height = fall_height
+        # The published command ranges (GaitConfig.limits unless given); max_turn is always
+        # the gait's (GaitConfig.max_turn).
+        self.limits: StepLimits = dataclasses.replace(
+            limits or self.gait.config.limits, max_turn=self.gait.config.max_turn
+        )
+        """What the biped takes in one step (:class:`StepLimits`): refused beyond, never clamped."""
         m = self.model
         self._pelvis = m.body("pelvis").id
         self._foot_body = {s: m.body(f"{s}_foot").id for s in ("left", "right")}
         self._foot_geom = {s: m.geom(f"{s}_foot").id for s in ("left", "right")}
         self._sole_site = {s: m.site(f"{s}_sole").id for s in ("left", "right")}
-        corners = [(sx, sy, 0.0) for sx in (-1, 1) for sy in (-1, 1)]
-        self._corners = np.array(corners) * np.array([*SOLE_HALF, 0.0])
+        self._corners = np.c_[foot_geometry().local_corners(), np.zeros(4)]  # (4, 3) [m]
         self._push_until = -1.0
         # Wall time [s] spent inside mj_step, so benchmarks can compare the stack with the
         # physics of the very same trajectory.
@@ -143,7 +146,7 @@ class Biped:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self.gait.reset(x, y, heading)
-        q = self.gait._pose(self.gait.preview.state[0], warm=True)
+        q = self.gait.pose(self.gait.preview.state[0], warm=True)
         pelvis, yaw = self.gait.pelvis_target
         d.qpos[:3] = pelvis
         d.qpos[3:7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -159,6 +162,9 @@ class Biped:
         self.stride.reset(heading)
         self._command: float | None = 0.0
         self._in_place = False
+        self._length: float | None = None
+        self._side = 0.0
+        self._side_step = -1
         self._desired_next = heading
         self.fallen = False
         self.step_index = 0
@@ -179,38 +185,78 @@ class Biped:
         return float(self.data.time)
 
     # -- commands ------------------------------------------------------------------------------
-    def command(self, dphi: float | None, *, in_place: bool = False) -> None:
-        """Heading change [rad] for the next uncommitted footstep; ``None`` steps in place.
+    def command(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> None:
+        """Step command for the next uncommitted footstep (controllers.navigation.limits): heading
+        change
+        ``dphi`` [rad] (``None`` steps in place), step ``length`` [m] (default: the gait's
+        ``step_length``) and ``side`` offset [m] (left positive, towards the swing foot).
 
         ``in_place=True`` steps in place while turning by ``dphi`` (the foot lands beside the
-        stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe.
-        Before the swing foot lifts (double support after a touchdown) it sets the footstep
-        about to swing; later it applies from the next touchdown on. It persists until changed.
+        stance foot, yawed by ``dphi``): the planner's way out when no forward step is safe; it
+        counts as length 0. Up to ``limits.command_deadline`` (0.06 s) after a touchdown it
+        sets the footstep about to swing (the ZMP preview needs the rest of the double support
+        to see it); later it applies from the following touchdown on. ``dphi`` and ``length``
+        persist until changed, ``side`` applies to one step. Commands outside :attr:`limits`
+        raise ``ParameterError`` naming the limit.
         """
-        if dphi is not None:
-            check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+        late = self.command_is_late()  # then it applies to footstep k+2, after k+1
+        base = self.gait.steps[self.gait.k + (1 if late else 0)]
+        if in_place or dphi is None:
+            effective = 0.0
+        else:
+            effective = self.gait.config.step_length if length is None else float(length)
+        self.limits.check(
+            0.0 if dphi is None else float(dphi),
+            effective,
+            float(side),
+            other_side(base.side),
+            base.length,
+            first=self.gait.k == 0 and not late,
+        )
         self._command = dphi
         self._in_place = in_place or dphi is None
-        if not self.gait.swing_started():
+        self._length = length
+        self._side = side
+        self._side_step = self.gait.k + (2 if late else 1)
+        if not late:
             self._commit()
+
+    def command_is_late(self) -> bool:
+        """Whether a command now misses footstep k+1 (``limits.command_deadline`` passed)."""
+        since = self.gait.time - self.gait.steps[self.gait.k].time
+        return since > self.limits.command_deadline + 1e-9
 
     def _commit(self) -> None:
         """Footstep k+1 from the command and the stride controller's beta (eq. 24)."""
-        limit = self.gait.config.max_turn
         stop = self._in_place
-        dphi = 0.0 if self._command is None else min(limit, max(-limit, float(self._command)))
+        dphi = 0.0 if self._command is None else float(self._command)
         beta = self.stride.beta()
-        step = self.gait.nominal_next(dphi + beta, stop=stop)
+        side = self._side if self._side_step == self.gait.k + 1 else 0.0
+        step = self.gait.nominal_next(dphi + beta, stop=stop, length=self._length, side=side)
         step.x += self._foot_shift[0]
         step.y += self._foot_shift[1]
-        self.gait.commit(step, stop=stop, turn=dphi)
+        self.gait.commit(step, stop=stop, turn=dphi, length=self._length)
         self._desired_next = self.stride.desired + dphi
 
-    def walk_step(self, dphi: float | None, *, in_place: bool = False) -> Touchdown | None:
+    def walk_step(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> Touchdown | None:
         """Command ``dphi`` [rad] (``None``: step in place; ``in_place``: turn in place, see
         :meth:`command`) and simulate until the next touchdown; returns it, or ``None`` if the
         robot fell."""
-        self.command(dphi, in_place=in_place)
+        self.command(dphi, length=length, side=side, in_place=in_place)
         limit = 4 * round(self.gait.config.step_time / self.gait.config.control_dt) + 200
         for _ in range(limit):
             td = self.tick()
@@ -219,6 +265,21 @@ class Biped:
             if self.fallen:
                 return None
         raise AssertionError("no touchdown within four step periods")  # pragma: no cover
+
+    def shift_next_footstep(self, dx: float, dy: float) -> None:
+        """Displace footstep k+1 by ``(dx, dy)`` [m] (world frame) at its next commit, as the
+        push correction does; the next touchdown's correction replaces it."""
+        check(math.isfinite(dx) and math.isfinite(dy), "shift", (dx, dy), "must be finite")
+        self._foot_shift = (float(dx), float(dy))
+
+    @property
+    def foot_shift(self) -> tuple[float, float]:
+        """The displacement [m] of footstep k+1 from its nominal place (push correction)."""
+        return self._foot_shift
+
+    def pelvis_position(self) -> np.ndarray:
+        """(3,) pelvis position [m] now (a copy)."""
+        return self.data.xpos[self._pelvis].copy()
 
     def push(self, force: tuple[float, float, float], duration: float = 0.2) -> None:
         """Apply ``force`` (3,) [N] at the pelvis for ``duration`` [s] (physics, world frame)."""
@@ -386,6 +447,9 @@ class Biped:
     _STATE = (
         "_command",
         "_in_place",
+        "_length",
+        "_side",
+        "_side_step",
         "_desired_next",
         "fallen",
         "step_index",

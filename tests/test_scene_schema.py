@@ -72,7 +72,7 @@ def test_defaults_are_filled_in():
     [
         (
             lambda d: d["obstacles"][3]["semi_axes"].__setitem__(1, -0.2),
-            "crowd.toml: obstacles[3].semi_axes[1] = -0.2: must be > 0",
+            "crowd.toml: obstacles[3].semi_axes[1] = -0.2: must be >= 0.01",
         ),
         (
             lambda d: d["obstacles"][0].__setitem__("colour", "red"),
@@ -144,6 +144,40 @@ def test_defaults_are_filled_in():
         (
             lambda d: d["obstacles"][0].__setitem__("center", [1e5, 0.0]),
             "crowd.toml: obstacles[0].center[0] = 100000.0: must be <= 10000",
+        ),
+        (
+            lambda d: d["path"].__setitem__("amplitude", "0.5"),
+            'crowd.toml: path.amplitude = "0.5": must be a number, not a string',
+        ),
+        (
+            lambda d: d["obstacles"][1]["motion"].__setitem__("loop", 1),
+            "crowd.toml: obstacles[1].motion.loop = 1: must be true or false, not a number",
+        ),
+        (
+            lambda d: d.__setitem__("model", 3),
+            "crowd.toml: model = 3: must be a string, not a number",
+        ),
+        (
+            lambda d: d.__setitem__("name", "x" * 201),
+            "crowd.toml: name = " + '"' + "x" * 56 + "...: must be at most 200 characters",
+        ),
+        (
+            lambda d: d["obstacles"][1]["motion"].__setitem__("points", [[0.0, 0.0]] * 10_001),
+            "crowd.toml: obstacles[1].motion.points = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], "
+            "[0.0, 0.0], [0.0, 0....: must have at most 10000 items",
+        ),
+        (  # a whole array is checked before its items, unknown keys before known ones
+            lambda d: d.update(colour=1, steps=[True]),
+            "crowd.toml: colour: unknown key (allowed: name, description, model, steps, "
+            "duration, seed, footstep_noise, robot, path, planner, footstep_map, obstacles)",
+        ),
+        (
+            lambda d: d["obstacles"][2]["motion"].__setitem__("velocity", [0.0, 1e3]),
+            "crowd.toml: obstacles[2].motion.velocity[1] = 1000.0: must be <= 100",
+        ),
+        (
+            lambda d: d.__setitem__("footstep_map", {"heading_gain": 1e-300}),
+            "crowd.toml: footstep_map.heading_gain = 1e-300: must be >= 0.001",
         ),
     ],
 )
@@ -228,3 +262,23 @@ def test_json_schema_required_and_closed_tables_match_the_validator():
             validate(doc, SCENE, source="x.toml")
     kinds = [v["properties"]["kind"]["const"] for v in schema["properties"]["path"]["oneOf"]]
     assert kinds == ["line", "sine", "points"]
+
+
+def test_ranges_are_declared_once_next_to_the_dataclasses():
+    """The file format's bounds are the library's: each range's bounds appear as-is in the JSON
+    Schema, and the dataclass refuses just past them as the scene does."""
+    from controllers.navigation.config import PLANNER_RANGES
+    from controllers.navigation.footstep_map import MAP_RANGES
+    from controllers.navigation.paths import FUNCTION_PATH_RANGES
+
+    words = {"gt": "exclusiveMinimum", "ge": "minimum", "lt": "exclusiveMaximum", "le": "maximum"}
+    props = json_schema(SCENE, title="t")["properties"]
+    sine = next(v for v in props["path"]["oneOf"] if v["properties"]["kind"]["const"] == "sine")
+    for table, ranges in (
+        (props["planner"]["properties"], PLANNER_RANGES),
+        (props["footstep_map"]["properties"], MAP_RANGES),
+        (sine["properties"], FUNCTION_PATH_RANGES),
+    ):
+        for name, rng in ranges.items():
+            stated = {k: v for k, v in table[name].items() if k in words.values()}
+            assert stated == {words[k]: v for k, v in rng.bounds().items()}, name

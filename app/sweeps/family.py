@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from app.scenes.format import SCENE
+from app.scenes.format import Planner
 from app.scenes.scene import Scene, dump_scene, loads_scene
 from app.scenes.schema import SceneError, format_value, validate
 from app.sweeps.format import SWEEP
@@ -112,7 +112,6 @@ def sweep_from_document(doc: dict[str, Any], *, source: str) -> Sweep:
     if len(set(doc["models"])) != len(doc["models"]):
         raise SceneError(f"{source}: models = {format_value(doc['models'])}: listed twice")
     planners, names = [], set()
-    planner_table = SCENE.fields["planner"]
     for i, p in enumerate(doc["planners"]):
         where = f"planners[{i}]"
         name = p["name"]
@@ -124,7 +123,7 @@ def sweep_from_document(doc: dict[str, Any], *, source: str) -> Sweep:
             raise SceneError(f"{source}: {where}.name = {format_value(name)}: used twice")
         names.add(name)
         overrides = {k: v for k, v in p.items() if k != "name"}
-        full = validate(overrides, planner_table, source=f"{source}: {where}")
+        full = validate(overrides, Planner, source=f"{source}: {where}")
         try:
             config = PlannerConfig(**full)
         except StepsafeError as exc:

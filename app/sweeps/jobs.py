@@ -113,7 +113,7 @@ def folder_jobs(folder: Path, n: int | None = None, model: str | None = None) ->
     files = sorted(folder.glob("*.toml"))
     if not files:
         raise StepsafeError(f"{folder}: folder holds no *.toml scene files")
-    run_defaults = {k: node.default for k, node in SWEEP.fields["run"].fields.items()}
+    run_defaults = SWEEP.model_fields["run"].default_factory().model_dump()
     family = _safe(folder.resolve().name)
     jobs = []
     for f in files[:n]:

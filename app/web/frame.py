@@ -1,53 +1,80 @@
-"""What the live session shows: trace rows built tick by tick, and frames of copied state.
+"""What the live session shows: frames derived from snapshots of copied state.
 
-A :class:`Frame` is taken by the simulation thread under its lock and holds only copies
-(numpy arrays, frozen dataclasses), so the renderer can draw it while the loop goes on.
+The simulation thread takes a :class:`Snapshot` under its lock (copies: numpy arrays, frozen
+dataclasses, tuples) and derives the :class:`Frame` from it alone, so the renderer can draw it
+while the loop goes on.
 """
 
 from __future__ import annotations
 
+import math
+from collections import Counter
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.runs.trace import TraceRow, touchdown_row
+from app.runs.trace import TraceRow
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.obstacles import Obstacle
-from controllers.navigation.planner import Decision
-
-if TYPE_CHECKING:
-    from app.web.live import LiveSession
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.planner import Decision, PlannerConfig
 
 HISTORY = 120
 """Steps kept for the live plot of the barriers and V."""
+MAX_PATH_SAMPLES = 8192
+"""Most points a frame samples the path at, whatever its length (a long path is drawn coarser
+than every 5 cm rather than sent to every tab as megabytes)."""
 
 
-def build_row(
-    live: LiveSession,
-    step: Footstep,
-    yaw: float,
-    t: float,
-    decision: Decision | None,
-    fallen: bool,
-) -> TraceRow:
-    """Trace row of touchdown ``step`` at ``t`` [s] and the decision taken at it, built like
-    :class:`app.runs.session.Session` rows (``stepsafe play``)."""
-    fmap = live.biped.footstep_map
-    centre = step.position if fallen else fmap.centre(step)
-    barriers = np.zeros(0) if fallen else live.planner.barrier_values(step, t)
-    return touchdown_row(
-        step=len(live.trace.rows),
-        time=t,
-        footstep=step,
-        yaw=yaw,
-        cross_track=float(live.tracker.update(centre).error),
-        decision=decision,
-        barriers=barriers,
-        clearance=live.monitor.clearance,
-        collision=live.monitor.collision,
-        fallen=fallen,
-    )
+def path_samples(length: float | None) -> int:
+    """How many points a frame samples a path of ``length`` [m] at: every ~5 cm, at least 64,
+    at most :data:`MAX_PATH_SAMPLES` (``None`` or a non-finite length: 200)."""
+    if length is None or not math.isfinite(length):
+        return 200
+    return int(min(MAX_PATH_SAMPLES, max(64.0, length / 0.05)))
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Copied state of the live run at one instant, taken by the loop thread under its lock
+    (:meth:`app.web.live_run.LiveRun.snapshot`); a :class:`Frame` is derived from it alone.
+
+    Attributes:
+        restarts: increases at every restart (a new trace).
+        time: simulation time [s].
+        xpos, xquat: (nbody, 3) [m] and (nbody, 4) wxyz body poses (copies).
+        obstacles: the obstacles (pose at t = 0 plus motion).
+        path: the desired path (frozen).
+        inflation: how much the planner grows the obstacles [m].
+        config: the planner's parameters (eq. 30).
+        rows: the trace rows so far (frozen; only appended between restarts).
+        decision: the decision taken at the last touchdown (None: fallen).
+        preview: the planned next footsteps.
+        playing, speed, fallen, reached_end, lagging: the run's state.
+        preview_n: footsteps the preview plans ahead.
+        edits_done: edits the live loop has taken from its queue so far.
+        scene: the scene as opened (a new object at each scene load; edits are not in it).
+    """
+
+    restarts: int
+    time: float
+    xpos: np.ndarray
+    xquat: np.ndarray
+    obstacles: tuple[Obstacle, ...]
+    path: FunctionPath | PolylinePath
+    inflation: float
+    config: PlannerConfig
+    rows: tuple[TraceRow, ...]
+    decision: Decision | None
+    preview: tuple[Footstep, ...]
+    playing: bool
+    speed: float
+    fallen: bool
+    reached_end: bool
+    lagging: bool
+    preview_n: int
+    edits_done: int
+    scene: object
 
 
 @dataclass(frozen=True)
@@ -70,6 +97,14 @@ class Status:
     reached_end: bool
     infeasible: bool
     lagging: bool
+    preview_n: int
+    """footsteps the preview plans ahead (the session's setting)"""
+    not_optimal: int
+    """steps of this run whose program was not solved to optimality (infeasible or failed)"""
+    fallbacks: tuple[tuple[str, int], ...]
+    """(fallback kind, steps of this run that applied it), in order of first use"""
+    fault: str = ""
+    """what stopped the session on an error (:mod:`app.web.supervisor`); empty while healthy"""
 
 
 @dataclass(frozen=True)
@@ -95,6 +130,11 @@ class Frame:
         preview: (N, 3) x, y, heading of the planned next footsteps.
         history: (H, 3) step, min barrier, V of the last steps.
         messages: (id, level, text) of recent messages.
+        edits_done: edits the session has taken from its queue (applied or refused) when the
+            frame was taken; an edit's outcome shows in the first frame whose ``edits_done``
+            reaches the ticket :meth:`~app.web.live.LiveSession.submit` returned.
+        path_closed, path_spline: the path is a closed loop / a spline through its points.
+        scene: the scene as opened (a new object at each scene load; edits are not in it).
     """
 
     version: int
@@ -114,32 +154,33 @@ class Frame:
     status: Status
     messages: tuple[tuple[int, str, str], ...]
     config: dict
+    edits_done: int
+    path_closed: bool
+    path_spline: bool
+    scene: object
 
     @staticmethod
     def capture(
-        live: LiveSession,
+        snap: Snapshot,
         version: int,
         stamp: float | None,
-        messages,
+        messages: tuple[tuple[int, str, str], ...],
         *,
         cache: FrameCache | None = None,
     ) -> Frame:
-        """Copy the session's state (call with its lock held). ``cache`` keeps what changes
-        only at touchdowns and edits from being derived again every frame."""
+        """The frame of ``snap``. ``cache`` keeps what changes only at touchdowns and edits
+        from being derived again every frame."""
         cache = cache or FrameCache()
-        b, planner, rows = live.biped, live.planner, live.trace.rows
-        t = b.time
-        obstacles = tuple(planner.obstacles)
-        centres = np.array([o.center_at(t) for o in obstacles]).reshape(-1, 2)
-        path, path_points = cache.path(planner.path)
-        r = cache.rows(live.trace)
+        t, rows, dec = snap.time, snap.rows, snap.decision
+        centres = np.array([o.center_at(t) for o in snap.obstacles]).reshape(-1, 2)
+        path, path_points = cache.path(snap.path)
+        r = cache.rows(snap.rows, snap.restarts)
         last = rows[-1] if rows else None
-        dec = live.decision
         status = Status(
             step=len(rows) - 1,
             time=t,
-            playing=live.playing,
-            speed=live.speed,
+            playing=snap.playing,
+            speed=snap.speed,
             dphi=None if dec is None else float(dec.dphi),
             solver_status="" if last is None else last.status,
             solve_time=None if dec is None else float(dec.solve_time),
@@ -148,30 +189,37 @@ class Frame:
             clearance=None if last is None else last.clearance,
             min_clearance=r.min_clearance,
             collisions=r.collisions,
-            fallen=live.fallen,
-            reached_end=live.reached_end,
+            fallen=snap.fallen,
+            reached_end=snap.reached_end,
             infeasible=bool(dec is not None and not dec.feasible),
-            lagging=live.lagging,
+            lagging=snap.lagging,
+            preview_n=snap.preview_n,
+            not_optimal=r.not_optimal,
+            fallbacks=r.fallbacks,
         )
-        cfg = planner.config
+        cfg = snap.config
         return Frame(
             version=version,
             edit_stamp=stamp,
-            xpos=b.data.xpos.copy(),
-            xquat=b.data.xquat.copy(),
-            obstacles=obstacles,
+            xpos=snap.xpos,
+            xquat=snap.xquat,
+            obstacles=snap.obstacles,
             centres=centres,
-            inflation=float(planner.inflation["total"]),
+            inflation=snap.inflation,
             path=path,
             path_points=path_points,
             footsteps=r.footsteps,
             sides=r.sides,
             chosen=None if dec is None else dec.next_step,
-            preview=cache.preview(live.preview),
+            preview=cache.preview(snap.preview),
             history=r.history,
             status=status,
             messages=messages,
             config={"gamma": cfg.gamma, "c3": cfg.c3, "p": cfg.p, "dphi_max": cfg.dphi_max},
+            edits_done=snap.edits_done,
+            path_closed=bool(getattr(snap.path, "closed", False)),
+            path_spline=getattr(snap.path, "interpolation", "linear") == "spline",
+            scene=snap.scene,
         )
 
 
@@ -184,30 +232,33 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class RowArrays:
     """What a frame shows of the trace rows: (S, 3) footsteps x, y [m], yaw [rad]; (S,) sides
     (True: left); (H, 3) step, min barrier, V of the last :data:`HISTORY` steps; the smallest
-    clearance [m] so far (None before any) and the number of steps in collision."""
+    clearance [m] so far (None before any) and the number of steps in collision; the steps not
+    solved to optimality and the fallbacks applied, by kind."""
 
     footsteps: np.ndarray
     sides: np.ndarray
     history: np.ndarray
     min_clearance: float | None
     collisions: int
+    not_optimal: int
+    fallbacks: tuple[tuple[str, int], ...]
 
 
 class FrameCache:
     """The parts of a frame that change only at touchdowns and edits, derived once per change
     instead of once per frame: the trace rows' arrays (rows are frozen and only appended; a
-    restart starts a new :class:`~app.runs.trace.Trace`), the sampled path (paths are frozen) and
+    restart counts in ``restarts``), the sampled path (paths are frozen) and
     the preview (a new tuple at every refresh). The arrays are read-only, shared by frames."""
 
     def __init__(self) -> None:
-        self._trace, self._n, self._rows = None, -1, None
+        self._restarts, self._n, self._rows = None, -1, None
         self._path, self._path_arrays = None, None
         self._preview, self._preview_array = None, None
 
-    def rows(self, trace) -> RowArrays:
-        rows = trace.rows
-        if trace is not self._trace or len(rows) != self._n:
-            self._trace, self._n = trace, len(rows)
+    def rows(self, rows: tuple[TraceRow, ...], restarts: int) -> RowArrays:
+        """The arrays of ``rows``, the rows so far since restart number ``restarts``."""
+        if restarts != self._restarts or len(rows) != self._n:
+            self._restarts, self._n = restarts, len(rows)
             hist = [
                 (
                     r.step,
@@ -223,13 +274,17 @@ class FrameCache:
                 history=_frozen(np.array(hist, dtype=float).reshape(-1, 3)),
                 min_clearance=min(clear) if clear else None,
                 collisions=sum(r.collision for r in rows),
+                not_optimal=sum(r.status not in ("optimal", "") for r in rows),
+                fallbacks=tuple(
+                    Counter(r.fallback for r in rows if r.fallback not in ("none", "")).items()
+                ),
             )
         return self._rows
 
     def path(self, path) -> tuple[np.ndarray, np.ndarray]:
         """(M, 2) the path sampled every ~5 cm [m], and (P, 2) its drawn points (or empty)."""
         if path is not self._path:
-            n = max(64, int(path.length / 0.05)) if hasattr(path, "length") else 200
+            n = path_samples(getattr(path, "length", None))
             pts = np.asarray(getattr(path, "points", ()), dtype=float).reshape(-1, 2)
             sampled = np.array(path.sample(n), dtype=float)
             self._path, self._path_arrays = path, (_frozen(sampled), _frozen(pts))

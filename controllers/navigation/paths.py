@@ -25,6 +25,7 @@ from typing import Literal, NamedTuple, Protocol
 import numpy as np
 
 from controllers.errors import check
+from controllers.ranges import Range
 
 _SPLINE_SAMPLES = 24  # vertices per drawn segment when a spline is flattened to a polyline
 
@@ -66,6 +67,18 @@ class PathTracker(Protocol):
     def reset(self) -> None: ...
 
 
+FUNCTION_PATH_RANGES: dict[str, Range] = {
+    "slope": Range(ge=-1.0e3, le=1.0e3),  # [-]
+    "amplitude": Range(ge=-1.0e3, le=1.0e3),  # [m]
+    # [m]: a sine shorter than a footstep (~0.1 m) is no path to follow, and 2 pi x / 1e-300
+    # is inf.
+    "wavelength": Range(ge=0.1, le=1.0e4),
+    "phase": Range(ge=-1.0e3, le=1.0e3),  # [rad]
+}
+"""Allowed values of :class:`FunctionPath`'s shape parameters (the scene format reads them);
+its coordinates ``offset``, ``x_start``, ``x_end`` need only be finite."""
+
+
 @dataclass(frozen=True)
 class FunctionPath:
     """The paper's path ``p_y = zeta(p_x)`` for ``x_start <= p_x <= x_end`` (eq. 27).
@@ -86,10 +99,11 @@ class FunctionPath:
 
     def __post_init__(self) -> None:
         check(self.kind in ("line", "sine"), "FunctionPath.kind", self.kind, "'line' or 'sine'")
-        for name in ("slope", "offset", "amplitude", "wavelength", "phase", "x_start", "x_end"):
+        for name in ("offset", "x_start", "x_end"):
             value = getattr(self, name)
             check(math.isfinite(value), f"FunctionPath.{name}", value, "must be finite")
-        check(self.wavelength > 0.0, "FunctionPath.wavelength", self.wavelength, "must be > 0")
+        for name, rng in FUNCTION_PATH_RANGES.items():
+            rng.check(f"FunctionPath.{name}", getattr(self, name))
         check(self.x_end > self.x_start, "FunctionPath.x_end", self.x_end, "must be > x_start")
 
     def zeta(self, x: np.ndarray | float) -> np.ndarray:
@@ -116,7 +130,9 @@ class FunctionPath:
         return np.column_stack((x, self.zeta(x)))
 
     @cached_property
-    def _arc(self) -> tuple[np.ndarray, np.ndarray]:
+    def arc_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arc-length table ``(x, s)``, both (4097,): ``x`` samples [m] from ``x_start`` to
+        ``x_end`` and the arc length [m] from ``x_start`` to each (what the tracker looks up)."""
         x = np.linspace(self.x_start, self.x_end, 4097)
         ds = np.hypot(np.diff(x), np.diff(self.zeta(x)))
         return x, np.concatenate(([0.0], np.cumsum(ds)))
@@ -124,7 +140,7 @@ class FunctionPath:
     @property
     def length(self) -> float:
         """Arc length from ``x_start`` to ``x_end`` [m]."""
-        return float(self._arc[1][-1])
+        return float(self.arc_table[1][-1])
 
     def tracker(self) -> FunctionTracker:
         return FunctionTracker(self)
@@ -135,7 +151,7 @@ class FunctionTracker:
 
     def __init__(self, path: FunctionPath) -> None:
         self.path = path
-        self._x, self._s = path._arc
+        self._x, self._s = path.arc_table
         self.progress: float | None = None
 
     def locate(self, point: np.ndarray) -> PathPoint:

@@ -1,0 +1,188 @@
+"""What the walker can do in one step, as the robot publishes it to the planner.
+
+A step command is ``(dphi, length, side)``: heading change [rad], forward step length along the
+new heading [m] (negative: a short step back, 0: in place) and a lateral offset [m] of the
+landing foot in the new heading frame (left positive), towards the swing foot's side only, so
+the legs never cross (see :class:`~controllers.navigation.footstep_map.FootstepMap` for where
+it lands). The planner's box ``|dphi| <= dphi_max`` (eq. 30, Remark 9) and its step lengths
+must lie within what the walker takes: a footstep the robot will not take is not worth
+checking. The robot side publishes a :class:`StepLimits` (``robot.gait_config.GaitConfig.limits``,
+``robot.biped.Biped.limits``, measured by ``stepsafe bench robot``); controllers import no
+robot, so it reaches the planner as data. Commands outside the limits are refused with a
+message naming the limit, never clamped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from controllers.errors import check
+from controllers.navigation.config import PlannerConfig
+from controllers.navigation.footstep_map import Side
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """The per-step command ranges the walker accepts (the defaults: what the shipped biped was
+    measured to hold; the robot publishes its own through ``GaitConfig.limits``).
+
+    Attributes:
+        max_turn: largest ``|dphi|`` [rad] for steps up to ``full_turn_length``.
+        min_length: shortest (most backward) step length [m] (< 0).
+        max_length: longest forward step length [m].
+        full_turn_length: step length up to which ``max_turn`` holds [m].
+        fast_turn: largest ``|dphi|`` at ``max_length`` [rad]; linear in between (long steps
+            with large turns fell).
+        max_length_change: largest change of the step length from one step to the next
+            [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20).
+        restart_change: the same for a step from or to length 0 (starting, stopping in place,
+            restarting) [m]: the gait's nominal start and stop, 0.10 m.
+        max_side: largest ``|side|`` [m]; the first step from standing takes none (with a
+            turn it fell).
+        side_length: side steps only at ``|length| <= side_length`` [m] (fast side steps with
+            turns fell, 1 run in 24).
+        command_deadline: latest time after a touchdown [s] a command still sets the next
+            footstep; later ones apply from the following touchdown on. The swing foot lifts
+            at 0.10 s, but the ZMP preview then sees the footstep late: accepted until 0.099 s,
+            a command issued 0.06 / 0.08 / 0.09 s after the touchdown raised the one-step map
+            error's p99 from 21.0 to 23.9 / 26.4 / 28.5 mm (``stepsafe bench robot``,
+            late_commands; under looser length limits 0.09 s gave 70 mm).
+    """
+
+    max_turn: float = 0.4
+    min_length: float = -0.07
+    max_length: float = 0.165
+    full_turn_length: float = 0.10
+    fast_turn: float = 0.10
+    max_length_change: float = 0.08
+    restart_change: float = 0.10
+    max_side: float = 0.08
+    side_length: float = 0.10
+    command_deadline: float = 0.06
+
+    def __post_init__(self) -> None:
+        for name in (
+            "max_turn",
+            "max_length",
+            "fast_turn",
+            "max_length_change",
+            "restart_change",
+            "max_side",
+            "side_length",
+            "command_deadline",
+        ):
+            v = getattr(self, name)
+            check(math.isfinite(v) and v > 0, f"StepLimits.{name}", v, "must be finite and > 0")
+        check(
+            math.isfinite(self.min_length) and self.min_length <= 0,
+            "StepLimits.min_length",
+            self.min_length,
+            "must be finite and <= 0",
+        )
+        check(
+            0 <= self.full_turn_length < self.max_length,
+            "StepLimits.full_turn_length",
+            self.full_turn_length,
+            f"must be in [0, max_length = {self.max_length})",
+        )
+        check(
+            self.fast_turn <= self.max_turn,
+            "StepLimits.fast_turn",
+            self.fast_turn,
+            f"must be <= max_turn = {self.max_turn}",
+        )
+
+    def turn_limit(self, length: float) -> float:
+        """Largest ``|dphi|`` [rad] accepted with step length ``length`` [m]."""
+        if length <= self.full_turn_length:
+            return self.max_turn
+        frac = (length - self.full_turn_length) / (self.max_length - self.full_turn_length)
+        return self.max_turn + min(1.0, frac) * (self.fast_turn - self.max_turn)
+
+    def check(
+        self,
+        dphi: float,
+        length: float,
+        side: float,
+        swing: Side,
+        previous: float,
+        *,
+        first: bool = False,
+    ) -> None:
+        """Refuse (``ParameterError`` naming the limit) a command for the step whose swing foot
+        is ``swing``, after a step of length ``previous`` [m]; ``first``: the first step from
+        standing (a side step there, with a turn, fell)."""
+        tol = 1e-9
+        check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
+        check(math.isfinite(length), "length", length, "must be finite")
+        check(math.isfinite(side), "side", side, "must be finite")
+        check(
+            self.min_length - tol <= length <= self.max_length + tol,
+            "length",
+            length,
+            f"must be in [min_length, max_length] = [{self.min_length}, {self.max_length}] m",
+        )
+        allowed = (
+            max(self.max_length_change, self.restart_change)
+            if abs(previous) <= tol or abs(length) <= tol
+            else self.max_length_change
+        )
+        check(
+            abs(length - previous) <= allowed + tol,
+            "length",
+            length,
+            f"must be within {allowed:.4g} m of the previous step's {previous:.4g} m "
+            f"(max_length_change = {self.max_length_change}, restart_change = "
+            f"{self.restart_change} from or to length 0)",
+        )
+        turn = self.turn_limit(length)
+        check(
+            abs(dphi) <= turn + tol,
+            "dphi",
+            dphi,
+            f"must be within the turn limit {turn:.4g} rad at length {length:.4g} m "
+            f"(max_turn = {self.max_turn} up to {self.full_turn_length} m, fast_turn = "
+            f"{self.fast_turn} at {self.max_length} m)",
+        )
+        check(
+            abs(side) <= self.max_side + tol,
+            "side",
+            side,
+            f"must be within max_side = {self.max_side} m",
+        )
+        check(
+            abs(side) <= tol or abs(length) <= self.side_length + tol,
+            "side",
+            side,
+            f"must be 0 at length {length:.4g} m (side steps up to side_length = "
+            f"{self.side_length} m)",
+        )
+        check(
+            not first or abs(side) <= tol,
+            "side",
+            side,
+            "must be 0 on the first step from standing",
+        )
+        outward = side <= tol if swing == "right" else side >= -tol
+        check(
+            outward,
+            "side",
+            side,
+            f"must point towards the swing foot ({swing}: side {'<=' if swing == 'right' else '>='}"
+            " 0), the legs never cross",
+        )
+
+    def check_turn(self, turn: float, name: str = "dphi") -> None:
+        """Refuse a heading change ``|turn| > max_turn`` [rad], naming both numbers."""
+        check(
+            abs(turn) <= self.max_turn,
+            name,
+            turn,
+            f"exceeds the walker's max_turn = {self.max_turn!r}",
+        )
+
+    def admit(self, config: PlannerConfig, name: str = "PlannerConfig") -> None:
+        """Refuse planner parameters that let the planner plan steps the walker will not take
+        (``config.dphi_max > max_turn``); ``name`` prefixes the field in the message."""
+        self.check_turn(config.dphi_max, f"{name}.dphi_max")
