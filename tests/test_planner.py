@@ -1,12 +1,14 @@
 """NavigationPlanner decisions: path following, end, inflation, fallbacks, solvers, preview."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
 from controllers.navigation.clf import walking_line_slope
+from controllers.navigation.distance import ellipse_distance
 from controllers.navigation.exact import solve
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
@@ -76,7 +78,18 @@ def test_inflation_is_reported_and_applied():
     assert planner.inflated_obstacles[0].ellipse == obstacle.ellipse.inflated(inf["total"])
     assert planner.inflated_obstacles[0].name == "rock"
     dec = planner.decide(START, 0.0)
-    expected = planner.inflated_obstacles[0].ellipse.barrier(dec.next_step.position)
+    # the distance barrier: the signed distance of the footprint disc to the obstacle itself
+    expected = ellipse_distance(obstacle.ellipse, dec.next_step.position) - inf["total"]
+    assert dec.barriers[0] == pytest.approx(float(expected), abs=1e-12)
+    # eq. 29 on the containment ellipse, kept for comparison
+    old = NavigationPlanner(
+        replace(config, barrier="containment"),
+        footstep_map=fmap,
+        path=FunctionPath("line"),
+        obstacles=[obstacle],
+    )
+    dec = old.decide(START, 0.0)
+    expected = old.inflated_obstacles[0].ellipse.barrier(dec.next_step.position)
     assert dec.barriers[0] == pytest.approx(float(expected))
 
 
@@ -98,9 +111,9 @@ def test_obstacle_on_the_path_is_avoided():
 
 
 def test_no_heading_passes_then_stop_is_taken_and_recorded():
-    # straight into a wide wall right ahead: every heading in the box enters it (at 0.6 m the
-    # box's edge headings passed on the nonlinear map: "grid_heading" takes them)
-    wall = Obstacle(Ellipse((0.55, 0.0), (0.05, 2.0)))
+    # straight into a wide wall right ahead: every heading in the box enters it (further
+    # away the box's edge headings pass on the nonlinear map: "grid_heading" takes them)
+    wall = Obstacle(Ellipse((0.3, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
         PlannerConfig(fallback="stop"),
         footstep_map=FMAP,

@@ -12,6 +12,7 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from controllers.navigation.distance import ellipse_distance
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
 from controllers.navigation.paths import FunctionPath
@@ -90,14 +91,14 @@ def test_static_scenes_footsteps_stay_out_and_barriers_decay_at_most_geometrical
     assume(np.all(b0 > 0.0))
     gamma = planner.config.gamma
     run = closed_loop(planner, start)
+    r = planner.inflation["total"]
     for k, (step, t, dec) in enumerate(run):
-        for o in planner.inflated_obstacles:
-            assert o.ellipse_at(t).barrier(step.position) >= -TOL
+        clear = [ellipse_distance(o.ellipse_at(t), step.position) - r for o in planner.obstacles]
+        assert min(clear) >= -TOL  # the footprint disc (grown by the map error) stays out
         bk = planner.barrier_values(step, t)
         assert np.all(bk >= (1.0 - gamma) ** k * b0 - TOL * (1.0 + np.abs(b0)))
         if dec is not None:  # the decision reported this footstep's barriers
-            expected = [o.ellipse_at(t).barrier(step.position) for o in planner.inflated_obstacles]
-            np.testing.assert_allclose(dec.barriers, expected, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(dec.barriers, clear, rtol=1e-12, atol=1e-12)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -108,9 +109,10 @@ def test_moving_obstacles_footsteps_stay_out_while_the_rows_hold(scene):
     gamma = planner.config.gamma
     run = closed_loop(planner, start)
     prev = None
+    r = planner.inflation["total"]
     for step, t, _ in run:
-        for o in planner.inflated_obstacles:
-            assert o.ellipse_at(t).barrier(step.position) >= -TOL
+        for o in planner.obstacles:
+            assert ellipse_distance(o.ellipse_at(t), step.position) - r >= -TOL
         bk = planner.barrier_values(step, t)
         if prev is not None:  # the time-varying barrier's own decay condition
             assert np.all(bk >= (1.0 - gamma) * prev - TOL * (1.0 + np.abs(prev)))

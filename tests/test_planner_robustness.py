@@ -115,7 +115,7 @@ def test_the_drawn_path_that_deadlocked_reaches_its_end():
 
 def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     # straight into a wide wall right ahead: every heading in the box enters it
-    wall = Obstacle(Ellipse((0.55, 0.0), (0.05, 2.0)))
+    wall = Obstacle(Ellipse((0.3, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
         PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
     )
@@ -151,7 +151,7 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     # and the runner walks it and records it
     scene = loads_scene(
         'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n'
-        "[[obstacles]]\ncenter = [0.55, 0.0]\nsemi_axes = [0.05, 2.0]\n"
+        "[[obstacles]]\ncenter = [0.3, 0.0]\nsemi_axes = [0.05, 2.0]\n"
     )
     row = Session(scene, model="step").step()
     assert (row.status, row.fallback, row.stop) == ("infeasible", "turn_in_place", True)

@@ -48,6 +48,10 @@ class PlannerConfig:
             stay out) or ``"foot"`` (the stance foot itself, eq. 29 as in the paper).
         relinearize: how many times at most the barrier rows are re-linearized about the
             solution when it fails a barrier on the (nonlinear) footstep map.
+        barrier: ``"distance"`` (default: ``h = dist(p, E) - r``, the exact signed distance of
+            the footprint disc to the uninflated ellipse, :mod:`controllers.navigation.
+            distance_barrier`) or ``"containment"`` (eq. 29 on an ellipse containing the
+            ellipse grown by ``r``; wider than needed, kept for comparison).
         fallback: what an infeasible step does first: ``"turn_in_place"`` (step in place
             turning toward a feasible next step; the state changes, so it cannot loop) or
             ``"stop"`` (step in place holding the heading, which loops in front of a static
@@ -66,6 +70,7 @@ class PlannerConfig:
     barrier_point: Literal["centre", "foot"] = "centre"
     relinearize: int = 4
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
+    barrier: Literal["distance", "containment"] = "distance"
 
     def __post_init__(self) -> None:
         for name in (
@@ -112,6 +117,12 @@ class PlannerConfig:
             "'turn_in_place' or 'stop'",
         )
         check(
+            self.barrier in ("distance", "containment"),
+            "PlannerConfig.barrier",
+            self.barrier,
+            "'distance' or 'containment'",
+        )
+        check(
             isinstance(self.relinearize, int) and self.relinearize >= 0,
             "PlannerConfig.relinearize",
             self.relinearize,
@@ -128,8 +139,9 @@ class Decision:
             ``"stop"``, see :meth:`FootstepMap.turn_in_place`).
         d: CLF slack [m^2] (NaN when stepping in place).
         V: Lyapunov value ``V_k = e_k^2 + heading_weight psi_k^2`` at this step [m^2].
-        barriers: (K,) ``B_i`` of the next footstep w.r.t. the inflated obstacles at the next
-            touchdown time (eq. 29) [-].
+        barriers: (K,) barrier of the next footstep at the next touchdown time: with
+            ``barrier="distance"`` the signed distance [m] of the footprint disc grown by the
+            map error and margin to each obstacle, else eq. 29 on the inflated ellipses [-].
         active: (K,) bool, barrier rows active at the solver's solution.
         status: what the solver found (after checking on the footstep map).
         fallback: ``None``, ``"grid_heading"``, ``"stop"``, ``"turn_in_place"`` or

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from controllers.navigation.problem import NavProblem, NavSolution, failed
+from controllers.navigation.problem import BarrierRows, NavProblem, NavSolution, failed
 from controllers.results import Status
 
 _NUDGE = 1e-10  # candidates move this far [rad] out of the forbidden intervals
@@ -66,6 +66,8 @@ def solve(problem: NavProblem) -> NavSolution:
     """Global minimizer of eq. 30 (exact for the given rows); ``infeasible`` when no ``dphi``
     in the box satisfies every D-CBF row."""
     t0 = time.perf_counter()
+    if not isinstance(problem.barrier, BarrierRows):
+        return _solve_intervals(problem, t0)
     a, b, delta, rhs = problem.barrier
     c = delta - rhs
     x = clf_minimizer(problem)
@@ -119,14 +121,49 @@ def forbidden_intervals(
     return lo[order] - _NUDGE, np.maximum(r1, r2)[order] + _NUDGE
 
 
+def _solve_intervals(problem: NavProblem, t0: float) -> NavSolution:
+    """:func:`solve` for rows that give their forbidden intervals themselves (the distance
+    barrier, :class:`controllers.navigation.distance_barrier.DistanceRows`): each row's left
+    side is convex in ``dphi``, so it forbids one open interval, and the same enumeration
+    applies."""
+    rows = problem.barrier
+    x = clf_minimizer(problem)
+    if len(rows.rhs):
+        lo, hi = rows.forbidden()
+        x = _bracketing(problem, x, lo, hi)
+        if x is None:
+            return failed(problem, Status.INFEASIBLE, time.perf_counter() - t0)
+        margins = rows.margins(x)
+        active = margins <= 1e-9 * (1.0 + np.abs(rows.rhs))
+    else:
+        active = np.zeros(0, bool)
+    j, d = _objective(problem, x)
+    return NavSolution(
+        dphi=x,
+        d=d,
+        objective=j,
+        status=Status.OPTIMAL,
+        active=active,
+        solve_time=time.perf_counter() - t0,
+    )
+
+
 def _closest_feasible(problem: NavProblem, x: float, c: np.ndarray) -> float | None:
-    """The better (by ``J``) of the two feasible points bracketing ``x``, or None.
+    """The better (by ``J``) of the two feasible points bracketing ``x``, or None."""
+    lo, hi = forbidden_intervals(problem.barrier.alpha, problem.barrier.beta, c)
+    return _bracketing(problem, x, lo, hi)
+
+
+def _bracketing(problem: NavProblem, x: float, lo: np.ndarray, hi: np.ndarray) -> float | None:
+    """The better (by ``J``) of the two feasible points bracketing ``x`` given the forbidden
+    intervals ``(lo, hi)`` sorted by ``lo`` (``x`` itself if it is in none), or None.
 
     The merged forbidden interval covering ``x`` runs from the start of its group of
     overlapping intervals to the running maximum of their ends at the group's last member.
     """
     m = problem.dphi_max
-    lo, hi = forbidden_intervals(problem.barrier.alpha, problem.barrier.beta, c)
+    if not len(lo):
+        return x
     reach = np.maximum.accumulate(hi)
     n = int(np.searchsorted(lo, x, side="left"))  # lo[:n] < x
     if n == 0 or reach[n - 1] <= x:  # x only looked infeasible by rounding at a root

@@ -36,6 +36,7 @@ from controllers.errors import check
 from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.clf import PathClf, centre_affine
 from controllers.navigation.config import FOOT_RADIUS, FOOT_SIZE, Decision, PlannerConfig
+from controllers.navigation.distance_barrier import DistanceBarrier
 from controllers.navigation.fallback import (
     best_turn_in_place,
     blocked_by_moving,
@@ -115,6 +116,12 @@ class NavigationPlanner:
         self.inflated_obstacles = tuple(
             replace(o, ellipse=o.ellipse.inflated(r)) for o in self.obstacles
         )
+        if self.config.barrier == "distance":
+            w = self.inflation.get("centre_offset", 0.0)
+            gamma, point = self.config.gamma, self.config.barrier_point
+            self._barrier = DistanceBarrier(self.obstacles, radius=r + w, gamma=gamma, point=point)
+            self._footsteps = DistanceBarrier(self.obstacles, radius=r, gamma=gamma)
+            return
         if self.config.barrier_point == "centre":
             # the feet are within step_width / 2 of the centre point: contain that disc too
             w = 0.5 * self.footstep_map.step_width
@@ -131,11 +138,13 @@ class NavigationPlanner:
     @property
     def inflation(self) -> dict[str, float]:
         """How much every obstacle is grown [m]: foot footprint + footstep-map error bound +
-        user margin (the ellipse is then made to contain the Minkowski sum with that disc).
+        user margin, the radius ``r`` of the disc about each footstep that must stay clear.
 
-        These are the :attr:`inflated_obstacles` the footsteps stay out of. With
-        ``barrier_point="centre"`` the barriers are then taken on those grown again by
-        ``"centre_offset"`` (half the step width; not part of ``"total"``).
+        With ``barrier="distance"`` the footsteps keep ``dist(p, E) >= r`` (exact); with
+        ``"containment"`` they stay out of the :attr:`inflated_obstacles`, ellipses containing
+        ``E`` grown by ``r`` (also kept for drawing). With ``barrier_point="centre"`` the
+        barriers are taken on those grown again by ``"centre_offset"`` (half the step width;
+        not part of ``"total"``).
         """
         parts = {
             "footprint": self.config.footprint,

@@ -17,11 +17,14 @@ solve the same :class:`NavProblem`. Eliminating ``d = max(0, clf(x))`` leaves
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from controllers.results import Status
+
+if TYPE_CHECKING:
+    from controllers.navigation.distance_barrier import DistanceRows
 
 
 class ClfRow(NamedTuple):
@@ -56,19 +59,28 @@ class BarrierRows(NamedTuple):
     delta: np.ndarray
     rhs: np.ndarray
 
+    def margins(self, dphi: float | np.ndarray) -> np.ndarray:
+        """(K,) ``B_i(p_{k+1}(dphi)) - rhs_i``: >= 0 where the row holds."""
+        return (self.alpha * dphi + self.beta) * dphi + self.delta - self.rhs
+
+    def tangent(self, dphi0: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(slope, bound)``, (K,) each: the tangent row ``slope dphi >= bound`` at ``dphi0``."""
+        slope = 2.0 * self.alpha * dphi0 + self.beta
+        return slope, slope * dphi0 - self.margins(dphi0)
+
 
 @dataclass(frozen=True)
 class NavProblem:
     """One step's program (eq. 30); ``p`` weighs the slack [-], ``dphi_max`` [rad]."""
 
     clf: ClfRow
-    barrier: BarrierRows
+    barrier: BarrierRows | DistanceRows
     dphi_max: float
     p: float
 
     @property
     def n_barriers(self) -> int:
-        return len(self.barrier.alpha)
+        return len(self.barrier.rhs)
 
     def clf_value(self, dphi: float | np.ndarray) -> np.ndarray:
         """``dV + c3 V`` at ``dphi`` [m^2]; the slack must be at least this."""
@@ -82,8 +94,7 @@ class NavProblem:
 
     def margins(self, dphi: float) -> np.ndarray:
         """(K,) ``B_i(p_{k+1}(dphi)) - rhs_i``: >= 0 where the D-CBF row holds."""
-        a, b, c, rhs = self.barrier
-        return (a * dphi + b) * dphi + c - rhs
+        return self.barrier.margins(dphi)
 
 
 @dataclass(frozen=True)
@@ -125,10 +136,8 @@ def solved(problem: NavProblem, dphi: float, active: np.ndarray, solve_time: flo
 def tangent_rows(problem: NavProblem, dphi0: float) -> tuple[np.ndarray, np.ndarray]:
     """Tangents of the D-CBF rows at ``dphi0`` [rad]: ``slope_i dphi >= bound_i``, (K,) each.
 
-    Each ``B_i`` is convex in ``dphi``, so it lies above its tangent and the tangent row is an
-    inner (safe) approximation of the true row: whatever satisfies it satisfies the row.
+    Each row's left side (eq. 29's quadratic or the distance barrier) is convex in ``dphi``,
+    so it lies above its tangent and the tangent row is an inner (safe) approximation of the
+    true row: whatever satisfies it satisfies the row.
     """
-    a, b, c, rhs = problem.barrier
-    slope = 2.0 * a * dphi0 + b
-    value = (a * dphi0 + b) * dphi0 + c - rhs
-    return slope, slope * dphi0 - value
+    return problem.barrier.tangent(dphi0)

@@ -1,0 +1,213 @@
+"""Exact signed distances to rotated ellipses: points, discs, sole rectangles and lines.
+
+The one source of these distances (the planner's barrier, the step model's collision monitor
+and the start check all use it). Signed: positive outside the ellipse, negative inside [m].
+
+Point to ellipse. In the ellipse's frame, by symmetry in the first quadrant, the closest
+boundary point of ``q = (u, v)`` is ``x_i = a_i^2 q_i / (t + a_i^2)`` where ``t`` is the root of
+
+    F(t) = (a u / (t + a^2))^2 + (b v / (t + b^2))^2 - 1,
+
+which is convex and decreasing on ``t > -min(a, b)^2``; ``t > 0`` outside, ``t < 0`` inside.
+Newton from ``t0 = max(a u - a^2, b v - b^2)`` (where ``F >= 0``) climbs to the root without
+overshooting (a convex decreasing function), and the distance
+``|t| sqrt((u / (t + a^2))^2 + (v / (t + b^2))^2)`` has no cancellation. Typically 5-10 steps.
+
+A disc of radius ``r`` at ``p`` is at ``dist(p) - r``: the Minkowski sum of an ellipse and a disc
+is exactly ``{dist <= r}`` (the containment ellipse of
+:meth:`controllers.navigation.obstacles.Ellipse.inflated` only contains it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.errors import check
+from controllers.navigation.obstacles import Ellipse
+
+_TINY = 1e-12  # [m] coordinates floored at this (moves a distance by <= 1e-12: 1-Lipschitz)
+_NEWTON = 200  # Newton steps at most (typical 5-10; a point near the major axis inside: ~40)
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+def _frame(points, centers, semi_axes, yaw):
+    """Broadcast and flatten: ``(u, v, a, b, c, s, shape)``, |coordinates| in each ellipse's
+    frame (``c, s``: cos and sin of the yaw, ``(u, v)`` unfolded by ``sign``)."""
+    p = np.asarray(points, dtype=float)
+    ctr = np.asarray(centers, dtype=float)
+    axes = np.asarray(semi_axes, dtype=float)
+    yaw = np.asarray(yaw, dtype=float)
+    shape = np.broadcast_shapes(p.shape[:-1], ctr.shape[:-1], axes.shape[:-1], yaw.shape)
+    d = p - ctr
+    c, s = np.cos(yaw), np.sin(yaw)
+    qx = c * d[..., 0] + s * d[..., 1]
+    qy = -s * d[..., 0] + c * d[..., 1]
+    out = [np.broadcast_to(v, shape).ravel() for v in (qx, qy, axes[..., 0], axes[..., 1], c, s)]
+    return (*out, shape)
+
+
+def _root(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N,) ``s = t + min(a, b)^2`` at the root ``t`` of ``F`` for first-quadrant
+    ``(u, v) >= _TINY`` and semi-axes (N,) each.
+
+    Solved for ``s``, not ``t``: deep inside near the major axis the root lies within
+    ``b v`` of the pole ``-b^2``, which ``t`` would hold only to ``ulp(b^2) / (b v)``.
+    """
+    au, bv = a * u, b * v
+    m = np.minimum(a, b) ** 2
+    pa, pb = a * a - m, b * b - m  # one of the two is exactly 0
+    s = np.maximum(au - pa, bv - pb)
+    todo = np.arange(len(s))
+    for _ in range(_NEWTON):
+        if not len(todo):
+            break
+        ss, qa, qb = s[todo], pa[todo], pb[todo]
+        ra, rb = au[todo] / (ss + qa), bv[todo] / (ss + qb)
+        f = ra * ra + rb * rb - 1.0
+        df = -2.0 * (ra * ra / (ss + qa) + rb * rb / (ss + qb))
+        step = -f / df
+        grow = step > 0.0  # F > 0: left of the root; rounding may give F <= 0 at the root
+        new = np.where(grow, ss + step, ss)
+        s[todo] = new
+        done = ~grow | (step <= 1e-16 * new)
+        todo = todo[~done]
+    return s
+
+
+def _closest(u, v, a, b):
+    """``(t, ga, gb, u, v)``: the root ``t`` and ``t + a^2``, ``t + b^2`` (each accurate near
+    its pole) for the first-quadrant point ``(u, v)``; the closest boundary point is
+    ``(a^2 u / ga, b^2 v / gb)``."""
+    u, v = np.maximum(u, _TINY), np.maximum(v, _TINY)
+    s = _root(u, v, a, b)
+    m = np.minimum(a, b) ** 2
+    return s - m, s + (a * a - m), s + (b * b - m), u, v
+
+
+def signed_distance(
+    points: np.ndarray,
+    centers: np.ndarray,
+    semi_axes: np.ndarray,
+    yaw: np.ndarray | float = 0.0,
+) -> np.ndarray:
+    """Signed distance [m] from points to rotated ellipses, broadcast over leading axes.
+
+    Args:
+        points: (..., 2) [m].
+        centers: (..., 2) ellipse centres [m].
+        semi_axes: (..., 2) semi-axes ``(a, b)`` [m], ``a`` along ``yaw``.
+        yaw: (...) rotation [rad].
+
+    Returns:
+        (...) broadcast shape: > 0 outside, < 0 inside, 0 on the boundary.
+    """
+    qx, qy, a, b, _, _, shape = _frame(points, centers, semi_axes, yaw)
+    t, ga, gb, u, v = _closest(np.abs(qx), np.abs(qy), a, b)
+    return np.copysign(np.abs(t) * np.hypot(u / ga, v / gb), t).reshape(shape)
+
+
+def distance_and_normal(
+    points: np.ndarray, centers: np.ndarray, semi_axes: np.ndarray, yaw: np.ndarray | float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(signed distance (...), gradient (..., 2))``: the gradient of the signed distance is
+    the outward unit normal of the ellipse at the closest point (world frame)."""
+    qx, qy, a, b, c, s, shape = _frame(points, centers, semi_axes, yaw)
+    t, ga, gb, u, v = _closest(np.abs(qx), np.abs(qy), a, b)
+    dist = np.copysign(np.abs(t) * np.hypot(u / ga, v / gb), t)
+    nx, ny = np.copysign(u / ga, qx), np.copysign(v / gb, qy)  # M x, x the closest point
+    norm = np.hypot(nx, ny)
+    nx, ny = nx / norm, ny / norm
+    grad = np.stack((c * nx - s * ny, s * nx + c * ny), axis=-1)
+    return dist.reshape(shape), grad.reshape((*shape, 2))
+
+
+def ellipse_distance(ellipse: Ellipse, points: np.ndarray) -> np.ndarray:
+    """(N,) signed distance [m] of (N, 2) points (or () for one (2,) point) to ``ellipse``."""
+    return signed_distance(points, ellipse.center, ellipse.semi_axes, ellipse.yaw)
+
+
+def disc_distance(ellipse: Ellipse, centers: np.ndarray, radius: float) -> np.ndarray:
+    """Signed distance [m] of discs of ``radius`` [m] at (N, 2) ``centers`` to ``ellipse``:
+    ``dist - radius`` (exact: the sum of an ellipse and a disc is ``{dist <= radius}``)."""
+    check(math.isfinite(radius) and radius >= 0.0, "disc radius", radius, "finite and >= 0")
+    return ellipse_distance(ellipse, centers) - radius
+
+
+def distance_lower_bound(
+    points: np.ndarray, center: tuple[float, float], semi_axes: tuple[float, float]
+) -> np.ndarray:
+    """(N,) cheap lower bound [m] of the signed distance (centre distance minus the larger
+    semi-axis): skips exact distances that cannot be a minimum."""
+    p = np.atleast_2d(np.asarray(points, dtype=float)) - np.asarray(center, dtype=float)
+    return np.linalg.norm(p, axis=1) - max(semi_axes)
+
+
+def rectangle_corners(center: np.ndarray, heading: float, size: tuple[float, float]) -> np.ndarray:
+    """(4, 2) corners [m] of a ``size = (length, width)`` [m] rectangle at ``center`` [m] whose
+    length lies along ``heading`` [rad], counter-clockwise."""
+    hl, hw = 0.5 * size[0], 0.5 * size[1]
+    c, s = math.cos(heading), math.sin(heading)
+    local = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
+    return np.asarray(center, dtype=float) + local @ np.array([[c, s], [-s, c]])
+
+
+def segment_distance(ellipse: Ellipse, p0: np.ndarray, p1: np.ndarray, iters: int = 80) -> float:
+    """``min`` over the segment ``p0 p1`` [m] of the signed distance to ``ellipse`` [m].
+
+    The signed distance to a convex set is convex, so along a segment it is unimodal: golden
+    section (80 steps shrink the bracket by 1e-17), then the better end or middle.
+    """
+    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+
+    def f(w: float) -> float:
+        return float(ellipse_distance(ellipse, p0 + w * (p1 - p0)))
+
+    lo, hi = 0.0, 1.0
+    x1, x2 = hi - _GOLDEN, _GOLDEN
+    f1, f2 = f(x1), f(x2)
+    for _ in range(iters):
+        if hi - lo < 1e-15:
+            break
+        if f1 < f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - _GOLDEN * (hi - lo)
+            f1 = f(x1)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + _GOLDEN * (hi - lo)
+            f2 = f(x2)
+    return min(f(0.0), f(1.0), f(0.5 * (lo + hi)))
+
+
+def rectangle_distance(
+    ellipse: Ellipse, center: np.ndarray, heading: float, size: tuple[float, float]
+) -> float:
+    """Signed distance [m] of a sole rectangle (``size = (length, width)`` [m], length along
+    ``heading`` [rad], centred at ``center`` [m]) to ``ellipse``: the least signed distance of
+    any of its points (> 0: the Euclidean gap between the two sets; < 0: they overlap, by at
+    least its magnitude).
+
+    The signed distance is convex, so its minimum over the rectangle is the ellipse's centre
+    (``-min(a, b)``) if the rectangle holds it, else on one of the four edges.
+    """
+    corners = rectangle_corners(center, heading, size)
+    q = np.asarray(ellipse.center) - np.asarray(center, dtype=float)
+    c, s = math.cos(heading), math.sin(heading)
+    if abs(c * q[0] + s * q[1]) <= 0.5 * size[0] and abs(-s * q[0] + c * q[1]) <= 0.5 * size[1]:
+        return -min(ellipse.semi_axes)
+    return min(segment_distance(ellipse, corners[i], corners[(i + 1) % 4]) for i in range(4))
+
+
+def offset_boundary(ellipse: Ellipse, radius: float, n: int = 96) -> np.ndarray:
+    """(n, 2) points [m] on ``{dist = radius}`` (``radius >= 0``): the exact inflated obstacle,
+    for drawing. Each boundary point moves out along its normal."""
+    check(math.isfinite(radius) and radius >= 0.0, "offset radius", radius, "finite and >= 0")
+    psi = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    a, b = ellipse.semi_axes
+    ux, uy = np.cos(psi), np.sin(psi)
+    k = np.sqrt(a * a * ux * ux + b * b * uy * uy)
+    x, y = a * a * ux / k + radius * ux, b * b * uy / k + radius * uy
+    c, s = math.cos(ellipse.yaw), math.sin(ellipse.yaw)
+    return np.column_stack((c * x - s * y, s * x + c * y)) + np.asarray(ellipse.center)
