@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib.resources import files
 from typing import Literal
@@ -28,6 +29,8 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
+from controllers.navigation.obstacles import Obstacle
+from robot.clearance import WholeBodyClearance, add_obstacles
 from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
@@ -83,6 +86,7 @@ class Biped:
         fall_height: float = 0.55,
         tracker: Literal["servo", "io"] = "servo",
         io_config: IoConfig | None = None,
+        obstacles: Sequence[Obstacle] = (),
     ) -> None:
         check(
             0.2 <= fall_height <= 0.75, "Biped.fall_height", fall_height, "must be in [0.2, 0.75]"
@@ -96,9 +100,18 @@ class Biped:
             self.model = io_model(model_path(), kp=io_config.joint_kp, kv=io_config.joint_kv)
             self.data = mujoco.MjData(self.model)
             self.io = IoTracker(self.model, self.data, io_config)
+        elif obstacles:  # the obstacles as non-colliding prisms: whole-body clearance
+            spec = mujoco.MjSpec.from_file(model_path())
+            add_obstacles(spec, obstacles)
+            self.model = spec.compile()
+            self.data = mujoco.MjData(self.model)
         else:
             self.model = mujoco.MjModel.from_xml_path(model_path())
             self.data = mujoco.MjData(self.model)
+        self.clearance = (
+            WholeBodyClearance(self.model, obstacles) if obstacles and self.io is None else None
+        )
+        """whole-body clearance measured at every physics tick (servo tracker, obstacles given)"""
         self.gait = Gait(self.model, gait)
         n_sub = self.gait.config.control_dt / self.model.opt.timestep
         check(
@@ -127,6 +140,8 @@ class Biped:
         # Wall time [s] spent inside mj_step, so benchmarks can compare the stack with the
         # physics of the very same trajectory.
         self.physics_wall = 0.0
+        self.clearance_wall = 0.0
+        """wall time [s] spent placing obstacles and measuring the whole-body clearance"""
         self.reset()
 
     def kinematic_map(self) -> FootstepMap:
@@ -237,7 +252,10 @@ class Biped:
         q, touched = self.gait.tick()
         self._attitude_feedback(q)
         self._q_ref = q
-        if self.io is None:
+        if self.io is None and self.clearance is not None:
+            d.ctrl[:] = q
+            self._step_measured()
+        elif self.io is None:
             d.ctrl[:] = q
             start = time.perf_counter()
             mujoco.mj_step(m, d, nstep=self._n_sub)
@@ -369,6 +387,21 @@ class Biped:
         return Touchdown(
             side, float(sole[0]), float(sole[1]), yaw, heading, self.time, self.step_index
         )
+
+    def _step_measured(self) -> None:
+        """``n_sub`` physics steps, the whole-body clearance measured after each: ``mj_step``
+        computes the kinematics at ``t`` (obstacles placed at ``t`` first), then integrates."""
+        m, d, c = self.model, self.data, self.clearance
+        for _ in range(self._n_sub):
+            t = float(d.time)
+            start = time.perf_counter()
+            c.place(d, t)
+            mid = time.perf_counter()
+            mujoco.mj_step(m, d)
+            end = time.perf_counter()
+            c.observe(m, d, t)
+            self.physics_wall += end - mid
+            self.clearance_wall += mid - start + time.perf_counter() - end
 
     def collision_points(self) -> np.ndarray:
         """(9, 2) xy [m] of the 4 sole corners of each foot and of the pelvis, now."""

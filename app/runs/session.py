@@ -52,6 +52,15 @@ class CollisionMonitor:
     def start_swing(self) -> None:
         self.clearance = math.inf
         self.collision = False
+        self.part = ""
+
+    def observe_distance(self, distance: float, part: str) -> None:
+        """A signed distance [m] of robot ``part`` to the nearest obstacle measured elsewhere
+        (the whole body on MuJoCo, :class:`robot.clearance.WholeBodyClearance`)."""
+        if distance < self.clearance:
+            self.clearance, self.part = float(distance), part
+        if distance < 0.0:
+            self.collision = True
 
     def observe(self, points: np.ndarray, t: float) -> None:
         """Check (M, 2) robot points [m] against every obstacle at time ``t`` [s]."""
@@ -64,11 +73,12 @@ class CollisionMonitor:
             e = obstacle.ellipse_at(t)
             if bool(e.contains(pts).any()):
                 self.collision = True
-            # Exact distances cost ~64 halvings; skip points that cannot beat the minimum.
+            # Exact distances cost a root solve; skip points that cannot beat the minimum.
             near = distance_lower_bound(pts, e.center, e.semi_axes) < self.clearance
             if near.any():
                 d = ellipse_signed_distance(pts[near], e.center, e.semi_axes, e.yaw)
-                self.clearance = min(self.clearance, float(d.min()))
+                if float(d.min()) < self.clearance:
+                    self.clearance, self.part = float(d.min()), "points"
 
 
 @dataclass(frozen=True)
@@ -176,11 +186,17 @@ class BipedWalker:
 
     name = "mujoco"
 
-    def __init__(self, biped: Biped | None = None, *, max_step_time: float = 5.0) -> None:
+    def __init__(
+        self,
+        biped: Biped | None = None,
+        *,
+        max_step_time: float = 5.0,
+        obstacles: tuple[Obstacle, ...] = (),
+    ) -> None:
         if biped is None:
             from robot.biped import Biped
 
-            biped = Biped()
+            biped = Biped(obstacles=obstacles)  # with obstacles: whole-body clearance
         self.biped = biped
         self.max_step_time = max_step_time
 
@@ -196,7 +212,12 @@ class BipedWalker:
         # the left foot: keep the scene's walking centre and heading.
         x, y = self.biped.footstep_map.centre(start)
         first = self.biped.reset(x=float(x), y=float(y), heading=start.heading)
-        monitor.observe(self.biped.collision_points(), float(self.biped.time))
+        b = self.biped
+        if b.clearance is None:
+            monitor.observe(b.collision_points(), float(b.time))
+        else:
+            distance, part, _ = b.clearance.measure_all(b.model, b.data)
+            monitor.observe_distance(distance, part)
         return Landing(first, first.heading, float(self.biped.time))
 
     def walk(
@@ -205,9 +226,17 @@ class BipedWalker:
         b = self.biped
         t0 = float(b.time)
         b.command(dphi, in_place=in_place)
+        body = b.clearance  # whole-body distances at every physics tick, if the biped has them
+        if body is not None:
+            body.start_swing()
+            dt = float(b.model.opt.timestep)
+            monitor.max_motion = max(monitor.max_motion, body.motion_bound(dt))
         while True:
             td = b.tick()
-            monitor.observe(b.collision_points(), float(b.time))
+            if body is None:
+                monitor.observe(b.collision_points(), float(b.time))
+            else:
+                monitor.observe_distance(body.clearance, body.part)
             if td is not None:
                 return self._landing(td)
             if b.fallen or float(b.time) - t0 > self.max_step_time:
@@ -221,7 +250,7 @@ def make_walker(scene: Scene, model: str | None = None) -> Walker:
     """The walker for ``model`` (default: the scene's)."""
     model = model or scene.model
     if model == "mujoco":
-        return BipedWalker()
+        return BipedWalker(obstacles=scene.obstacles)
     check(model == "step", "model", model, 'must be "step" or "mujoco"')
     return StepWalker(scene.footstep_map, noise=scene.footstep_noise, seed=scene.seed)
 
@@ -305,6 +334,7 @@ class Session:
             clearance=self.monitor.clearance,
             collision=self.monitor.collision,
             fallen=land.fallen,
+            clearance_part=self.monitor.part,
         )
         self.trace.append(row)
         if isinstance(self.walker, BipedWalker):  # the step model checks touchdowns only

@@ -61,12 +61,16 @@ class TraceRow:
     stop: bool
     """the decision is to step in place"""
     clearance: float | None
-    """smallest signed distance [m] of the feet (MuJoCo: feet corners and pelvis, every tick of
-    the swing into this touchdown) to any uninflated obstacle; negative means inside"""
+    """smallest signed distance [m] of the robot to any uninflated obstacle (the step model: the
+    footstep's sole rectangle; MuJoCo: every robot geom at every physics tick of the swing into
+    this touchdown, robot.clearance); negative means inside"""
     collision: bool
     """a footstep (MuJoCo: any collision point at any tick) was inside an uninflated obstacle"""
     fallen: bool
     """the biped fell during the swing into this touchdown"""
+    clearance_part: str = ""
+    """the robot part that set ``clearance`` (MuJoCo: the body of the closest geom; the step
+    model: ``"foot"``); empty when nothing was measured"""
     solve_time: float | None = field(default=None, compare=False)
     """wall-clock planner time [s]; only in timings.csv unless timings are inlined"""
 
@@ -88,6 +92,7 @@ def touchdown_row(
     clearance: float,
     collision: bool,
     fallen: bool,
+    clearance_part: str = "",
 ) -> TraceRow:
     """The row of touchdown ``footstep`` (a :class:`controllers.navigation.footstep_map.Footstep`)
     and the
@@ -121,6 +126,7 @@ def touchdown_row(
         clearance=clearance if math.isfinite(clearance) else None,
         collision=bool(collision),
         fallen=bool(fallen),
+        clearance_part=clearance_part if math.isfinite(clearance) else "",
         solve_time=float(decision.solve_time) if decided else None,
     )
 
@@ -189,6 +195,10 @@ class Trace:
             "collisions": sum(r.collision for r in rows),
             "falls": sum(r.fallen for r in rows),
             "min_clearance_m": _num(min(clear)) if clear else None,
+            "min_clearance_part": min(
+                ((r.clearance, r.clearance_part) for r in rows if r.clearance is not None),
+                default=(None, None),
+            )[1],
             "min_barrier": _num(
                 min((r.min_barrier for r in rows if r.min_barrier is not None), default=math.inf)
             ),

@@ -141,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
     result["stack_over_own_physics"] = result["stack_wall_s"] / result["physics_in_stack_wall_s"]
     if not args.no_push:
         result["push"] = _pushes(args.tracker)
+    if args.tracker == "servo":
+        from app.commands.benches.robot_clearance import clearance_cost
+
+        result["clearance"] = clearance_cost()
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -164,6 +168,15 @@ def run(args: argparse.Namespace) -> int:
         f"{result['stack_over_bare']:.2f}, stack / its own mj_step time = "
         f"{result['stack_over_own_physics']:.2f}"
     )
+    if "clearance" in result:
+        c = result["clearance"]
+        print(
+            f"whole-body clearance ({c['obstacles']} obstacles x {c['robot_geoms']} geoms, every "
+            f"physics tick): {100 * c['clearance_over_mj_step']:.0f} % of mj_step "
+            f"({c['clearance_us_per_tick']:.1f} vs {c['mj_step_us']:.1f} us a tick, "
+            f"{c['calls_per_tick']:.2f} mj_geomDistance calls a tick); every pair every tick "
+            f"would cost {100 * c['all_pairs_over_mj_step']:.0f} %"
+        )
     if "push" in result:
         p = result["push"]
         print(

@@ -1,0 +1,227 @@
+"""Whole-body clearance on MuJoCo: every robot geom against every obstacle, at every physics tick.
+
+Each elliptic obstacle becomes a convex mesh geom in the model (:func:`add_obstacles`): a
+vertical prism whose cross-section is the regular ``PRISM_SIDES``-gon *circumscribed* about the
+ellipse (the affine image of a regular polygon about the unit circle), so the mesh contains the
+obstacle and overstates it by at most ``max(a, b) (1 / cos(pi / n) - 1)`` (1.2 mm per metre of
+semi-axis at n = 64). It sits on a ``mocap`` body moved each tick to the obstacle's pose, with
+``contype = conaffinity = 0``: the physics never sees it (``d.ncon`` unchanged), but
+``mujoco.mj_geomDistance`` still gives the signed distance of any robot geom to it (exact when
+apart, the sign right but the depth approximate when overlapping; /work notes: 0.7 us a pair).
+
+Broad phase (:class:`WholeBodyClearance`): the distance of a pair changes by at most the
+relative speed of its two geoms times the time elapsed, so a pair measured ``d`` apart at
+``t0`` is at least ``d - (v_robot + v_obstacle)(t - t0)`` apart at ``t``; a pair is measured
+again only once that bound could beat the swing's smallest distance so far (a heap of due
+times), and far pairs are asked with a bounded ``distmax`` (the minimum + ``_SLACK``). The
+swing minimum is therefore the same as measuring every pair at every tick, as long as no robot
+point moves faster than ``ROBOT_SPEED`` (checked in the tests on the shipped gait).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
+
+PRISM_SIDES = 64
+"""polygon sides of an obstacle's cross-section"""
+PRISM_HEIGHT = (-0.05, 2.5)
+"""bottom and top of an obstacle's prism [m] (the robot is ~1.4 m tall)"""
+ROBOT_SPEED = 4.0
+"""bound on the speed of any point of any robot geom [m/s]: twice the largest seen walking with
+random turns and in-place steps (2.0 m/s, centre speed + bounding radius x turn rate)"""
+_FAR = 2.0  # [m] distmax of a first measurement: farther pairs are recorded as this far
+_SLACK = 1.0  # [m] later measurements look this far beyond the minimum (~125 ticks' wait)
+
+
+def obstacle_name(i: int) -> str:
+    """Name of obstacle ``i``'s mocap body and geom in the model."""
+    return f"obstacle_{i}"
+
+
+def prism_vertices(semi_axes: tuple[float, float], n: int = PRISM_SIDES) -> np.ndarray:
+    """(2n, 3) vertices [m] of the prism about an ellipse centred at the origin, along x."""
+    a, b = semi_axes
+    th = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
+    grow = 1.0 / math.cos(math.pi / n)  # from the inscribed to the circumscribed polygon
+    ring = np.column_stack((a * grow * np.cos(th), b * grow * np.sin(th)))
+    lo, hi = PRISM_HEIGHT
+    return np.vstack(
+        (np.column_stack((ring, np.full(n, lo))), np.column_stack((ring, np.full(n, hi))))
+    )
+
+
+def add_obstacles(spec: mujoco.MjSpec, obstacles: Sequence[Obstacle]) -> None:
+    """Add every obstacle to ``spec`` as an invisible, non-colliding mesh prism on a mocap body
+    (names from :func:`obstacle_name`); the physics of the compiled model is unchanged."""
+    for i, o in enumerate(obstacles):
+        mesh = spec.add_mesh()
+        mesh.name = f"{obstacle_name(i)}_prism"
+        mesh.uservert = prism_vertices(o.ellipse.semi_axes).ravel().tolist()
+        body = spec.worldbody.add_body()
+        body.name = obstacle_name(i)
+        body.mocap = True
+        body.pos = [*o.ellipse.center, 0.0]
+        body.quat = _yaw_quat(o.ellipse.yaw)
+        geom = body.add_geom()
+        geom.name = obstacle_name(i)
+        geom.type = mujoco.mjtGeom.mjGEOM_MESH
+        geom.meshname = mesh.name
+        geom.contype = 0
+        geom.conaffinity = 0
+        geom.density = 0.0  # massless: a whole-model centre of mass must not see it
+        geom.group = 5  # hidden in the default viewer groups
+        geom.rgba = [0.8, 0.3, 0.2, 0.0]
+
+
+def _yaw_quat(yaw: float) -> list[float]:
+    return [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
+
+
+def _speed(o: Obstacle) -> float:
+    if isinstance(o.motion, ConstantVelocity):
+        return float(np.hypot(*o.motion.velocity))
+    if isinstance(o.motion, Waypoints):
+        return float(o.motion.speed)
+    return 0.0
+
+
+class WholeBodyClearance:
+    """The smallest signed distance of any robot geom to any obstacle over a swing, and which
+    body part and obstacle set it.
+
+    Args:
+        model: a model built with :func:`add_obstacles` for these ``obstacles``.
+        obstacles: the obstacles, in the order they were added.
+        robot_root: the robot's root body; every geom below it is measured.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, obstacles: Sequence[Obstacle], robot_root: str = "pelvis"
+    ) -> None:
+        self.obstacles = tuple(obstacles)
+        root = model.body(robot_root).id
+        below = [b for b in range(model.nbody) if _descends(model, b, root)]
+        self.robot_geoms = np.array(
+            [g for g in range(model.ngeom) if model.geom_bodyid[g] in below], dtype=int
+        )
+        self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
+        self.obstacle_geoms = np.array(
+            [model.geom(obstacle_name(i)).id for i in range(len(self.obstacles))], dtype=int
+        )
+        self._mocap = np.array(
+            [model.body_mocapid[model.body(obstacle_name(i)).id] for i in range(len(obstacles))],
+            dtype=int,
+        )
+        self._linear = [
+            (int(self._mocap[i]), (*o.ellipse.center, *o.motion.velocity))
+            for i, o in enumerate(self.obstacles)
+            if isinstance(o.motion, ConstantVelocity)
+        ]
+        self._waypoints = [
+            i for i, o in enumerate(self.obstacles) if isinstance(o.motion, Waypoints)
+        ]
+        self._pair_speed = [ROBOT_SPEED + _speed(o) for o in self.obstacles]
+        self._robot_ids = [int(g) for g in self.robot_geoms]
+        self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
+        self._pending: list[tuple[int, int, float]] = []
+        self._fromto = np.zeros(6)
+        self.calls = 0
+        """mj_geomDistance calls so far (the broad phase's effect)"""
+        self.start_swing()
+
+    def motion_bound(self, dt: float) -> float:
+        """Bound [m] on how far any robot point moves in ``dt`` [s] (``ROBOT_SPEED dt``): with
+        a measurement at every physics tick, what a penetration could hide between two."""
+        return ROBOT_SPEED * dt
+
+    def start_swing(self) -> None:
+        """Forget the swing's minimum (the next tick measures every pair)."""
+        self.clearance = math.inf
+        self.part = ""
+        self.obstacle = -1
+        self._due: list[tuple[float, int, int]] = []  # (time [s], robot geom, obstacle) heap
+        self._fresh = True
+
+    def place(self, data: mujoco.MjData, t: float) -> None:
+        """Move the moving obstacles' mocap bodies to their pose at time ``t`` [s]."""
+        for j, (x, y, vx, vy) in self._linear:
+            pos = data.mocap_pos[j]
+            pos[0], pos[1] = x + vx * t, y + vy * t
+        for i in self._waypoints:
+            data.mocap_pos[self._mocap[i], :2] = self.obstacles[i].center_at(t)
+
+    def place_all(self, data: mujoco.MjData, t: float) -> None:
+        """Pose every obstacle at ``t`` [s] (after a reset)."""
+        for i, o in enumerate(self.obstacles):
+            data.mocap_pos[self._mocap[i]] = [*o.center_at(t), 0.0]
+            data.mocap_quat[self._mocap[i]] = _yaw_quat(o.ellipse.yaw)
+
+    def observe(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
+        """Measure, at the kinematics in ``data`` (time ``t`` [s]), every pair that could beat
+        the swing's minimum; update it.
+
+        Each pair waits in a heap until the earliest time its bound
+        ``d - speed (t - t_measured)`` can reach the minimum as it was when measured; the
+        minimum only falls within a swing, so waiting less than needed is all that can happen.
+        Most ticks measure only the pair that set the minimum.
+        """
+        due = self._due
+        if self._fresh:
+            self._fresh = False
+            if not len(self.obstacles):
+                return
+            for g in range(len(self.robot_geoms)):
+                for o in range(len(self.obstacles)):
+                    self._measure(model, data, t, g, o, _FAR)
+            for g, o, d in self._pending:
+                heapq.heappush(due, (t + (d - self.clearance) / self._pair_speed[o], g, o))
+            self._pending.clear()
+            return
+        while due and due[0][0] <= t:
+            _, g, o = heapq.heappop(due)
+            self._measure(model, data, t, g, o, self.clearance + _SLACK)
+        for g, o, d in self._pending:
+            heapq.heappush(due, (t + (d - self.clearance) / self._pair_speed[o], g, o))
+        self._pending.clear()
+
+    def _measure(self, model, data, t: float, g: int, o: int, cap: float) -> None:
+        d = mujoco.mj_geomDistance(
+            model, data, self._obstacle_ids[o], self._robot_ids[g], cap, self._fromto
+        )
+        self.calls += 1
+        if d < self.clearance:
+            self.clearance, self.part, self.obstacle = d, self.parts[g], o
+        self._pending.append((g, o, d))
+
+    def measure_all(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, str, int]:
+        """``(distance, part, obstacle)`` of the closest pair now, every pair measured (the
+        reference for the broad phase; start validation)."""
+        best = (math.inf, "", -1)
+        for o in range(len(self.obstacles)):
+            for g in range(len(self.robot_geoms)):
+                d = mujoco.mj_geomDistance(
+                    model,
+                    data,
+                    int(self.obstacle_geoms[o]),
+                    int(self.robot_geoms[g]),
+                    _FAR,
+                    self._fromto,
+                )
+                if d < best[0]:
+                    best = (float(d), self.parts[g], o)
+        return best
+
+
+def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = int(model.body_parentid[body])
+    return False

@@ -1,0 +1,116 @@
+"""Whole-body clearance on MuJoCo: obstacles as non-colliding prisms, distances of every robot
+geom, and the broad phase against measuring every pair at every physics tick."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from app.commands.benches.robot_clearance import corridor
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
+from robot.biped import Biped
+from robot.clearance import PRISM_SIDES, ROBOT_SPEED, prism_vertices
+
+
+def test_prism_contains_the_ellipse_and_overstates_it_by_at_most_the_polygon_error():
+    v = prism_vertices((0.5, 0.2))
+    ring = v[: len(v) // 2, :2]
+    # each polygon edge's line stays outside the ellipse: x^T M x >= 1 on every edge midpoint
+    mid = 0.5 * (ring + np.roll(ring, -1, axis=0))
+    assert np.all((mid[:, 0] / 0.5) ** 2 + (mid[:, 1] / 0.2) ** 2 >= 1.0 - 1e-12)
+    grow = 1.0 / math.cos(math.pi / PRISM_SIDES)
+    assert np.hypot(*ring.T).max() <= 0.5 * grow + 1e-12
+
+
+def test_obstacles_change_no_contact_and_distances_are_exact_when_apart():
+    o = Obstacle(Ellipse((0.6, 0.0), (0.3, 0.3)))
+    with_ = Biped(obstacles=[o])
+    plain = Biped()
+    for b in (with_, plain):
+        b.reset()
+        for _ in range(100):
+            b.tick()
+    assert with_.data.ncon == plain.data.ncon
+    np.testing.assert_allclose(with_.data.qpos, plain.data.qpos, atol=1e-9)
+    m, d = with_.model, with_.data
+    pelvis = m.geom("pelvis").id
+    got = mujoco.mj_geomDistance(m, d, m.geom("obstacle_0").id, pelvis, 2.0, np.zeros(6))
+    # the pelvis box (0.09 x 0.13 half sizes) to a circle, in the plane
+    centre = d.geom_xpos[pelvis, :2]
+    rot = d.geom_xmat[pelvis].reshape(3, 3)[:2, :2]
+    local = rot.T @ (np.array([0.6, 0.0]) - centre)
+    nearest = centre + rot @ np.clip(local, [-0.09, -0.13], [0.09, 0.13])
+    exact = np.hypot(*(nearest - [0.6, 0.0])) - 0.3
+    # the prism contains the circle (closer by at most the polygon's excess); the pelvis tilts
+    # a little out of the plane (1 mm)
+    excess = 0.3 * (1.0 / math.cos(math.pi / PRISM_SIDES) - 1.0)
+    assert exact - excess - 1e-3 <= got <= exact + 1e-3
+
+
+def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
+    obstacles = corridor(6)
+    biped = Biped(obstacles=obstacles)
+    biped.reset()
+    body = biped.clearance
+    m, d = biped.model, biped.data
+    for _ in range(4):
+        body.start_swing()
+        biped.command(0.05)
+        brute = math.inf
+        while True:
+            # one physics tick at a time, as Biped does with a clearance attached
+            td = biped.tick()
+            brute = min(brute, body.measure_all(m, d)[0])
+            if td is not None:
+                break
+        # the brute force sees only the last physics tick of each control tick: never below
+        assert body.clearance <= brute + 1e-12
+        assert body.clearance > 0.0
+
+
+def test_robot_points_stay_below_the_speed_bound():
+    biped = Biped()
+    biped.reset()
+    m, d = biped.model, biped.data
+    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0]
+    rb = m.geom_rbound[geoms]
+    rng = np.random.default_rng(0)
+    last, fastest = None, 0.0
+    for k in range(24):
+        biped.command(float(rng.uniform(-0.3, 0.3)), in_place=k % 7 == 3)
+        while True:
+            td = biped.tick()
+            p, r = d.geom_xpos[geoms].copy(), d.geom_xmat[geoms].reshape(-1, 3, 3).copy()
+            if last is not None:
+                lp, lr, lt = last
+                turn = np.arccos(np.clip((np.einsum("nij,nij->n", r, lr) - 1.0) / 2.0, -1, 1))
+                speed = (np.linalg.norm(p - lp, axis=1) + rb * turn) / (biped.time - lt)
+                fastest = max(fastest, float(speed.max()))
+            last = (p, r, biped.time)
+            if td is not None:
+                break
+    assert 0.3 < fastest < ROBOT_SPEED / 1.5
+
+
+def test_moving_obstacles_follow_their_motion():
+    o = Obstacle(Ellipse((1.0, 1.0), (0.2, 0.1)), ConstantVelocity((0.3, -0.1)))
+    biped = Biped(obstacles=[o])
+    biped.reset()
+    for _ in range(30):
+        biped.tick()
+    body_id = biped.model.body("obstacle_0").id
+    mocap = biped.model.body_mocapid[body_id]
+    last_tick = biped.time - biped.model.opt.timestep  # placed before the last mj_step
+    np.testing.assert_allclose(biped.data.mocap_pos[mocap, :2], o.center_at(last_tick), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["fig7a"])
+def test_shipped_scene_whole_body_never_inside(name):
+    from app.runs.session import run_scenario
+    from app.scenes.scene import load_scene
+
+    trace = run_scenario(load_scene(name), model="mujoco", steps=20)
+    rows = [r for r in trace.rows if r.clearance is not None]
+    assert rows and all(r.clearance > 0.0 and not r.collision for r in rows)
+    assert {r.clearance_part for r in rows} - {""}
