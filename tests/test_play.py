@@ -81,7 +81,7 @@ def test_play_folder_prints_one_table(tmp_path, capsys):
             'steps = 3\n[path]\nkind = "line"\n'
             "[[obstacles]]\ncenter = [0, 0]\nsemi_axes = [1, 1]\n",
             "stepsafe: error: missing.toml: robot = [0.0, 0.0]: must not start inside "
-            "obstacles[0]\n",
+            "obstacles[0] (its sole reaches 1.000 m into it)\n",
         ),
     ],
 )

@@ -131,8 +131,17 @@ def test_a_footstep_inside_an_uninflated_obstacle_counts_as_a_collision():
     trace = run_scenario(scene, walker=_Blind())
     hits = [r for r in trace.rows if r.collision]
     assert len(hits) >= 3
-    for r in trace.rows:  # a collision exactly when the footstep is inside the 0.3 m disc
-        assert r.collision == ((r.x - 1.5) ** 2 + (r.y - 0.1) ** 2 < 0.09)
+    for r in trace.rows:
+        # the sole (0.24 x 0.13 m, along the heading) overlaps the 0.3 m disc: a collision; the
+        # swing foot's path into the footstep may add some
+        c, s = math.cos(r.heading), math.sin(r.heading)
+        dx, dy = 1.5 - r.x, 0.1 - r.y
+        local = np.clip([c * dx + s * dy, -s * dx + c * dy], [-0.12, -0.065], [0.12, 0.065])
+        sole = math.hypot(c * dx + s * dy - local[0], -s * dx + c * dy - local[1]) < 0.3
+        if sole:
+            assert r.collision and r.clearance < 0.0
+        elif r.collision:
+            assert r.clearance_part == "swing"
     assert trace.summary()["collisions"] == len(hits)
     assert trace.model == "blind"
     assert trace.summary()["min_clearance_m"] < 0

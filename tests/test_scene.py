@@ -94,7 +94,17 @@ def test_robot_inside_an_obstacle():
     text = BASE + "[[obstacles]]\ncenter = [5, 5]\nsemi_axes = [1, 1]\n"
     text += '[[obstacles]]\nname = "rock"\ncenter = [0.1, 0.0]\nsemi_axes = [0.5, 0.3]\n'
     assert error_of(text) == (
-        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("rock")'
+        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("rock") '
+        "(its sole reaches 0.300 m into it)"
+    )
+
+
+def test_a_start_whose_toes_reach_into_an_obstacle_is_refused():
+    # the foot centre is 4 cm outside, the toes (0.12 m ahead of it) 8 cm inside
+    text = BASE + "[[obstacles]]\ncenter = [0.54, 0.0]\nsemi_axes = [0.5, 0.5]\n"
+    assert error_of(text) == (
+        "bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[0] "
+        "(its sole reaches 0.080 m into it)"
     )
 
 
@@ -307,5 +317,6 @@ def test_float_precision_survives_the_round_trip():
 def test_the_other_foot_inside_an_obstacle():
     text = BASE + "[robot]\ny = 0.1\n[[obstacles]]\ncenter = [0.0, -0.15]\nsemi_axes = [0.1, 0.1]\n"
     assert error_of(text) == (
-        "bad.toml: robot = [0.0, 0.1]: the right foot beside it must not start inside obstacles[0]"
+        "bad.toml: robot = [0.0, 0.1]: the right foot beside it must not start inside obstacles[0] "
+        "(its sole reaches 0.100 m into it)"
     )

@@ -29,6 +29,7 @@ from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
 from app.runs.trace import Trace, TraceRow, touchdown_row
 from app.scenes.scene import Scene, scene_to_document
 from controllers.errors import check
+from controllers.navigation.footprint import sole_distance, swing_distance
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.planner import NavigationPlanner
@@ -53,6 +54,23 @@ class CollisionMonitor:
         self.clearance = math.inf
         self.collision = False
         self.part = ""
+
+    def observe_step(
+        self,
+        step: Footstep,
+        t: float,
+        swing_from: np.ndarray | None = None,
+        t0: float | None = None,
+    ) -> None:
+        """The step model: ``step``'s sole rectangle at its touchdown time ``t`` [s] and, with
+        ``swing_from`` ((2,) [m], the swing foot's previous foothold) and ``t0`` [s], the
+        swing foot's straight path during ``[t0, t]``
+        (:mod:`controllers.navigation.footprint`), against every obstacle."""
+        for obstacle in self.obstacles:
+            self.observe_distance(sole_distance(obstacle, step, t), "sole")
+            if swing_from is not None:
+                d = swing_distance(obstacle, swing_from, step, t0, t)
+                self.observe_distance(d, "swing")
 
     def observe_distance(self, distance: float, part: str) -> None:
         """A signed distance [m] of robot ``part`` to the nearest obstacle measured elsewhere
@@ -151,7 +169,10 @@ class StepWalker:
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
         self.step, self.time = start, 0.0
-        monitor.observe(start.position, 0.0)
+        other = self._map.next(start, 0.0, stop=True)  # the other foot stands beside it
+        self._swing_from = other
+        monitor.observe_step(start, 0.0)
+        monitor.observe_step(other, 0.0)
         return Landing(start, start.heading, 0.0)
 
     def walk(
@@ -170,9 +191,10 @@ class StepWalker:
         if self.noise > 0.0:
             dx, dy = self.rng.normal(0.0, self.noise, 2)
             nxt = Footstep(nxt.x + float(dx), nxt.y + float(dy), nxt.heading, nxt.side)
+        swing_from, self._swing_from = self._swing_from, self.step
         self.step = nxt
-        self.time += self._map.step_time
-        monitor.observe(nxt.position, self.time)
+        t0, self.time = self.time, self.time + self._map.step_time
+        monitor.observe_step(nxt, self.time, swing_from, t0)
         return Landing(nxt, nxt.heading, self.time)
 
 

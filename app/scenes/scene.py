@@ -18,11 +18,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import numpy as np
-
 from app.scenes.format import SCENE
 from app.scenes.schema import SceneError, format_value, toml_string, validate
 from controllers.errors import StepsafeError
+from controllers.navigation.footprint import first_overlap
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
@@ -172,16 +171,18 @@ def scene_from_document(doc: dict[str, Any], *, source: str) -> Scene:
     with _field(source, "footstep_map"):
         footstep_map = FootstepMap(**doc["footstep_map"], source="scene")
     # Both feet stand at t = 0: the stance foot and, beside it, the other one.
+    # Their soles (rectangles), not only their centres, must be clear.
     other = footstep_map.next(start, 0.0, stop=True)
-    for i, obstacle in enumerate(obstacles):
-        inside = obstacle.ellipse_at(0.0).contains(np.array([start.position, other.position]))
-        if inside.any():
-            label = f' ("{obstacle.name}")' if obstacle.name else ""
-            foot = "" if inside[0] else f"the {other.side} foot beside it "
-            raise SceneError(
-                f"{source}: robot = [{start.x!r}, {start.y!r}]: "
-                f"{foot}must not start inside obstacles[{i}]{label}"
-            )
+    hit = first_overlap(obstacles, (start, other))
+    if hit is not None:
+        i, j, depth = hit
+        label = f' ("{obstacles[i].name}")' if obstacles[i].name else ""
+        foot = "" if j == 0 else f"the {other.side} foot beside it "
+        raise SceneError(
+            f"{source}: robot = [{start.x!r}, {start.y!r}]: "
+            f"{foot}must not start inside obstacles[{i}]{label} "
+            f"(its sole reaches {depth:.3f} m into it)"
+        )
     return Scene(
         name=doc["name"],
         description=doc["description"],

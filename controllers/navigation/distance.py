@@ -153,32 +153,39 @@ def rectangle_corners(center: np.ndarray, heading: float, size: tuple[float, flo
     return np.asarray(center, dtype=float) + local @ np.array([[c, s], [-s, c]])
 
 
-def segment_distance(ellipse: Ellipse, p0: np.ndarray, p1: np.ndarray, iters: int = 80) -> float:
-    """``min`` over the segment ``p0 p1`` [m] of the signed distance to ``ellipse`` [m].
+def segment_distance(
+    ellipse: Ellipse, p0: np.ndarray, p1: np.ndarray, iters: int = 80
+) -> float | np.ndarray:
+    """``min`` over the segment ``p0 p1`` [m] of the signed distance to ``ellipse`` [m]; (S,)
+    for (S, 2) segment ends.
 
     The signed distance to a convex set is convex, so along a segment it is unimodal: golden
-    section (80 steps shrink the bracket by 1e-17), then the better end or middle.
+    section on all segments at once (80 steps shrink the bracket by 1e-17), then the best of
+    the ends and the bracket's middle.
     """
     p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    one = p0.ndim == 1
+    p0, p1 = np.atleast_2d(p0), np.atleast_2d(p1)
+    span = p1 - p0
 
-    def f(w: float) -> float:
-        return float(ellipse_distance(ellipse, p0 + w * (p1 - p0)))
+    def f(w: np.ndarray) -> np.ndarray:
+        return ellipse_distance(ellipse, p0 + w[:, None] * span)
 
-    lo, hi = 0.0, 1.0
-    x1, x2 = hi - _GOLDEN, _GOLDEN
+    lo, hi = np.zeros(len(p0)), np.ones(len(p0))
+    x1, x2 = hi - _GOLDEN, lo + _GOLDEN
     f1, f2 = f(x1), f(x2)
     for _ in range(iters):
-        if hi - lo < 1e-15:
+        if np.all(hi - lo < 1e-15):
             break
-        if f1 < f2:
-            hi, x2, f2 = x2, x1, f1
-            x1 = hi - _GOLDEN * (hi - lo)
-            f1 = f(x1)
-        else:
-            lo, x1, f1 = x1, x2, f2
-            x2 = lo + _GOLDEN * (hi - lo)
-            f2 = f(x2)
-    return min(f(0.0), f(1.0), f(0.5 * (lo + hi)))
+        left = f1 < f2  # the minimum lies in [lo, x2]
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+        x1n = np.where(left, hi - _GOLDEN * (hi - lo), x2)
+        x2n = np.where(left, x1, lo + _GOLDEN * (hi - lo))
+        fresh = f(np.where(left, x1n, x2n))
+        f1, f2 = np.where(left, fresh, f2), np.where(left, f1, fresh)
+        x1, x2 = x1n, x2n
+    best = np.minimum(np.minimum(f(np.zeros(len(p0))), f(np.ones(len(p0)))), f(0.5 * (lo + hi)))
+    return float(best[0]) if one else best
 
 
 def rectangle_distance(
@@ -186,8 +193,8 @@ def rectangle_distance(
 ) -> float:
     """Signed distance [m] of a sole rectangle (``size = (length, width)`` [m], length along
     ``heading`` [rad], centred at ``center`` [m]) to ``ellipse``: the least signed distance of
-    any of its points (> 0: the Euclidean gap between the two sets; < 0: they overlap, by at
-    least its magnitude).
+    any of its points (> 0: the Euclidean gap between the two sets; < 0: they overlap, and the
+    rectangle reaches that far inside).
 
     The signed distance is convex, so its minimum over the rectangle is the ellipse's centre
     (``-min(a, b)``) if the rectangle holds it, else on one of the four edges.
@@ -197,7 +204,7 @@ def rectangle_distance(
     c, s = math.cos(heading), math.sin(heading)
     if abs(c * q[0] + s * q[1]) <= 0.5 * size[0] and abs(-s * q[0] + c * q[1]) <= 0.5 * size[1]:
         return -min(ellipse.semi_axes)
-    return min(segment_distance(ellipse, corners[i], corners[(i + 1) % 4]) for i in range(4))
+    return float(segment_distance(ellipse, corners, np.roll(corners, -1, axis=0)).min())
 
 
 def offset_boundary(ellipse: Ellipse, radius: float, n: int = 96) -> np.ndarray:

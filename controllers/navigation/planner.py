@@ -44,6 +44,7 @@ from controllers.navigation.fallback import (
     max_min_barrier,
     row_rhs,
 )
+from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
@@ -119,8 +120,15 @@ class NavigationPlanner:
         if self.config.barrier == "distance":
             w = self.inflation.get("centre_offset", 0.0)
             gamma, point = self.config.gamma, self.config.barrier_point
-            self._barrier = DistanceBarrier(self.obstacles, radius=r + w, gamma=gamma, point=point)
-            self._footsteps = DistanceBarrier(self.obstacles, radius=r, gamma=gamma)
+            # a footstep must stay clear of where a moving obstacle goes from the step's start
+            # to the next one's end: its pose at the touchdown grown by speed x step_time
+            moved = self.footstep_map.step_time * np.array(
+                [obstacle_speed(o) for o in self.obstacles]
+            )
+            self._barrier = DistanceBarrier(
+                self.obstacles, radius=r + w + moved, gamma=gamma, point=point
+            )
+            self._footsteps = DistanceBarrier(self.obstacles, radius=r + moved, gamma=gamma)
             return
         if self.config.barrier_point == "centre":
             # the feet are within step_width / 2 of the centre point: contain that disc too
@@ -140,7 +148,10 @@ class NavigationPlanner:
         """How much every obstacle is grown [m]: foot footprint + footstep-map error bound +
         user margin, the radius ``r`` of the disc about each footstep that must stay clear.
 
-        With ``barrier="distance"`` the footsteps keep ``dist(p, E) >= r`` (exact); with
+        With ``barrier="distance"`` the footsteps keep ``dist(p, E) >= r`` (exact), a moving
+        obstacle's ``r`` grown by its speed x ``step_time`` (``"motion"``: the largest such; not
+        part of ``"total"``): a footstep is then clear of where the obstacle goes from the start
+        of the step that places it to the end of the next; with
         ``"containment"`` they stay out of the :attr:`inflated_obstacles`, ellipses containing
         ``E`` grown by ``r`` (also kept for drawing). With ``barrier_point="centre"`` the
         barriers are taken on those grown again by ``"centre_offset"`` (half the step width;
@@ -154,6 +165,9 @@ class NavigationPlanner:
         out = {**parts, "total": sum(parts.values())}
         if self.config.barrier_point == "centre":
             out["centre_offset"] = 0.5 * self.footstep_map.step_width
+        if self.config.barrier == "distance":
+            speeds = [obstacle_speed(o) for o in self.obstacles]
+            out["motion"] = self.footstep_map.step_time * max(speeds, default=0.0)
         return out
 
     @property

@@ -1,0 +1,90 @@
+"""Where the robot's soles are and whether they overlap an obstacle: the start check, and the
+step model's collision monitor (the sole at touchdown, the swing foot's path in between).
+
+The soles are :data:`controllers.navigation.config.FOOT_SIZE` rectangles centred on the
+footsteps, long along the walking heading; their signed distance to an ellipse is exact
+(:func:`controllers.navigation.distance.rectangle_distance`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from controllers.navigation.config import FOOT_SIZE
+from controllers.navigation.distance import rectangle_distance
+from controllers.navigation.footstep_map import Footstep
+from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
+
+
+def sole_distance(
+    obstacle: Obstacle, step: Footstep, t: float = 0.0, size: tuple[float, float] = FOOT_SIZE
+) -> float:
+    """Signed distance [m] of ``step``'s sole (``size`` [m]) to ``obstacle`` at time ``t`` [s];
+    < 0: the sole reaches that far inside."""
+    return rectangle_distance(obstacle.ellipse_at(t), step.position, step.heading, size)
+
+
+def first_overlap(
+    obstacles: Sequence[Obstacle],
+    feet: Sequence[Footstep],
+    t: float = 0.0,
+    size: tuple[float, float] = FOOT_SIZE,
+) -> tuple[int, int, float] | None:
+    """``(obstacle index, foot index, depth [m])`` of the first obstacle a sole of ``feet``
+    overlaps at time ``t`` [s] (obstacle order, then foot order), or None."""
+    for i, o in enumerate(obstacles):
+        for j, foot in enumerate(feet):
+            d = sole_distance(o, foot, t, size)
+            if d < 0.0:
+                return i, j, -d
+    return None
+
+
+def obstacle_speed(obstacle: Obstacle) -> float:
+    """Bound on the obstacle centre's speed [m/s] (0 when static)."""
+    m = obstacle.motion
+    if isinstance(m, ConstantVelocity):
+        return math.hypot(*m.velocity)
+    if isinstance(m, Waypoints):
+        return float(m.speed)
+    return 0.0
+
+
+def swing_distance(
+    obstacle: Obstacle,
+    start: Footstep,
+    end: Footstep,
+    t0: float,
+    t1: float,
+    size: tuple[float, float] = FOOT_SIZE,
+) -> float:
+    """Lower bound [m] of the signed distance to ``obstacle`` of a sole (``size`` [m]) swinging
+    from footstep ``start`` to ``end`` at any timing within ``[t0, t1]`` [s], while the
+    obstacle moves.
+
+    The gait moves the swing foot horizontally on the straight line between its footholds,
+    its yaw between theirs. With ``delta`` the largest angle between the sole's yaw and the
+    line, the swept sole stays inside the rectangle along the line, ``|line| + 2 (l cos delta +
+    w sin delta)`` long and ``2 (w cos delta + l sin delta)`` wide (``l, w`` the sole's half
+    sizes). The obstacle's centre stays within ``speed (t1 - t0) / 2`` of its pose at the middle
+    time, and the signed distance is 1-Lipschitz in a translation, which gives the bound.
+    """
+    p0, p1 = start.position, end.position
+    span = p1 - p0
+    length = float(np.hypot(*span))
+    along = math.atan2(span[1], span[0]) if length > 1e-9 else end.heading
+    delta = max(abs(_wrap(h - along)) for h in (start.heading, end.heading))
+    delta = min(delta, math.pi - delta) if delta > 0.5 * math.pi else delta  # a sole is symmetric
+    hl, hw = 0.5 * size[0], 0.5 * size[1]
+    c, s = math.cos(delta), math.sin(delta)
+    box = (length + 2.0 * (hl * c + hw * s), 2.0 * (hw * c + hl * s))
+    mid = 0.5 * (t0 + t1)
+    sweep = 0.5 * obstacle_speed(obstacle) * abs(t1 - t0)
+    return rectangle_distance(obstacle.ellipse_at(mid), 0.5 * (p0 + p1), along, box) - sweep
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
