@@ -142,12 +142,15 @@ def _offset_crossings(rows: DistanceRows, idx: np.ndarray, rho: np.ndarray, gn: 
         lo, hi = np.where(f > 0.0, psi, lo), np.where(f > 0.0, hi, psi)
         with np.errstate(divide="ignore", invalid="ignore"):
             newton = psi - f / df
-        inside = (newton > lo) & (newton < hi)
-        new = np.where(inside, newton, 0.5 * (lo + hi))
-        if np.all(np.abs(new - psi) <= 1e-15 * (1.0 + np.abs(psi))) or np.all(hi - lo < 1e-15):
-            psi = new
-            break
+        near = np.clip(newton, lo, hi)
+        # Newton outside the bracket by rounding only: the root is at that end
+        new = np.where(np.abs(newton - near) <= 1e-12, near, 0.5 * (lo + hi))
+        # converged: the curve within 1e-12 m of the line, a step under 1e-13 rad, or a
+        # bracket under 1e-13 rad
+        done = (np.abs(f) <= 1e-12) | (np.abs(new - psi) <= 1e-13) | (hi - lo <= 1e-13)
         psi = new
+        if done.all():
+            break
     _, _, px, py = fall(psi)
     x = (gx[j] * (px - cx[j]) + gy[j] * (py - cy[j])) / (gn * gn)
     out_lo[j], out_hi[j] = x.min(axis=0), x.max(axis=0)

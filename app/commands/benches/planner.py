@@ -12,6 +12,7 @@ solver's growth from K = 10 to K = 1000 and how often the exact optimum beat the
 Building the rows is timed apart (it is the same for every method), and so is the whole
 :meth:`NavigationPlanner.decide` on the same scenes (path tracking, rows, the exact solve, the
 check on the footstep map, re-linearizations and fallbacks): the per-step cost a user pays.
+The same scenes with eq. 29 on containment ellipses (the old default) are timed for comparison.
 """
 
 from __future__ import annotations
@@ -111,6 +112,36 @@ def _stats(times) -> dict:
     return {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99))}
 
 
+def _containment(scenes, repeat: int) -> dict:
+    """The same scenes with eq. 29 on containment ellipses (``barrier="containment"``, the
+    planner before the distance barrier): exact-solve and decide times, infeasible share."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from controllers.navigation.exact import solve
+    from controllers.navigation.planner import NavigationPlanner
+    from controllers.results import Status
+
+    old, problems = [], []
+    for planner, step in scenes:
+        p = NavigationPlanner(
+            replace(planner.config, barrier="containment"),
+            footstep_map=planner.footstep_map,
+            path=planner.path,
+            obstacles=planner.obstacles,
+        )
+        p.tracker.update(p.footstep_map.centre(step))
+        problems.append(p.build_problem(step, 0.0))
+        old.append((p, step))
+    t_exact, sols = _time(solve, problems, repeat)
+    return {
+        "exact": _stats(t_exact),
+        "decide": _stats(_time_decide(old, repeat)),
+        "infeasible_fraction": float(np.mean([s.status == Status.INFEASIBLE for s in sols])),
+    }
+
+
 def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
     import numpy as np
 
@@ -153,6 +184,7 @@ def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
             ),
             "exact_worse_count": int(sum(a.objective > b.objective + _tol(b) for a, b in both)),
         }
+        row["containment"] = _containment(scenes, repeat)
         base = row["cvxpy_dpp"]["median_us"]
         for name in ("exact", "cvxpy_dpp", "clarabel"):
             row[name]["ratio_to_cvxpy_dpp"] = row[name]["median_us"] / base
@@ -204,6 +236,13 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{'':>5} {'decide':<10} {dec['median_us']:>10.1f} {dec['p99_us']:>10.1f} "
             f"{'':>12} ({dec['ratio_to_exact']:.1f}x the exact solve; the whole planner step)"
+        )
+    for k, row in result["by_k"].items():
+        c = row["containment"]
+        print(
+            f"{k:>5} containment (eq. 29, old default): exact {c['exact']['median_us']:.1f} us, "
+            f"decide {c['decide']['median_us']:.1f} us (median), infeasible "
+            f"{c['infeasible_fraction']:.0%} (distance barrier: {row['infeasible_fraction']:.0%})"
         )
     print(f"exact solver growth K=10 -> 1000: {result['exact_growth_10_to_1000']:.1f}x")
     for name, ok in result["targets"].items():
