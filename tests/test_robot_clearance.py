@@ -114,3 +114,19 @@ def test_shipped_scene_whole_body_never_inside(name):
     rows = [r for r in trace.rows if r.clearance is not None]
     assert rows and all(r.clearance > 0.0 and not r.collision for r in rows)
     assert {r.clearance_part for r in rows} - {""}
+
+
+def test_a_start_with_the_body_inside_an_obstacle_is_refused():
+    from app.runs.session import Session
+    from app.scenes.scene import loads_scene
+    from controllers.errors import ParameterError
+
+    # a thin post between the feet: both soles clear it, the pelvis above them does not
+    scene = loads_scene(
+        'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n'
+        '[[obstacles]]\nname = "post"\ncenter = [0.0, 0.0]\nsemi_axes = [0.02, 0.02]\n'
+    )
+    with pytest.raises(ParameterError) as err:
+        Session(scene, model="mujoco")
+    text = str(err.value)
+    assert 'must not start inside obstacles[0] ("post")' in text and "MuJoCo" in text

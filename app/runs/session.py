@@ -237,8 +237,17 @@ class BipedWalker:
         b = self.biped
         if b.clearance is None:
             monitor.observe(b.collision_points(), float(b.time))
-        else:
-            distance, part, _ = b.clearance.measure_all(b.model, b.data)
+        else:  # the whole body must start clear (the scene checked the soles only)
+            distance, part, i = b.clearance.measure_all(b.model, b.data)
+            name = monitor.obstacles[i].name if i >= 0 else ""
+            label = f' ("{name}")' if name else ""
+            check(
+                distance >= 0.0,
+                "robot",
+                (start.x, start.y),
+                f"the {part} must not start inside obstacles[{i}]{label} "
+                f"(MuJoCo: {-distance:.3f} m into it)",
+            )
             monitor.observe_distance(distance, part)
         return Landing(first, first.heading, float(self.biped.time))
 
@@ -319,6 +328,7 @@ class Session:
             scene=scene_to_document(scene),
             model=self.model,
             obstacle_names=tuple(o.name for o in scene.obstacles),
+            inflation=dict(self.planner.inflation),
         )
         self.landing = self.walker.reset(scene.start, self.monitor)
         self.done = False

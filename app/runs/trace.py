@@ -176,6 +176,8 @@ class Trace:
     obstacle_names: tuple[str, ...] = ()
     max_motion_between_checks: float | None = None
     """largest displacement [m] of a robot point between two consecutive collision checks"""
+    inflation: dict[str, float] = field(default_factory=dict)
+    """the parts of the planner's obstacle inflation [m] (``NavigationPlanner.inflation``)"""
 
     def append(self, row: TraceRow) -> None:
         self.rows.append(row)
@@ -212,6 +214,7 @@ class Trace:
                 else _num(self.max_motion_between_checks)
             ),
             "interrupted": self.interrupted,
+            "inflation_m": {k: _num(v) for k, v in self.inflation.items()},
         }
         if timings:
             out["solve_time"] = _percentiles([r.solve_time for r in rows if r.solve_time])
