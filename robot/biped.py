@@ -30,7 +30,7 @@ import numpy as np
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side
 from controllers.navigation.obstacles import Obstacle
-from robot.clearance import WholeBodyClearance, add_obstacles
+from robot.clearance import WholeBodyClearance
 from robot.gait import SOLE_HALF, Gait, GaitConfig, wrap
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
@@ -100,18 +100,11 @@ class Biped:
             self.model = io_model(model_path(), kp=io_config.joint_kp, kv=io_config.joint_kv)
             self.data = mujoco.MjData(self.model)
             self.io = IoTracker(self.model, self.data, io_config)
-        elif obstacles:  # the obstacles as non-colliding prisms: whole-body clearance
-            spec = mujoco.MjSpec.from_file(model_path())
-            add_obstacles(spec, obstacles)
-            self.model = spec.compile()
-            self.data = mujoco.MjData(self.model)
         else:
             self.model = mujoco.MjModel.from_xml_path(model_path())
             self.data = mujoco.MjData(self.model)
-        self.clearance = (
-            WholeBodyClearance(self.model, obstacles) if obstacles and self.io is None else None
-        )
-        """whole-body clearance measured at every physics tick (servo tracker, obstacles given)"""
+        self.clearance = WholeBodyClearance(model_path(), obstacles) if obstacles else None
+        """whole-body clearance measured at every physics tick (when obstacles are given)"""
         self.gait = Gait(self.model, gait)
         n_sub = self.gait.config.control_dt / self.model.opt.timestep
         check(
@@ -389,19 +382,16 @@ class Biped:
         )
 
     def _step_measured(self) -> None:
-        """``n_sub`` physics steps, the whole-body clearance measured after each: ``mj_step``
-        computes the kinematics at ``t`` (obstacles placed at ``t`` first), then integrates."""
+        """``n_sub`` physics steps, the whole-body clearance measured after each (the same
+        physics as one ``mj_step(nstep=n_sub)``, bit for bit)."""
         m, d, c = self.model, self.data, self.clearance
         for _ in range(self._n_sub):
-            t = float(d.time)
             start = time.perf_counter()
-            c.place(d, t)
-            mid = time.perf_counter()
             mujoco.mj_step(m, d)
-            end = time.perf_counter()
-            c.observe(m, d, t)
-            self.physics_wall += end - mid
-            self.clearance_wall += mid - start + time.perf_counter() - end
+            mid = time.perf_counter()
+            c.observe(d.qpos, float(d.time))
+            self.physics_wall += mid - start
+            self.clearance_wall += time.perf_counter() - mid
 
     def collision_points(self) -> np.ndarray:
         """(9, 2) xy [m] of the 4 sole corners of each foot and of the pelvis, now."""

@@ -6,7 +6,8 @@ ellipse (the affine image of a regular polygon about the unit circle), so the me
 obstacle and overstates it by at most ``max(a, b) (1 / cos(pi / n) - 1)`` (1.2 mm per metre of
 semi-axis at n = 64). It sits on a ``mocap`` body moved each tick to the obstacle's pose, with
 ``contype = conaffinity = 0``: the physics never sees it (``d.ncon`` unchanged), but
-``mujoco.mj_geomDistance`` still gives the signed distance of any robot geom to it (exact when
+``mujoco.mj_geomDistance`` still gives the signed distance of any robot geom to it. That model
+is the clearance's own copy of the robot's: the physics model never holds the obstacles (exact when
 apart, the sign right but the depth approximate when overlapping; /work notes: 0.7 us a pair).
 
 Broad phase (:class:`WholeBodyClearance`): the distance of a pair changes by at most the
@@ -96,15 +97,32 @@ class WholeBodyClearance:
     """The smallest signed distance of any robot geom to any obstacle over a swing, and which
     body part and obstacle set it.
 
+    It keeps its own copy of the robot model with the obstacles added (:func:`add_obstacles`),
+    so the physics model is untouched (bit-identical walks) and the obstacles can be replaced
+    (:meth:`set_obstacles`); each measurement copies the robot's ``qpos`` into it and runs
+    ``mj_kinematics``.
+
     Args:
-        model: a model built with :func:`add_obstacles` for these ``obstacles``.
-        obstacles: the obstacles, in the order they were added.
+        mjcf: path of the robot's MJCF.
+        obstacles: the obstacles.
         robot_root: the robot's root body; every geom below it is measured.
     """
 
     def __init__(
-        self, model: mujoco.MjModel, obstacles: Sequence[Obstacle], robot_root: str = "pelvis"
+        self, mjcf: str, obstacles: Sequence[Obstacle], robot_root: str = "pelvis"
     ) -> None:
+        self._mjcf, self._root = mjcf, robot_root
+        self.calls = 0
+        """mj_geomDistance calls so far (the broad phase's effect)"""
+        self.set_obstacles(obstacles)
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Rebuild the measuring model for these obstacles (a few ms) and restart the swing."""
+        spec = mujoco.MjSpec.from_file(self._mjcf)
+        add_obstacles(spec, obstacles)
+        self.model = model = spec.compile()
+        self.data = mujoco.MjData(model)
+        robot_root = self._root
         self.obstacles = tuple(obstacles)
         root = model.body(robot_root).id
         below = [b for b in range(model.nbody) if _descends(model, b, root)]
@@ -132,8 +150,6 @@ class WholeBodyClearance:
         self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
         self._pending: list[tuple[int, int, float]] = []
         self._fromto = np.zeros(6)
-        self.calls = 0
-        """mj_geomDistance calls so far (the broad phase's effect)"""
         self.start_swing()
 
     def motion_bound(self, dt: float) -> float:
@@ -148,24 +164,26 @@ class WholeBodyClearance:
         self.obstacle = -1
         self._due: list[tuple[float, int, int]] = []  # (time [s], robot geom, obstacle) heap
         self._fresh = True
+        self._synced = math.nan  # a reset may bring the same time back
 
-    def place(self, data: mujoco.MjData, t: float) -> None:
-        """Move the moving obstacles' mocap bodies to their pose at time ``t`` [s]."""
+    def _sync(self, qpos: np.ndarray, t: float, *, force: bool = False) -> None:
+        """The robot at ``qpos`` and the obstacles at time ``t`` [s] in the measuring model
+        (once per time: a tick's measurements share it)."""
+        if t == self._synced and not force:
+            return
+        d = self.data
         for j, (x, y, vx, vy) in self._linear:
-            pos = data.mocap_pos[j]
+            pos = d.mocap_pos[j]
             pos[0], pos[1] = x + vx * t, y + vy * t
         for i in self._waypoints:
-            data.mocap_pos[self._mocap[i], :2] = self.obstacles[i].center_at(t)
+            d.mocap_pos[self._mocap[i], :2] = self.obstacles[i].center_at(t)
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, d)
+        self._synced = t
 
-    def place_all(self, data: mujoco.MjData, t: float) -> None:
-        """Pose every obstacle at ``t`` [s] (after a reset)."""
-        for i, o in enumerate(self.obstacles):
-            data.mocap_pos[self._mocap[i]] = [*o.center_at(t), 0.0]
-            data.mocap_quat[self._mocap[i]] = _yaw_quat(o.ellipse.yaw)
-
-    def observe(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
-        """Measure, at the kinematics in ``data`` (time ``t`` [s]), every pair that could beat
-        the swing's minimum; update it.
+    def observe(self, qpos: np.ndarray, t: float) -> None:
+        """Measure, with the robot at ``qpos`` (its physics model's, time ``t`` [s]), every pair
+        that could beat the swing's minimum; update it.
 
         Each pair waits in a heap until the earliest time its bound
         ``d - speed (t - t_measured)`` can reach the minimum as it was when measured; the
@@ -177,32 +195,37 @@ class WholeBodyClearance:
             self._fresh = False
             if not len(self.obstacles):
                 return
+            self._sync(qpos, t)
             for g in range(len(self.robot_geoms)):
                 for o in range(len(self.obstacles)):
-                    self._measure(model, data, t, g, o, _FAR)
+                    self._measure(t, g, o, _FAR)
             for g, o, d in self._pending:
                 heapq.heappush(due, (t + (d - self.clearance) / self._pair_speed[o], g, o))
             self._pending.clear()
             return
         while due and due[0][0] <= t:
             _, g, o = heapq.heappop(due)
-            self._measure(model, data, t, g, o, self.clearance + _SLACK)
+            self._sync(qpos, t)
+            self._measure(t, g, o, self.clearance + _SLACK)
         for g, o, d in self._pending:
             heapq.heappush(due, (t + (d - self.clearance) / self._pair_speed[o], g, o))
         self._pending.clear()
 
-    def _measure(self, model, data, t: float, g: int, o: int, cap: float) -> None:
+    def _measure(self, t: float, g: int, o: int, cap: float) -> None:
         d = mujoco.mj_geomDistance(
-            model, data, self._obstacle_ids[o], self._robot_ids[g], cap, self._fromto
+            self.model, self.data, self._obstacle_ids[o], self._robot_ids[g], cap, self._fromto
         )
         self.calls += 1
         if d < self.clearance:
             self.clearance, self.part, self.obstacle = d, self.parts[g], o
         self._pending.append((g, o, d))
 
-    def measure_all(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, str, int]:
-        """``(distance, part, obstacle)`` of the closest pair now, every pair measured (the
-        reference for the broad phase; start validation)."""
+    def measure_all(self, qpos: np.ndarray, t: float) -> tuple[float, str, int]:
+        """``(distance, part, obstacle)`` of the closest pair with the robot at ``qpos`` and the
+        obstacles at ``t`` [s], every pair measured (the broad phase's reference; the start
+        check)."""
+        self._sync(qpos, t, force=True)
+        model, data = self.model, self.data
         best = (math.inf, "", -1)
         for o in range(len(self.obstacles)):
             for g in range(len(self.robot_geoms)):

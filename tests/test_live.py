@@ -10,6 +10,7 @@ import json
 import math
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -259,7 +260,8 @@ def test_the_default_scene_is_walked_to_its_end_without_collision(live):
     rows = live.trace.rows
     assert live.reached_end and not live.playing
     assert not any(r.collision or r.fallen for r in rows)
-    assert min(r.clearance for r in rows if r.clearance is not None) > 0.05
+    # the exact distance barrier keeps less spare room than eq. 29's containment ellipses did
+    assert min(r.clearance for r in rows if r.clearance is not None) > 0.02
     assert live.trace.summary()["reached_end"]
 
 
@@ -277,7 +279,14 @@ def test_the_web_trace_is_the_play_trace_of_the_same_scene(live):
         session.step()
     assert len(web) >= 12
     # The live row of the last touchdown may lack its swing's later ticks; compare the rest.
-    assert session.trace.rows[: len(web) - 1] == web[:-1]
+    # `play` measures the whole body (robot.clearance), the live loop still its sole corners
+    # and pelvis centre: the same rows but for the clearance, which the whole body can only
+    # lower (the corners and the centre lie on its geoms; the prisms contain the ellipses).
+    play = session.trace.rows[: len(web) - 1]
+    blank = {"clearance": None, "clearance_part": ""}
+    assert [replace(r, **blank) for r in play] == [replace(r, **blank) for r in web[:-1]]
+    for a, b in zip(play, web[:-1], strict=True):
+        assert a.clearance <= b.clearance + 1e-12 and a.clearance_part
 
 
 def test_a_batch_of_edits_plans_the_preview_once_and_as_from_scratch(live, monkeypatch):

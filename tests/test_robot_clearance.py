@@ -23,7 +23,7 @@ def test_prism_contains_the_ellipse_and_overstates_it_by_at_most_the_polygon_err
     assert np.hypot(*ring.T).max() <= 0.5 * grow + 1e-12
 
 
-def test_obstacles_change_no_contact_and_distances_are_exact_when_apart():
+def test_the_physics_is_unchanged_and_distances_are_exact_when_apart():
     o = Obstacle(Ellipse((0.6, 0.0), (0.3, 0.3)))
     with_ = Biped(obstacles=[o])
     plain = Biped()
@@ -31,13 +31,19 @@ def test_obstacles_change_no_contact_and_distances_are_exact_when_apart():
         b.reset()
         for _ in range(100):
             b.tick()
-    assert with_.data.ncon == plain.data.ncon
-    np.testing.assert_allclose(with_.data.qpos, plain.data.qpos, atol=1e-9)
-    m, d = with_.model, with_.data
+    np.testing.assert_array_equal(with_.data.qpos, plain.data.qpos)  # bit for bit
+    body = with_.clearance
+    body.measure_all(with_.data.qpos, with_.time)
+    m, d = body.model, body.data
+    assert (
+        m.geom_contype[m.geom("obstacle_0").id] == m.geom_conaffinity[m.geom("obstacle_0").id] == 0
+    )
     pelvis = m.geom("pelvis").id
     got = mujoco.mj_geomDistance(m, d, m.geom("obstacle_0").id, pelvis, 2.0, np.zeros(6))
     # the pelvis box (0.09 x 0.13 half sizes) to a circle, in the plane
     centre = d.geom_xpos[pelvis, :2]
+    mujoco.mj_kinematics(with_.model, with_.data)  # mj_step left the poses one step old
+    np.testing.assert_allclose(centre, with_.data.xpos[with_.model.body("pelvis").id, :2])
     rot = d.geom_xmat[pelvis].reshape(3, 3)[:2, :2]
     local = rot.T @ (np.array([0.6, 0.0]) - centre)
     nearest = centre + rot @ np.clip(local, [-0.09, -0.13], [0.09, 0.13])
@@ -53,7 +59,6 @@ def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
     biped = Biped(obstacles=obstacles)
     biped.reset()
     body = biped.clearance
-    m, d = biped.model, biped.data
     for _ in range(4):
         body.start_swing()
         biped.command(0.05)
@@ -61,7 +66,7 @@ def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
         while True:
             # one physics tick at a time, as Biped does with a clearance attached
             td = biped.tick()
-            brute = min(brute, body.measure_all(m, d)[0])
+            brute = min(brute, body.measure_all(biped.data.qpos, biped.time)[0])
             if td is not None:
                 break
         # the brute force sees only the last physics tick of each control tick: never below
@@ -99,10 +104,10 @@ def test_moving_obstacles_follow_their_motion():
     biped.reset()
     for _ in range(30):
         biped.tick()
-    body_id = biped.model.body("obstacle_0").id
-    mocap = biped.model.body_mocapid[body_id]
-    last_tick = biped.time - biped.model.opt.timestep  # placed before the last mj_step
-    np.testing.assert_allclose(biped.data.mocap_pos[mocap, :2], o.center_at(last_tick), atol=1e-12)
+    body = biped.clearance
+    body.measure_all(biped.data.qpos, biped.time)
+    mocap = body.model.body_mocapid[body.model.body("obstacle_0").id]
+    np.testing.assert_allclose(body.data.mocap_pos[mocap, :2], o.center_at(biped.time), atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["fig7a"])

@@ -238,7 +238,7 @@ class BipedWalker:
         if b.clearance is None:
             monitor.observe(b.collision_points(), float(b.time))
         else:  # the whole body must start clear (the scene checked the soles only)
-            distance, part, i = b.clearance.measure_all(b.model, b.data)
+            distance, part, i = b.clearance.measure_all(b.data.qpos, float(b.time))
             name = monitor.obstacles[i].name if i >= 0 else ""
             label = f' ("{name}")' if name else ""
             check(

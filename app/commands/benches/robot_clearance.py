@@ -44,7 +44,7 @@ def clearance_cost(steps: int = 16, n: int = 10) -> dict:
             td = biped.tick()
             ticks += biped._n_sub
             start = time.perf_counter()
-            mins.append(body.measure_all(biped.model, biped.data)[0])  # 1 tick in n_sub
+            mins.append(body.measure_all(biped.data.qpos, biped.time)[0])  # 1 tick in n_sub
             brute_wall += time.perf_counter() - start
             if td is not None or biped.fallen:
                 break
