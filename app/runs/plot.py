@@ -14,6 +14,7 @@ import numpy as np
 
 from app.runs.trace import Trace
 from app.scenes.scene import Scene
+from controllers.navigation.distance import offset_boundary
 
 SIDE_COLOURS = {"left": "tab:blue", "right": "tab:orange"}
 
@@ -73,7 +74,7 @@ def _ellipse(ax: Any, ellipse: Any, inflation: float, *, alpha: float) -> None:
     pts = ellipse.sample(64)
     ax.fill(pts[:, 0], pts[:, 1], color="tab:red", alpha=alpha, lw=0, zorder=2)
     if inflation > 0.0:
-        big = ellipse.inflated(inflation).sample(64)
+        big = offset_boundary(ellipse, inflation)  # what the distance barrier keeps out of
         big = np.vstack((big, big[:1]))
         ax.plot(big[:, 0], big[:, 1], color="tab:red", ls="--", lw=0.6, zorder=2)
 
