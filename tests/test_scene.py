@@ -143,11 +143,22 @@ def test_robot_inside_an_obstacle():
     text = BASE + "[[obstacles]]\ncenter = [5, 5]\nsemi_axes = [1, 1]\n"
     text += '[[obstacles]]\nname = "rock"\ncenter = [0.1, 0.0]\nsemi_axes = [0.5, 0.3]\n'
     assert error_of(text) == (
-        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("rock")'
+        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("rock") '
+        "(its sole reaches 0.300 m into it)"
     )
     text = text.replace('"rock"', '"two\\nlines"')  # the name is escaped: one line
     assert error_of(text) == (
-        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("two\\nlines")'
+        'bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[1] ("two\\nlines") '
+        "(its sole reaches 0.300 m into it)"
+    )
+
+
+def test_a_start_whose_toes_reach_into_an_obstacle_is_refused():
+    # the foot centre is 4 cm outside, the toes (0.12 m ahead of it) 8 cm inside
+    text = BASE + "[[obstacles]]\ncenter = [0.54, 0.0]\nsemi_axes = [0.5, 0.5]\n"
+    assert error_of(text) == (
+        "bad.toml: robot = [0.0, 0.0]: must not start inside obstacles[0] "
+        "(its sole reaches 0.080 m into it)"
     )
 
 
@@ -190,7 +201,7 @@ def test_unknown_nested_key():
     text = BASE + "[planner]\ngama = 0.3\n"
     assert error_of(text) == (
         "bad.toml: planner.gama: unknown key (allowed: gamma, c3, p, dphi_max, margin, "
-        "heading_weight, lookahead, footprint, barrier_point, solver, fallback)"
+        "heading_weight, lookahead, footprint, barrier_point, solver, fallback, barrier)"
     )
 
 
@@ -360,5 +371,6 @@ def test_float_precision_survives_the_round_trip():
 def test_the_other_foot_inside_an_obstacle():
     text = BASE + "[robot]\ny = 0.1\n[[obstacles]]\ncenter = [0.0, -0.15]\nsemi_axes = [0.1, 0.1]\n"
     assert error_of(text) == (
-        "bad.toml: robot = [0.0, 0.1]: the right foot beside it must not start inside obstacles[0]"
+        "bad.toml: robot = [0.0, 0.1]: the right foot beside it must not start inside obstacles[0] "
+        "(its sole reaches 0.100 m into it)"
     )

@@ -1,9 +1,13 @@
 """The collision judge of a run: robot points against the uninflated obstacles, as they move.
 
 Collisions are judged against the *uninflated* obstacles at their pose at the time of the check:
-on the step model each footstep at its touchdown; on the biped every foot corner and the pelvis
-(``Biped.collision_points()``) at every tick of every swing. So the paper's Remark 14 ("the
-robot does not strike any obstacles during the swing phase") is measured, not assumed.
+on the step model each footstep's sole at its touchdown and the swing foot's path into it
+(:meth:`CollisionMonitor.observe_step`); on the biped every robot geom at every physics tick
+(:class:`robot.clearance.WholeBodyClearance`, handed over by :meth:`~CollisionMonitor.
+observe_distance`), or, on a biped without it, every foot corner and the pelvis
+(``Biped.collision_points()``) at every control tick (:meth:`~CollisionMonitor.observe`). So the
+paper's Remark 14 ("the robot does not strike any obstacles during the swing phase") is
+measured, not assumed.
 """
 
 from __future__ import annotations
@@ -13,12 +17,15 @@ import math
 import numpy as np
 
 from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
+from controllers.navigation.footprint import sole_distance, swing_distance
+from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.obstacles import Obstacle
 
 
 class CollisionMonitor:
     """Tracks, over one swing, the smallest signed distance of any robot point to any
-    uninflated obstacle at its pose at the time of each check, and whether one was inside."""
+    uninflated obstacle at its pose at the time of each check, which robot part set it
+    (:attr:`part`), and whether one was inside."""
 
     def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
         self.obstacles = obstacles
@@ -31,6 +38,33 @@ class CollisionMonitor:
     def start_swing(self) -> None:
         self.clearance = math.inf
         self.collision = False
+        self.part = ""
+
+    def observe_step(
+        self,
+        step: Footstep,
+        t: float,
+        swing_from: Footstep | None = None,
+        t0: float | None = None,
+    ) -> None:
+        """The step model: ``step``'s sole rectangle at its touchdown time ``t`` [s] and, with
+        ``swing_from`` (the swing foot's previous foothold) and ``t0`` [s], the swing foot's
+        straight path during ``[t0, t]`` (:mod:`controllers.navigation.footprint`), against
+        every obstacle."""
+        for obstacle in self.obstacles:
+            self.observe_distance(sole_distance(obstacle, step, t), "sole")
+            if swing_from is not None:
+                assert t0 is not None
+                d = swing_distance(obstacle, swing_from, step, t0, t)
+                self.observe_distance(d, "swing")
+
+    def observe_distance(self, distance: float, part: str) -> None:
+        """A signed distance [m] of robot ``part`` to the nearest obstacle measured elsewhere
+        (the whole body on MuJoCo, :class:`robot.clearance.WholeBodyClearance`)."""
+        if distance < self.clearance:
+            self.clearance, self.part = float(distance), part
+        if distance < 0.0:
+            self.collision = True
 
     def observe(self, points: np.ndarray, t: float) -> None:
         """Check (M, 2) robot points [m] against every obstacle at time ``t`` [s]."""
@@ -43,8 +77,9 @@ class CollisionMonitor:
             e = obstacle.ellipse_at(t)
             if bool(e.contains(pts).any()):
                 self.collision = True
-            # Exact distances cost ~64 halvings; skip points that cannot beat the minimum.
+            # Exact distances cost a root solve; skip points that cannot beat the minimum.
             near = distance_lower_bound(pts, e.center, e.semi_axes) < self.clearance
             if near.any():
                 d = ellipse_signed_distance(pts[near], e.center, e.semi_axes, e.yaw)
-                self.clearance = min(self.clearance, float(d.min()))
+                if float(d.min()) < self.clearance:
+                    self.clearance, self.part = float(d.min()), "points"

@@ -62,6 +62,8 @@ class LiveRun:
     def _start(self, scene: Scene) -> None:
         """Stand at ``scene``'s start; a new trace whose row 0 is that stance and the decision
         taken there."""
+        # the whole-body clearance against the scene's obstacles, as stepsafe play measures it
+        self.biped.set_obstacles(scene.obstacles)
         self.session = Session(scene, walker=BipedWalker(self.biped), open_ended=True)
         self.restarts += 1
         self.single_step = False

@@ -36,6 +36,7 @@ from controllers.errors import check
 from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.clf import PathClf, centre_affine
 from controllers.navigation.config import Decision, PlannerConfig
+from controllers.navigation.distance_barrier import DistanceBarrier
 from controllers.navigation.fallback import (
     best_turn_in_place,
     blocked_by_moving,
@@ -43,6 +44,7 @@ from controllers.navigation.fallback import (
     max_min_barrier,
     row_rhs,
 )
+from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.limits import StepLimits
@@ -124,6 +126,19 @@ class NavigationPlanner:
         self.inflated_obstacles = tuple(
             replace(o, ellipse=o.ellipse.inflated(inflation.total)) for o in self.obstacles
         )
+        if self.config.barrier == "distance":
+            r, w = inflation.total, inflation.centre_offset
+            gamma, point = self.config.gamma, self.config.barrier_point
+            # a footstep must stay clear of where a moving obstacle goes from the step's start
+            # to the next one's end: its pose at the touchdown grown by speed x step_time
+            moved = self.footstep_map.step_time * np.array(
+                [obstacle_speed(o) for o in self.obstacles]
+            )
+            self._barrier = DistanceBarrier(
+                self.obstacles, radius=r + w + moved, gamma=gamma, point=point
+            )
+            self._footsteps = DistanceBarrier(self.obstacles, radius=r + moved, gamma=gamma)
+            return
         if self.config.barrier_point == "centre":
             # the feet are within step_width / 2 of the centre point: contain that disc too
             w = inflation.centre_offset
@@ -139,9 +154,15 @@ class NavigationPlanner:
 
     @property
     def inflation(self) -> Inflation:
-        """How much every obstacle is grown [m] (:class:`Inflation`): the
-        :attr:`inflated_obstacles` the footsteps stay out of are grown by its ``total``."""
-        return Inflation.of(self.config, self.footstep_map)
+        """How much every obstacle is grown [m] (:class:`Inflation`): the radius ``total`` of
+        the disc about each footstep that must stay clear, and the barriers' extra growth.
+
+        With ``barrier="distance"`` the footsteps keep ``dist(p, E) >= total`` (exact), a
+        moving obstacle's radius grown by its speed x ``step_time`` (``motion``: the largest
+        such); with ``"containment"`` they stay out of the :attr:`inflated_obstacles`, ellipses
+        containing ``E`` grown by ``total`` (also kept for drawing).
+        """
+        return Inflation.of(self.config, self.footstep_map, self.obstacles)
 
     @property
     def tracker(self):
