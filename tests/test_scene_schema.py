@@ -56,6 +56,7 @@ def test_defaults_are_filled_in():
         "barrier_point",
         "solver",
         "fallback",
+        "barrier",
     ]
     defaults = PlannerConfig()  # the schema's defaults are the planner's own
     assert out["planner"] == {k: getattr(defaults, k) for k in out["planner"]}

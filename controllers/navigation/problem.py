@@ -17,14 +17,11 @@ solve the same :class:`NavProblem`. Eliminating ``d = max(0, clf(x))`` leaves
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from controllers.results import Status
-
-if TYPE_CHECKING:
-    from controllers.navigation.distance_barrier import DistanceRows
 
 
 class ClfRow(NamedTuple):
@@ -69,12 +66,35 @@ class BarrierRows(NamedTuple):
         return slope, slope * dphi0 - self.margins(dphi0)
 
 
+class IntervalRows(Protocol):
+    """Barrier rows that find their forbidden intervals themselves (the distance barrier's,
+    :class:`controllers.navigation.distance_barrier.DistanceRows`; declared here so the
+    program does not import the barrier that builds it)."""
+
+    @property
+    def rhs(self) -> np.ndarray:
+        """(K,) right-hand sides [m]."""
+        ...
+
+    def margins(self, dphi: float | np.ndarray) -> np.ndarray:
+        """(K,) left side minus ``rhs``: >= 0 where the row holds."""
+        ...
+
+    def tangent(self, dphi0: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(slope, bound)``, (K,) each: the tangent row ``slope dphi >= bound`` at ``dphi0``."""
+        ...
+
+    def forbidden(self) -> tuple[np.ndarray, np.ndarray]:
+        """Open intervals ``(lo, hi)`` [rad] of ``dphi`` where a row fails, sorted by ``lo``."""
+        ...
+
+
 @dataclass(frozen=True)
 class NavProblem:
     """One step's program (eq. 30); ``p`` weighs the slack [-], ``dphi_max`` [rad]."""
 
     clf: ClfRow
-    barrier: BarrierRows | DistanceRows
+    barrier: BarrierRows | IntervalRows
     dphi_max: float
     p: float
 
