@@ -160,3 +160,16 @@ def test_obstacle_edits_reach_the_whole_body_clearance():
     assert row.clearance <= now + 1e-9  # the swing's minimum is at most its last tick's
     session.set_obstacles([])
     assert walker.biped.clearance is None
+
+
+def test_the_io_tracker_measures_the_whole_body_once_a_control_tick():
+    post = Obstacle(Ellipse((1.0, 0.3), (0.2, 0.2)))
+    biped = Biped(tracker="io", obstacles=[post])
+    biped.reset()
+    body = biped.clearance
+    body.start_swing()
+    biped.tick()
+    assert body.clearance == body.measure_all(biped.data.qpos, biped.time)[0]  # all pairs, now
+    for _ in range(20):
+        biped.tick()
+    assert 0.0 < body.clearance <= body.measure_all(biped.data.qpos, biped.time)[0]
