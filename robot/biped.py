@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -29,6 +30,8 @@ from controllers.angles import wrap
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side, other_side
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacles import Obstacle
+from robot.clearance import WholeBodyClearance
 from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
@@ -81,6 +84,7 @@ class Biped:
         limits: StepLimits | None = None,
         tracker: Literal["servo", "io"] = "servo",
         io_config: IoConfig | None = None,
+        obstacles: Sequence[Obstacle] = (),
     ) -> None:
         check(
             0.2 <= fall_height <= 0.75, "Biped.fall_height", fall_height, "must be in [0.2, 0.75]"
@@ -97,6 +101,8 @@ class Biped:
         else:
             self.model = mujoco.MjModel.from_xml_path(model_path())
             self.data = mujoco.MjData(self.model)
+        self.clearance = WholeBodyClearance(model_path(), obstacles) if obstacles else None
+        """whole-body clearance measured at every physics tick (when obstacles are given)"""
         self.gait = Gait(self.model, gait)
         n_sub = self.gait.config.control_dt / self.model.opt.timestep
         check(
@@ -130,6 +136,8 @@ class Biped:
         # Wall time [s] spent inside mj_step, so benchmarks can compare the stack with the
         # physics of the very same trajectory.
         self.physics_wall = 0.0
+        self.clearance_wall = 0.0
+        """wall time [s] spent placing obstacles and measuring the whole-body clearance"""
         self.reset()
 
     def kinematic_map(self) -> FootstepMap:
@@ -178,6 +186,11 @@ class Biped:
         self.last_touchdown = dataclasses.replace(first, heading=heading)
         self._heading = heading
         return self.last_touchdown.footstep
+
+    @property
+    def physics_substeps(self) -> int:
+        """Physics steps per control tick (``control_dt / timestep``)."""
+        return self._n_sub
 
     @property
     def time(self) -> float:
@@ -281,6 +294,16 @@ class Biped:
         """(3,) pelvis position [m] now (a copy)."""
         return self.data.xpos[self._pelvis].copy()
 
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Measure the whole-body clearance against ``obstacles`` from now on (none: stop
+        measuring); the physics is the same either way."""
+        if not obstacles:
+            self.clearance = None
+        elif self.clearance is None:
+            self.clearance = WholeBodyClearance(model_path(), obstacles)
+        else:
+            self.clearance.set_obstacles(obstacles)
+
     def push(self, force: tuple[float, float, float], duration: float = 0.2) -> None:
         """Apply ``force`` (3,) [N] at the pelvis for ``duration`` [s] (physics, world frame)."""
         check(duration > 0, "duration", duration, "must be > 0")
@@ -298,7 +321,10 @@ class Biped:
         q, touched = self.gait.tick()
         self._attitude_feedback(q)
         self._q_ref = q
-        if self.io is None:
+        if self.io is None and self.clearance is not None:
+            d.ctrl[:] = q
+            self._step_measured()
+        elif self.io is None:
             d.ctrl[:] = q
             start = time.perf_counter()
             mujoco.mj_step(m, d, nstep=self._n_sub)
@@ -307,6 +333,10 @@ class Biped:
             self.physics_wall += self.io.track(
                 q, self.gait.config.control_dt, self._n_sub, self._support()
             )
+            if self.clearance is not None:  # the io tracker steps physics itself: once a tick
+                start = time.perf_counter()
+                self.clearance.observe(d.qpos, float(d.time))
+                self.clearance_wall += time.perf_counter() - start
         if self._push_until >= 0 and d.time >= self._push_until - 1e-9:
             d.xfrc_applied[self._pelvis] = 0.0
             self._push_until = -1.0
@@ -430,6 +460,18 @@ class Biped:
         return Touchdown(
             side, float(sole[0]), float(sole[1]), yaw, heading, self.time, self.step_index
         )
+
+    def _step_measured(self) -> None:
+        """``n_sub`` physics steps, the whole-body clearance measured after each (the same
+        physics as one ``mj_step(nstep=n_sub)``, bit for bit)."""
+        m, d, c = self.model, self.data, self.clearance
+        for _ in range(self._n_sub):
+            start = time.perf_counter()
+            mujoco.mj_step(m, d)
+            mid = time.perf_counter()
+            c.observe(d.qpos, float(d.time))
+            self.physics_wall += mid - start
+            self.clearance_wall += time.perf_counter() - mid
 
     def collision_points(self) -> np.ndarray:
         """(9, 2) xy [m] of the 4 sole corners of each foot and of the pelvis, now."""

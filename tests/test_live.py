@@ -268,7 +268,8 @@ def test_the_default_scene_is_walked_to_its_end_without_collision(live):
     rows = live.trace.rows
     assert live.reached_end and not live.playing
     assert not any(r.collision or r.fallen for r in rows)
-    assert min(r.clearance for r in rows if r.clearance is not None) > 0.05
+    # the exact distance barrier keeps less spare room than eq. 29's containment ellipses did
+    assert min(r.clearance for r in rows if r.clearance is not None) > 0.02
     assert live.trace.summary()["reached_end"]
 
 
@@ -286,7 +287,9 @@ def test_the_web_trace_is_the_play_trace_of_the_same_scene(live):
         session.step()
     assert len(web) >= 12
     # The live row of the last touchdown may lack its swing's later ticks; compare the rest.
+    # Both measure the whole body (robot.clearance), so the clearances and parts are equal too.
     assert session.trace.rows[: len(web) - 1] == web[:-1]
+    assert all(r.clearance_part not in ("", "points") for r in web[1:-1])  # geom bodies
 
 
 def test_a_batch_of_edits_plans_the_preview_once_and_as_from_scratch(live, monkeypatch):

@@ -1,12 +1,14 @@
 """NavigationPlanner decisions: path following, end, inflation, fallbacks, solvers, preview."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from controllers.errors import ParameterError
 from controllers.navigation.clf import walking_line_slope
+from controllers.navigation.distance import ellipse_distance
 from controllers.navigation.exact import solve
 from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep, FootstepMap
@@ -62,6 +64,42 @@ def test_drawn_u_turn_is_followed_back():
     assert decisions[-1].next_step.x < 0.3  # came back
 
 
+def test_a_moving_obstacle_grows_the_distance_barrier_by_its_motion_over_a_step():
+    walker = Obstacle(Ellipse((2.0, 0.5), (0.3, 0.2)), ConstantVelocity((0.3, -0.4)))
+    still = Obstacle(Ellipse((4.0, -0.5), (0.2, 0.2)))
+    obstacles = [still, walker]
+    planner = NavigationPlanner(
+        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=obstacles
+    )
+    inf = planner.inflation
+    assert inf.motion == pytest.approx(0.5 * FMAP.step_time)  # |v| = 0.5 m/s, the fastest
+    assert inf.parts() == {**inf._asdict(), "total": inf.total}
+    assert list(inf.parts()) == [
+        "footprint",
+        "map_error",
+        "margin",
+        "centre_offset",
+        "motion",
+        "total",
+    ]
+    # the motion is the distance barrier's alone, and not part of the total either way
+    old = NavigationPlanner(
+        PlannerConfig(barrier="containment"),
+        footstep_map=FMAP,
+        path=FunctionPath("line"),
+        obstacles=obstacles,
+    )
+    assert old.inflation.motion == 0.0 and old.inflation.total == inf.total
+    # the moving obstacle's row is its signed distance minus total + centre_offset + motion
+    # at the barrier point (the walking centre, with the default barrier_point)
+    values = planner.barrier_values(START, 0.0)
+    centre = FMAP.centre(START)
+    r = inf.total + inf.centre_offset
+    assert values[0] == pytest.approx(float(ellipse_distance(still.ellipse, centre)) - r)
+    d = float(ellipse_distance(walker.ellipse_at(0.0), centre))
+    assert values[1] == pytest.approx(d - r - inf.motion)
+
+
 def test_inflation_is_reported_and_applied():
     fmap = FMAP.with_(error_bound=0.02)
     obstacle = Obstacle(Ellipse((2.0, 0.5), (0.3, 0.2), 0.4), name="rock")
@@ -77,7 +115,18 @@ def test_inflation_is_reported_and_applied():
     assert planner.inflated_obstacles[0].ellipse == obstacle.ellipse.inflated(inf.total)
     assert planner.inflated_obstacles[0].name == "rock"
     dec = planner.decide(START, 0.0)
-    expected = planner.inflated_obstacles[0].ellipse.barrier(dec.next_step.position)
+    # the distance barrier: the signed distance of the footprint disc to the obstacle itself
+    expected = ellipse_distance(obstacle.ellipse, dec.next_step.position) - inf.total
+    assert dec.barriers[0] == pytest.approx(float(expected), abs=1e-12)
+    # eq. 29 on the containment ellipse, kept for comparison
+    old = NavigationPlanner(
+        replace(config, barrier="containment"),
+        footstep_map=fmap,
+        path=FunctionPath("line"),
+        obstacles=[obstacle],
+    )
+    dec = old.decide(START, 0.0)
+    expected = old.inflated_obstacles[0].ellipse.barrier(dec.next_step.position)
     assert dec.barriers[0] == pytest.approx(float(expected))
 
 
@@ -99,9 +148,9 @@ def test_obstacle_on_the_path_is_avoided():
 
 
 def test_no_heading_passes_then_stop_is_taken_and_recorded():
-    # straight into a wide wall right ahead: every heading in the box enters it (at 0.6 m the
-    # box's edge headings passed on the nonlinear map: "grid_heading" takes them)
-    wall = Obstacle(Ellipse((0.55, 0.0), (0.05, 2.0)))
+    # straight into a wide wall right ahead: every heading in the box enters it (further
+    # away the box's edge headings pass on the nonlinear map: "grid_heading" takes them)
+    wall = Obstacle(Ellipse((0.3, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
         PlannerConfig(fallback="stop"),
         footstep_map=FMAP,

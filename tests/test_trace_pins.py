@@ -18,26 +18,26 @@ PINS = [
     (
         "step",
         "crowd",
-        "24ef0a8b77d040c8a77b0074c25e825112786de7728fad693ac728faef5ec941",
-        "388e939b62c3d1de929d530e5f5aaf9b295404e3fae89992575c1c018d178dbe",
+        "b49cdfa8792c4de8f416605e963ce261cda5df7ab2e677a507c205313fe23207",
+        "4ebd150e107b6cd3a6c5120b4afba9be2c6f9e5e913d034848630300cfaeef4c",
     ),
     (
         "step",
         "fig8",
-        "24b7a66441a196a7d5f26569ba581793c8d57d05a6808da07b61359837df82d8",
-        "b329a14c82fc8ee8f3ac603cd92416dee036c214db7b4ea517534ee13846ce54",
+        "411e53e3ded31d303784d81c7f5735de56758a09b1013f93c8d592f2bad1a58a",
+        "0e68a64e21d48e0cbbac2d64db2845b732271deeafaccc837bbbed33fa7caf99",
     ),
     (
         "step",
         "narrow_passage",
-        "dc79d27f31e030e309e4c12264aee815110d78ccc6a623d146064071938a0be9",
-        "435513ff3e7e571aaaad3158fffb643fad596a6626cfc62be5066ffb14e28b0e",
+        "b73ed0654d2d6bd9ab9d1d86bf22dfd727ed968393ab0a87790af58a2f0648cb",
+        "36c60d708c2b629f7af62f23c77fc3733938868c3e2ccb485ada7bf80de0b00c",
     ),
     (
         "mujoco",
         "fig8",
-        "2df43f7b530066397ead1e5425e776a5a51a5973189dfb03b24343edc76257f9",
-        "58fc492f12d0893eded649f924c274667c439069f17e5a6cc154b595c070f182",
+        "bb23c7ae972ab62fdd711691196a1e5abced3b01eb8acd9039f0c16fe2e09728",
+        "793bff96bd379a6241739186ddfb586523d0aa2b89074d0aa81ff5ea540ad3f2",
     ),
 ]
 

@@ -88,6 +88,7 @@ class Session:
             scene=scene_to_document(scene),
             model=self.model,
             obstacle_names=tuple(o.name for o in scene.obstacles),
+            inflation=self.planner.inflation.parts(),
         )
         self.landing: Landing = self.walker.reset(scene.start, self.monitor)
         """the last touchdown (recorded, or the start, recorded at the first tick)"""
@@ -151,6 +152,7 @@ class Session:
             clearance=self.monitor.clearance,
             collision=self.monitor.collision,
             fallen=land.fallen,
+            clearance_part=self.monitor.part,
         )
         self.trace.append(row)
         self.decision = decision
@@ -177,7 +179,9 @@ class Session:
         """Replace the obstacles (planned around and checked from the next tick on)."""
         self.planner.set_obstacles(obstacles)
         self.monitor.obstacles = self.planner.obstacles
+        self.walker.set_obstacles(self.planner.obstacles)
         self.trace.obstacle_names = tuple(o.name for o in self.planner.obstacles)
+        self.trace.inflation = self.planner.inflation.parts()  # a moving one grows it
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
         """Follow ``path`` from the next decision on; its end is not reached yet."""
@@ -188,6 +192,7 @@ class Session:
     def set_config(self, config: PlannerConfig) -> None:
         """Planner parameters for the next decision (this step's is committed)."""
         self.planner.set_config(config)
+        self.trace.inflation = self.planner.inflation.parts()
 
     def current_scene(self) -> Scene:
         """The scene as edited so far."""

@@ -7,13 +7,15 @@ Two walkers serve the same planner code through one :class:`Walker` interface,
 - :class:`StepWalker`: the footstep map itself is the plant (fast; sweeps and previews), with
   optional Gaussian footstep noise from the scene's seed; a step takes one tick;
 - :class:`BipedWalker`: the MuJoCo biped through its stride controller (``Biped.command`` +
-  ``tick``), one control tick per tick, checked for collisions at every one. A fall (or a swing
-  that never ends) is reported here, once, as a fallen :class:`Landing`.
+  ``tick``), one control tick per tick, checked for collisions at every one (with the scene's
+  obstacles: every robot geom at every physics tick, :mod:`robot.clearance`). A fall (or a
+  swing that never ends) is reported here, once, as a fallen :class:`Landing`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -21,9 +23,11 @@ import numpy as np
 
 from app.runs.monitor import CollisionMonitor
 from app.scenes.scene import Scene
+from app.scenes.schema import toml_string
 from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacles import Obstacle
 from robot.gait_config import GaitConfig
 
 if TYPE_CHECKING:  # mujoco is imported only when a biped is made
@@ -80,6 +84,10 @@ class Walker(Protocol):
         the commanded step in this tick (fallen if the robot fell), else ``None``."""
         ...
 
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """The obstacles changed (a walker that measures them itself follows)."""
+        ...
+
 
 class StepWalker:
     """The footstep map as the plant: ``p_{k+1} = P~(p_k, dphi)`` (eq. 25) plus optional noise.
@@ -107,6 +115,7 @@ class StepWalker:
         self.creep = creep
         self.rng = np.random.default_rng(seed)
         self.step: Footstep | None = None
+        self._swing_from: Footstep | None = None  # where the swing foot lifts off
         self.time = 0.0
         self._command: tuple[float | None, bool] | None = None
 
@@ -121,7 +130,10 @@ class StepWalker:
 
     def reset(self, start: Footstep, monitor: CollisionMonitor) -> Landing:
         self.step, self.time, self._command = start, 0.0, None
-        monitor.observe(start.position, 0.0)
+        other = self._map.next(start, 0.0, stop=True)  # the other foot stands beside it
+        self._swing_from = other
+        monitor.observe_step(start, 0.0)
+        monitor.observe_step(other, 0.0)
         return Landing(start, start.heading, 0.0)
 
     def command(self, dphi: float | None, *, in_place: bool = False) -> None:
@@ -144,28 +156,41 @@ class StepWalker:
         if self.noise > 0.0:
             dx, dy = self.rng.normal(0.0, self.noise, 2)
             nxt = Footstep(nxt.x + float(dx), nxt.y + float(dy), nxt.heading, nxt.side)
+        swing_from, self._swing_from = self._swing_from, self.step
         self.step = nxt
-        self.time += self._map.step_time
-        monitor.observe(nxt.position, self.time)
+        t0, self.time = self.time, self.time + self._map.step_time
+        monitor.observe_step(nxt, self.time, swing_from, t0)
         return Landing(nxt, nxt.heading, self.time)
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        pass  # the monitor holds them
 
 
 class BipedWalker:
     """The MuJoCo biped through its stride controller, checked at every control tick.
 
     Args:
-        biped: a :class:`robot.biped.Biped`; one with default options is made when omitted.
+        biped: a :class:`robot.biped.Biped`; one with default options (and ``obstacles``) is
+            made when omitted.
         max_step_time: give up a swing (and report a fall) after this long [s].
+        obstacles: the scene's obstacles, for the made biped's whole-body clearance (a given
+            biped measures the obstacles it was made with).
     """
 
     name = "mujoco"
     checks_every_tick = True
 
-    def __init__(self, biped: Biped | None = None, *, max_step_time: float = 5.0) -> None:
+    def __init__(
+        self,
+        biped: Biped | None = None,
+        *,
+        max_step_time: float = 5.0,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> None:
         if biped is None:
             from robot.biped import Biped
 
-            biped = Biped()
+            biped = Biped(obstacles=obstacles)  # with obstacles: whole-body clearance
         self.biped = biped
         self.max_step_time = max_step_time
         self._swing_start = 0.0  # [s] time of the last command
@@ -183,18 +208,41 @@ class BipedWalker:
         # the left foot: keep the scene's walking centre and heading.
         x, y = self.biped.footstep_map.centre(start)
         first = self.biped.reset(x=float(x), y=float(y), heading=start.heading)
-        self._swing_start = float(self.biped.time)
-        monitor.observe(self.biped.collision_points(), float(self.biped.time))
-        return Landing(first, first.heading, float(self.biped.time))
+        b = self.biped
+        self._swing_start = float(b.time)
+        if b.clearance is None:
+            monitor.observe(b.collision_points(), float(b.time))
+        else:  # the whole body must start clear (the scene checked the soles only)
+            distance, part, i = b.clearance.measure_all(b.data.qpos, float(b.time))
+            name = monitor.obstacles[i].name if i >= 0 else ""
+            label = f" ({toml_string(name)})" if name else ""
+            check(
+                distance >= 0.0,
+                "robot",
+                (start.x, start.y),
+                f"the {part} must not start inside obstacles[{i}]{label} "
+                f"(MuJoCo: {-distance:.3f} m into it)",
+            )
+            monitor.observe_distance(distance, part)
+        return Landing(first, first.heading, float(b.time))
 
     def command(self, dphi: float | None, *, in_place: bool = False) -> None:
-        self._swing_start = float(self.biped.time)
-        self.biped.command(dphi, in_place=in_place)
+        b = self.biped
+        self._swing_start = float(b.time)
+        b.command(dphi, in_place=in_place)
+        if b.clearance is not None:  # whole-body distances at every physics tick of the swing
+            b.clearance.start_swing()
 
     def tick(self, monitor: CollisionMonitor) -> Landing | None:
         b = self.biped
         td = b.tick()
-        monitor.observe(b.collision_points(), float(b.time))
+        body = b.clearance
+        if body is None:
+            monitor.observe(b.collision_points(), float(b.time))
+        else:
+            dt = float(b.model.opt.timestep)
+            monitor.max_motion = max(monitor.max_motion, body.motion_bound(dt))
+            monitor.observe_distance(body.clearance, body.part)
         if td is not None:
             return self._landing(td)
         if b.fallen or float(b.time) - self._swing_start > self.max_step_time:
@@ -204,6 +252,9 @@ class BipedWalker:
             return Landing(where, float("nan"), float(b.time), True)
         return None
 
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        self.biped.set_obstacles(obstacles)
+
     def _landing(self, td: Touchdown) -> Landing:
         return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
 
@@ -212,6 +263,6 @@ def make_walker(scene: Scene, model: str | None = None) -> Walker:
     """The walker for ``model`` (default: the scene's)."""
     model = model or scene.model
     if model == "mujoco":
-        return BipedWalker()
+        return BipedWalker(obstacles=scene.obstacles)
     check(model == "step", "model", model, 'must be "step" or "mujoco"')
     return StepWalker(scene.footstep_map, noise=scene.footstep_noise, seed=scene.seed)

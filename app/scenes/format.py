@@ -163,6 +163,11 @@ class Planner(_Table):
         description='what an infeasible step does: "turn_in_place" (step in place turning '
         'toward a feasible next step) or "stop" (step in place)',
     )
+    barrier: Literal["distance", "containment"] = Field(
+        _PC.barrier,
+        description='the barrier: "distance" (exact signed distance of the footprint disc to '
+        'the obstacle) or "containment" (eq. 29 on an ellipse containing the grown obstacle)',
+    )
 
 
 class Map(_Table):
