@@ -20,7 +20,6 @@ import dataclasses
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Literal
 
 import mujoco
@@ -31,42 +30,18 @@ from controllers.errors import check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, Side, other_side
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
+from robot import balance
+from robot.biped_state import BipedState
 from robot.clearance import WholeBodyClearance
 from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
 from robot.mjcf import foot_geometry, model_path
 from robot.stride import StrideConfig, StrideController, StrideModel
+from robot.touchdown import Touchdown
 
 
-@dataclass(frozen=True)
-class Touchdown:
-    """Footstep k landed: its foot ``side`` is the new stance foot.
-
-    Attributes:
-        side: the foot that just landed.
-        x, y: its sole centre [m] (measured).
-        yaw: its yaw [rad] (measured).
-        heading: the measured walking heading [rad]: the landed foot's yaw less the gait's
-            left/right yaw offset, unwrapped.
-        time: simulation time [s].
-        step_index: k.
-    """
-
-    side: Side
-    x: float
-    y: float
-    yaw: float
-    heading: float
-    time: float
-    step_index: int
-
-    @property
-    def footstep(self) -> Footstep:
-        return Footstep(self.x, self.y, self.heading, self.side)
-
-
-class Biped:
+class Biped(BipedState):
     """The simulated biped; see the module docstring for the step semantics.
 
     ``tracker`` picks the low-level mode: ``"servo"`` (MuJoCo position servos, the default) or
@@ -365,88 +340,26 @@ class Biped:
         sides = (stance,) if self.gait.swing_started() else ("left", "right")
         return [self._foot_body[side] for side in sides]
 
-    def capture_point_error(self, td: Touchdown) -> np.ndarray:
-        """Measured minus planned capture point ``xi = c + c' / omega`` relative to the stance
-        foot at touchdown, in the stance heading frame with y mirrored on right touchdowns
-        (so both sides share one nominal value) [m], (2,); and the CoM position and velocity
-        errors in the same frame, (2,) [m] and (2,) [m/s]."""
-        m, d = self.model, self.data
-        mujoco.mj_subtreeVel(m, d)
-        com = d.subtree_com[self._pelvis]
-        vel = d.subtree_linvel[self._pelvis]
-        plan = self.gait.steps[self.gait.k]
-        pre = self.gait.preview
-        omega = math.sqrt(9.81 / pre.config.com_height)
-        ch, sh = math.cos(td.heading), math.sin(td.heading)
-        cp, sp = math.cos(plan.yaw), math.sin(plan.yaw)
-        mx, my = com[0] - td.x, com[1] - td.y
-        px, py = pre.state[0, 0] - plan.x, pre.state[0, 1] - plan.y
-        dc = np.array(
-            [ch * mx + sh * my - (cp * px + sp * py), -sh * mx + ch * my - (-sp * px + cp * py)]
-        )
-        vx, vy = vel[0], vel[1]
-        qx, qy = pre.state[1, 0], pre.state[1, 1]
-        dv = np.array(
-            [ch * vx + sh * vy - (cp * qx + sp * qy), -sh * vx + ch * vy - (-sp * qx + cp * qy)]
-        )
-        mirror = np.array([1.0, 1.0 if td.side == "left" else -1.0])
-        return (dc + dv / omega) * mirror, dc * mirror, dv * mirror
+    def capture_point_error(self, td: Touchdown) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Measured minus planned capture point at touchdown ``td`` and the CoM position and
+        velocity errors (:func:`robot.balance.capture_point_error`)."""
+        return balance.capture_point_error(self.model, self.data, self._pelvis, self.gait, td)
 
     def _capture_point_feedback(self, td: Touchdown) -> None:
-        """Soft touchdown correction for pushes.
-
-        The capture-point error (less the gait's nominal one, ``StrideModel.capture_offset``)
-        beyond a dead band shifts footstep k+1 by ``foothold_gain`` times it, and the preview's
-        CoM state moves ``state_blend`` of the way to the measured one. The dead band keeps
-        undisturbed walking (and so the footstep map) untouched.
-        """
-        cfg = self.stride.config
+        """Soft touchdown correction for pushes (:func:`robot.balance.foothold_correction`)."""
         self._foot_shift = (0.0, 0.0)
+        cfg = self.stride.config
         if cfg.foothold_gain == 0.0 and cfg.state_blend == 0.0:
             return
-        dxi, dc, dv = self.capture_point_error(td)
-        dxi = dxi - np.array(self.stride.model.capture_offset)
-        norm = float(np.linalg.norm(dxi))
-        if norm <= cfg.dead_band:
-            return
-        scale = (norm - cfg.dead_band) / norm
-        mirror = 1.0 if td.side == "left" else -1.0
-        plan = self.gait.steps[self.gait.k]
-        cp, sp = math.cos(plan.yaw), math.sin(plan.yaw)
-
-        def to_plan(v: np.ndarray) -> np.ndarray:
-            x, y = float(v[0]), float(v[1]) * mirror
-            return np.array([cp * x - sp * y, sp * x + cp * y])
-
-        self._foot_shift = tuple((cfg.foothold_gain * scale * to_plan(dxi)).tolist())
-        pre = self.gait.preview
-        pre.state[0] += cfg.state_blend * scale * to_plan(dc)
-        pre.state[1] += cfg.state_blend * scale * to_plan(dv)
+        error = self.capture_point_error(td)
+        self._foot_shift = balance.foothold_correction(
+            cfg, self.stride.model.capture_offset, self.gait, td, error
+        )
 
     def _attitude_feedback(self, q: np.ndarray) -> None:
-        """Tilt the stance ankle(s) against the measured pelvis roll and pitch.
-
-        Open loop the servo-tracked robot rocks onto the outer edge of the stance sole (2-3 deg)
-        and the swing foot lands yawed by +-0.04 rad alternately; half of the roll fed back to
-        the stance ankle keeps the sole flat (gain 1 fell).
-        """
-        cfg = self.gait.config
-        # From qpos, not xmat: after mj_step xmat is one physics step old, and a restored
-        # state must give the same feedback as the original run.
-        w, x, y, z = self.data.qpos[3:7]
-        up_x, up_y = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x)  # pelvis z axis (world)
-        yaw = self.gait.pelvis_target[1]
-        c, s = math.cos(yaw), math.sin(yaw)
-        up_forward = c * up_x + s * up_y  # in the heading frame
-        up_left = -s * up_x + c * up_y
-        roll = -math.asin(max(-1.0, min(1.0, up_left)))
-        pitch = math.asin(max(-1.0, min(1.0, up_forward)))
-        stance = self.gait.steps[self.gait.k].side
-        sides = (stance,) if self.gait.swing_started() else ("left", "right")
-        for side in sides:
-            o = 3 if side == "left" else 9
-            q[o + 5] -= cfg.roll_feedback * roll
-            q[o + 4] -= cfg.pitch_feedback * pitch
+        """Tilt the stance ankle(s) against the measured pelvis roll and pitch
+        (:func:`robot.balance.attitude_feedback`)."""
+        balance.attitude_feedback(self.data.qpos, self.gait, q)
 
     def _measure(self, side: Side, near: float) -> Touchdown:
         d = self.data
@@ -483,50 +396,3 @@ class Biped:
             pts.append(d.geom_xpos[g][:2] + (self._corners @ rot.T)[:, :2])
         pts.append(d.xpos[self._pelvis][None, :2])
         return np.concatenate(pts).copy()
-
-    # -- save / restore (finite differences of the simulation) --------------------------------
-    # The Biped's own fields a rollout changes (besides MuJoCo, gait, stride and io state).
-    _STATE = (
-        "_command",
-        "_in_place",
-        "_length",
-        "_side",
-        "_side_step",
-        "_desired_next",
-        "fallen",
-        "step_index",
-        "_heading",
-        "_foot_shift",
-    )
-
-    def get_state(self) -> tuple:
-        """Everything a rollout changes: MuJoCo state and the controllers' state."""
-        m, d = self.model, self.data
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        buf = np.empty(mujoco.mj_stateSize(m, spec))
-        mujoco.mj_getState(m, d, buf, spec)
-        return (
-            buf,
-            self.gait.get_state(),
-            self.stride.state(),
-            tuple(getattr(self, name) for name in self._STATE),
-            self.last_touchdown,
-            self._push_until,
-            (self._q_ref.copy(), None if self.io is None else self.io.get_state()),
-        )
-
-    def set_state(self, state: tuple) -> None:
-        """Restore a :meth:`get_state` snapshot (bit-identical rollouts follow)."""
-        m, d = self.model, self.data
-        buf, gait, stride, misc, last, push, (q_ref, io) = state
-        mujoco.mj_setState(m, d, buf, mujoco.mjtState.mjSTATE_INTEGRATION)
-        mujoco.mj_forward(m, d)
-        self.gait.set_state(gait)
-        self.stride.set_state(stride)
-        for name, value in zip(self._STATE, misc, strict=True):
-            setattr(self, name, value)
-        self.last_touchdown = last
-        self._push_until = push
-        self._q_ref = q_ref.copy()
-        if self.io is not None:
-            self.io.set_state(io)
