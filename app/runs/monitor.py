@@ -17,7 +17,12 @@ import math
 import numpy as np
 
 from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
-from controllers.navigation.footprint import sole_distance, swing_distance
+from controllers.navigation.footprint import (
+    sole_distance,
+    sole_distance_bound,
+    swing_distance,
+    swing_distance_bound,
+)
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.obstacles import Obstacle
 
@@ -51,12 +56,28 @@ class CollisionMonitor:
         ``swing_from`` (the swing foot's previous foothold) and ``t0`` [s], the swing foot's
         straight path during ``[t0, t]`` (:mod:`controllers.navigation.footprint`), against
         every obstacle."""
-        for obstacle in self.obstacles:
-            self.observe_distance(sole_distance(obstacle, step, t), "sole")
+        # Broad phase: exact distances cost a root solve per sample (tens of ms a step with a
+        # few obstacles); a check whose cheap lower bound is positive and no smaller than the
+        # minimum so far can neither collide nor set the minimum, so the result is exact.
+        checks = []
+        for i, obstacle in enumerate(self.obstacles):
+            checks.append((sole_distance_bound(obstacle, step, t), i, 0, obstacle))
             if swing_from is not None:
                 assert t0 is not None
-                d = swing_distance(obstacle, swing_from, step, t0, t)
-                self.observe_distance(d, "swing")
+                bound = swing_distance_bound(obstacle, swing_from, step, t0, t)
+                checks.append((bound, i, 1, obstacle))
+        best, found = self.clearance, {}
+        for bound, i, kind, obstacle in sorted(checks, key=lambda c: c[:3]):
+            if bound > 0.0 and bound > best:  # strictly: a skipped check cannot even tie
+                break
+            if kind == 0:
+                found[i, kind] = sole_distance(obstacle, step, t)
+            else:
+                found[i, kind] = swing_distance(obstacle, swing_from, step, t0, t)
+            best = min(best, found[i, kind])
+        # In obstacle order, sole before swing, as without the broad phase (ties keep the first).
+        for (_, kind), d in sorted(found.items()):
+            self.observe_distance(d, "sole" if kind == 0 else "swing")
 
     def observe_distance(self, distance: float, part: str) -> None:
         """A signed distance [m] of robot ``part`` to the nearest obstacle measured elsewhere

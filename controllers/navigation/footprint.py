@@ -88,5 +88,36 @@ def swing_distance(
     return rectangle_distance(obstacle.ellipse_at(mid), 0.5 * (p0 + p1), along, box) - sweep
 
 
+def sole_distance_bound(
+    obstacle: Obstacle, step: Footstep, t: float = 0.0, foot: FootGeometry = BIPED_FOOT
+) -> float:
+    """A cheap lower bound [m] of :func:`sole_distance`: the sole lies within ``foot.radius`` of
+    ``step`` and the ellipse within ``max(a, b)`` of its centre (a broad phase)."""
+    c = obstacle.center_at(t)
+    gap = math.hypot(step.x - float(c[0]), step.y - float(c[1]))
+    return gap - max(obstacle.ellipse.semi_axes) - foot.radius
+
+
+def swing_distance_bound(
+    obstacle: Obstacle,
+    start: Footstep,
+    end: Footstep,
+    t0: float,
+    t1: float,
+    foot: FootGeometry = BIPED_FOOT,
+) -> float:
+    """A cheap lower bound [m] of :func:`swing_distance`: its swept box lies within
+    ``l + w`` (the sole's half sizes) of the segment between the footholds, the obstacle within
+    ``max(a, b)`` of its centre at the middle time, less the same motion term."""
+    c = np.asarray(obstacle.center_at(0.5 * (t0 + t1)), dtype=float)
+    p0, p1 = start.position, end.position
+    span = p1 - p0
+    n2 = float(span @ span)
+    u = 0.0 if n2 <= 0.0 else min(1.0, max(0.0, float((c - p0) @ span) / n2))
+    gap = float(np.hypot(*(c - (p0 + u * span))))
+    reach = 0.5 * (foot.length + foot.width) + max(obstacle.ellipse.semi_axes)
+    return gap - reach - 0.5 * obstacle_speed(obstacle) * abs(t1 - t0)
+
+
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
