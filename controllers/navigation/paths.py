@@ -16,7 +16,6 @@ U-turn or a loop's crossing keeps its branch; ``tracker.reached_end`` says when 
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -25,9 +24,8 @@ from typing import Literal, NamedTuple, Protocol
 import numpy as np
 
 from controllers.errors import check
+from controllers.navigation.polyline import dedupe, spline_vertices
 from controllers.ranges import Range
-
-_SPLINE_SAMPLES = 24  # vertices per drawn segment when a spline is flattened to a polyline
 
 
 class PathPoint(NamedTuple):
@@ -176,14 +174,6 @@ class FunctionTracker:
         self.progress = None
 
 
-def _dedupe(points: np.ndarray, closed: bool) -> np.ndarray:
-    keep = np.concatenate(([True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12))
-    points = points[keep]
-    if closed and len(points) > 1 and np.linalg.norm(points[-1] - points[0]) <= 1e-12:
-        points = points[:-1]
-    return points
-
-
 @dataclass(frozen=True)
 class PolylinePath:
     """A drawn path through ``points`` [m]: a polyline, or a cubic spline through the points.
@@ -209,7 +199,7 @@ class PolylinePath:
             "'linear' or 'spline'",
         )
         object.__setattr__(self, "points", tuple(map(tuple, raw.tolist())))
-        pts = _dedupe(raw, self.closed)
+        pts = dedupe(raw, self.closed)
         need = 3 if self.closed else 2
         check(
             len(pts) >= need,
@@ -221,9 +211,9 @@ class PolylinePath:
 
     @cached_property
     def _geometry(self) -> tuple:
-        pts = _dedupe(np.asarray(self.points, dtype=float), self.closed)
+        pts = dedupe(np.asarray(self.points, dtype=float), self.closed)
         if self.interpolation == "spline":
-            pts = _spline_vertices(pts, self.closed)
+            pts = spline_vertices(pts, self.closed)
         verts = np.vstack((pts, pts[:1])) if self.closed else pts
         start = verts[:-1]
         delta = np.diff(verts, axis=0)
@@ -356,20 +346,6 @@ class PolylinePath:
 def _clip01(x: np.ndarray) -> np.ndarray:
     """``np.clip(x, 0, 1)`` (np.clip's dispatch costs more than this on a few segments)."""
     return np.minimum(np.maximum(x, 0.0), 1.0)
-
-
-def _spline_vertices(points: np.ndarray, closed: bool) -> np.ndarray:
-    from scipy.interpolate import CubicSpline
-
-    knots = np.vstack((points, points[:1])) if closed else points
-    u = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(knots, axis=0), axis=1))))
-    spline = CubicSpline(u, knots, bc_type="periodic" if closed else "natural", axis=0)
-    fine = np.concatenate(
-        [np.linspace(u0, u1, _SPLINE_SAMPLES, endpoint=False) for u0, u1 in itertools.pairwise(u)]
-        + [u[-1:]]
-    )  # the knots themselves are vertices: the path passes through the drawn points
-    out = spline(fine)
-    return _dedupe(out[:-1] if closed else out, closed)
 
 
 class PolylineTracker:
