@@ -10,6 +10,7 @@ changes nothing. Nothing here touches MuJoCo.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Protocol
@@ -81,15 +82,15 @@ class EditTarget(Protocol):
 # --- obstacles ----------------------------------------------------------------------------------
 
 
-class _ObstacleEdit:
+class _ObstacleEdit(ABC):
     """An edit of obstacle ``index``: the obstacle as :meth:`after` leaves it replaces it,
     unless it would cover the robot."""
 
     index: int
 
+    @abstractmethod
     def after(self, obstacle: Obstacle, t: float) -> Obstacle:
         """The obstacle as this edit leaves it, at simulation time ``t`` [s]."""
-        raise NotImplementedError
 
     def apply(self, target: EditTarget) -> None:
         obstacles, t = list(target.obstacles), target.time

@@ -70,6 +70,11 @@ def solve(problem: NavProblem) -> NavSolution:
         active = margins <= 1e-9 * (1.0 + np.abs(rhs))
     else:
         active = np.zeros(0, bool)
+    return _optimal(problem, x, active, t0)
+
+
+def _optimal(problem: NavProblem, x: float, active: np.ndarray, t0: float) -> NavSolution:
+    """The optimal answer at ``x`` [rad] with its (K,) ``active`` rows, timed from ``t0``."""
     j, d = _objective(problem, x)
     return NavSolution(
         dphi=x,
@@ -126,15 +131,7 @@ def _solve_intervals(problem: NavProblem, t0: float) -> NavSolution:
         active = margins <= 1e-9 * (1.0 + np.abs(rows.rhs))
     else:
         active = np.zeros(0, bool)
-    j, d = _objective(problem, x)
-    return NavSolution(
-        dphi=x,
-        d=d,
-        objective=j,
-        status=Status.OPTIMAL,
-        active=active,
-        solve_time=time.perf_counter() - t0,
-    )
+    return _optimal(problem, x, active, t0)
 
 
 def _closest_feasible(problem: NavProblem, x: float, c: np.ndarray) -> float | None:
