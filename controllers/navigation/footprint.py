@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from controllers.angles import wrap
 from controllers.navigation.distance import rectangle_distance
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footstep_map import Footstep
@@ -78,7 +79,7 @@ def swing_distance(
     span = p1 - p0
     length = float(np.hypot(*span))
     along = math.atan2(span[1], span[0]) if length > 1e-9 else end.heading
-    delta = max(abs(_wrap(h - along)) for h in (start.heading, end.heading))
+    delta = max(abs(wrap(h - along)) for h in (start.heading, end.heading))
     delta = min(delta, math.pi - delta) if delta > 0.5 * math.pi else delta  # a sole is symmetric
     hl, hw = 0.5 * foot.length, 0.5 * foot.width
     c, s = math.cos(delta), math.sin(delta)
@@ -117,7 +118,3 @@ def swing_distance_bound(
     gap = float(np.hypot(*(c - (p0 + u * span))))
     reach = 0.5 * (foot.length + foot.width) + max(obstacle.ellipse.semi_axes)
     return gap - reach - 0.5 * obstacle_speed(obstacle) * abs(t1 - t0)
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
