@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
 from app.runs.session import CollisionMonitor, Session, StepWalker, run_scenario
 from app.scenes.scene import load_scene, loads_scene, shipped_scenes
+from controllers.navigation.distance import distance_lower_bound, signed_distance
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.planner import PlannerConfig
@@ -88,7 +88,7 @@ def test_signed_distance_matches_brute_force():
         pts = rng.uniform(-4, 4, (30, 2))
         brute = np.min(np.linalg.norm(pts[:, None] - boundary[None], axis=2), axis=1)
         sign = np.where(e.contains(pts), -1.0, 1.0)
-        got = ellipse_signed_distance(pts, c, axes, yaw)
+        got = signed_distance(pts, c, axes, yaw)
         np.testing.assert_allclose(got, sign * brute, atol=2e-3 * max(axes))
         assert np.all(distance_lower_bound(pts, c, axes) <= got + 1e-12)
 

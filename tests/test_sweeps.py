@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from app.runs.clearance import ellipse_signed_distance
 from app.scenes.scene import dump_scene, loads_scene
 from app.scenes.schema import SceneError
 from app.sweeps.family import generate, load_sweep, loads_sweep, scene_features, scene_hash
 from app.sweeps.jobs import longest_stall
 from app.sweeps.report import Z95, format_table, summarize, wilson
+from controllers.navigation.distance import signed_distance
 from controllers.navigation.obstacles import ConstantVelocity, Waypoints
 
 MIXED = """
@@ -45,7 +45,7 @@ def test_generation_is_deterministic_valid_and_within_the_ranges(name):
         feet = np.array([scene.start.position, other.position])
         for o in scene.obstacles:
             e = o.ellipse
-            d = ellipse_signed_distance(feet, e.center, e.semi_axes, e.yaw)
+            d = signed_distance(feet, e.center, e.semi_axes, e.yaw)
             assert d.min() > spec["start_clearance"] - 1e-9
             lo_a, hi_a = spec["semi_axis"]
             assert all(lo_a - 5e-4 <= a <= hi_a + 5e-4 for a in e.semi_axes)

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from app.runs.clearance import distance_lower_bound, ellipse_signed_distance
+from controllers.navigation.distance import distance_lower_bound, signed_distance
 from controllers.navigation.footprint import (
     sole_distance,
     sole_distance_bound,
@@ -101,6 +101,6 @@ class CollisionMonitor:
             # Exact distances cost a root solve; skip points that cannot beat the minimum.
             near = distance_lower_bound(pts, e.center, e.semi_axes) < self.clearance
             if near.any():
-                d = ellipse_signed_distance(pts[near], e.center, e.semi_axes, e.yaw)
+                d = signed_distance(pts[near], e.center, e.semi_axes, e.yaw)
                 if float(d.min()) < self.clearance:
                     self.clearance, self.part = float(d.min()), "points"
