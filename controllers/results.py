@@ -19,6 +19,12 @@ class Status(StrEnum):
     """The constraints cannot all hold (e.g. the barrier row and the input box conflict)."""
     SOLVER_FAILURE = "solver_failure"
     """The solver stopped without an answer (iteration limit, numerical trouble, exception)."""
+    BLOCKED = "blocked"
+    """No safe step sequence within the horizon makes progress along the path: the planner
+    holds a safe stance (a static dead end, a path through an obstacle)."""
+    UNAVOIDABLE = "unavoidable"
+    """No safe first step exists against the obstacles' predicted motion: the step maximizes
+    the time to collision."""
 
 
 class Fallback(StrEnum):
@@ -43,3 +49,17 @@ class Fallback(StrEnum):
     """Step in place turning by the smallest turn after which a forward step passes."""
     MAX_MIN_BARRIER = "max_min_barrier"
     """No choice passes every row: the one with the largest smallest barrier value."""
+
+
+class PlannerState(StrEnum):
+    """What the navigation planner is doing at a touchdown (the trace's ``planner_state``,
+    the web status)."""
+
+    TRACKING = "tracking"
+    """Following the path; no barrier constrains the plan."""
+    EVADING = "evading"
+    """A barrier constrains the plan: stepping aside, slowing, backing off or waiting."""
+    BLOCKED = "blocked"
+    """No safe sequence makes progress: holding a safe stance (``Status.BLOCKED``)."""
+    UNAVOIDABLE = "unavoidable"
+    """No safe first step exists: maximizing the time to collision (``Status.UNAVOIDABLE``)."""

@@ -125,7 +125,7 @@ class _Blind:
 
     checks_every_tick = False
 
-    def command(self, dphi, *, in_place=False):
+    def command(self, dphi, *, length=None, side=0.0, in_place=False):
         self.inner.command(0.0)
 
     def tick(self, monitor):

@@ -109,9 +109,9 @@ class _FallsAtThirdStep:
     def reset(self, start, monitor):
         return self.inner.reset(start, monitor)
 
-    def command(self, dphi, *, in_place=False):
+    def command(self, dphi, *, length=None, side=0.0, in_place=False):
         self.commands += 1
-        self.inner.command(dphi, in_place=in_place)
+        self.inner.command(dphi, length=length, side=side, in_place=in_place)
 
     def tick(self, monitor):
         land = self.inner.tick(monitor)

@@ -18,26 +18,26 @@ PINS = [
     (
         "step",
         "crowd",
-        "b49cdfa8792c4de8f416605e963ce261cda5df7ab2e677a507c205313fe23207",
-        "4ebd150e107b6cd3a6c5120b4afba9be2c6f9e5e913d034848630300cfaeef4c",
+        "2e8a6a217ec747540f458f1a01626e2eff2dc13f2944538e3ee0d138f7ec2997",
+        "bd6d2a9069d73cfc177191ef17c1545e12d511f79ee660208b05fac220f59c8e",
     ),
     (
         "step",
         "fig8",
-        "411e53e3ded31d303784d81c7f5735de56758a09b1013f93c8d592f2bad1a58a",
-        "0e68a64e21d48e0cbbac2d64db2845b732271deeafaccc837bbbed33fa7caf99",
+        "193583dbe46c1b4bc92fa3fe3c1d8990f7a0f871a281a75076c575a17d5876b6",
+        "a9f6de0ec5377dbc560ac1780525bb1aab3e0b236e90d3974ff8cd1701943032",
     ),
     (
         "step",
         "narrow_passage",
-        "b73ed0654d2d6bd9ab9d1d86bf22dfd727ed968393ab0a87790af58a2f0648cb",
-        "36c60d708c2b629f7af62f23c77fc3733938868c3e2ccb485ada7bf80de0b00c",
+        "1911860a536d7bfc3c62862e20e5023f050f40fdcfbbc750086b4f0a7b2defb0",
+        "29f123590277f8f546097b60789655b44e6b07a6846e08a2343bb8b9a64e8e2c",
     ),
     (
         "mujoco",
         "fig8",
-        "bb23c7ae972ab62fdd711691196a1e5abced3b01eb8acd9039f0c16fe2e09728",
-        "793bff96bd379a6241739186ddfb586523d0aa2b89074d0aa81ff5ea540ad3f2",
+        "7f9fb4374fecc28fb00a1c74f99d15ca0c4445aa6eda023d65978d8c3ae3e83f",
+        "5027142cbdf454fba98b5b45f770deeacceae623a706bc00a0fc13fa3fa27f2f",
     ),
 ]
 

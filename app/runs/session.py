@@ -171,7 +171,9 @@ class Session:
         if not self.done:
             assert decision is not None
             self.monitor.start_swing()
-            self.walker.command(decision.dphi, in_place=decision.stop)
+            self.walker.command(
+                decision.dphi, length=decision.length, side=decision.side, in_place=decision.stop
+            )
         return row
 
     # --- edits between ticks ------------------------------------------------------------------

@@ -71,6 +71,14 @@ class TraceRow:
     clearance_part: str = ""
     """the robot part that set ``clearance`` (MuJoCo: the body of the closest geom; the step
     model: ``"foot"``); empty when nothing was measured"""
+    step_length: float | None = None
+    """step length commanded for the next step [m]; None: the walker's nominal step (or not
+    decided)"""
+    side_step: float | None = None
+    """side offset of the next footstep commanded [m] (left positive); None when not decided"""
+    planner_state: str = ""
+    """what the planner is doing: tracking, evading, blocked, unavoidable (empty when not
+    decided)"""
     solve_time: float | None = field(default=None, compare=False)
     """wall-clock planner time [s]; only in timings.csv unless timings are inlined"""
 
@@ -127,6 +135,9 @@ def touchdown_row(
         collision=bool(collision),
         fallen=bool(fallen),
         clearance_part=clearance_part if math.isfinite(clearance) else "",
+        step_length=None if not decided or decision.length is None else float(decision.length),
+        side_step=float(decision.side) if decided else None,
+        planner_state=_text(decision.state) if decided else "",
         solve_time=float(decision.solve_time) if decided else None,
     )
 

@@ -73,8 +73,17 @@ class Walker(Protocol):
         """Stand at ``start``; return the initial stance touchdown at t = 0."""
         ...
 
-    def command(self, dphi: float | None, *, in_place: bool = False) -> None:
-        """The next step: heading change ``dphi`` [rad] (``None``: step in place); with
+    def command(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> None:
+        """The next step: heading change ``dphi`` [rad] (``None``: step in place), step
+        ``length`` [m] (``None``: nominal) and ``side`` offset [m] of the landing foot (left
+        positive, see :class:`controllers.navigation.limits.StepLimits`); with
         ``in_place=True``, a step in place turning by ``dphi`` (the planner's stop and
         ``"turn_in_place"`` fallbacks)."""
         ...
@@ -117,7 +126,7 @@ class StepWalker:
         self.step: Footstep | None = None
         self._swing_from: Footstep | None = None  # where the swing foot lifts off
         self.time = 0.0
-        self._command: tuple[float | None, bool] | None = None
+        self._command: tuple[float | None, float | None, float, bool] | None = None
 
     @property
     def footstep_map(self) -> FootstepMap:
@@ -136,14 +145,21 @@ class StepWalker:
         monitor.observe_step(other, 0.0)
         return Landing(start, start.heading, 0.0)
 
-    def command(self, dphi: float | None, *, in_place: bool = False) -> None:
+    def command(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> None:
         check(self.step is not None, "StepWalker.command", dphi, "reset() first")
-        self._command = (dphi, in_place)
+        self._command = (dphi, length, side, in_place)
 
     def tick(self, monitor: CollisionMonitor) -> Landing:
         check(self._command is not None, "StepWalker.tick", None, "command() first")
         assert self.step is not None and self._command is not None
-        (dphi, in_place), self._command = self._command, None
+        (dphi, length, side, in_place), self._command = self._command, None
         if in_place or dphi is None:
             nxt = self._map.turn_in_place(self.step, 0.0 if dphi is None else dphi)
             if self.creep:
@@ -152,7 +168,7 @@ class StepWalker:
                     nxt.x + self.creep * c, nxt.y + self.creep * s, nxt.heading, nxt.side
                 )
         else:
-            nxt = self._map.next(self.step, dphi)
+            nxt = self._map.next(self.step, dphi, length=length, side=side)
         if self.noise > 0.0:
             dx, dy = self.rng.normal(0.0, self.noise, 2)
             nxt = Footstep(nxt.x + float(dx), nxt.y + float(dy), nxt.heading, nxt.side)
@@ -226,10 +242,17 @@ class BipedWalker:
             monitor.observe_distance(distance, part)
         return Landing(first, first.heading, float(b.time))
 
-    def command(self, dphi: float | None, *, in_place: bool = False) -> None:
+    def command(
+        self,
+        dphi: float | None,
+        *,
+        length: float | None = None,
+        side: float = 0.0,
+        in_place: bool = False,
+    ) -> None:
         b = self.biped
         self._swing_start = float(b.time)
-        b.command(dphi, in_place=in_place)
+        b.command(dphi, length=length, side=side, in_place=in_place)
         if b.clearance is not None:  # whole-body distances at every physics tick of the swing
             b.clearance.start_swing()
 

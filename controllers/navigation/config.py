@@ -19,7 +19,7 @@ from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep
 from controllers.ranges import Range
 from controllers.rates import GAMMA
-from controllers.results import Fallback, Status
+from controllers.results import Fallback, PlannerState, Status
 
 PLANNER_RANGES: dict[str, Range] = {
     "gamma": GAMMA,  # eq. 30: 1 - gamma in [0, 1)
@@ -144,6 +144,14 @@ class Decision:
         error: path error ``e_k`` at the centre line [m].
         progress: arc length reached along the path [m].
         iterations: solves done (1 + re-linearizations; 0 if none).
+        length: commanded step length [m] (``None``: the walker's nominal step).
+        side: commanded side offset of the landing foot [m] (left positive, towards the swing
+            foot's side only; 0: none).
+        plan: the footsteps of the committed sequence, ``next_step`` first (empty for a
+            one-step decision).
+        backup: the footsteps of the backup sequence that keeps the first step safe (empty if
+            none was needed or found).
+        state: what the planner is doing (tracking, evading, blocked, unavoidable).
     """
 
     dphi: float
@@ -160,6 +168,11 @@ class Decision:
     error: float = math.nan
     progress: float = math.nan
     iterations: int = 0
+    length: float | None = None
+    side: float = 0.0
+    plan: tuple[Footstep, ...] = ()
+    backup: tuple[Footstep, ...] = ()
+    state: PlannerState = PlannerState.TRACKING
 
     @property
     def feasible(self) -> bool:
