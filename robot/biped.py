@@ -155,6 +155,8 @@ class Biped(BipedState):
         self._push_until = -1.0
         self._foot_shift = (0.0, 0.0)
         d.xfrc_applied[:] = 0.0
+        if self.clearance is not None:  # the robot jumped: its pairs' bounds say nothing now
+            self.clearance.forget()
         self._commit()
         # The initial stance is where the robot was put: its walking heading is the given one.
         first = self._measure("left", heading)

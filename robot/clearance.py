@@ -28,8 +28,10 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from controllers.errors import check
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
+from robot.clearance_bounds import ellipse_lower_bound, footprint_radius, geom_extents, prism_growth
 
 PRISM_SIDES = 64
 """polygon sides of an obstacle's cross-section"""
@@ -38,8 +40,12 @@ PRISM_HEIGHT = (-0.05, 2.5)
 ROBOT_SPEED = 4.0
 """bound on the speed of any point of any robot geom [m/s]: twice the largest seen walking with
 random turns and in-place steps (2.0 m/s, centre speed + bounding radius x turn rate)"""
-_FAR = 2.0  # [m] distmax of a first measurement: farther pairs are recorded as this far
-_SLACK = 1.0  # [m] later measurements look this far beyond the minimum (~125 ticks' wait)
+CUTOFF = 0.3
+"""[m] the clearance is exact below this; above it, a lower bound (at least this)"""
+BULK = 40
+"""due pairs from which one numpy bound pass is cheaper than their exact distances"""
+_SLACK = 0.3  # [m] exact distances are asked up to CUTOFF + this (then wait >= 75 ms)
+_FAR = 2.0  # [m] distmax of measure_all: farther pairs are reported as this far
 
 
 def obstacle_name(i: int) -> str:
@@ -92,21 +98,50 @@ class WholeBodyClearance:
 
     It keeps its own copy of the robot model with the obstacles added (:func:`add_obstacles`),
     so the physics model is untouched (bit-identical walks) and the obstacles can be replaced
-    (:meth:`set_obstacles`); each measurement copies the robot's ``qpos`` into it and runs
+    (:meth:`set_obstacles`); a measurement copies the robot's ``qpos`` into it and runs
     ``mj_kinematics``.
+
+    **What it reports.** With ``m`` the swing's true whole-body minimum over the observed
+    ticks: if ``m < CUTOFF`` [m], :attr:`clearance` is ``m`` (``tolerance = 0``: exactly what
+    measuring every pair at every tick gives; else at most ``tolerance`` above it, never
+    above 0 when ``m >= 0``, and exact once below 0); if ``m >= CUTOFF``, it is a certified
+    lower bound of ``m``, at least ``CUTOFF``. A negative distance is always found: no pair is
+    skipped unless its bound proves it non-negative.
+
+    **How (broad phase).** Each of the ``G x O`` pairs holds a certified lower bound ``L`` of
+    its distance taken at time ``t0``; it stays a bound as ``L - s (t - t0)`` with ``s`` the
+    pair's speed bound (``ROBOT_SPEED`` plus the obstacle's), so the pair waits in a heap until
+    that could fall below the threshold ``min(CUTOFF, m - tolerance)`` (0 at least while
+    ``m >= 0``). Due pairs are refreshed, when ``BULK`` or more are due at once (a swing's
+    start), by one numpy pass of :mod:`robot.clearance_bounds` (each geom's footprint disc
+    against the grown ellipse); the pairs still below the threshold get an exact
+    ``mj_geomDistance`` with ``distmax = CUTOFF + _SLACK``. Bounds outlive a swing (they bound
+    distances, not minima); a jump back in time or :meth:`forget` drops them. Valid as long as
+    no robot point moves faster than ``ROBOT_SPEED`` (checked in the tests).
 
     Args:
         mjcf: path of the robot's MJCF.
         obstacles: the obstacles.
         robot_root: the robot's root body; every geom below it is measured.
+        tolerance: how far above the swing minimum the report may be [m] (0: exact; ``inf``:
+            only collisions are exact, the cheapest that still finds every negative distance).
     """
 
     def __init__(
-        self, mjcf: str, obstacles: Sequence[Obstacle], robot_root: str = "pelvis"
+        self,
+        mjcf: str,
+        obstacles: Sequence[Obstacle],
+        robot_root: str = "pelvis",
+        *,
+        tolerance: float = 0.0,
     ) -> None:
+        check(tolerance >= 0.0, "WholeBodyClearance.tolerance", tolerance, "must be >= 0 [m]")
         self._mjcf, self._root = mjcf, robot_root
+        self.tolerance = float(tolerance)
         self.calls = 0
         """mj_geomDistance calls so far (the broad phase's effect)"""
+        self.bulk_passes = 0
+        """numpy bound passes so far"""
         self.set_obstacles(obstacles)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
@@ -115,9 +150,8 @@ class WholeBodyClearance:
         add_obstacles(spec, obstacles)
         self.model = model = spec.compile()
         self.data = mujoco.MjData(model)
-        robot_root = self._root
         self.obstacles = tuple(obstacles)
-        root = model.body(robot_root).id
+        root = model.body(self._root).id
         below = [b for b in range(model.nbody) if _descends(model, b, root)]
         self.robot_geoms = np.array(
             [g for g in range(model.ngeom) if model.geom_bodyid[g] in below], dtype=int
@@ -126,23 +160,43 @@ class WholeBodyClearance:
         self.obstacle_geoms = np.array(
             [model.geom(obstacle_name(i)).id for i in range(len(self.obstacles))], dtype=int
         )
-        self._mocap = np.array(
-            [model.body_mocapid[model.body(obstacle_name(i)).id] for i in range(len(obstacles))],
-            dtype=int,
-        )
-        self._linear = [
-            (int(self._mocap[i]), (*o.ellipse.center, *o.motion.velocity))
-            for i, o in enumerate(self.obstacles)
-            if isinstance(o.motion, ConstantVelocity)
+        self._mocap = [
+            int(model.body_mocapid[model.body(obstacle_name(i)).id]) for i in range(len(obstacles))
         ]
+        self._robot_ids = [int(g) for g in self.robot_geoms]
+        self._robot_array = np.array(self._robot_ids, dtype=int)
+        self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
+        n_o = len(self.obstacles)
+        self._n_obstacles = n_o
+        n_pairs = len(self.robot_geoms) * n_o
+        self._extent, self._round = geom_extents(model, self.robot_geoms)
+        grow = prism_growth(PRISM_SIDES)
+        self._center0 = np.array([o.ellipse.center for o in self.obstacles]).reshape(n_o, 2)
+        self._velocity = np.array(
+            [
+                o.motion.velocity if isinstance(o.motion, ConstantVelocity) else (0.0, 0.0)
+                for o in self.obstacles
+            ]
+        ).reshape(n_o, 2)
         self._waypoints = [
             i for i, o in enumerate(self.obstacles) if isinstance(o.motion, Waypoints)
         ]
-        self._pair_speed = [ROBOT_SPEED + obstacle_speed(o) for o in self.obstacles]
-        self._robot_ids = [int(g) for g in self.robot_geoms]
-        self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
-        self._pending: list[tuple[int, int, float]] = []
+        self._semi = grow * np.array([o.ellipse.semi_axes for o in self.obstacles]).reshape(n_o, 2)
+        self._yaw = np.array([o.ellipse.yaw for o in self.obstacles])
+        speed = [ROBOT_SPEED + obstacle_speed(o) for o in self.obstacles]
+        self._speed = [speed[p % n_o] for p in range(n_pairs)] if n_o else []
+        self._slowest = min(speed, default=ROBOT_SPEED)
         self._fromto = np.zeros(6)
+        self.forget()
+
+    def forget(self) -> None:
+        """Drop every pair's bound (the robot moved discontinuously: a reset) and restart the
+        swing."""
+        n_pairs = len(self._speed)
+        self._bound = [-math.inf] * n_pairs  # certified lower bound of each pair [m]
+        self._bound_time = [0.0] * n_pairs  # when it was taken [s]
+        self._last = -math.inf  # time of the last observed tick [s]
+        self._synced = math.nan
         self.start_swing()
 
     def motion_bound(self, dt: float) -> float:
@@ -151,13 +205,54 @@ class WholeBodyClearance:
         return ROBOT_SPEED * dt
 
     def start_swing(self) -> None:
-        """Forget the swing's minimum (the next tick measures every pair)."""
-        self.clearance = math.inf
-        self.part = ""
-        self.obstacle = -1
-        self._due: list[tuple[float, int, int]] = []  # (time [s], robot geom, obstacle) heap
-        self._fresh = True
-        self._synced = math.nan  # a reset may bring the same time back
+        """Forget the swing's minimum (the pairs' bounds stay: they bound distances)."""
+        self._min = math.inf  # the smallest exact distance measured this swing [m]
+        self._min_pair = -1
+        self._floor = math.inf  # the smallest bound of a skipped tick this swing [m]
+        self._floor_pair = -1
+        self._start = self._last  # skipped ticks before this belong to the last swing
+        tau = self._threshold()
+        bound, when, speed = self._bound, self._bound_time, self._speed
+        self._due = [(when[p] + (bound[p] - tau) / speed[p], p) for p in range(len(bound))]
+        heapq.heapify(self._due)
+
+    def _threshold(self) -> float:
+        """A pair whose bound is at least this needs no exact distance [m]."""
+        m = self._min
+        return min(CUTOFF, max(m - self.tolerance, min(m, 0.0)))
+
+    @property
+    def clearance(self) -> float:
+        """The swing's whole-body minimum [m] (see the class docstring; inf before any)."""
+        return self._report()[0]
+
+    @property
+    def part(self) -> str:
+        """The body part that set :attr:`clearance` ("" before any)."""
+        p = self._report()[1]
+        return self.parts[p // self._n_obstacles] if p >= 0 else ""
+
+    @property
+    def obstacle(self) -> int:
+        """The obstacle that set :attr:`clearance` (-1 before any)."""
+        p = self._report()[1]
+        return p % self._n_obstacles if p >= 0 else -1
+
+    def _report(self) -> tuple[float, int]:
+        """``(value, pair)``: the exact minimum when below ``CUTOFF``, else the smallest bound
+        of any skipped tick (at least ``CUTOFF``; a pending pair's bound at the last tick is
+        ``tau + s (due - last)``, bounded below with the heap's first due time)."""
+        best = (self._min, self._min_pair)
+        if best[0] < CUTOFF:
+            return best
+        if self._floor < best[0]:
+            best = (self._floor, self._floor_pair)
+        due, last = self._due, self._last
+        if due and last > self._start:
+            v = self._threshold() + self._slowest * (due[0][0] - last)
+            if v < best[0]:
+                best = (v, due[0][1])
+        return best
 
     def _sync(self, qpos: np.ndarray, t: float, *, force: bool = False) -> None:
         """The robot at ``qpos`` and the obstacles at time ``t`` [s] in the measuring model
@@ -165,53 +260,86 @@ class WholeBodyClearance:
         if t == self._synced and not force:
             return
         d = self.data
-        for j, (x, y, vx, vy) in self._linear:
-            pos = d.mocap_pos[j]
-            pos[0], pos[1] = x + vx * t, y + vy * t
-        for i in self._waypoints:
-            d.mocap_pos[self._mocap[i], :2] = self.obstacles[i].center_at(t)
+        centers = self._centers(t)
+        for i, j in enumerate(self._mocap):
+            d.mocap_pos[j, :2] = centers[i]
         d.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, d)
         self._synced = t
 
+    def _centers(self, t: float) -> np.ndarray:
+        """(O, 2) obstacle centres [m] at time ``t`` [s]."""
+        c = self._center0 + self._velocity * t
+        for i in self._waypoints:
+            c[i] = self.obstacles[i].center_at(t)
+        return c
+
     def observe(self, qpos: np.ndarray, t: float) -> None:
-        """Measure, with the robot at ``qpos`` (its physics model's, time ``t`` [s]), every pair
-        that could beat the swing's minimum; update it.
-
-        Each pair waits in a heap until the earliest time its bound
-        ``d - speed (t - t_measured)`` can reach the minimum as it was when measured; the
-        minimum only falls within a swing, so waiting less than needed is all that can happen.
-        Most ticks measure only the pair that set the minimum.
-        """
+        """Account for the robot at ``qpos`` (its physics model's, time ``t`` [s]): measure
+        the pairs whose bound could now fall below the threshold; most ticks measure none."""
         due = self._due
-        if self._fresh:
-            self._fresh = False
-            if not len(self.obstacles):
-                return
-            self._sync(qpos, t)
-            for g in range(len(self.robot_geoms)):
-                for o in range(len(self.obstacles)):
-                    self._measure(t, g, o, _FAR)
-            for g, o, d in self._pending:
-                heapq.heappush(due, (t + (d - self.clearance) / self._pair_speed[o], g, o))
-            self._pending.clear()
-            return
-        while due and due[0][0] <= t:
-            _, g, o = heapq.heappop(due)
-            self._sync(qpos, t)
-            self._measure(t, g, o, self.clearance + _SLACK)
-        for g, o, d in self._pending:
-            heapq.heappush(due, (t + (d - self.clearance) / self._pair_speed[o], g, o))
-        self._pending.clear()
+        if t < self._last:  # a reset brought time back: the bounds describe another walk
+            self.forget()
+            due = self._due
+        if due and due[0][0] <= t:
+            self._refresh(qpos, t)
+        self._last = t
 
-    def _measure(self, t: float, g: int, o: int, cap: float) -> None:
+    def _refresh(self, qpos: np.ndarray, t: float) -> None:
+        due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
+        self._sync(qpos, t)
+        tau = self._threshold()
+        pairs = []
+        prev, start = self._last, self._start
+        while due and due[0][0] <= t:
+            p = heapq.heappop(due)[1]
+            pairs.append(p)
+            t0 = when[p]
+            if prev > t0 and prev > start:  # its skipped ticks' lowest bound, for the report
+                v = bound[p] - speed[p] * (prev - t0)
+                if v < self._floor:
+                    self._floor, self._floor_pair = v, p
+        if len(pairs) >= BULK:
+            fresh = self.footprint_bounds(np.array(pairs), t).tolist()
+            self.bulk_passes += 1
+            rest = []
+            for p, b in zip(pairs, fresh, strict=True):
+                if b >= tau:
+                    bound[p], when[p] = b, t
+                    heapq.heappush(due, (t + (b - tau) / speed[p], p))
+                else:
+                    rest.append(p)
+            pairs = rest
+        for p in pairs:
+            self._measure(p, t)
+        if pairs:
+            tau = self._threshold()
+            for p in pairs:
+                heapq.heappush(due, (t + (bound[p] - tau) / speed[p], p))
+
+    def _measure(self, p: int, t: float) -> None:
+        g, o = divmod(p, self._n_obstacles)
+        cap = CUTOFF + _SLACK
         d = mujoco.mj_geomDistance(
             self.model, self.data, self._obstacle_ids[o], self._robot_ids[g], cap, self._fromto
         )
         self.calls += 1
-        if d < self.clearance:
-            self.clearance, self.part, self.obstacle = d, self.parts[g], o
-        self._pending.append((g, o, d))
+        self._bound[p], self._bound_time[p] = min(d, cap), t
+        if d < self._min:
+            self._min, self._min_pair = d, p
+
+    def footprint_bounds(self, pairs: np.ndarray, t: float) -> np.ndarray:
+        """(K,) certified lower bounds [m] of the distances of ``pairs`` (K,) (index
+        ``geom * O + obstacle``) with the measuring model as last synced, obstacles at ``t``
+        [s]: each robot geom's footprint disc against its obstacle's grown ellipse
+        (:mod:`robot.clearance_bounds`)."""
+        d = self.data
+        g, o = np.divmod(pairs, self._n_obstacles)
+        ids = self._robot_array
+        radius = footprint_radius(d.geom_xmat[ids].reshape(-1, 3, 3), self._extent, self._round)
+        xy = d.geom_xpos[ids, :2]
+        out = ellipse_lower_bound(xy[g], self._centers(t)[o], self._semi[o], self._yaw[o])
+        return out - radius[g]
 
     def measure_all(self, qpos: np.ndarray, t: float) -> tuple[float, str, int]:
         """``(distance, part, obstacle)`` of the closest pair with the robot at ``qpos`` and the

@@ -10,7 +10,7 @@ import pytest
 from app.commands.benches.robot_clearance import corridor
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from robot.biped import Biped
-from robot.clearance import PRISM_SIDES, ROBOT_SPEED, prism_vertices
+from robot.clearance import CUTOFF, PRISM_SIDES, ROBOT_SPEED, prism_vertices
 
 
 def test_prism_contains_the_ellipse_and_overstates_it_by_at_most_the_polygon_error():
@@ -163,13 +163,14 @@ def test_obstacle_edits_reach_the_whole_body_clearance():
 
 
 def test_the_io_tracker_measures_the_whole_body_once_a_control_tick():
-    post = Obstacle(Ellipse((1.0, 0.3), (0.2, 0.2)))
+    post = Obstacle(Ellipse((0.45, 0.3), (0.15, 0.15)))  # within the cutoff: exact
     biped = Biped(tracker="io", obstacles=[post])
     biped.reset()
     body = biped.clearance
     body.start_swing()
     biped.tick()
-    assert body.clearance == body.measure_all(biped.data.qpos, biped.time)[0]  # all pairs, now
+    now = body.measure_all(biped.data.qpos, biped.time)[0]
+    assert now < CUTOFF and body.clearance == now  # all pairs, now
     for _ in range(20):
         biped.tick()
     assert 0.0 < body.clearance <= body.measure_all(biped.data.qpos, biped.time)[0]
