@@ -31,7 +31,13 @@ import numpy as np
 from controllers.errors import check
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
-from robot.clearance_bounds import ellipse_lower_bound, footprint_radius, geom_extents, prism_growth
+from robot.clearance_bounds import (
+    dominated_geoms,
+    ellipse_lower_bound,
+    footprint_radius,
+    geom_extents,
+    prism_growth,
+)
 
 PRISM_SIDES = 64
 """polygon sides of an obstacle's cross-section"""
@@ -44,7 +50,7 @@ CUTOFF = 0.3
 """[m] the clearance is exact below this; above it, a lower bound (at least this)"""
 BULK = 40
 """due pairs from which one numpy bound pass is cheaper than their exact distances"""
-_SLACK = 0.3  # [m] exact distances are asked up to CUTOFF + this (then wait >= 75 ms)
+_CAP = CUTOFF + 0.3  # [m] exact distances are asked up to this (farther: wait >= 75 ms)
 _FAR = 2.0  # [m] distmax of measure_all: farther pairs are reported as this far
 
 
@@ -115,7 +121,7 @@ class WholeBodyClearance:
     ``m >= 0``). Due pairs are refreshed, when ``BULK`` or more are due at once (a swing's
     start), by one numpy pass of :mod:`robot.clearance_bounds` (each geom's footprint disc
     against the grown ellipse); the pairs still below the threshold get an exact
-    ``mj_geomDistance`` with ``distmax = CUTOFF + _SLACK``. Bounds outlive a swing (they bound
+    ``mj_geomDistance`` with ``distmax = _CAP``. Bounds outlive a swing (they bound
     distances, not minima); a jump back in time or :meth:`forget` drops them. Valid as long as
     no robot point moves faster than ``ROBOT_SPEED`` (checked in the tests).
 
@@ -163,13 +169,21 @@ class WholeBodyClearance:
         self._mocap = [
             int(model.body_mocapid[model.body(obstacle_name(i)).id]) for i in range(len(obstacles))
         ]
-        self._robot_ids = [int(g) for g in self.robot_geoms]
-        self._robot_array = np.array(self._robot_ids, dtype=int)
+        skip = set(dominated_geoms(model, self.robot_geoms))
+        keep = [i for i in range(len(self.robot_geoms)) if i not in skip]
+        self.measured_geoms = self.robot_geoms[keep]
+        """the robot geoms the broad phase measures (not inside another one in every pose)"""
+        self._measured_parts = [self.parts[i] for i in keep]
         self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
         n_o = len(self.obstacles)
         self._n_obstacles = n_o
-        n_pairs = len(self.robot_geoms) * n_o
-        self._extent, self._round = geom_extents(model, self.robot_geoms)
+        n_pairs = len(self.measured_geoms) * n_o
+        self._pair_ids = [
+            (self._obstacle_ids[p % n_o], int(self.measured_geoms[p // n_o]))
+            for p in range(n_pairs)
+        ]
+        self._moving = [i for i, o in enumerate(self.obstacles) if o.moving]
+        self._extent, self._round = geom_extents(model, self.measured_geoms)
         grow = prism_growth(PRISM_SIDES)
         self._center0 = np.array([o.ellipse.center for o in self.obstacles]).reshape(n_o, 2)
         self._velocity = np.array(
@@ -230,7 +244,7 @@ class WholeBodyClearance:
     def part(self) -> str:
         """The body part that set :attr:`clearance` ("" before any)."""
         p = self._report()[1]
-        return self.parts[p // self._n_obstacles] if p >= 0 else ""
+        return self._measured_parts[p // self._n_obstacles] if p >= 0 else ""
 
     @property
     def obstacle(self) -> int:
@@ -260,9 +274,8 @@ class WholeBodyClearance:
         if t == self._synced and not force:
             return
         d = self.data
-        centers = self._centers(t)
-        for i, j in enumerate(self._mocap):
-            d.mocap_pos[j, :2] = centers[i]
+        for i in self._moving:  # static ones stay where add_obstacles put them
+            d.mocap_pos[self._mocap[i], :2] = self.obstacles[i].center_at(t)
         d.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, d)
         self._synced = t
@@ -286,19 +299,22 @@ class WholeBodyClearance:
         self._last = t
 
     def _refresh(self, qpos: np.ndarray, t: float) -> None:
+        """Pop the due pairs; a numpy bound pass when many are due; exact distances for the
+        rest (the hot loop: kept flat)."""
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
         self._sync(qpos, t)
         tau = self._threshold()
         pairs = []
         prev, start = self._last, self._start
+        floor = self._floor
         while due and due[0][0] <= t:
             p = heapq.heappop(due)[1]
             pairs.append(p)
-            t0 = when[p]
-            if prev > t0 and prev > start:  # its skipped ticks' lowest bound, for the report
-                v = bound[p] - speed[p] * (prev - t0)
-                if v < self._floor:
-                    self._floor, self._floor_pair = v, p
+            if prev > start and prev > when[p]:  # its skipped ticks' lowest bound (the report)
+                v = bound[p] - speed[p] * (prev - when[p])
+                if v < floor:
+                    floor, self._floor_pair = v, p
+        self._floor = floor
         if len(pairs) >= BULK:
             fresh = self.footprint_bounds(np.array(pairs), t).tolist()
             self.bulk_passes += 1
@@ -310,23 +326,22 @@ class WholeBodyClearance:
                 else:
                     rest.append(p)
             pairs = rest
+        if not pairs:
+            return
+        distance, model, data, ids = mujoco.mj_geomDistance, self.model, self.data, self._pair_ids
+        low, low_pair = self._min, self._min_pair
         for p in pairs:
-            self._measure(p, t)
-        if pairs:
-            tau = self._threshold()
-            for p in pairs:
-                heapq.heappush(due, (t + (bound[p] - tau) / speed[p], p))
-
-    def _measure(self, p: int, t: float) -> None:
-        g, o = divmod(p, self._n_obstacles)
-        cap = CUTOFF + _SLACK
-        d = mujoco.mj_geomDistance(
-            self.model, self.data, self._obstacle_ids[o], self._robot_ids[g], cap, self._fromto
-        )
-        self.calls += 1
-        self._bound[p], self._bound_time[p] = min(d, cap), t
-        if d < self._min:
-            self._min, self._min_pair = d, p
+            obstacle, geom = ids[p]
+            d = distance(model, data, obstacle, geom, _CAP, None)
+            if d < low:
+                low, low_pair = d, p
+            bound[p] = d if d < _CAP else _CAP  # farther: a bound only
+            when[p] = t
+        self.calls += len(pairs)
+        self._min, self._min_pair = low, low_pair
+        tau = self._threshold()
+        for p in pairs:
+            heapq.heappush(due, (t + (bound[p] - tau) / speed[p], p))
 
     def footprint_bounds(self, pairs: np.ndarray, t: float) -> np.ndarray:
         """(K,) certified lower bounds [m] of the distances of ``pairs`` (K,) (index
@@ -335,7 +350,7 @@ class WholeBodyClearance:
         (:mod:`robot.clearance_bounds`)."""
         d = self.data
         g, o = np.divmod(pairs, self._n_obstacles)
-        ids = self._robot_array
+        ids = self.measured_geoms
         radius = footprint_radius(d.geom_xmat[ids].reshape(-1, 3, 3), self._extent, self._round)
         xy = d.geom_xpos[ids, :2]
         out = ellipse_lower_bound(xy[g], self._centers(t)[o], self._semi[o], self._yaw[o])

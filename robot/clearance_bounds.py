@@ -74,3 +74,53 @@ def ellipse_lower_bound(
 def prism_growth(sides: int) -> float:
     """How much larger than the ellipse the circumscribed ``sides``-gon reaches (a factor)."""
     return 1.0 / math.cos(math.pi / sides)
+
+
+def dominated_geoms(model: mujoco.MjModel, geoms: np.ndarray, samples: int = 12) -> list[int]:
+    """Indices into ``geoms`` (G,) of the spheres that lie inside another of ``geoms`` in every
+    pose: their distance to a convex obstacle is never below that geom's, so the minimum never
+    needs them (the biped's joint spheres sit on the thigh's and shank's capsule ends; its two
+    waist spheres coincide and the first is kept).
+
+    The sphere's centre must be fixed in the other geom's frame: checked on ``samples`` random
+    poses (joints uniform in their ranges; a kinematic relation is either constant to 1e-16 or
+    varies by centimetres), then the containment itself.
+    """
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    pos, rot = [], []
+    for _ in range(samples):
+        for j in range(model.njnt):
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+                lo, hi = model.jnt_range[j] if model.jnt_limited[j] else (-math.pi, math.pi)
+                data.qpos[model.jnt_qposadr[j]] = rng.uniform(lo, hi)
+        mujoco.mj_kinematics(model, data)
+        pos.append(data.geom_xpos[geoms].copy())
+        rot.append(data.geom_xmat[geoms].reshape(-1, 3, 3).copy())
+    pos, rot = np.array(pos), np.array(rot)  # (S, G, 3), (S, G, 3, 3)
+    out = []
+    for a, ga in enumerate(geoms):
+        if model.geom_type[ga] != mujoco.mjtGeom.mjGEOM_SPHERE:
+            continue
+        ra = model.geom_size[ga][0]
+        for b, gb in enumerate(geoms):
+            if b == a:
+                continue
+            local = np.einsum("sji,sj->si", rot[:, b], pos[:, a] - pos[:, b])  # (S, 3)
+            if np.ptp(local, axis=0).max() > 1e-9:
+                continue
+            x, kind, size = local[0], model.geom_type[gb], model.geom_size[gb]
+            if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+                same = np.linalg.norm(x) < 1e-12 and size[0] == ra
+                inside = (same and b < a) or (not same and np.linalg.norm(x) + ra <= size[0])
+            elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                axial = max(abs(x[2]) - size[1], 0.0)
+                inside = math.hypot(x[0], x[1], axial) + ra <= size[0]
+            elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+                inside = bool(np.all(np.abs(x) + ra <= size))
+            else:
+                inside = False
+            if inside:
+                out.append(a)
+                break
+    return out

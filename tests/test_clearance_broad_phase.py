@@ -113,13 +113,14 @@ def test_the_broad_phase_skips_most_pairs(walk):
         pytest.skip("inside an obstacle, every pair near it is measured at every tick")
     _, body = _replay(obstacles, ticks, 0.0)
     pairs = len(body.robot_geoms) * len(obstacles)
+    assert len(body.measured_geoms) == len(body.robot_geoms) - 7  # joint spheres inside others
     assert body.calls < 0.1 * pairs * len(ticks)
 
 
 def test_footprint_bounds_never_exceed_the_exact_distance(walk):
     _, obstacles, ticks, _, _ = walk
     body = WholeBodyClearance(model_path(), obstacles)
-    pairs = np.arange(len(body.robot_geoms) * len(obstacles))
+    pairs = np.arange(len(body.measured_geoms) * len(obstacles))
     fromto = np.zeros(6)
     worst = -math.inf
     for qpos, t, _ in ticks[::25]:
@@ -131,7 +132,7 @@ def test_footprint_bounds_never_exceed_the_exact_distance(walk):
                 body.model,
                 body.data,
                 int(body.obstacle_geoms[o]),
-                int(body.robot_geoms[g]),
+                int(body.measured_geoms[g]),
                 5.0,
                 fromto,
             )
