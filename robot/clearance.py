@@ -10,13 +10,20 @@ semi-axis at n = 64). It sits on a ``mocap`` body moved each tick to the obstacl
 is the clearance's own copy of the robot's: the physics model never holds the obstacles (exact when
 apart, the sign right but the depth approximate when overlapping; /work notes: 0.7 us a pair).
 
-Broad phase (:class:`WholeBodyClearance`): the distance of a pair changes by at most the
-relative speed of its two geoms times the time elapsed, so a pair measured ``d`` apart at
-``t0`` is at least ``d - (v_robot + v_obstacle)(t - t0)`` apart at ``t``; a pair is measured
-again only once that bound could beat the swing's smallest distance so far (a heap of due
-times), and far pairs are asked with a bounded ``distmax`` (the minimum + ``_SLACK``). The
-swing minimum is therefore the same as measuring every pair at every tick, as long as no robot
-point moves faster than ``ROBOT_SPEED`` (checked in the tests on the shipped gait).
+Broad phase (:class:`WholeBodyClearance`): a pair's distance changes by at most the relative
+speed of its two geoms times the time elapsed, so a pair known to be at least ``L`` apart at
+``t0`` is at least ``L - (v_robot + v_obstacle)(t - t0)`` apart at ``t``; it is measured again
+only once that could fall below the swing's minimum (or ``CUTOFF``, above which the clearance
+is only a bound), and the joint spheres that lie inside another geom in every pose are never
+measured. The swing minimum is therefore the same as measuring every pair at every tick while
+it is below ``CUTOFF``, as long as no robot point moves faster than ``ROBOT_SPEED`` (checked in
+the tests on the shipped gait).
+
+Cost (``stepsafe bench robot``, 10 obstacles lining the walk, every tick within 9-20 cm of
+one): exact distances are what costs (~1.3 us a pair, as much as an mj_kinematics), and with
+``ROBOT_SPEED`` = 4 m/s a pair 10 cm from the minimum is due every 12 ticks, so the ~30 pairs
+within the cutoff need ~5.7 exact calls a tick; detecting collisions alone (``tolerance=inf``)
+still needs ~2.3.
 """
 
 from __future__ import annotations
@@ -182,7 +189,11 @@ class WholeBodyClearance:
             (self._obstacle_ids[p % n_o], int(self.measured_geoms[p // n_o]))
             for p in range(n_pairs)
         ]
-        self._moving = [i for i, o in enumerate(self.obstacles) if o.moving]
+        self._linear = [
+            (self._mocap[i], *o.ellipse.center, *o.motion.velocity)
+            for i, o in enumerate(self.obstacles)
+            if isinstance(o.motion, ConstantVelocity)
+        ]
         self._extent, self._round = geom_extents(model, self.measured_geoms)
         grow = prism_growth(PRISM_SIDES)
         self._center0 = np.array([o.ellipse.center for o in self.obstacles]).reshape(n_o, 2)
@@ -274,8 +285,11 @@ class WholeBodyClearance:
         if t == self._synced and not force:
             return
         d = self.data
-        for i in self._moving:  # static ones stay where add_obstacles put them
-            d.mocap_pos[self._mocap[i], :2] = self.obstacles[i].center_at(t)
+        mocap = d.mocap_pos
+        for j, x, y, vx, vy in self._linear:
+            mocap[j, 0], mocap[j, 1] = x + vx * t, y + vy * t
+        for i in self._waypoints:  # static ones stay where add_obstacles put them
+            mocap[self._mocap[i], :2] = self.obstacles[i].center_at(t)
         d.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, d)
         self._synced = t
@@ -303,33 +317,15 @@ class WholeBodyClearance:
         rest (the hot loop: kept flat)."""
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
         self._sync(qpos, t)
-        tau = self._threshold()
         pairs = []
-        prev, start = self._last, self._start
-        floor = self._floor
         while due and due[0][0] <= t:
-            p = heapq.heappop(due)[1]
-            pairs.append(p)
-            if prev > start and prev > when[p]:  # its skipped ticks' lowest bound (the report)
-                v = bound[p] - speed[p] * (prev - when[p])
-                if v < floor:
-                    floor, self._floor_pair = v, p
-        self._floor = floor
+            pairs.append(heapq.heappop(due)[1])
+        low, low_pair, tol = self._min, self._min_pair, self.tolerance
+        if low >= CUTOFF:  # the report may become a bound: note the skipped ticks' lowest
+            self._note_skipped(pairs)
         if len(pairs) >= BULK:
-            fresh = self.footprint_bounds(np.array(pairs), t).tolist()
-            self.bulk_passes += 1
-            rest = []
-            for p, b in zip(pairs, fresh, strict=True):
-                if b >= tau:
-                    bound[p], when[p] = b, t
-                    heapq.heappush(due, (t + (b - tau) / speed[p], p))
-                else:
-                    rest.append(p)
-            pairs = rest
-        if not pairs:
-            return
+            pairs = self._bulk(pairs, t, min(CUTOFF, max(low - tol, min(low, 0.0))))
         distance, model, data, ids = mujoco.mj_geomDistance, self.model, self.data, self._pair_ids
-        low, low_pair = self._min, self._min_pair
         for p in pairs:
             obstacle, geom = ids[p]
             d = distance(model, data, obstacle, geom, _CAP, None)
@@ -339,9 +335,36 @@ class WholeBodyClearance:
             when[p] = t
         self.calls += len(pairs)
         self._min, self._min_pair = low, low_pair
-        tau = self._threshold()
+        tau = min(CUTOFF, max(low - tol, min(low, 0.0)))  # self._threshold(), inlined
         for p in pairs:
             heapq.heappush(due, (t + (bound[p] - tau) / speed[p], p))
+
+    def _note_skipped(self, pairs: list[int]) -> None:
+        """Lower :attr:`_floor` to the bound the ``pairs`` had at the last observed tick (their
+        last skipped tick, if it was this swing's)."""
+        prev = self._last
+        if prev <= self._start:
+            return
+        bound, when, speed = self._bound, self._bound_time, self._speed
+        for p in pairs:
+            if prev > when[p]:
+                v = bound[p] - speed[p] * (prev - when[p])
+                if v < self._floor:
+                    self._floor, self._floor_pair = v, p
+
+    def _bulk(self, pairs: list[int], t: float, tau: float) -> list[int]:
+        """Refresh ``pairs`` with :meth:`footprint_bounds`; the ones still below ``tau``."""
+        fresh = self.footprint_bounds(np.array(pairs), t).tolist()
+        self.bulk_passes += 1
+        bound, when, speed, due = self._bound, self._bound_time, self._speed, self._due
+        rest = []
+        for p, b in zip(pairs, fresh, strict=True):
+            if b >= tau:
+                bound[p], when[p] = b, t
+                heapq.heappush(due, (t + (b - tau) / speed[p], p))
+            else:
+                rest.append(p)
+        return rest
 
     def footprint_bounds(self, pairs: np.ndarray, t: float) -> np.ndarray:
         """(K,) certified lower bounds [m] of the distances of ``pairs`` (K,) (index
