@@ -28,6 +28,7 @@ still needs ~2.3.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from collections.abc import Sequence
@@ -164,11 +165,7 @@ class WholeBodyClearance:
         self.model = model = spec.compile()
         self.data = mujoco.MjData(model)
         self.obstacles = tuple(obstacles)
-        root = model.body(self._root).id
-        below = [b for b in range(model.nbody) if _descends(model, b, root)]
-        self.robot_geoms = np.array(
-            [g for g in range(model.ngeom) if model.geom_bodyid[g] in below], dtype=int
-        )
+        self.robot_geoms = _robot_geoms(model, self._root)
         self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
         self.obstacle_geoms = np.array(
             [model.geom(obstacle_name(i)).id for i in range(len(self.obstacles))], dtype=int
@@ -176,7 +173,7 @@ class WholeBodyClearance:
         self._mocap = [
             int(model.body_mocapid[model.body(obstacle_name(i)).id]) for i in range(len(obstacles))
         ]
-        skip = set(dominated_geoms(model, self.robot_geoms))
+        skip = _dominated(self._mjcf, self._root)  # the robot's geoms come first: same ids
         keep = [i for i in range(len(self.robot_geoms)) if i not in skip]
         self.measured_geoms = self.robot_geoms[keep]
         """the robot geoms the broad phase measures (not inside another one in every pose)"""
@@ -399,6 +396,20 @@ class WholeBodyClearance:
                 if d < best[0]:
                     best = (float(d), self.parts[g], o)
         return best
+
+
+def _robot_geoms(model: mujoco.MjModel, root: str) -> np.ndarray:
+    """(G,) ids of the geoms of ``root`` and the bodies below it."""
+    r = model.body(root).id
+    below = [b for b in range(model.nbody) if _descends(model, b, r)]
+    return np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in below], dtype=int)
+
+
+@functools.lru_cache(maxsize=8)
+def _dominated(mjcf: str, root: str) -> frozenset[int]:
+    """:func:`robot.clearance_bounds.dominated_geoms` of the robot alone (once per model)."""
+    model = mujoco.MjModel.from_xml_path(mjcf)
+    return frozenset(dominated_geoms(model, _robot_geoms(model, root)))
 
 
 def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:

@@ -150,11 +150,14 @@ def _print_table(summaries: list[dict]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.runs.walkers import check_start
     from app.scenes.scene import load_scene
 
     files = _scene_files(args.scene)
     many = files is not None
     scenes = [(f, load_scene(f)) for f in (files or [args.scene])]  # fail fast on bad input
+    for name, scene in scenes:  # MuJoCo: the whole standing body clear, as scene check says
+        check_start(scene, model=args.model, source=name)
     summaries, interrupted = [], False
     for name, scene in scenes:
         stem = Path(name).stem

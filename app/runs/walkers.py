@@ -23,8 +23,8 @@ import numpy as np
 
 from app.runs.monitor import CollisionMonitor
 from app.scenes.scene import Scene
-from app.scenes.schema import toml_string
-from controllers.errors import check
+from app.scenes.schema import SceneError, toml_string
+from controllers.errors import ParameterError, check
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
@@ -230,15 +230,9 @@ class BipedWalker:
             monitor.observe(b.collision_points(), float(b.time))
         else:  # the whole body must start clear (the scene checked the soles only)
             distance, part, i = b.clearance.measure_all(b.data.qpos, float(b.time))
-            name = monitor.obstacles[i].name if i >= 0 else ""
-            label = f" ({toml_string(name)})" if name else ""
-            check(
-                distance >= 0.0,
-                "robot",
-                (start.x, start.y),
-                f"the {part} must not start inside obstacles[{i}]{label} "
-                f"(MuJoCo: {-distance:.3f} m into it)",
-            )
+            refused = start_overlap(start, monitor.obstacles, (distance, part, i))
+            if refused:
+                raise ParameterError(refused)
             monitor.observe_distance(distance, part)
         return Landing(first, first.heading, float(b.time))
 
@@ -280,6 +274,45 @@ class BipedWalker:
 
     def _landing(self, td: Touchdown) -> Landing:
         return Landing(td.footstep, float(td.yaw), float(td.time), bool(self.biped.fallen))
+
+
+def start_overlap(
+    start: Footstep, obstacles: Sequence[Obstacle], hit: tuple[float, str, int]
+) -> str | None:
+    """The one-line refusal of a start whose robot reaches into an obstacle, given the
+    whole-body ``(distance [m], part, obstacle index)`` of its standing pose (None: clear).
+    ``stepsafe play``, ``stepsafe scene check`` and the web's edits say the same."""
+    distance, part, i = hit
+    if not distance < 0.0:
+        return None
+    name = obstacles[i].name
+    label = f" ({toml_string(name)})" if name else ""  # escaped: one line
+    return (
+        f"robot = [{start.x!r}, {start.y!r}]: the {part} must not start inside "
+        f"obstacles[{i}]{label} (MuJoCo: {-distance:.3f} m into it)"
+    )
+
+
+def check_start(
+    scene: Scene,
+    *,
+    model: str | None = None,
+    obstacles: Sequence[Obstacle] | None = None,
+    source: str | None = None,
+) -> None:
+    """On the MuJoCo model (``model``, default the scene's), refuse a start whose standing
+    biped overlaps one of ``obstacles`` (default: the scene's) at t = 0
+    (:func:`robot.standing.standing_clearance`) with :func:`start_overlap`'s line, after
+    ``"{source}: "`` if given (a :class:`SceneError`). The step model's robot is its soles,
+    which the scene loader checks already."""
+    if (model or scene.model) != "mujoco":
+        return
+    from robot.standing import standing_clearance
+
+    obstacles = scene.obstacles if obstacles is None else tuple(obstacles)
+    refused = start_overlap(scene.start, obstacles, standing_clearance(scene.start, obstacles))
+    if refused:
+        raise SceneError(f"{source}: {refused}" if source else refused)
 
 
 def make_walker(scene: Scene, model: str | None = None) -> Walker:

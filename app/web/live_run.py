@@ -18,7 +18,9 @@ import numpy as np
 
 from app.runs.session import BipedWalker, Session
 from app.runs.trace import TraceRow
+from app.runs.walkers import check_start
 from app.scenes.scene import Scene
+from app.scenes.schema import SceneError
 from app.web import bounds, edits
 from app.web.frame import Snapshot
 from controllers.navigation.footstep_map import Footstep
@@ -168,6 +170,16 @@ class LiveRun:
         n = self.session.decision.next_step
         return foot_geometry().corners(n.x, n.y, n.heading)
 
+    def check_start(self, obstacles: Sequence[Obstacle], scene: Scene | None = None) -> None:
+        """Refuse obstacles the biped standing at the start of ``scene`` (default: the scene
+        as edited so far) would overlap, with ``stepsafe play``'s line
+        (:func:`app.runs.walkers.check_start`)."""
+        scene = scene if scene is not None else self.session.current_scene()
+        try:
+            check_start(scene, model="mujoco", obstacles=obstacles)
+        except SceneError as exc:
+            raise edits.EditError(str(exc)) from None
+
     # Every change of the scene passes app.web.bounds first, whichever edit makes it.
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         old = self.obstacles
@@ -206,6 +218,7 @@ class LiveRun:
         self.preview_stale = True
 
     def open(self, scene: Scene) -> None:
+        self.check_start(scene.obstacles, scene)  # refused: the open scene stays
         self.playing = False
         self.scene = scene
         self._start(scene)
