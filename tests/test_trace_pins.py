@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "7f9fb4374fecc28fb00a1c74f99d15ca0c4445aa6eda023d65978d8c3ae3e83f",
-        "5027142cbdf454fba98b5b45f770deeacceae623a706bc00a0fc13fa3fa27f2f",
+        "7c66d37eb2fe58f0e1b5c622412ceb42384ba9938697526c3c7ea21861870626",
+        "578c228d311b847451ca07d72f6b3fec2ae104463e5dc194825f8545ba3dfb00",
     ),
 ]
 
