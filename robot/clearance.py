@@ -58,7 +58,7 @@ CUTOFF = 0.3
 """[m] the clearance is exact below this; above it, a lower bound (at least this)"""
 BULK = 40
 """due pairs from which one numpy bound pass is cheaper than their exact distances"""
-_CAP = CUTOFF + 0.3  # [m] exact distances are asked up to this (farther: wait >= 75 ms)
+_CAP = 2.0  # [m] exact distances are asked up to this (farther: a bound; wait >= 0.4 s)
 _FAR = 2.0  # [m] distmax of measure_all: farther pairs are reported as this far
 
 

@@ -329,12 +329,23 @@ def run(args: argparse.Namespace) -> int:
     if "clearance" in result:
         c = result["clearance"]
         print(
-            f"whole-body clearance ({c['obstacles']} obstacles x {c['robot_geoms']} geoms, every "
-            f"physics tick): {100 * c['clearance_over_mj_step']:.0f} % of mj_step "
-            f"({c['clearance_us_per_tick']:.1f} vs {c['mj_step_us']:.1f} us a tick, "
-            f"{c['calls_per_tick']:.2f} mj_geomDistance calls a tick); every pair every tick "
-            f"would cost {100 * c['all_pairs_over_mj_step']:.0f} %"
+            f"whole-body clearance at every physics tick (% of mj_step, mj_geomDistance calls a "
+            f"tick; walk real time factor; no obstacles: "
+            f"{c['no_obstacles']['realtime_factor']:.0f}x):"
         )
+        for layout in ("corridor", "scattered"):
+            lay = c[layout]
+            cells = ", ".join(
+                f"{name} {100 * v['clearance_over_mj_step']:.0f} % ({v['calls_per_tick']:.2f}; "
+                f"{v['realtime_factor']:.0f}x)"
+                for name, v in lay.items()
+                if isinstance(v, dict)
+            )
+            print(
+                f"  {layout:>9} ({lay['obstacles']} obstacles, {lay['measured_geoms']} of "
+                f"{lay['robot_geoms']} geoms): {cells}; every pair every tick "
+                f"{100 * lay['all_pairs_over_mj_step']:.0f} %"
+            )
     if "push" in result:
         p = result["push"]
         print(

@@ -1,15 +1,25 @@
-"""The whole-body clearance's cost on MuJoCo (``stepsafe bench robot``): 10 obstacles lining a
-corridor the biped walks down, the clearance measured at every physics tick
-(:class:`robot.clearance.WholeBodyClearance`), timed against the ``mj_step`` calls of the same
-walk; and, for reference, every pair measured at every tick without the broad phase."""
+"""The whole-body clearance's cost on MuJoCo (``stepsafe bench robot``).
+
+The biped walks down a corridor of ``n`` obstacles (``corridor``: 10 lining the walk, every
+physics tick within 9-20 cm of one, the worst case; ``scattered``: 10 placed 0.6-1.6 m off the
+walk, as in most shipped scenes), the clearance measured at every physics tick
+(:class:`robot.clearance.WholeBodyClearance`); its wall time is timed against the ``mj_step``
+calls of the same walk (a ratio, so the machine's load cancels as far as it can). Reported
+for the exact clearance (the default), for a 2 cm tolerance and for collisions only
+(``tolerance = inf``), with the real-time factor of the whole walk and, for reference, every
+pair measured at every tick. Each figure is the median of ``repeats`` walks.
+"""
 
 from __future__ import annotations
 
+import math
+import statistics
 import time
 
-import numpy as np
-
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
+
+VARIANTS = {"exact": 0.0, "tolerance_2cm": 0.02, "collisions_only": math.inf}
+"""``WholeBodyClearance.tolerance`` of each reported variant [m]"""
 
 
 def corridor(n: int = 10) -> list[Obstacle]:
@@ -24,44 +34,96 @@ def corridor(n: int = 10) -> list[Obstacle]:
     return out
 
 
-def clearance_cost(steps: int = 16, n: int = 10) -> dict:
-    """Walk ``steps`` steps down :func:`corridor`; the clearance's wall time over mj_step's."""
-    import mujoco
+def scattered(n: int = 10) -> list[Obstacle]:
+    """``n`` obstacles 0.6-1.6 m either side of the x axis (most ticks: none within 0.3 m)."""
+    return [
+        Obstacle(
+            Ellipse(
+                (0.2 + 0.3 * i, (1.0 if i % 2 else -1.0) * (0.8 + 0.2 * (i % 5))),
+                (0.25, 0.15),
+                0.4 * i,
+            )
+        )
+        for i in range(n)
+    ]
 
+
+def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) -> dict:
+    """One walk of ``steps`` straight steps; wall times [s] and counts."""
     from robot.biped import Biped
 
-    obstacles = corridor(n)
     biped = Biped(obstacles=obstacles)
     biped.reset()
-    biped.physics_wall = biped.clearance_wall = 0.0
     body = biped.clearance
-    ticks = brute_wall = 0.0
-    mins = []
+    if body is not None:
+        body.tolerance = tolerance
+    biped.physics_wall = biped.clearance_wall = 0.0
+    ticks, walk_wall, brute_wall, mins = 0, 0.0, 0.0, []
+    start = time.perf_counter()
     for _ in range(steps):
-        body.start_swing()
+        if body is not None:
+            body.start_swing()
         biped.command(0.0)
         while True:
             td = biped.tick()
             ticks += biped.physics_substeps
-            start = time.perf_counter()
-            mins.append(body.measure_all(biped.data.qpos, biped.time)[0])  # 1 tick in n_sub
-            brute_wall += time.perf_counter() - start
+            if brute and body is not None:  # 1 tick in n_sub, kept out of the walk's time
+                t0 = time.perf_counter()
+                mins.append(body.measure_all(biped.data.qpos, biped.time)[0])
+                brute_wall += time.perf_counter() - t0
             if td is not None or biped.fallen:
                 break
         if biped.fallen:
             break
-    physics = biped.physics_wall
+    walk_wall = time.perf_counter() - start - brute_wall
     return {
-        "obstacles": n,
-        "robot_geoms": len(body.robot_geoms),
-        "physics_ticks": int(ticks),
-        "fallen": bool(biped.fallen),
-        "clearance_over_mj_step": biped.clearance_wall / physics,
-        "calls_per_tick": body.calls / ticks,
-        "mj_step_us": 1e6 * physics / ticks,
-        "clearance_us_per_tick": 1e6 * biped.clearance_wall / ticks,
-        "all_pairs_over_mj_step": brute_wall * biped.physics_substeps / physics,
-        "min_clearance_m": float(np.min(mins)),
-        "steps": steps,
-        "mujoco": mujoco.__version__,
+        "ticks": ticks,
+        "physics": biped.physics_wall,
+        "clearance": biped.clearance_wall,
+        "walk": walk_wall,
+        "simulated": biped.time,
+        "brute": brute_wall * biped.physics_substeps,
+        "calls": body.calls if body is not None else 0,
+        "geoms": 0 if body is None else len(body.robot_geoms),
+        "measured_geoms": 0 if body is None else len(body.measured_geoms),
+        "fallen": biped.fallen,
+        "min": min(mins, default=math.inf),
     }
+
+
+def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
+    """The clearance's cost over bare ``mj_step`` and the walk's real-time factor, for 0 and
+    10 obstacles (both layouts) and every :data:`VARIANTS` tolerance (medians of
+    ``repeats``)."""
+    import mujoco
+
+    def med(rows: list[dict], f) -> float:
+        return statistics.median(f(r) for r in rows)
+
+    out: dict = {"steps": steps, "repeats": repeats, "mujoco": mujoco.__version__}
+    none = [_walk([], steps, 0.0, False) for _ in range(repeats)]
+    out["no_obstacles"] = {
+        "realtime_factor": med(none, lambda r: r["simulated"] / r["walk"]),
+        "mj_step_us": med(none, lambda r: 1e6 * r["physics"] / r["ticks"]),
+    }
+    for layout, make in (("corridor", corridor), ("scattered", scattered)):
+        obstacles = make(10)
+        per = {}
+        for name, tol in VARIANTS.items():
+            rows = [_walk(obstacles, steps, tol, name == "exact") for _ in range(repeats)]
+            per[name] = {
+                "clearance_over_mj_step": med(rows, lambda r: r["clearance"] / r["physics"]),
+                "calls_per_tick": med(rows, lambda r: r["calls"] / r["ticks"]),
+                "realtime_factor": med(rows, lambda r: r["simulated"] / r["walk"]),
+                "clearance_us_per_tick": med(rows, lambda r: 1e6 * r["clearance"] / r["ticks"]),
+                "mj_step_us": med(rows, lambda r: 1e6 * r["physics"] / r["ticks"]),
+            }
+            if name == "exact":
+                per["all_pairs_over_mj_step"] = med(rows, lambda r: r["brute"] / r["physics"])
+                per["min_clearance_m"] = rows[0]["min"]
+                per["robot_geoms"] = rows[0]["geoms"]
+                per["measured_geoms"] = rows[0]["measured_geoms"]
+                per["physics_ticks"] = rows[0]["ticks"]
+                per["fallen"] = any(r["fallen"] for r in rows)
+        out[layout] = {"obstacles": len(obstacles), **per}
+    return out
