@@ -83,6 +83,16 @@ def test_the_web_refuses_an_obstacle_over_the_start_and_keeps_the_scene():
     live.submit(edits.AddObstacle(0.06, 0.0, 0.02, 0.02))
     live.apply_pending()
     assert live.frame().messages[-1][2] == (
+        'obstacle "obstacle 3": would be dropped onto the robot\'s pelvis (MuJoCo: 0.019 m into it)'
+    )
+    for _ in range(5):  # walked away: the start is what the obstacle would block
+        live.submit(edits.SingleStep())
+        live.apply_pending()
+        live.advance(5.0)
+    assert live.biped.data.qpos[0] > 0.4
+    live.submit(edits.AddObstacle(0.06, 0.0, 0.02, 0.02))
+    live.apply_pending()
+    assert live.frame().messages[-1][2] == (
         'robot = [0.0, 0.1]: the pelvis must not start inside obstacles[2] ("obstacle 3") '
         "(MuJoCo: 0.019 m into it)"
     )
@@ -108,3 +118,28 @@ def test_the_web_refuses_to_open_a_scene_whose_start_overlaps():
     live.apply_pending()
     assert live.frame().messages[-1][2] == REFUSED
     assert live.planner.obstacles == scene
+
+
+def test_the_web_refuses_an_obstacle_on_any_geom_of_the_walking_robot():
+    live = LiveSession(default_scene(), preview=2)
+    for _ in range(3):
+        live.submit(edits.SingleStep())
+        live.apply_pending()
+        live.advance(5.0)
+    b = live.biped
+    m = b.model
+    shank = m.geom_bodyid.tolist().index(m.body("left_shank").id)
+    # the shank's upper end, clear of the sole corners and the pelvis centre the run checks
+    x, y = (float(v) for v in b.data.geom_xpos[shank, :2])
+    post = Obstacle(Ellipse((x, y), (0.02, 0.02)), name="obstacle 3")
+    assert not post.ellipse.contains(b.collision_points()).any()
+    distance, part, _ = WholeBodyClearance(model_path(), [post]).measure_all(b.data.qpos, b.time)
+    assert distance < 0.0
+    before = live.planner.obstacles
+    live.submit(edits.AddObstacle(x, y, 0.02, 0.02))
+    live.apply_pending()
+    assert live.frame().messages[-1][2] == (
+        f'obstacle "obstacle 3": would be dropped onto the robot\'s {part} '
+        f"(MuJoCo: {-distance:.3f} m into it)"
+    )
+    assert live.planner.obstacles == before

@@ -39,7 +39,8 @@ class EditTarget(Protocol):
     """What an edit acts on (:class:`app.web.live_run.LiveRun`), between ticks: ``time`` is
     the simulation time [s], ``robot_points()`` the (M, 2) robot points [m] checked for
     collisions now, ``next_sole()`` the (4, 2) sole corners [m] of the footstep committed at
-    the last touchdown (None: none), ``check_start(obstacles)`` raises :class:`EditError` with
+    the last touchdown (None: none), ``check_body(obstacle)`` raises :class:`EditError` if the
+    whole robot as it is now would overlap ``obstacle``, ``check_start(obstacles)`` raises it with
     ``stepsafe play``'s line if the robot standing at the scene's start would overlap one of
     ``obstacles`` (so a restart stays possible), ``restart()`` goes back to the start of the
     edited scene."""
@@ -62,6 +63,8 @@ class EditTarget(Protocol):
     def robot_points(self) -> np.ndarray: ...
 
     def next_sole(self) -> np.ndarray | None: ...
+
+    def check_body(self, obstacle: Obstacle) -> None: ...
 
     def check_start(self, obstacles: Sequence[Obstacle]) -> None: ...
 
@@ -103,6 +106,7 @@ class _ObstacleEdit(ABC):
         new = self.after(obstacles[self.index], t)
         bounds.check_obstacles([new])
         refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
+        target.check_body(new)
         obstacles[self.index] = new
         target.check_start(obstacles)
         target.set_obstacles(obstacles)
@@ -192,6 +196,7 @@ class AddObstacle:
         new = self.obstacle(len(obstacles))
         bounds.check_obstacles([new])
         refuse_if_on_robot(new, t, target.robot_points(), target.next_sole())
+        target.check_body(new)
         target.check_start([*obstacles, new])
         target.set_obstacles([*obstacles, new])
 

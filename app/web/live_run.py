@@ -170,6 +170,19 @@ class LiveRun:
         n = self.session.decision.next_step
         return foot_geometry().corners(n.x, n.y, n.heading)
 
+    def check_body(self, obstacle: Obstacle) -> None:
+        """Refuse an obstacle that would overlap any geom of the biped as it is now (the
+        points :meth:`robot_points` checks are the soles and the pelvis centre only)."""
+        from robot.standing import pose_clearance
+
+        distance, part, _ = pose_clearance(self.biped.data.qpos, [obstacle], self.biped.time)
+        if distance < 0.0:
+            label = f' "{obstacle.name}"' if obstacle.name else ""
+            raise edits.EditError(
+                f"obstacle{label}: would be dropped onto the robot's {part} "
+                f"(MuJoCo: {-distance:.3f} m into it)"
+            )
+
     def check_start(self, obstacles: Sequence[Obstacle], scene: Scene | None = None) -> None:
         """Refuse obstacles the biped standing at the start of ``scene`` (default: the scene
         as edited so far) would overlap, with ``stepsafe play``'s line
