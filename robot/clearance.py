@@ -19,11 +19,8 @@ measured. The swing minimum is therefore the same as measuring every pair at eve
 it is below ``CUTOFF``, as long as no robot point moves faster than ``ROBOT_SPEED`` (checked in
 the tests on the shipped gait).
 
-Cost (``stepsafe bench robot``, 10 obstacles lining the walk, every tick within 9-20 cm of
-one): exact distances are what costs (~1.3 us a pair, as much as an mj_kinematics), and with
-``ROBOT_SPEED`` = 4 m/s a pair 10 cm from the minimum is due every 12 ticks, so the ~30 pairs
-within the cutoff need ~5.7 exact calls a tick; detecting collisions alone (``tolerance=inf``)
-still needs ~2.3.
+Cost: ``stepsafe bench robot`` (README, Robot); an exact distance costs about an
+``mj_kinematics``, so what the broad phase saves is calls.
 """
 
 from __future__ import annotations
@@ -208,7 +205,6 @@ class WholeBodyClearance:
         speed = [ROBOT_SPEED + obstacle_speed(o) for o in self.obstacles]
         self._speed = [speed[p % n_o] for p in range(n_pairs)] if n_o else []
         self._slowest = min(speed, default=ROBOT_SPEED)
-        self._fromto = np.zeros(6)
         self.forget()
 
     def forget(self) -> None:
@@ -381,18 +377,10 @@ class WholeBodyClearance:
         obstacles at ``t`` [s], every pair measured (the broad phase's reference; the start
         check)."""
         self._sync(qpos, t, force=True)
-        model, data = self.model, self.data
         best = (math.inf, "", -1)
-        for o in range(len(self.obstacles)):
-            for g in range(len(self.robot_geoms)):
-                d = mujoco.mj_geomDistance(
-                    model,
-                    data,
-                    int(self.obstacle_geoms[o]),
-                    int(self.robot_geoms[g]),
-                    _FAR,
-                    self._fromto,
-                )
+        for o, obstacle in enumerate(self._obstacle_ids):
+            for g, geom in enumerate(self.robot_geoms.tolist()):
+                d = mujoco.mj_geomDistance(self.model, self.data, obstacle, geom, _FAR, None)
                 if d < best[0]:
                     best = (float(d), self.parts[g], o)
         return best
