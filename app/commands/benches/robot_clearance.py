@@ -102,7 +102,8 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
 
     out: dict = {"steps": steps, "repeats": repeats, "mujoco": mujoco.__version__}
     none = [_walk([], steps, 0.0, False) for _ in range(repeats)]
-    out["no_obstacles"] = {
+    out["no_obstacles"] = {  # Biped makes no clearance without obstacles: its cost is 0
+        "clearance_over_mj_step": med(none, lambda r: r["clearance"] / r["physics"]),
         "realtime_factor": med(none, lambda r: r["simulated"] / r["walk"]),
         "mj_step_us": med(none, lambda r: 1e6 * r["physics"] / r["ticks"]),
     }
