@@ -206,7 +206,7 @@ class Biped(BipedState):
             float(side),
             other_side(base.side),
             base.length,
-            first=self.gait.k == 0 and not late,
+            step=self.gait.k + (1 if late else 0),
         )
         self._command = dphi
         self._in_place = in_place or dphi is None

@@ -40,7 +40,8 @@ def random_step_commands(
     drawn within ``max_length_change`` of the previous one (``restart_change`` to or from 0;
     the robot starts from standing, length 0); ``dphi`` is uniform within ``turn`` and the
     length's turn limit; 30 % of the steps up to ``side_length`` side-step outwards by up to
-    ``max_side`` (the first swing foot is the right one; the first step takes none).
+    ``max_side`` (the first swing foot is the right one; the first ``first_side_step`` steps
+    take none).
     """
     rng = np.random.default_rng(seed)
     out = np.zeros((steps, 3))
@@ -60,9 +61,65 @@ def random_step_commands(
         dphi = rng.uniform(-bound, bound)
         outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
         side = outward * rng.uniform(0.0, limits.max_side) if rng.uniform() < 0.3 else 0.0
-        side = side if k and abs(length) <= limits.side_length else 0.0
+        side = side if k >= limits.first_side_step and abs(length) <= limits.side_length else 0.0
         out[k] = (dphi, length, side)
         previous = length
+    return out
+
+
+def sustained_step_commands(
+    steps: int, seed: int, limits: StepLimits, *, turn: float = RANDOM_TURN
+) -> np.ndarray:
+    """(steps, 3) commands ``(dphi, length, side)`` that hold each target for 6-14 steps.
+
+    The random sequences of :func:`random_step_commands` rarely hold a long step, and the gait
+    needs several steps at one length to settle into it (at 0.15-0.165 m the settled gait
+    slipped into a +-0.2 rad yaw wobble the random runs never showed). Each segment's target
+    is the longest step (40 %), the most backward one (20 %), a stop (15 %), side steps at a
+    uniform length up to ``side_length`` (15 %) or a uniform length (10 %), reached within
+    ``max_length_change`` a step (``restart_change`` to or from 0) and then held; so the
+    segments also give reversals (longest to most backward) and stop-and-go. ``dphi`` each
+    step: an end of the turn range (40 %, random sign), 0 (20 %) or uniform (40 %), within
+    ``turn`` and the length's turn limit. Side steps go outwards by ``max_side`` (half of
+    them) or a uniform fraction of it; the first swing foot is the right one; the first steps
+    (``first_side_step``) take none.
+    """
+    rng = np.random.default_rng(seed)
+    out = np.zeros((steps, 3))
+    lo, hi = limits.min_length, limits.max_length
+    previous, k = 0.0, 0
+    while k < steps:
+        kind = rng.choice(5, p=[0.4, 0.2, 0.15, 0.15, 0.1])
+        target = (
+            hi,
+            lo,
+            0.0,
+            rng.uniform(0.0, limits.side_length),
+            rng.uniform(lo, hi),
+        )[kind]
+        hold, held = int(rng.integers(6, 15)), 0
+        while held < hold and k < steps:
+            dl = limits.max_length_change
+            if previous == 0.0 or target == 0.0:
+                dl = max(dl, limits.restart_change)
+            if target == 0.0 and abs(previous) > dl:  # slow down first, then stop
+                length = previous - math.copysign(limits.max_length_change, previous)
+            else:
+                length = min(previous + dl, max(previous - dl, target))
+            length = 0.0 if abs(length) < 1e-12 else length
+            held += abs(length - target) < 1e-12
+            bound = min(turn, limits.turn_limit(length))
+            mode = rng.uniform()
+            if mode < 0.4:
+                dphi = bound * rng.choice((-1.0, 1.0))
+            else:
+                dphi = 0.0 if mode < 0.6 else rng.uniform(-bound, bound)
+            side = 0.0
+            if kind == 3 and k >= limits.first_side_step and abs(length) <= limits.side_length:
+                outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
+                side = outward * limits.max_side * (1.0 if rng.uniform() < 0.5 else rng.uniform())
+            out[k] = (dphi, length, side)
+            previous, k = length, k + 1
     return out
 
 
@@ -161,6 +218,27 @@ def _local(tds: list[Touchdown]) -> np.ndarray:
     return np.array(rows)
 
 
+#: The two kinds of command sequence the map is fitted and validated on.
+SEQUENCES = {"random": random_step_commands, "sustained": sustained_step_commands}
+
+
+def validation_errors(
+    biped: Biped, fmap: FootstepMap, seeds: tuple[int, ...], steps: int
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per sequence kind (:data:`SEQUENCES`): the one-step errors (N,) [m] of ``fmap`` and the
+    commands (N, 3) over runs of ``steps`` steps from standing, one per seed."""
+    out = {}
+    for kind, make in SEQUENCES.items():
+        errs, cmds = [], []
+        for seed in seeds:
+            commands = make(steps, seed, biped.limits)
+            biped.reset()
+            errs.append(step_prediction_errors(fmap, run_step_commands(biped, commands), commands))
+            cmds.append(commands)
+        out[kind] = (np.concatenate(errs), np.concatenate(cmds))
+    return out
+
+
 def identify_step_map(
     biped: Biped,
     *,
@@ -170,7 +248,8 @@ def identify_step_map(
     fd_points: int = 8,
     nominal_length: float | None = None,
 ) -> tuple[FootstepMap, dict]:
-    """Fit the footstep map over ``(dphi, l, s)`` to the closed loop (module docstring)."""
+    """Fit the footstep map over ``(dphi, l, s)`` to the closed loop (module docstring): on a
+    random and a sustained run (``seed``), validated on both kinds for ``validation_seeds``."""
     limits = biped.limits
     nominal = biped.gait.config.step_length if nominal_length is None else nominal_length
     commands = random_step_commands(steps, seed, limits)
@@ -183,54 +262,59 @@ def identify_step_map(
             snapshots.append((biped.get_state(), (float(dphi), float(length), float(side))))
         tds.extend(run_step_commands(biped, commands[k : k + 1])[1:])
     gain = _heading_gain(biped, snapshots)
+    held = sustained_step_commands(steps, seed, limits)
+    biped.reset()
+    runs = [(tds, commands), (run_step_commands(biped, held), held)]
     skip = 2  # the first steps start from standing
-    head = np.array([td.heading for td in tds])
-    bias = float(np.mean(head[skip + 1 :] - head[skip:-1] - gain * commands[skip:, 0]))
-    local = _local(tds[skip:])
-    cmd = commands[skip:]
-    outward = np.array([1.0 if td.side == "right" else -1.0 for td in tds[skip:-1]])
+    turns, local, cmd, outward, times = [], [], [], [], []
+    for run_tds, run_cmds in runs:
+        head = np.array([td.heading for td in run_tds])
+        turns.append(head[skip + 1 :] - head[skip:-1] - gain * run_cmds[skip:, 0])
+        local.append(_local(run_tds[skip:]))
+        cmd.append(run_cmds[skip:])
+        outward.append([1.0 if td.side == "right" else -1.0 for td in run_tds[skip:-1]])
+        times.append(np.diff([td.time for td in run_tds[skip:]]))
+    bias = float(np.mean(np.concatenate(turns)))
+    local, cmd = np.concatenate(local), np.concatenate(cmd)
+    outward = np.concatenate(outward)
     fwd_design = np.column_stack([np.ones(len(cmd)), cmd[:, 1] - nominal])
     (length0, length_gain), *_ = np.linalg.lstsq(fwd_design, local[:, 0], rcond=None)
     lat_design = np.column_stack([np.ones(len(cmd)), outward * cmd[:, 2]])
     (width, side_gain), *_ = np.linalg.lstsq(lat_design, local[:, 1], rcond=None)
-    times = np.array([td.time for td in tds[skip:]])
     fmap = FootstepMap(
         step_length=float(length0),
         step_width=float(width),
         heading_gain=gain,
         heading_bias=bias,
-        step_time=float(np.mean(np.diff(times))),
+        step_time=float(np.mean(np.concatenate(times))),
         nominal_length=float(nominal),
         length_gain=float(length_gain),
         side_gain=float(side_gain),
         source="identified",
     )
     forward_residual = local[:, 0] - fwd_design @ np.array([length0, length_gain])
-    # The errors include the start-up steps (the planner uses those too), over the fitting run
-    # and independent validation runs.
-    fit_err = step_prediction_errors(fmap, tds, commands)
-    val_err, val_cmds = [], []
-    for vseed in validation_seeds:
-        vcmds = random_step_commands(steps, vseed, limits)
-        biped.reset()
-        val_err.append(step_prediction_errors(fmap, run_step_commands(biped, vcmds), vcmds))
-        val_cmds.append(vcmds)
-    val_err = np.concatenate(val_err) if val_err else fit_err
-    val_cmds = np.concatenate(val_cmds) if val_cmds else commands
-    bound = float(max(fit_err.max(), val_err.max()))
+    # The errors include the start-up steps (the planner uses those too), over the fitting runs
+    # and independent validation runs of both kinds.
+    fit = [(step_prediction_errors(fmap, t, c), c) for t, c in runs]
+    fit_err = np.concatenate([e for e, _ in fit])
+    val = validation_errors(biped, fmap, validation_seeds, steps) if validation_seeds else {}
+    bound = float(max([fit_err.max(), *(e.max() for e, _ in val.values())]))
     record = {
         "steps": steps,
         "seed": seed,
+        "sequences": list(SEQUENCES),
         "validation_seeds": list(validation_seeds),
         "dphi_range": RANDOM_TURN,
         "limits": {k: getattr(limits, k) for k in limits.__dataclass_fields__},
         "fd_points": len(snapshots),
         "forward_residual_std": float(np.std(forward_residual)),
-        "fit_error": region_summary(fit_err, commands, limits),
-        "validation_error": region_summary(val_err, val_cmds, limits),
+        "fit_error": {
+            kind: region_summary(e, c, limits) for kind, (e, c) in zip(SEQUENCES, fit, strict=True)
+        },
+        "validation_error": {kind: region_summary(e, c, limits) for kind, (e, c) in val.items()},
     }
     source = (
-        f"identified: {steps} random (dphi, l, s) steps seed {seed}, "
-        f"validated on seeds {list(validation_seeds)}"
+        f"identified: {steps} random and {steps} sustained (dphi, l, s) steps seed {seed}, "
+        f"validated on seeds {list(validation_seeds)} of both"
     )
     return fmap.with_(error_bound=bound, source=source), record

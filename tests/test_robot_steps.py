@@ -16,7 +16,7 @@ from controllers.navigation.limits import StepLimits
 from robot.biped import Biped, Touchdown
 from robot.gait import GaitConfig
 from robot.identified import load_identified
-from robot.step_map import random_step_commands, stride_speed
+from robot.step_map import random_step_commands, stride_speed, sustained_step_commands
 
 
 @pytest.fixture(scope="module")
@@ -55,20 +55,25 @@ def test_the_walker_publishes_the_limits_it_enforces(biped):
     assert lim.min_length < 0 < lim.max_length
     # the shipped identification was made under the same limits
     assert load_identified().record["limits"] == dataclasses.asdict(lim)
-    # the random commands of identification and bench stay within them
-    commands = random_step_commands(300, 5, lim)
-    previous = 0.0
-    for k, (dphi, length, side) in enumerate(commands):
-        swing = "right" if k % 2 == 0 else "left"
-        lim.check(float(dphi), float(length), float(side), swing, previous, first=k == 0)
-        previous = length
+    # the random and sustained commands of identification and bench stay within them
+    for make in (random_step_commands, sustained_step_commands):
+        commands = make(300, 5, lim)
+        previous = 0.0
+        for k, (dphi, length, side) in enumerate(commands):
+            swing = "right" if k % 2 == 0 else "left"
+            lim.check(float(dphi), float(length), float(side), swing, previous, step=k)
+            previous = length
+        # and reach both ends of the length range, stops and side steps
+        assert commands[:, 1].max() == lim.max_length
+        assert commands[:, 1].min() == lim.min_length
+        assert (commands[:, 1] == 0).any() and (commands[:, 2] != 0).any()
 
 
 def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
     biped.reset()
     with pytest.raises(
         ParameterError,
-        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.165\] m$",
+        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.13\] m$",
     ):
         biped.command(0.0, length=0.2)
     with pytest.raises(
@@ -77,7 +82,11 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
         r"\(max_length_change = 0.08, restart_change = 0.1 from or to length 0\)$",
     ):
         biped.command(0.0, length=0.12)
-    with pytest.raises(ParameterError, match=r"^side = -0.05: must be 0 on the first step from"):
+    with pytest.raises(
+        ParameterError,
+        match=r"^side = -0.05: must be 0 on step 0 from standing \(side steps from step "
+        r"first_side_step = 3 on, 0 the first\)$",
+    ):
         biped.command(0.0, length=0.05, side=-0.05)
     with pytest.raises(ParameterError, match=r"^dphi = 0.41: must be within the turn limit 0.4"):
         biped.command(0.41)
@@ -87,30 +96,34 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
     assert biped.gait.steps[-1].length == pytest.approx(0.1)
     biped.command(0.4, length=0.08)
     biped.walk_step(0.0, length=0.08)
-    # the second swing foot is the left one: a right side step would cross the legs
+    with pytest.raises(ParameterError, match=r"^side = 0.05: must be 0 on step 1 from standing"):
+        biped.command(0.0, length=0.08, side=0.05)
+    biped.walk_step(0.0, length=0.08)
+    biped.walk_step(0.0, length=0.08)
+    # the fourth swing foot is the left one: a right side step would cross the legs
     with pytest.raises(
         ParameterError, match=r"^side = -0.01: must point towards the swing foot \(left: side >= 0"
     ):
         biped.command(0.0, length=0.08, side=-0.01)
     with pytest.raises(
         ParameterError,
-        match=r"^side = 0.05: must be 0 at length 0.16 m \(side steps up to side_length = 0.1 m\)$",
+        match=r"^side = 0.05: must be 0 at length 0.13 m \(side steps up to side_length = 0.1 m\)$",
     ):
-        biped.command(0.0, length=0.16, side=0.05)
+        biped.command(0.0, length=0.13, side=0.05)
     biped.command(0.0, length=0.0, side=0.08)
-    assert StepLimits().turn_limit(0.165) == pytest.approx(0.1)
-    assert StepLimits().turn_limit(0.1325) == pytest.approx(0.25)
+    assert StepLimits().turn_limit(0.13) == pytest.approx(0.1)
+    assert StepLimits().turn_limit(0.115) == pytest.approx(0.25)
 
 
 def test_walks_fastest_and_turning_at_the_longest_step(biped):
     lim = biped.limits
-    ramp = [(0.0, 0.08, 0.0), (0.0, 0.16, 0.0)]
+    ramp = [(0.0, 0.08, 0.0)]
     tds = _walk(biped, ramp + [(0.0, lim.max_length, 0.0)] * 18)
     forward, _ = _speed(tds, start=10)
-    assert forward > 0.38  # measured 0.41 m/s (bench robot: ranges.fastest)
+    assert forward > 0.29  # measured 0.311 m/s (bench robot: ranges.fastest)
     tds = _walk(biped, ramp + [(-lim.fast_turn, lim.max_length, 0.0)] * 12)
-    # measured -1.32 rad for the -1.2 commanded: fast turning steps overshoot by ~10 %
-    assert tds[-1].heading == pytest.approx(-12 * lim.fast_turn, abs=0.2)
+    # measured -1.19 rad for the -1.2 commanded (at 0.165 m, no longer allowed: -1.32)
+    assert tds[-1].heading == pytest.approx(-12 * lim.fast_turn, abs=0.1)
 
 
 def test_walks_backward_in_place_and_at_the_largest_turn(biped):
@@ -131,7 +144,12 @@ def test_side_step_sequence_moves_sideways_by_the_side_offset(biped, direction):
     # right swing on even steps: side steps right there (direction -1) or left on odd ones
     outward = 0 if direction < 0 else 1
     commands = [
-        (0.0, 0.0, direction * lim.max_side if k % 2 == outward and k else 0.0) for k in range(15)
+        (
+            0.0,
+            0.0,
+            direction * lim.max_side if k % 2 == outward and k >= lim.first_side_step else 0.0,
+        )
+        for k in range(15)
     ]
     tds = _walk(biped, commands)
     per_pair = _speed(tds, start=2)[1] * 2 * biped.gait.config.step_time
@@ -144,7 +162,7 @@ def test_side_step_sequence_moves_sideways_by_the_side_offset(biped, direction):
 
 def test_direction_reversals_and_stop_and_go(biped):
     lim = biped.limits
-    lengths = [0.08, 0.0, -0.07, 0.01, 0.09, 0.01, 0.0, 0.08, 0.16, 0.165, 0.085, 0.005, -0.07]
+    lengths = [0.08, 0.0, -0.07, 0.01, 0.09, 0.01, 0.0, 0.08, 0.13, 0.13, 0.085, 0.005, -0.07]
     tds = _walk(biped, [(0.0, length, 0.0) for length in lengths])
     for (a, b), length in zip(itertools.pairwise(tds), lengths, strict=True):
         forward = _local(a, b)[0]

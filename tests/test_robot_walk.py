@@ -22,8 +22,10 @@ from robot.identify import (
 from robot.step_map import (
     identify_step_map,
     random_step_commands,
+    region_summary,
     run_step_commands,
     step_prediction_errors,
+    sustained_step_commands,
 )
 from robot.stride import StrideController
 
@@ -151,10 +153,11 @@ def test_tick_api_reports_touchdowns(biped):
 
 
 def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
-    # fresh seeds (identification used 0-3): random (dphi, l, s) within the published limits
+    # fresh seeds (identification fitted on 0, validated on 1-12): random (dphi, l, s)
     fmap = biped.footstep_map
     assert fmap.source.startswith("identified")
-    for seed in (7, 8):
+    assert load_identified().record["validation_seeds"] == list(range(1, 13))
+    for seed in (37, 38):
         commands = random_step_commands(30, seed, biped.limits)
         biped.reset()
         tds = run_step_commands(biped, commands)
@@ -163,6 +166,42 @@ def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
         # and the identified map beats the purely kinematic one
         kin = FootstepMap(step_length=0.1, step_width=0.2)
         assert errors.mean() < step_prediction_errors(kin, tds, commands).mean()
+
+
+def _held(lim, length: float, turns: list[float]) -> list[tuple[float, float, float]]:
+    return [(turn, length, 0.0) for turn in turns]
+
+
+def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
+    """Held-out runs that hold the ends of the ranges for many steps (the random runs rarely
+    do): the longest step with turns of both signs, a reversal to the most backward step and
+    back, stops; and fresh sustained seeds. Every region's error stays within the bound."""
+    lim, fmap = biped.limits, biped.footstep_map
+    fast, back, turn = lim.max_length, lim.min_length, lim.fast_turn
+    commands = [
+        (0.0, 0.08, 0.0),
+        *_held(lim, fast, [0.0] * 10 + [turn] * 6 + [-turn] * 6 + [turn, -turn] * 4),
+        *[(0.0, 0.05, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)],  # stop
+        (0.0, 0.08, 0.0),
+        *_held(lim, fast, [-turn] * 8),
+        *[(0.0, 0.05, 0.0), (0.0, -0.03, 0.0)],  # reversal
+        *_held(lim, back, [0.3] * 6 + [-0.3] * 6),
+        *[(0.0, 0.0, 0.0), (0.0, 0.08, 0.0)],  # and back
+        *_held(lim, fast, [0.0] * 10),
+    ]
+    commands = np.array(commands)
+    runs = [commands] + [sustained_step_commands(60, seed, lim) for seed in (41, 42)]
+    for run in runs:  # measured max 30.3 / 25.2 / 28.6 mm (bound 37.2 mm)
+        biped.reset()
+        errors = step_prediction_errors(fmap, run_step_commands(biped, run), run)
+        summary = region_summary(errors, run, lim)
+        for region, stats in summary.items():
+            if stats["n"]:
+                assert stats["max"] <= fmap.error_bound, (region, stats)
+        # the map knows the long steps: held at max_length the mean error is small
+        held = (run[:, 1] == fast) & (np.arange(len(run)) >= 2)
+        if held.any():  # measured 7.7 / 5.4 / 5.2 mm (at 0.165 m the old map: 37 mm)
+            assert errors[held].mean() < 0.012
 
 
 def test_heading_only_map_is_the_nominal_command(biped):

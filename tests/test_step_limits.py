@@ -75,7 +75,7 @@ def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
         biped.command(-0.45)
     assert str(err.value) == (
         "dphi = -0.45: must be within the turn limit 0.4 rad at length 0.1 m "
-        "(max_turn = 0.4 up to 0.1 m, fast_turn = 0.1 at 0.165 m)"
+        "(max_turn = 0.4 up to 0.1 m, fast_turn = 0.1 at 0.13 m)"
     )
     assert biped.gait.steps[k + 1] is committed  # the refused command changed nothing
     biped.command(0.39)  # before the swing starts: sets the footstep about to swing

@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "7f9fb4374fecc28fb00a1c74f99d15ca0c4445aa6eda023d65978d8c3ae3e83f",
-        "5027142cbdf454fba98b5b45f770deeacceae623a706bc00a0fc13fa3fa27f2f",
+        "1122e974d0bfba5978f06076455ba5e1100305c15e7999cde8d9291a57baf184",
+        "4f458013d54aa8b2316009beb3235a85ee29cb1741d3602f2e5528a58577de03",
     ),
 ]
 

@@ -47,13 +47,18 @@ def run(args: argparse.Namespace) -> int:
             f"side gain={fm.side_gain:.4f}, heading gain={fm.heading_gain:.4f}, "
             f"bias={fm.heading_bias:+.5f} rad, T={fm.step_time:.3f} s"
         )
-        print(f"prediction error (validation), bound {1000 * fm.error_bound:.1f} mm:")
-        for name, val in rec["validation_error"].items():
-            if val["n"]:
-                print(
-                    f"  {name:>12} ({val['n']:4d} steps): mean {1000 * val['mean']:.1f} mm, "
-                    f"p99 {1000 * val['p99']:.1f} mm, max {1000 * val['max']:.1f} mm"
-                )
+        print(
+            f"prediction error on held-out seeds {rec['validation_seeds']}, bound "
+            f"{1000 * fm.error_bound:.1f} mm (the max over fit and validation, every region):"
+        )
+        for kind, regions in rec["validation_error"].items():
+            print(f"  {kind} sequences:")
+            for name, val in regions.items():
+                if val["n"]:
+                    print(
+                        f"    {name:>12} ({val['n']:4d} steps): mean {1000 * val['mean']:.1f} "
+                        f"mm, p99 {1000 * val['p99']:.1f} mm, max {1000 * val['max']:.1f} mm"
+                    )
         print(
             f"stride model: a={st.a:.4f} b={st.b:.4f} c={st.c:+.5f} "
             f"side offset={st.side_offset:+.4f} rad; DLQR K={rec['dlqr_gain']}, "

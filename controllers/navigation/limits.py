@@ -30,16 +30,23 @@ class StepLimits:
     Attributes:
         max_turn: largest ``|dphi|`` [rad] for steps up to ``full_turn_length``.
         min_length: shortest (most backward) step length [m] (< 0).
-        max_length: longest forward step length [m].
+        max_length: longest forward step length [m]. Held for several steps, 0.14-0.165 m
+            slipped into a +-0.2 rad/step yaw wobble (one-step map error 27-37 mm mean, 56 mm
+            max, against 4-5 mm at 0.12-0.13 m; ``stepsafe robot identify`` validates on such
+            sustained runs): 0.13 m.
         full_turn_length: step length up to which ``max_turn`` holds [m].
         fast_turn: largest ``|dphi|`` at ``max_length`` [rad]; linear in between (long steps
-            with large turns fell).
+            with large turns fell; held at 0.13 m, alternating 0.26 rad turns gave a 149 mm
+            map error, 0.1 rad 34 mm).
         max_length_change: largest change of the step length from one step to the next
             [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20).
         restart_change: the same for a step from or to length 0 (starting, stopping in place,
             restarting) [m]: the gait's nominal start and stop, 0.10 m.
-        max_side: largest ``|side|`` [m]; the first step from standing takes none (with a
-            turn it fell).
+        max_side: largest ``|side|`` [m].
+        first_side_step: the steps from standing before this one (0-based) take no side
+            step: the start-up transient with side steps and turns fell on the first step, and
+            side steps on the second or third gave map errors of 47-184 mm (none above 31 mm
+            from the fourth on; 48 starts).
         side_length: side steps only at ``|length| <= side_length`` [m] (fast side steps with
             turns fell, 1 run in 24).
         command_deadline: latest time after a touchdown [s] a command still sets the next
@@ -52,7 +59,7 @@ class StepLimits:
 
     max_turn: float = 0.4
     min_length: float = -0.07
-    max_length: float = 0.165
+    max_length: float = 0.13
     full_turn_length: float = 0.10
     fast_turn: float = 0.10
     max_length_change: float = 0.08
@@ -60,6 +67,7 @@ class StepLimits:
     max_side: float = 0.08
     side_length: float = 0.10
     command_deadline: float = 0.06
+    first_side_step: int = 3
 
     def __post_init__(self) -> None:
         for name in (
@@ -87,6 +95,12 @@ class StepLimits:
             f"must be in [0, max_length = {self.max_length})",
         )
         check(
+            isinstance(self.first_side_step, int) and 0 <= self.first_side_step <= 100,
+            "StepLimits.first_side_step",
+            self.first_side_step,
+            "must be an integer in [0, 100]",
+        )
+        check(
             self.fast_turn <= self.max_turn,
             "StepLimits.fast_turn",
             self.fast_turn,
@@ -108,11 +122,11 @@ class StepLimits:
         swing: Side,
         previous: float,
         *,
-        first: bool = False,
+        step: int | None = None,
     ) -> None:
         """Refuse (``ParameterError`` naming the limit) a command for the step whose swing foot
-        is ``swing``, after a step of length ``previous`` [m]; ``first``: the first step from
-        standing (a side step there, with a turn, fell)."""
+        is ``swing``, after a step of length ``previous`` [m]; ``step``: its index from
+        standing (0 the first; ``None``: well after the start, see ``first_side_step``)."""
         tol = 1e-9
         check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
         check(math.isfinite(length), "length", length, "must be finite")
@@ -159,10 +173,11 @@ class StepLimits:
             f"{self.side_length} m)",
         )
         check(
-            not first or abs(side) <= tol,
+            step is None or step >= self.first_side_step or abs(side) <= tol,
             "side",
             side,
-            "must be 0 on the first step from standing",
+            f"must be 0 on step {step} from standing (side steps from step "
+            f"first_side_step = {self.first_side_step} on, 0 the first)",
         )
         outward = side <= tol if swing == "right" else side >= -tol
         check(
