@@ -80,3 +80,19 @@ def test_turn_in_place_by_zero_is_stepping_in_place_and_stop_is_unchanged():
     # the existing call keeps its meaning: stop holds the heading whatever dphi says
     assert fmap.next(step, 0.3, stop=True) == fmap.turn_in_place(step, 0.0)
     assert fmap.next(step, 0.3, stop=True).heading == -0.4
+
+
+def test_the_map_at_a_length_predicts_what_next_does_with_that_length():
+    fmap = FootstepMap(step_length=0.1064, length_gain=0.99, side_gain=0.98, heading_bias=0.01)
+    assert fmap.at_length(None) is fmap
+    fast = fmap.at_length(0.13)
+    step = Footstep(0.3, -0.2, 0.4, "right")
+    for dphi in (-0.1, 0.0, 0.07):
+        assert fast.next(step, dphi) == fmap.next(step, dphi, length=0.13)
+        assert fast.next(step, dphi, length=0.05) == pytest.approx(
+            fmap.next(step, dphi, length=0.05)
+        )
+        c, g = fast.affine(step, dphi)
+        c0, g0 = fmap.affine(step, dphi, length=0.13)
+        assert np.array_equal(c, c0) and np.array_equal(g, g0)
+    assert fast.forward(None) == fmap.forward(0.13) == 0.1064 + 0.99 * 0.03

@@ -185,3 +185,46 @@ def test_a_command_after_the_deadline_applies_one_step_later(biped):
     td = biped.walk_step(0.0, length=0.03)
     assert td is not None
     assert biped.gait.steps[biped.gait.k + 1].length == pytest.approx(0.03)
+
+
+def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bound():
+    """fig5 with ``[planner] step_length = 0.13``: both models advance further than at the
+    nominal step; each MuJoCo touchdown is within the map's bound of the step model's
+    prediction from the one before (the bound is a one-step bound), and the two runs' first
+    footsteps agree within it (they then drift apart as one-step errors add up)."""
+    from importlib import resources
+
+    import numpy as np
+
+    from app.runs.session import BipedWalker, Session, StepWalker
+    from app.scenes.scene import loads_scene
+    from controllers.navigation.footstep_map import Footstep
+
+    text = resources.files("static_scenes").joinpath("fig5.toml").read_text()
+    fast = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.13"))
+    nominal = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1"))
+    fmap = load_identified().footstep_map  # the step model with the biped's map
+
+    def run(scene, walker, n=20):
+        session = Session(scene, walker=walker, steps=n)
+        while not session.done:
+            session.step()
+        return session.trace.rows
+
+    rows = {
+        (name, model): run(scene, StepWalker(fmap) if model == "step" else BipedWalker())
+        for name, scene in (("fast", fast), ("nominal", nominal))
+        for model in ("step", "mujoco")
+    }
+    for model in ("step", "mujoco"):
+        assert rows["fast", model][-1].x > rows["nominal", model][-1].x + 0.4  # measured 0.55
+        assert not any(r.fallen for r in rows["fast", model])
+    assert [r.step_length for r in rows["fast", "mujoco"][:3]] == [0.1, 0.13, 0.13]
+    mujoco, step = rows["fast", "mujoco"], rows["fast", "step"]
+    for a, b in itertools.pairwise(mujoco):  # measured max 33 mm (bound 37.2 mm)
+        here = Footstep(a.x, a.y, a.heading, a.side)
+        predicted = fmap.next(here, a.dphi, length=a.step_length, side=a.side_step)
+        assert math.hypot(predicted.x - b.x, predicted.y - b.y) <= fmap.error_bound
+    gap = [math.hypot(a.x - b.x, a.y - b.y) for a, b in zip(mujoco, step, strict=True)]
+    assert max(gap[:4]) <= fmap.error_bound  # measured 4, 5, 15, 34 mm
+    assert np.isfinite(gap).all()

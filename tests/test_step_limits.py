@@ -1,5 +1,6 @@
 """The walker's step limits reach the planner from one place and are enforced everywhere."""
 
+import dataclasses
 import math
 from importlib import resources
 
@@ -9,7 +10,7 @@ from app.runs.session import BipedWalker, StepWalker
 from app.scenes.scene import SceneError, load_scene, loads_scene
 from app.web import edits
 from controllers.errors import ParameterError
-from controllers.navigation.footstep_map import FootstepMap
+from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.planner import NavigationPlanner, PlannerConfig
@@ -81,3 +82,75 @@ def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
     biped.command(0.39)  # before the swing starts: sets the footstep about to swing
     turned, stance = biped.gait.steps[k + 1], biped.gait.steps[k]
     assert turned.yaw == stance.yaw + (0.39 + biped.stride.beta())
+
+
+def test_a_fixed_step_length_is_admitted_within_the_walker_and_refused_beyond():
+    limits = GaitConfig().limits
+    limits.admit(PlannerConfig(step_length=limits.max_length, dphi_max=limits.fast_turn))
+    limits.admit(PlannerConfig(step_length=0.05))
+    with pytest.raises(ParameterError) as err:
+        limits.admit(PlannerConfig(step_length=0.15))
+    assert str(err.value) == (
+        "PlannerConfig.step_length = 0.15: outside the walker's [min_length, max_length] = "
+        "[-0.07, 0.13] m"
+    )
+    with pytest.raises(ParameterError) as err:
+        limits.admit(PlannerConfig(step_length=0.13, dphi_max=0.3))
+    assert str(err.value) == (
+        "PlannerConfig.dphi_max = 0.3: exceeds the walker's turn limit 0.1 rad at "
+        "step_length = 0.13 m"
+    )
+    zero = r"^PlannerConfig.step_length = 0.0: must be in \(0, 10\]$"
+    with pytest.raises(ParameterError, match=zero):
+        PlannerConfig(step_length=0.0)
+
+
+def test_a_scene_with_a_step_length_beyond_the_walker_exits_2_naming_both_numbers(tmp_path, capsys):
+    from app.commands.cli import main
+
+    text = resources.files("static_scenes").joinpath("fig5.toml").read_text()
+    good = tmp_path / "fast.toml"
+    good.write_text(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.13"))
+    assert load_scene(good).planner.step_length == 0.13
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.15"))
+    assert main(["scene", "check", str(bad)]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"stepsafe: error: {bad}: planner.step_length = 0.15: outside the walker's "
+        "[min_length, max_length] = [-0.07, 0.13] m"
+    )
+
+
+def test_scene_check_prints_the_walkers_published_limits(capsys):
+    from app.commands.cli import main
+
+    path = str(resources.files("static_scenes").joinpath("fig5.toml"))
+    assert main(["scene", "check", path]) == 0
+    out = capsys.readouterr().out.splitlines()
+    lines = GaitConfig().limits.describe()
+    assert out[-len(lines) :] == [f"  {line}" for line in lines]
+    assert "  max_length = 0.13 m: longest forward step length" in out
+    assert len(lines) == len(dataclasses.fields(StepLimits))  # every limit, once
+
+
+def test_the_planner_commands_the_fixed_length_and_predicts_with_it():
+    fmap = FootstepMap(step_length=0.1064, length_gain=0.99, side_gain=0.98)
+    config = PlannerConfig(step_length=0.13, dphi_max=0.1)
+    planner = NavigationPlanner(
+        config, footstep_map=fmap, path=FunctionPath("sine", amplitude=0.5), limits=LIMITS
+    )
+    step, lengths = Footstep(0.0, 0.0, 0.0, "left"), []
+    for k in range(6):
+        dec = planner.decide(step, 0.45 * k)
+        lengths.append(dec.length)
+        # the predicted footstep is the walker's map at the commanded length
+        assert dec.next_step == fmap.next(step, dec.dphi, length=dec.length)
+        step = dec.next_step
+    # from standing within restart_change (0.1 m), then the fixed length
+    assert lengths == [0.1, 0.13, 0.13, 0.13, 0.13, 0.13]
+    planner.reset()
+    assert planner.decide(Footstep(0.0, 0.0, 0.0, "left"), 0.0).length == 0.1
+    nominal = NavigationPlanner(PlannerConfig(), footstep_map=fmap, path=FunctionPath("line"))
+    dec = nominal.decide(Footstep(0.0, 0.0, 0.0, "left"), 0.0)
+    assert dec.length is None and nominal.footstep_map is fmap
+    assert dec.next_step == fmap.next(Footstep(0.0, 0.0, 0.0, "left"), dec.dphi)

@@ -1,7 +1,9 @@
 """``stepsafe scene check FILE...``: validate scene files against the schema.
 
-Prints one ``ok`` line per valid file; the first invalid one ends the command with one line
-naming the file, the field, the value and what was expected (exit code 2).
+Prints one ``ok`` line per valid file, then the walker's published step limits the planner
+parameters were checked against (``StepLimits.describe``, one line each with its unit); the
+first invalid file ends the command with one line naming the file, the field, the value and
+what was expected (exit code 2).
 """
 
 from __future__ import annotations
@@ -20,4 +22,9 @@ def run(args: argparse.Namespace) -> int:
         scene = load_scene(name)
         length = f"{scene.steps} steps" if scene.steps is not None else f"{scene.duration} s"
         print(f"{name}: ok ({len(scene.obstacles)} obstacles, {length}, model {scene.model})")
+    from robot.gait_config import GaitConfig
+
+    print("walker limits (robot.gait_config.GaitConfig().limits, both models):")
+    for line in GaitConfig().limits.describe():
+        print(f"  {line}")
     return 0

@@ -168,6 +168,12 @@ class Planner(_Table):
         description='the barrier: "distance" (exact signed distance of the footprint disc to '
         'the obstacle) or "containment" (eq. 29 on an ellipse containing the grown obstacle)',
     )
+    step_length: float | None = _num(
+        "step length commanded every step [m] (omitted: the walker's nominal step; within the "
+        "walker's limits, see `stepsafe scene check`)",
+        _PC.step_length,
+        _P["step_length"],
+    )
 
 
 class Map(_Table):

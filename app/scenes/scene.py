@@ -236,6 +236,8 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
         "fallback": c.fallback,
         "barrier": c.barrier,
     }
+    if c.step_length is not None:  # TOML has no null: omitted is the nominal step
+        doc["planner"]["step_length"] = float(c.step_length)
     m = scene.footstep_map
     doc["footstep_map"] = {k: float(getattr(m, k)) for k in (*_MAP_FIELDS, "error_bound")}
     doc["obstacles"] = [

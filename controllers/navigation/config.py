@@ -32,6 +32,8 @@ PLANNER_RANGES: dict[str, Range] = {
     # [m]: atan(e / lookahead) is meaningless below a centimetre (e is a path error in metres).
     "lookahead": Range(ge=0.01, le=1.0e6),
     "footprint": Range(ge=0.0, le=10.0),  # [m]
+    # [m] when given; a step of 0 would never advance (the walker's limits are narrower).
+    "step_length": Range(gt=0.0, le=10.0),
 }
 """Allowed values of :class:`PlannerConfig`'s numeric fields (the scene format and the GUI read
 them too)."""
@@ -70,6 +72,11 @@ class PlannerConfig:
             turning toward a feasible next step; the state changes, so it cannot loop) or
             ``"stop"`` (step in place holding the heading, which loops in front of a static
             obstacle).
+        step_length: the step length [m] commanded every step (``Decision.length``) and
+            planned with (``FootstepMap.next(..., length=)``); ``None``: the walker's nominal
+            step. The walker's limits (``StepLimits.admit``) refuse one outside its range or
+            whose turn limit is below ``dphi_max``; from standing or a stop it is approached
+            within the walker's per-step length change.
     """
 
     gamma: float = 0.3
@@ -85,10 +92,12 @@ class PlannerConfig:
     relinearize: int = 4
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
     barrier: Literal["distance", "containment"] = "distance"
+    step_length: float | None = None
 
     def __post_init__(self) -> None:
         for name, rng in PLANNER_RANGES.items():
-            rng.check(f"PlannerConfig.{name}", getattr(self, name))
+            if getattr(self, name) is not None:  # step_length: None is the nominal step
+                rng.check(f"PlannerConfig.{name}", getattr(self, name))
         check(
             self.solver in ("exact", "cvxpy", "clarabel"),
             "PlannerConfig.solver",

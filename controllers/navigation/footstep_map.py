@@ -112,6 +112,14 @@ class FootstepMap:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
+    def at_length(self, length: float | None) -> FootstepMap:
+        """This map with ``length`` [m] as its nominal command (``None``: this map): its
+        ``next(step, dphi)`` is this map's ``next(step, dphi, length=length)``, so code that
+        plans with the nominal step plans with ``length``."""
+        if length is None:
+            return self
+        return self.with_(step_length=self.forward(length), nominal_length=length)
+
     def forward(self, length: float | None) -> float:
         """Predicted forward advance [m] for the commanded step ``length`` [m] (``None``:
         nominal)."""

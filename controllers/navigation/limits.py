@@ -21,6 +21,22 @@ from controllers.errors import check
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.footstep_map import Side
 
+LIMIT_FIELDS: dict[str, tuple[str, str]] = {
+    "max_turn": ("rad", "largest |dphi| up to full_turn_length"),
+    "full_turn_length": ("m", "step length up to which max_turn holds"),
+    "fast_turn": ("rad", "largest |dphi| at max_length, linear in between"),
+    "min_length": ("m", "shortest (most backward) step length"),
+    "max_length": ("m", "longest forward step length"),
+    "max_length_change": ("m", "largest change of the length from one step to the next"),
+    "restart_change": ("m", "the same, from or to length 0"),
+    "max_side": ("m", "largest |side| offset, towards the swing foot only"),
+    "side_length": ("m", "side steps only at |length| up to this"),
+    "first_side_step": ("steps", "no side step before this step from standing, 0 the first"),
+    "command_deadline": ("s", "latest time after a touchdown a command sets the next footstep"),
+}
+"""Unit and meaning of each :class:`StepLimits` field, in display order (:meth:`StepLimits.
+describe`)."""
+
 
 @dataclass(frozen=True)
 class StepLimits:
@@ -106,6 +122,14 @@ class StepLimits:
             self.fast_turn,
             f"must be <= max_turn = {self.max_turn}",
         )
+
+    def describe(self) -> list[str]:
+        """One line per limit, ``name = value unit: meaning``, in :data:`LIMIT_FIELDS` order
+        (what ``stepsafe scene check`` prints)."""
+        return [
+            f"{name} = {getattr(self, name)!r} {unit}: {meaning}"
+            for name, (unit, meaning) in LIMIT_FIELDS.items()
+        ]
 
     def turn_limit(self, length: float) -> float:
         """Largest ``|dphi|`` [rad] accepted with step length ``length`` [m]."""
@@ -197,7 +221,36 @@ class StepLimits:
             f"exceeds the walker's max_turn = {self.max_turn!r}",
         )
 
+    def reachable(self, previous: float, target: float) -> float:
+        """The step length [m] nearest ``target`` that may follow a step of ``previous`` [m]
+        (``max_length_change``, ``restart_change`` from or to length 0): a fixed length is
+        approached over a few steps from standing or a stop."""
+        tol = 1e-9
+        allowed = self.max_length_change
+        if abs(previous) <= tol or abs(target) <= tol:
+            allowed = max(allowed, self.restart_change)
+        return min(previous + allowed, max(previous - allowed, target))
+
     def admit(self, config: PlannerConfig, name: str = "PlannerConfig") -> None:
         """Refuse planner parameters that let the planner plan steps the walker will not take
-        (``config.dphi_max > max_turn``); ``name`` prefixes the field in the message."""
+        (``config.dphi_max > max_turn``, a ``step_length`` outside ``[min_length,
+        max_length]`` or whose turn limit is below ``dphi_max``); ``name`` prefixes the field
+        in the message."""
         self.check_turn(config.dphi_max, f"{name}.dphi_max")
+        length = config.step_length
+        if length is None:
+            return
+        check(
+            self.min_length <= length <= self.max_length,
+            f"{name}.step_length",
+            length,
+            f"outside the walker's [min_length, max_length] = [{self.min_length}, "
+            f"{self.max_length}] m",
+        )
+        turn = self.turn_limit(length)
+        check(
+            config.dphi_max <= turn + 1e-9,
+            f"{name}.dphi_max",
+            config.dphi_max,
+            f"exceeds the walker's turn limit {turn:.4g} rad at step_length = {length!r} m",
+        )

@@ -86,6 +86,9 @@ class NavigationPlanner:
         check(isinstance(footstep_map, FootstepMap), "footstep_map", footstep_map, "FootstepMap")
         check(limits is None or isinstance(limits, StepLimits), "limits", limits, "StepLimits")
         self.footstep_map = footstep_map
+        """the map the footsteps are predicted with: the walker's, at this step's length"""
+        self._walker_map = footstep_map
+        self._previous_length = 0.0  # [m] of the last decision (standing: 0)
         self.limits = limits
         self.set_path(path)
         self.obstacles = _checked_obstacles(obstacles)
@@ -93,8 +96,9 @@ class NavigationPlanner:
 
     # --- state ---------------------------------------------------------------------------
     def reset(self) -> None:
-        """Forget the progress along the path."""
+        """Forget the progress along the path (and the last step's length)."""
         self._tracker.reset()
+        self._previous_length = 0.0
 
     def set_path(self, path: Path) -> None:
         check(
@@ -119,7 +123,18 @@ class NavigationPlanner:
             config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
         )
         self._solver = _make_solver(config.solver)
+        self._plan_length()
         self._rebuild()
+
+    def _plan_length(self) -> float | None:
+        """Set :attr:`footstep_map` to the walker's map at this step's length and return it:
+        ``config.step_length`` approached within the walker's per-step length change
+        (``StepLimits.reachable``), ``None`` for the nominal step."""
+        length = self.config.step_length
+        if length is not None and self.limits is not None:
+            length = self.limits.reachable(self._previous_length, length)
+        self.footstep_map = self._walker_map.at_length(length)
+        return length
 
     def _rebuild(self) -> None:
         inflation = self.inflation
@@ -218,6 +233,7 @@ class NavigationPlanner:
             step,
             "position and heading must be finite",
         )
+        self._plan_length()
         fmap, bar = self.footstep_map, self._barrier
         centre = fmap.centre(step)
         here = self._tracker.update(centre)
@@ -348,6 +364,8 @@ class NavigationPlanner:
         **common: float,
     ) -> Decision:
         barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
+        length = None if self.config.step_length is None else self.footstep_map.nominal_length
+        self._previous_length = 0.0 if stop or length is None else length
         return Decision(
             dphi=float(dphi),
             d=float(d),
@@ -360,6 +378,7 @@ class NavigationPlanner:
             reached_end=reached_end,
             next_step=nxt,
             iterations=iterations,
+            length=length,
             **common,
         )
 
@@ -370,6 +389,7 @@ class NavigationPlanner:
         # a tracker's state is its attributes, rebound (never mutated) on update: a shallow
         # copy saves it without copying the path's tables
         saved = copy.copy(self._tracker)
+        saved_length, saved_map = self._previous_length, self.footstep_map
         out: list[Footstep] = []
         try:
             for _ in range(n):
@@ -380,6 +400,7 @@ class NavigationPlanner:
                 out.append(step)
         finally:
             self._tracker = saved
+            self._previous_length, self.footstep_map = saved_length, saved_map
         return out
 
 

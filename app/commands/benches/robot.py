@@ -167,7 +167,10 @@ def _ranges(n: int = 20) -> dict:
 
     lim = Biped().limits
     fast, back = lim.max_length, lim.min_length
-    side = [(0.0, 0.0, -lim.max_side if k % 2 == 0 and k else 0.0, False) for k in range(n)]
+    first = lim.first_side_step
+    side = [
+        (0.0, 0.0, -lim.max_side if k % 2 == 0 and k >= first else 0.0, False) for k in range(n)
+    ]
     ramp, step = [], 0.0  # from standing within max_length_change
     while step < fast:
         step = min(fast, step + lim.max_length_change)
