@@ -1,17 +1,20 @@
 """Identification of the footstep map over the step commands ``(dphi, l, s)`` (eqs. 25-26).
 
-The closed loop walks random command sequences within the published :class:`StepLimits`
-(controllers.navigation.limits): stops, the ends of the length range, reversals and side steps
-included. Then
+The closed loop walks command sequences within the published :class:`StepLimits`
+(controllers.navigation.limits) of two kinds (:data:`SEQUENCES`): random ones (a new length
+every step: stops, the ends of the length range, reversals and side steps included) and
+sustained ones (each end of the ranges held for 6-14 steps, with turns, reversals and stops;
+a gait settled at one length behaves unlike one passing through it). Then
 
-* ``heading_gain``: central differences of the closed loop in ``dphi`` at snapshots of the run
-  (each at that step's own length and side command);
+* ``heading_gain``: central differences of the closed loop in ``dphi`` at snapshots of the
+  random run (each at that step's own length and side command);
 * ``heading_bias``: the mean realized heading change less ``heading_gain * dphi``;
 * ``step_length``, ``length_gain`` (forward advance = step_length + length_gain (l - l_nom)),
   ``step_width`` and ``side_gain`` (lateral = step_width + side_gain * s, mirrored per side):
-  least squares over the run in the frame of the new heading;
-* ``error_bound``: the largest one-step prediction error over the fitting run and the
-  held-out validation seeds, reported per input region (:func:`regions`).
+  least squares over both runs in the frame of the new heading;
+* ``error_bound``: the largest one-step prediction error over the fitting runs and the
+  held-out validation seeds of both kinds, reported per kind and input region
+  (:func:`regions`); the planner uses this one bound, the max over all regions.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ def random_step_commands(
     the robot starts from standing, length 0); ``dphi`` is uniform within ``turn`` and the
     length's turn limit; 30 % of the steps up to ``side_length`` side-step outwards by up to
     ``max_side`` (the first swing foot is the right one; the first ``first_side_step`` steps
-    take none).
+    take none), their ``dphi`` uniform within ``side_turn``.
     """
     rng = np.random.default_rng(seed)
     out = np.zeros((steps, 3))
@@ -62,6 +65,8 @@ def random_step_commands(
         outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
         side = outward * rng.uniform(0.0, limits.max_side) if rng.uniform() < 0.3 else 0.0
         side = side if k >= limits.first_side_step and abs(length) <= limits.side_length else 0.0
+        if side and bound > limits.side_turn:
+            dphi *= limits.side_turn / bound  # uniform within side_turn instead
         out[k] = (dphi, length, side)
         previous = length
     return out
@@ -80,9 +85,9 @@ def sustained_step_commands(
     ``max_length_change`` a step (``restart_change`` to or from 0) and then held; so the
     segments also give reversals (longest to most backward) and stop-and-go. ``dphi`` each
     step: an end of the turn range (40 %, random sign), 0 (20 %) or uniform (40 %), within
-    ``turn`` and the length's turn limit. Side steps go outwards by ``max_side`` (half of
-    them) or a uniform fraction of it; the first swing foot is the right one; the first steps
-    (``first_side_step``) take none.
+    ``turn`` and the length's turn limit (``side_turn`` on side steps). Side steps go outwards
+    by ``max_side`` (half of them) or a uniform fraction of it; the first swing foot is the
+    right one; the first steps (``first_side_step``) take none.
     """
     rng = np.random.default_rng(seed)
     out = np.zeros((steps, 3))
@@ -108,16 +113,16 @@ def sustained_step_commands(
                 length = min(previous + dl, max(previous - dl, target))
             length = 0.0 if abs(length) < 1e-12 else length
             held += abs(length - target) < 1e-12
-            bound = min(turn, limits.turn_limit(length))
+            side = 0.0
+            if kind == 3 and k >= limits.first_side_step and abs(length) <= limits.side_length:
+                outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
+                side = outward * limits.max_side * (1.0 if rng.uniform() < 0.5 else rng.uniform())
+            bound = min(turn, limits.turn_limit(length), limits.side_turn if side else turn)
             mode = rng.uniform()
             if mode < 0.4:
                 dphi = bound * rng.choice((-1.0, 1.0))
             else:
                 dphi = 0.0 if mode < 0.6 else rng.uniform(-bound, bound)
-            side = 0.0
-            if kind == 3 and k >= limits.first_side_step and abs(length) <= limits.side_length:
-                outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
-                side = outward * limits.max_side * (1.0 if rng.uniform() < 0.5 else rng.uniform())
             out[k] = (dphi, length, side)
             previous, k = length, k + 1
     return out

@@ -191,7 +191,7 @@ def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
     ]
     commands = np.array(commands)
     runs = [commands] + [sustained_step_commands(60, seed, lim) for seed in (41, 42)]
-    for run in runs:  # measured max 30.3 / 25.2 / 28.6 mm (bound 37.2 mm)
+    for run in runs:  # measured max 31.4 / 23.4 / 26.1 mm (bound 33.3 mm)
         biped.reset()
         errors = step_prediction_errors(fmap, run_step_commands(biped, run), run)
         summary = region_summary(errors, run, lim)
@@ -200,7 +200,7 @@ def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
                 assert stats["max"] <= fmap.error_bound, (region, stats)
         # the map knows the long steps: held at max_length the mean error is small
         held = (run[:, 1] == fast) & (np.arange(len(run)) >= 2)
-        if held.any():  # measured 7.7 / 5.4 / 5.2 mm (at 0.165 m the old map: 37 mm)
+        if held.any():  # measured 7.8 / 5.4 / 6.4 mm (at 0.165 m the old map: 37 mm)
             assert errors[held].mean() < 0.012
 
 

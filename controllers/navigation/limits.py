@@ -31,6 +31,7 @@ LIMIT_FIELDS: dict[str, tuple[str, str]] = {
     "restart_change": ("m", "the same, from or to length 0"),
     "max_side": ("m", "largest |side| offset, towards the swing foot only"),
     "side_length": ("m", "side steps only at |length| up to this"),
+    "side_turn": ("rad", "side steps only with |dphi| up to this"),
     "first_side_step": ("steps", "no side step before this step from standing, 0 the first"),
     "command_deadline": ("s", "latest time after a touchdown a command sets the next footstep"),
 }
@@ -65,12 +66,16 @@ class StepLimits:
             from the fourth on; 48 starts).
         side_length: side steps only at ``|length| <= side_length`` [m] (fast side steps with
             turns fell, 1 run in 24).
+        side_turn: side steps only with ``|dphi| <= side_turn`` [rad]: with larger turns the
+            one-step map error reached 37-38 mm (all other steps: 30 mm at most; 0.2 rad: 27 mm;
+            9,600 held-out steps).
         command_deadline: latest time after a touchdown [s] a command still sets the next
             footstep; later ones apply from the following touchdown on. The swing foot lifts
             at 0.10 s, but the ZMP preview then sees the footstep late: accepted until 0.099 s,
-            a command issued 0.06 / 0.08 / 0.09 s after the touchdown raised the one-step map
-            error's p99 from 21.0 to 23.9 / 26.4 / 28.5 mm (``stepsafe bench robot``,
-            late_commands; under looser length limits 0.09 s gave 70 mm).
+            a command issued 0 / 0.06 / 0.08 / 0.09 s after the touchdown gave a one-step map
+            error p99 of 18.9 / 18.9 / 21.8 / 23.8 mm, max 26.1 / 28.4 / 28.6 / 30.4 mm
+            (``stepsafe bench robot``, late_commands; under the earlier 0.165 m limit 21.0 /
+            23.9 / 26.4 / 28.5 mm p99, under looser ones 0.09 s gave 70 mm).
     """
 
     max_turn: float = 0.4
@@ -82,6 +87,7 @@ class StepLimits:
     restart_change: float = 0.10
     max_side: float = 0.08
     side_length: float = 0.10
+    side_turn: float = 0.2
     command_deadline: float = 0.06
     first_side_step: int = 3
 
@@ -94,6 +100,7 @@ class StepLimits:
             "restart_change",
             "max_side",
             "side_length",
+            "side_turn",
             "command_deadline",
         ):
             v = getattr(self, name)
@@ -195,6 +202,13 @@ class StepLimits:
             side,
             f"must be 0 at length {length:.4g} m (side steps up to side_length = "
             f"{self.side_length} m)",
+        )
+        check(
+            abs(side) <= tol or abs(dphi) <= self.side_turn + tol,
+            "side",
+            side,
+            f"must be 0 with dphi = {dphi:.4g} rad (side steps with |dphi| up to side_turn = "
+            f"{self.side_turn} rad)",
         )
         check(
             step is None or step >= self.first_side_step or abs(side) <= tol,
