@@ -144,6 +144,25 @@ def test_walks_backward_in_place_and_at_the_largest_turn(biped):
         assert tds[-1].heading == pytest.approx(10 * turn, abs=0.15)
 
 
+def test_walks_side_stepping_at_the_largest_turn_and_turning_in_place(biped):
+    """The ends of the side-step ranges together (max_side at side_length with side_turn, both
+    ways) and turning in place at max_turn: no fall, turning as commanded."""
+    lim = biped.limits
+    commands = [(0.0, lim.side_length, 0.0)] * lim.first_side_step
+    for k in range(lim.first_side_step, 16):
+        outward = -1.0 if k % 2 == 0 else 1.0  # right swing on even steps
+        turn = lim.side_turn if (k // 4) % 2 else -lim.side_turn
+        commands.append((turn, lim.side_length, outward * lim.max_side))
+    tds = _walk(biped, commands)
+    realized = tds[-1].heading - tds[lim.first_side_step].heading
+    # measured 0.588 rad for 0.6 commanded, and 4.004 rad turning in place for 4.0
+    assert realized == pytest.approx(sum(c[0] for c in commands[lim.first_side_step :]), abs=0.1)
+    biped.reset()
+    for _ in range(10):
+        assert biped.walk_step(lim.max_turn, in_place=True) is not None
+    assert biped.last_touchdown.heading == pytest.approx(10 * lim.max_turn, abs=0.3)
+
+
 @pytest.mark.parametrize("direction", [-1.0, 1.0])
 def test_side_step_sequence_moves_sideways_by_the_side_offset(biped, direction):
     lim = biped.limits

@@ -73,7 +73,7 @@ class StepLimits:
             footstep; later ones apply from the following touchdown on. The swing foot lifts
             at 0.10 s, but the ZMP preview then sees the footstep late: accepted until 0.099 s,
             a command issued 0 / 0.06 / 0.08 / 0.09 s after the touchdown gave a one-step map
-            error p99 of 18.9 / 18.9 / 21.8 / 23.8 mm, max 26.1 / 28.4 / 28.6 / 30.4 mm
+            error p99 of 18.0 / 18.8 / 19.8 / 20.5 mm, max 26.1 / 28.4 / 28.6 / 30.2 mm
             (``stepsafe bench robot``, late_commands; under the earlier 0.165 m limit 21.0 /
             23.9 / 26.4 / 28.5 mm p99, under looser ones 0.09 s gave 70 mm).
     """
