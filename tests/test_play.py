@@ -158,7 +158,9 @@ def test_ctrl_c_while_starting_up_is_one_line(monkeypatch, capsys):
 def test_scene_check_and_schema(tmp_path, capsys):
     fig8 = str(SCENES / "fig8.toml")
     code, out, _ = run_cli(capsys, "scene", "check", fig8)
-    assert (code, out) == (0, f"{fig8}: ok (1 obstacles, 80 steps, model mujoco)\n")
+    assert code == 0
+    assert out.splitlines()[0] == f"{fig8}: ok (1 obstacles, 80 steps, model mujoco)"
+    assert out.splitlines()[1].startswith("walker limits (robot.gait_config.GaitConfig()")
     bad = tmp_path / "crowd.toml"
     bad.write_text(
         'steps = 3\n[path]\nkind = "line"\n[[obstacles]]\ncenter = [5, 0]\n'
