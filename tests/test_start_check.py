@@ -41,7 +41,8 @@ def test_on_the_step_model_the_soles_are_the_robot(tmp_path, capsys):
     scene = tmp_path / "post.toml"
     scene.write_text(POST.format(model="step"))
     assert main(["scene", "check", str(scene)]) == 0
-    assert capsys.readouterr().out == f"{scene}: ok (1 obstacles, 3 steps, model step)\n"
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == f"{scene}: ok (1 obstacles, 3 steps, model step)"
     # the MuJoCo model asked for on the command line: the whole body again
     assert main(["play", "--no-plot", "--model", "mujoco", str(scene)]) == 2
     assert capsys.readouterr().err == f"stepsafe: error: {scene}: {REFUSED}\n"

@@ -21,6 +21,23 @@ from controllers.errors import check
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.footstep_map import Side
 
+LIMIT_FIELDS: dict[str, tuple[str, str]] = {
+    "max_turn": ("rad", "largest |dphi| up to full_turn_length"),
+    "full_turn_length": ("m", "step length up to which max_turn holds"),
+    "fast_turn": ("rad", "largest |dphi| at max_length, linear in between"),
+    "min_length": ("m", "shortest (most backward) step length"),
+    "max_length": ("m", "longest forward step length"),
+    "max_length_change": ("m", "largest change of the length from one step to the next"),
+    "restart_change": ("m", "the same, from or to length 0"),
+    "max_side": ("m", "largest |side| offset, towards the swing foot only"),
+    "side_length": ("m", "side steps only at |length| up to this"),
+    "side_turn": ("rad", "side steps only with |dphi| up to this"),
+    "first_side_step": ("steps", "no side step before this step from standing, 0 the first"),
+    "command_deadline": ("s", "latest time after a touchdown a command sets the next footstep"),
+}
+"""Unit and meaning of each :class:`StepLimits` field, in display order (:meth:`StepLimits.
+describe`)."""
+
 
 @dataclass(frozen=True)
 class StepLimits:
@@ -30,36 +47,49 @@ class StepLimits:
     Attributes:
         max_turn: largest ``|dphi|`` [rad] for steps up to ``full_turn_length``.
         min_length: shortest (most backward) step length [m] (< 0).
-        max_length: longest forward step length [m].
+        max_length: longest forward step length [m]. Held for several steps, 0.14-0.165 m
+            slipped into a +-0.2 rad/step yaw wobble (one-step map error 27-37 mm mean, 56 mm
+            max, against 4-5 mm at 0.12-0.13 m; ``stepsafe robot identify`` validates on such
+            sustained runs): 0.13 m.
         full_turn_length: step length up to which ``max_turn`` holds [m].
         fast_turn: largest ``|dphi|`` at ``max_length`` [rad]; linear in between (long steps
-            with large turns fell).
+            with large turns fell; held at 0.13 m, alternating 0.26 rad turns gave a 149 mm
+            map error, 0.1 rad 34 mm).
         max_length_change: largest change of the step length from one step to the next
             [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20).
         restart_change: the same for a step from or to length 0 (starting, stopping in place,
             restarting) [m]: the gait's nominal start and stop, 0.10 m.
-        max_side: largest ``|side|`` [m]; the first step from standing takes none (with a
-            turn it fell).
+        max_side: largest ``|side|`` [m].
+        first_side_step: the steps from standing before this one (0-based) take no side
+            step: the start-up transient with side steps and turns fell on the first step, and
+            side steps on the second or third gave map errors of 47-184 mm (none above 31 mm
+            from the fourth on; 48 starts).
         side_length: side steps only at ``|length| <= side_length`` [m] (fast side steps with
             turns fell, 1 run in 24).
+        side_turn: side steps only with ``|dphi| <= side_turn`` [rad]: with larger turns the
+            one-step map error reached 37-38 mm (all other steps: 30 mm at most; 0.2 rad: 27 mm;
+            9,600 held-out steps).
         command_deadline: latest time after a touchdown [s] a command still sets the next
             footstep; later ones apply from the following touchdown on. The swing foot lifts
             at 0.10 s, but the ZMP preview then sees the footstep late: accepted until 0.099 s,
-            a command issued 0.06 / 0.08 / 0.09 s after the touchdown raised the one-step map
-            error's p99 from 21.0 to 23.9 / 26.4 / 28.5 mm (``stepsafe bench robot``,
-            late_commands; under looser length limits 0.09 s gave 70 mm).
+            a command issued 0 / 0.06 / 0.08 / 0.09 s after the touchdown gave a one-step map
+            error p99 of 18.0 / 18.8 / 19.8 / 20.5 mm, max 26.1 / 28.4 / 28.6 / 30.2 mm
+            (``stepsafe bench robot``, late_commands; under the earlier 0.165 m limit 21.0 /
+            23.9 / 26.4 / 28.5 mm p99, under looser ones 0.09 s gave 70 mm).
     """
 
     max_turn: float = 0.4
     min_length: float = -0.07
-    max_length: float = 0.165
+    max_length: float = 0.13
     full_turn_length: float = 0.10
     fast_turn: float = 0.10
     max_length_change: float = 0.08
     restart_change: float = 0.10
     max_side: float = 0.08
     side_length: float = 0.10
+    side_turn: float = 0.2
     command_deadline: float = 0.06
+    first_side_step: int = 3
 
     def __post_init__(self) -> None:
         for name in (
@@ -70,6 +100,7 @@ class StepLimits:
             "restart_change",
             "max_side",
             "side_length",
+            "side_turn",
             "command_deadline",
         ):
             v = getattr(self, name)
@@ -87,11 +118,25 @@ class StepLimits:
             f"must be in [0, max_length = {self.max_length})",
         )
         check(
+            isinstance(self.first_side_step, int) and 0 <= self.first_side_step <= 100,
+            "StepLimits.first_side_step",
+            self.first_side_step,
+            "must be an integer in [0, 100]",
+        )
+        check(
             self.fast_turn <= self.max_turn,
             "StepLimits.fast_turn",
             self.fast_turn,
             f"must be <= max_turn = {self.max_turn}",
         )
+
+    def describe(self) -> list[str]:
+        """One line per limit, ``name = value unit: meaning``, in :data:`LIMIT_FIELDS` order
+        (what ``stepsafe scene check`` prints)."""
+        return [
+            f"{name} = {getattr(self, name)!r} {unit}: {meaning}"
+            for name, (unit, meaning) in LIMIT_FIELDS.items()
+        ]
 
     def turn_limit(self, length: float) -> float:
         """Largest ``|dphi|`` [rad] accepted with step length ``length`` [m]."""
@@ -108,11 +153,11 @@ class StepLimits:
         swing: Side,
         previous: float,
         *,
-        first: bool = False,
+        step: int | None = None,
     ) -> None:
         """Refuse (``ParameterError`` naming the limit) a command for the step whose swing foot
-        is ``swing``, after a step of length ``previous`` [m]; ``first``: the first step from
-        standing (a side step there, with a turn, fell)."""
+        is ``swing``, after a step of length ``previous`` [m]; ``step``: its index from
+        standing (0 the first; ``None``: well after the start, see ``first_side_step``)."""
         tol = 1e-9
         check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
         check(math.isfinite(length), "length", length, "must be finite")
@@ -159,10 +204,18 @@ class StepLimits:
             f"{self.side_length} m)",
         )
         check(
-            not first or abs(side) <= tol,
+            abs(side) <= tol or abs(dphi) <= self.side_turn + tol,
             "side",
             side,
-            "must be 0 on the first step from standing",
+            f"must be 0 with dphi = {dphi:.4g} rad (side steps with |dphi| up to side_turn = "
+            f"{self.side_turn} rad)",
+        )
+        check(
+            step is None or step >= self.first_side_step or abs(side) <= tol,
+            "side",
+            side,
+            f"must be 0 on step {step} from standing (side steps from step "
+            f"first_side_step = {self.first_side_step} on, 0 the first)",
         )
         outward = side <= tol if swing == "right" else side >= -tol
         check(
@@ -182,7 +235,36 @@ class StepLimits:
             f"exceeds the walker's max_turn = {self.max_turn!r}",
         )
 
+    def reachable(self, previous: float, target: float) -> float:
+        """The step length [m] nearest ``target`` that may follow a step of ``previous`` [m]
+        (``max_length_change``, ``restart_change`` from or to length 0): a fixed length is
+        approached over a few steps from standing or a stop."""
+        tol = 1e-9
+        allowed = self.max_length_change
+        if abs(previous) <= tol or abs(target) <= tol:
+            allowed = max(allowed, self.restart_change)
+        return min(previous + allowed, max(previous - allowed, target))
+
     def admit(self, config: PlannerConfig, name: str = "PlannerConfig") -> None:
         """Refuse planner parameters that let the planner plan steps the walker will not take
-        (``config.dphi_max > max_turn``); ``name`` prefixes the field in the message."""
+        (``config.dphi_max > max_turn``, a ``step_length`` outside ``[min_length,
+        max_length]`` or whose turn limit is below ``dphi_max``); ``name`` prefixes the field
+        in the message."""
         self.check_turn(config.dphi_max, f"{name}.dphi_max")
+        length = config.step_length
+        if length is None:
+            return
+        check(
+            self.min_length <= length <= self.max_length,
+            f"{name}.step_length",
+            length,
+            f"outside the walker's [min_length, max_length] = [{self.min_length}, "
+            f"{self.max_length}] m",
+        )
+        turn = self.turn_limit(length)
+        check(
+            config.dphi_max <= turn + 1e-9,
+            f"{name}.dphi_max",
+            config.dphi_max,
+            f"exceeds the walker's turn limit {turn:.4g} rad at step_length = {length!r} m",
+        )
