@@ -31,7 +31,7 @@ import numpy as np
 from app.scenes.format import Planner
 from app.scenes.scene import Scene, dump_scene, loads_scene
 from app.scenes.schema import SceneError, format_value, validate
-from app.sweeps.format import SWEEP
+from app.sweeps.format import HAS_MODE, SWEEP
 from controllers.errors import StepsafeError
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
@@ -123,7 +123,13 @@ def sweep_from_document(doc: dict[str, Any], *, source: str) -> Sweep:
             raise SceneError(f"{source}: {where}.name = {format_value(name)}: used twice")
         names.add(name)
         overrides = {k: v for k, v in p.items() if k != "name"}
-        full = validate(overrides, Planner, source=f"{source}: {where}")
+        scene_keys = dict(overrides)
+        if not HAS_MODE and scene_keys.pop("mode", None) == "horizon":
+            raise SceneError(
+                f'{source}: {where}.mode = "horizon": this planner has no horizon mode yet '
+                '(PlannerConfig.mode); today\'s planner is mode = "paper"'
+            )
+        full = validate(scene_keys, Planner, source=f"{source}: {where}")
         try:
             config = PlannerConfig(**full)
         except StepsafeError as exc:
@@ -355,16 +361,26 @@ def scene_hash(scene: Scene) -> str:
     return hashlib.sha256(dump_scene(scene).encode()).hexdigest()[:16]
 
 
-def scene_features(scene: Scene, robot_speed: float) -> dict[str, Any]:
-    """What the report groups by: path length [m], obstacle count, clutter density
-    [obstacles/m of path], the fastest obstacle's speed as a fraction of ``robot_speed``."""
-    length = float(scene.path.length)
+def _speeds(scene: Scene) -> list[float]:
     speeds = []
     for o in scene.obstacles:
         if isinstance(o.motion, ConstantVelocity):
             speeds.append(math.hypot(*o.motion.velocity))
         elif isinstance(o.motion, Waypoints):
             speeds.append(float(o.motion.speed))
+    return speeds
+
+
+def max_obstacle_speed(scene: Scene) -> float:
+    """The fastest obstacle's speed [m/s] (0 when every obstacle is static)."""
+    return max(_speeds(scene), default=0.0)
+
+
+def scene_features(scene: Scene, robot_speed: float) -> dict[str, Any]:
+    """What the report groups by: path length [m], obstacle count, clutter density
+    [obstacles/m of path], the fastest obstacle's speed as a fraction of ``robot_speed``."""
+    length = float(scene.path.length)
+    speeds = _speeds(scene)
     return {
         "path_length_m": round(length, 4),
         "obstacles": len(scene.obstacles),

@@ -9,10 +9,16 @@ Row fields (one JSON object per job; units in the names): ``key``, ``family``, `
 ``seed``, ``scene_hash``, ``model``, ``planner``, ``planner_settings``, the scene features
 (``path_length_m``, ``obstacles``, ``moving``, ``density_per_m``, ``max_speed_ratio``),
 ``max_steps``, ``steps``, ``reached_end``, ``collisions`` (touchdowns that collided),
-``min_clearance_m``, ``falls``, ``stuck`` and ``longest_stall_steps``, ``infeasible_steps``,
-``fallbacks`` (count per fallback), ``solve_p50_ms``, ``solve_p99_ms``, ``wall_s``,
-``success`` (reached the end, no collision, no fall), ``error``; the runner adds ``saved``
-(the replayable scene file) to runs that collided, fell or got stuck.
+``min_clearance_m`` (whole body on MuJoCo, the soles and their swings on the step model),
+``falls``, ``stuck``, ``blocked`` and ``longest_stall_steps`` (:mod:`app.sweeps.outcome`),
+``tracking_steps``, ``evading_steps``, ``blocked_steps``, ``unavoidable_steps`` (touchdowns
+per ``planner_state``), ``route_exists`` and ``route_check`` (:mod:`app.sweeps.route`: True,
+False or None for unknown; ``"static"`` or, with movers, ``"t0_snapshot"``),
+``robot_top_speed_mps`` (the walker's ``StepLimits.max_length / step_time``) and
+``max_speed_ratio_top`` (fastest obstacle / that top speed), ``infeasible_steps``,
+``fallbacks`` (count per fallback), ``solve_p50_ms``, ``solve_p99_ms``, ``wall_s``, ``success``
+(reached the end, no collision, no fall), ``error``; the runner adds ``saved`` (the replayable
+scene file) to runs that collided, fell, got stuck or were blocked.
 """
 
 from __future__ import annotations
@@ -25,11 +31,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from app.scenes.scene import Scene, dump_scene, load_scene, loads_scene
-from app.sweeps.family import Sweep, generate, scene_features, scene_hash
+from app.sweeps.family import Sweep, generate, max_obstacle_speed, scene_features, scene_hash
 from app.sweeps.format import ROBOT_SPEED
+from app.sweeps.outcome import stall_outcome
+from app.sweeps.route import scene_route
 from controllers.errors import StepsafeError
 from controllers.navigation.footstep_map import Footstep
 
@@ -53,6 +59,7 @@ class Job:
     features: dict[str, Any]
     stuck_steps: int = 30
     stuck_progress: float = 0.1
+    route_corridor: float = 1.0
     keep_trace: bool = field(default=True, compare=False)
 
 
@@ -76,6 +83,7 @@ def _job(
         features=scene_features(scene, speed),
         stuck_steps=run["stuck_steps"],
         stuck_progress=run["stuck_progress"],
+        route_corridor=run["route_corridor"],
     )
 
 
@@ -134,18 +142,6 @@ def folder_jobs(folder: Path, n: int | None = None, model: str | None = None) ->
     return jobs
 
 
-def longest_stall(progress: list[float], eps: float) -> int:
-    """Longest stretch ``j - i`` [footsteps] over which the best path progress so far [m]
-    grew by less than ``eps`` [m]: a robot turning in place, or walking in circles, stalls."""
-    best = np.maximum.accumulate(np.asarray(progress, dtype=float)) if progress else []
-    i, longest = 0, 0
-    for j in range(len(best)):
-        while best[j] - best[i] >= eps:  # best is non-decreasing: i only moves forward
-            i += 1
-        longest = max(longest, j - i)
-    return longest
-
-
 def _progress(scene: Scene, rows: list) -> list[float]:
     """Path progress [m] of the walking centre at each touchdown (the scene's map gives the
     centre beside the stance foot; the biped's own map differs from it by millimetres)."""
@@ -155,6 +151,23 @@ def _progress(scene: Scene, rows: list) -> list[float]:
         centre = scene.footstep_map.centre(Footstep(r.x, r.y, r.heading, r.side))
         out.append(float(tracker.update(centre).progress))
     return out
+
+
+def _route(scene: Scene, session: Any, corridor: float) -> dict[str, Any]:
+    """The route check and the top-speed ratio, with the walker's own map and limits (MuJoCo:
+    the identified map and its error bound)."""
+    fmap = session.walker.footstep_map
+    top = session.walker.limits.max_length / fmap.step_time
+    found, check = scene_route(
+        scene.path, scene.obstacles, fmap.centre(scene.start), fmap, corridor=corridor
+    )
+    fastest = max_obstacle_speed(scene)
+    return {
+        "route_exists": found,
+        "route_check": check,
+        "robot_top_speed_mps": round(top, 4),
+        "max_speed_ratio_top": round(fastest / top, 4),
+    }
 
 
 def base_row(job: Job) -> dict[str, Any]:
@@ -191,7 +204,13 @@ def run_job(job: Job) -> dict[str, Any]:
         row["wall_s"] = round(time.perf_counter() - t0, 4)
         return {"row": row, "trace_csv": None}
     s = trace.summary()
-    stall = longest_stall(_progress(scene, trace.rows), job.stuck_progress)
+    outcome = stall_outcome(
+        _progress(scene, trace.rows),
+        [r.planner_state for r in trace.rows],
+        bool(s["reached_end"]),
+        eps=job.stuck_progress,
+        steps=job.stuck_steps,
+    )
     fallbacks = Counter(r.fallback for r in trace.rows if r.fallback not in ("", "none"))
     row.update(
         max_steps=scene.steps,
@@ -200,8 +219,8 @@ def run_job(job: Job) -> dict[str, Any]:
         collisions=s["collisions"],
         min_clearance_m=s["min_clearance_m"],
         falls=s["falls"],
-        stuck=stall >= job.stuck_steps,
-        longest_stall_steps=stall,
+        **outcome,
+        **_route(scene, session, job.route_corridor),
         infeasible_steps=s["infeasible_steps"],
         fallbacks=dict(sorted(fallbacks.items())),
         solve_p50_ms=s["solve_time"]["p50_ms"],
@@ -210,5 +229,5 @@ def run_job(job: Job) -> dict[str, Any]:
         success=bool(s["reached_end"] and not s["collisions"] and not s["falls"]),
         error=None,
     )
-    failed = bool(row["collisions"] or row["falls"] or row["stuck"])
+    failed = bool(row["collisions"] or row["falls"] or row["stuck"] or row["blocked"])
     return {"row": row, "trace_csv": trace.to_csv() if failed and job.keep_trace else None}
