@@ -9,7 +9,7 @@ import pytest
 from app.scenes.scene import dump_scene, loads_scene
 from app.scenes.schema import SceneError
 from app.sweeps.family import generate, load_sweep, loads_sweep, scene_features, scene_hash
-from app.sweeps.jobs import longest_stall
+from app.sweeps.outcome import longest_stall
 from app.sweeps.report import Z95, format_table, summarize, wilson
 from controllers.navigation.distance import signed_distance
 from controllers.navigation.obstacles import ConstantVelocity, Waypoints

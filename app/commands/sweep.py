@@ -7,8 +7,9 @@
   as it is) on W local processes (default: the cores) or an existing Dask cluster, streaming
   one row per run to ``DIR/rows.jsonl`` (see :mod:`app.sweeps.runner`), then prints the table.
   Exit 0; 2 on bad input; 130 when interrupted (every finished row is on disk: ``--resume``).
-- ``report DIR [--json] [--no-plot]`` prints the safety table and writes ``report.md``,
-  ``report.json`` and the PNG plots into DIR.
+- ``report DIR [--json] [--no-plot]`` prints the safety tables (the planner settings side by
+  side, then every entry; :mod:`app.sweeps.report`) and writes ``report.md``, ``report.json``
+  and the PNG plots into DIR.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def _jobs(args: argparse.Namespace) -> list:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from app.sweeps.report import format_table, report
+    from app.sweeps.report import format_comparison, report
     from app.sweeps.runner import run_sweep
     from controllers.errors import ParameterError
 
@@ -108,19 +109,20 @@ def _run(args: argparse.Namespace) -> int:
         print(f"stepsafe: interrupted; continue with --resume --out {args.out}", file=sys.stderr)
         return 130
     if not args.no_report:
-        print(format_table(report(args.out)["table"]), end="")
+        doc = report(args.out)
+        print(format_comparison(doc["table"], doc["planners"]), end="")
     return 0
 
 
 def _report(args: argparse.Namespace) -> int:
-    from app.sweeps.report import format_table, report
+    from app.sweeps.report import markdown, report
 
     doc = report(args.dir, plot=not args.no_plot)
     if args.json:
         json.dump(doc, sys.stdout, indent=1)
         sys.stdout.write("\n")
     else:
-        print(format_table(doc["table"]), end="")
+        print(markdown(doc["table"], doc["planners"]), end="")
         if doc["errors"]:
             print(f"{len(doc['errors'])} runs raised; first: {doc['errors'][0]['error']}")
     return 0

@@ -12,7 +12,9 @@ Movers are aimed at the robot: a mover meets the path at arc length ``s`` (``alo
 path length) when a robot walking ``robot_speed`` would be there, ``t = s / robot_speed``:
 head-on movers come down the path's tangent at ``s``, crossing movers across it, shuttles go
 back and forth across it on waypoints; overtaking movers start at ``s`` walking away along the
-tangent (the robot catches up when they are slower).
+tangent (the robot catches up when they are slower); a pincer is two crossing movers, one from
+each side, at the same speed and meeting point (two obstacles of ``count``; the last draw of
+a scene may leave room for one only, which then crosses alone).
 """
 
 from __future__ import annotations
@@ -259,8 +261,37 @@ def _path(draw: Draw, spec: dict[str, Any]) -> FunctionPath | PolylinePath:
     return FunctionPath(kind="line", slope=slope, x_end=x_end)
 
 
-def _obstacle(draw: Draw, spec: dict[str, Any], arc: _Arc, speed_ref: float, i: int) -> Obstacle:
+def _mover(ellipse: Ellipse, c: np.ndarray, vel: np.ndarray, name: str) -> Obstacle:
+    moved = Ellipse(center=(_r(c[0]), _r(c[1])), semi_axes=ellipse.semi_axes, yaw=ellipse.yaw)
+    return Obstacle(moved, ConstantVelocity((_r(vel[0], 4), _r(vel[1], 4))), name=name)
+
+
+def _obstacles(
+    draw: Draw, spec: dict[str, Any], arc: _Arc, speed_ref: float, i: int, room: int
+) -> tuple[Obstacle, ...]:
+    """Obstacle ``i``'s draw: one obstacle, or a pincer's two when ``room >= 2``."""
     motion = draw.pick(spec["motion"])
+    if motion != "pincer":
+        return (_obstacle(draw, spec, arc, speed_ref, i, motion),)
+    s = draw.uniform(spec["along"]) * arc.length
+    p, t = arc.point(s), arc.tangent(s)
+    n = np.array([-t[1], t[0]])
+    axes = (_r(draw.uniform(spec["semi_axis"])), _r(draw.uniform(spec["semi_axis"])))
+    shape = Ellipse(center=(0.0, 0.0), semi_axes=axes, yaw=_r(draw.uniform(spec["yaw"])))
+    v = draw.uniform(spec["speed"]) * speed_ref
+    meet = p + n * draw.uniform(spec["meet_offset"])
+    reach = v * s / speed_ref  # each arrives at the meeting point when the robot would
+    side = draw.sign()
+    pair = [(meet + side * n * reach, -side * n * v), (meet - side * n * reach, side * n * v)]
+    return tuple(
+        _mover(shape, c, vel, f"pincer {i}{tag}")
+        for (c, vel), tag in zip(pair[: min(room, 2)], "ab", strict=False)
+    )
+
+
+def _obstacle(
+    draw: Draw, spec: dict[str, Any], arc: _Arc, speed_ref: float, i: int, motion: str
+) -> Obstacle:
     s = draw.uniform(spec["along"]) * arc.length
     p, t = arc.point(s), arc.tangent(s)
     n = np.array([-t[1], t[0]])
@@ -303,6 +334,12 @@ def _obstacle(draw: Draw, spec: dict[str, Any], arc: _Arc, speed_ref: float, i: 
     return Obstacle(Ellipse(center=center, semi_axes=axes, yaw=yaw), motion=kind, name=name)
 
 
+def _near_start(e: Ellipse, feet: np.ndarray, grow: float) -> bool:
+    """Whether ellipse ``e`` grown by ``grow`` [m] covers one of the (2, 2) start ``feet``."""
+    grown = Ellipse(e.center, (e.semi_axes[0] + grow, e.semi_axes[1] + grow), e.yaw)
+    return bool(grown.contains(feet).any())
+
+
 def _start(arc: _Arc, fmap: FootstepMap) -> Footstep:
     """The left stance foot half a step width left of the path's start, heading along it, so
     the walking centre starts on the path."""
@@ -324,14 +361,15 @@ def generate(sweep: Sweep, seed: int) -> Scene:
     feet = np.array([start.position, fmap.next(start, 0.0, stop=True).position])
     spec = doc["obstacles"]
     grow = spec["start_clearance"]
-    obstacles = []
-    for i in range(draw.integer(spec["count"])):
+    obstacles: list[Obstacle] = []
+    count = draw.integer(spec["count"])
+    i = 0
+    while len(obstacles) < count:
         for _ in range(_MAX_REDRAWS):
-            o = _obstacle(draw, spec, arc, sweep.robot_speed, i)
-            e = o.ellipse
-            grown = Ellipse(e.center, (e.semi_axes[0] + grow, e.semi_axes[1] + grow), e.yaw)
-            if not grown.contains(feet).any():
-                obstacles.append(o)
+            drawn = _obstacles(draw, spec, arc, sweep.robot_speed, i, count - len(obstacles))
+            if not any(_near_start(o.ellipse, feet, grow) for o in drawn):
+                obstacles.extend(drawn)
+                i += 1
                 break
         else:
             raise SceneError(

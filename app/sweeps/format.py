@@ -60,7 +60,7 @@ def _weights(name: str, doc: str, names: tuple[str, ...], default: dict[str, flo
 
 PATH_KINDS = ("line", "sine", "points")
 PLACEMENTS = ("on_path", "near_path", "clutter")
-MOTIONS = ("static", "head_on", "crossing", "overtaking", "shuttle")
+MOTIONS = ("static", "head_on", "crossing", "overtaking", "shuttle", "pincer")
 
 
 def _optional(field: Any) -> Any:
@@ -192,7 +192,8 @@ _MotionT, _motion = _weights(
     "Motion",
     "how an obstacle moves: static; constant velocity head-on (along the path toward the "
     "robot), crossing (across the path) or overtaking (along the path ahead of the robot, "
-    "slower or as fast); shuttle (waypoints back and forth across the path)",
+    "slower or as fast); shuttle (waypoints back and forth across the path); pincer (two "
+    "movers crossing from both sides at once, one obstacle of the count each)",
     MOTIONS,
     {"static": 1.0},
 )

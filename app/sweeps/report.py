@@ -1,203 +1,116 @@
-"""The safety table of a sweep folder: rates with Wilson intervals, clearance percentiles, plots.
+"""The safety tables of a sweep folder (Markdown and JSON) and its plots.
 
-Rows are grouped by (family, planner setting, model). Rates are over the runs that finished
-without an exception (``runs``); exceptions are counted apart (``errors``). A run *collided*
-when any touchdown (MuJoCo: any tick) had a robot point inside an uninflated obstacle; it
-*succeeded* when it reached the path's end with no collision and no fall. Collision and success
-rates carry a 95 % Wilson score interval (:func:`wilson`), which stays inside [0, 1] and is
-honest at 0 or n events, unlike the normal approximation.
+:func:`report` reads ``rows.jsonl``, reduces it with :func:`app.sweeps.stats.summarize` (per
+family, model, planner setting and scene subset: rates with 95 % Wilson intervals) and writes
+``report.json``, ``report.md`` (two tables) and the plots (:mod:`app.sweeps.plots`):
+
+- :func:`format_comparison`, the README's table: one line per (family, model, scenes), the
+  planner settings side by side in each column (collision, stuck, blocked, success where a
+  route exists, falls, smallest whole-body clearance), in the order the settings first appear
+  in the rows (the sweep file's order);
+- :func:`format_table`, every entry on its own line with all its rates and intervals.
 """
 
 from __future__ import annotations
 
-import itertools
 import json
-import math
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from app.sweeps.runner import read_rows
+from app.sweeps.stats import SPLIT, summarize
 from controllers.errors import StepsafeError
 
-Z95 = 1.959963984540054
-"""two-sided 95 % standard normal quantile"""
-
-
-def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval ``(low, high)`` for ``k`` events in ``n`` trials (``(0, 1)`` when
-    ``n = 0``): ``(p + z^2/2n -/+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``, ``p = k/n``."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    # At k = 0 (k = n) the low (high) end is exactly 0 (1); rounding would leave 1e-17.
-    return (0.0 if k == 0 else centre - half, 1.0 if k == n else centre + half)
-
-
-def _key(row: dict[str, Any]) -> tuple[str, str, str]:
-    return (row["family"], row["planner"], row["model"])
-
-
-def groups(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
-    out: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        out[_key(r)].append(r)
-    return dict(sorted(out.items()))
-
-
-def _pct(values: list[float], q: float) -> float | None:
-    return float(np.percentile(values, q)) if values else None
-
-
-def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One entry per (family, planner, model): counts, rates, intervals, percentiles."""
-    table = []
-    for (family, planner, model), rs in groups(rows).items():
-        ok = [r for r in rs if r.get("error") is None]
-        n = len(ok)
-        collided = sum(bool(r["collisions"]) for r in ok)
-        success = sum(bool(r["success"]) for r in ok)
-        clear = [r["min_clearance_m"] for r in ok if r["min_clearance_m"] is not None]
-        p99 = [r["solve_p99_ms"] for r in ok if r["solve_p99_ms"] is not None]
-        table.append(
-            {
-                "family": family,
-                "planner": planner,
-                "model": model,
-                "runs": n,
-                "errors": len(rs) - n,
-                "success_rate": success / n if n else None,
-                "success_ci": list(wilson(success, n)),
-                "collision_rate": collided / n if n else None,
-                "collision_ci": list(wilson(collided, n)),
-                "collided": collided,
-                "stuck_rate": sum(bool(r["stuck"]) for r in ok) / n if n else None,
-                "fell": sum(bool(r["falls"]) for r in ok),
-                "reached_end_rate": sum(bool(r["reached_end"]) for r in ok) / n if n else None,
-                "clearance_p1_m": _pct(clear, 1),
-                "clearance_p5_m": _pct(clear, 5),
-                "clearance_p50_m": _pct(clear, 50),
-                "infeasible_steps_mean": float(np.mean([r["infeasible_steps"] for r in ok]))
-                if ok
-                else None,
-                "solve_p99_ms_median": _pct(p99, 50),
-            }
-        )
-    return table
+SCENES = {
+    "all": "all",
+    "static": "static",
+    "slow": f"movers <= {SPLIT}x top speed",
+    "fast": f"movers > {SPLIT}x top speed",
+    "moving": "movers",
+}
+"""how a subset (:func:`app.sweeps.stats.subset`) is labelled in the tables"""
 
 
 def _f(value: float | None, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
+def rate_cell(t: dict[str, Any], name: str) -> str:
+    """``"12.5% [9.1, 16.9]"``: entry ``t``'s ``name`` rate and its 95 % interval [%]."""
+    rate = t[f"{name}_rate"]
+    if rate is None:
+        return "-"
+    lo, hi = t[f"{name}_ci"]
+    return f"{rate:.1%} [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
 def format_table(table: list[dict[str, Any]]) -> str:
-    """The safety table as Markdown (printed, written to report.md, pasted into README)."""
+    """Every entry of the summary as a Markdown line (rates with 95 % Wilson intervals)."""
     head = (
-        "| family | planner | model | runs | success | collision rate [95 % CI] | stuck | fell "
-        "| clearance p1 / p5 / p50 [m] | errors |"
+        "| family | model | scenes | planner | runs | success [95 % CI] | success where a route "
+        "exists [95 % CI] | collision [95 % CI] | stuck [95 % CI] | blocked [95 % CI] | fell "
+        "| min clearance [m] | route yes / no / ? | errors |"
     )
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * 14]
     for t in table:
-        lo, hi = t["collision_ci"]
-        clear = " / ".join(_f(t[f"clearance_{q}_m"], ".3f") for q in ("p1", "p5", "p50"))
+        route = f"{t['route_yes']} / {t['route_no']} / {t['route_unknown']}"
         lines.append(
-            f"| {t['family']} | {t['planner']} | {t['model']} | {t['runs']} "
-            f"| {_f(t['success_rate'], '.1%')} "
-            f"| {_f(t['collision_rate'], '.1%')} [{lo:.1%}, {hi:.1%}] "
-            f"| {_f(t['stuck_rate'], '.1%')} | {t['fell']} | {clear} | {t['errors']} |"
+            f"| {t['family']} | {t['model']} | {SCENES[t['subset']]} | {t['planner']} "
+            f"| {t['runs']} | {rate_cell(t, 'success')} | {rate_cell(t, 'success_route')} "
+            f"| {rate_cell(t, 'collision')} | {rate_cell(t, 'stuck')} "
+            f"| {rate_cell(t, 'blocked')} | {t['fell']} | {_f(t['min_clearance_m'], '.3f')} "
+            f"| {route} | {t['errors']} |"
         )
     return "\n".join(lines) + "\n"
 
 
-def _binned(
-    rows: list[dict[str, Any]], field: str, edges: np.ndarray, outcome: str
-) -> tuple[list[float], list[float], list[list[float]], list[int]]:
-    """Per bin ``[edges[i], edges[i+1])``: centre, rate of ``outcome``, Wilson errors, n."""
-    xs, ys, err, ns = [], [], [[], []], []
-    values = np.array([r[field] for r in rows], dtype=float)
-    hits = np.array([bool(r[outcome]) for r in rows])
-    for lo, hi in itertools.pairwise(edges):
-        inside = (values >= lo) & (values < hi)
-        n = int(inside.sum())
-        if n == 0:
-            continue
-        k = int(hits[inside].sum())
-        lo_ci, hi_ci = wilson(k, n)
-        xs.append(float(values[inside].mean()))
-        ys.append(k / n)
-        err[0].append(k / n - lo_ci)
-        err[1].append(hi_ci - k / n)
-        ns.append(n)
-    return xs, ys, err, ns
+_COMPARED = (
+    ("collision [95 % CI]", lambda t: rate_cell(t, "collision")),
+    ("stuck", lambda t: _f(t["stuck_rate"], ".1%")),
+    ("blocked", lambda t: _f(t["blocked_rate"], ".1%")),
+    ("success where a route exists [95 % CI]", lambda t: rate_cell(t, "success_route")),
+    ("fell", lambda t: str(t["fell"])),
+    ("min clearance [m]", lambda t: _f(t["min_clearance_m"], ".3f")),
+)
 
 
-def plots(rows: list[dict[str, Any]], out: Path) -> list[Path]:
-    """collision_vs_speed.png, success_vs_density.png, clearance_hist.png (one line or
-    histogram per family/planner/model; error bars are 95 % Wilson intervals)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ok = [r for r in rows if r.get("error") is None]
-    by = groups(ok)
-    written = []
-    specs = [
-        (
-            "collision_vs_speed.png",
-            "max_speed_ratio",
-            "collisions",
-            "collision rate",
-            "fastest obstacle speed / robot walking speed [-]",
-            0.2,
-        ),
-        (
-            "success_vs_density.png",
-            "density_per_m",
-            "success",
-            "success rate",
-            "clutter density [obstacles per m of path]",
-            0.25,
-        ),
+def format_comparison(table: list[dict[str, Any]], planners: list[str] | None = None) -> str:
+    """The README's table: per (family, model, scenes) one line, each column holding the
+    planner settings side by side (``planners`` in that order; default: as they first appear
+    in ``table``). A setting without runs in a line shows ``-``."""
+    order = planners or list(dict.fromkeys(t["planner"] for t in table))
+    lines_by: dict[tuple[str, str, str], dict[str, dict[str, Any]]] = {}
+    for t in table:
+        lines_by.setdefault((t["family"], t["model"], t["subset"]), {})[t["planner"]] = t
+    cols = [f"{name}: {p}" for name, _ in _COMPARED for p in order]
+    lines = [
+        "| family | model | scenes | runs | " + " | ".join(cols) + " |",
+        "|" + "---|" * (4 + len(cols)),
     ]
-    for name, field, outcome, ylabel, xlabel, width in specs:
-        fig, ax = plt.subplots(figsize=(6.4, 4.0))
-        top = max((r[field] or 0.0 for r in ok), default=0.0)
-        # A bin of its own for exactly 0 (static scenes, or no obstacle), then even bins.
-        edges = np.concatenate(([0.0, 1e-9], np.arange(width, top + width + 1e-9, width)))
-        for (family, planner, model), rs in by.items():
-            xs, ys, err, _ = _binned(rs, field, edges, outcome)
-            label = f"{family} / {planner} / {model}"
-            ax.errorbar(xs, ys, yerr=err, marker="o", capsize=3, label=label)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel(ylabel)
-        ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
-        written.append(out / name)
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for (family, planner, model), rs in by.items():
-        clear = [r["min_clearance_m"] for r in rs if r["min_clearance_m"] is not None]
-        if clear:
-            ax.hist(clear, bins=40, histtype="step", label=f"{family} / {planner} / {model}")
-    ax.axvline(0.0, color="k", lw=0.8)
-    ax.set_xlabel("whole-run minimum clearance to an uninflated obstacle [m] (< 0: collision)")
-    ax.set_ylabel("runs")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "clearance_hist.png", dpi=110)
-    plt.close(fig)
-    written.append(out / "clearance_hist.png")
-    return written
+    for (family, model, sub), by in lines_by.items():
+        runs = sorted({t["runs"] for t in by.values()})
+        cells = [cell(by[p]) if p in by else "-" for _, cell in _COMPARED for p in order]
+        lines.append(
+            f"| {family} | {model} | {SCENES[sub]} | {' / '.join(map(str, runs))} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def planner_order(rows: list[dict[str, Any]]) -> list[str]:
+    """Planner settings in the order they first appear in ``rows``."""
+    return list(dict.fromkeys(r["planner"] for r in rows))
+
+
+def markdown(table: list[dict[str, Any]], planners: list[str]) -> str:
+    """report.md: the comparison table, then every entry."""
+    return (
+        "## Planner settings side by side\n\n"
+        + format_comparison(table, planners)
+        + "\n## Every entry\n\n"
+        + format_table(table)
+    )
 
 
 def report(out: Path, *, plot: bool = True) -> dict[str, Any]:
@@ -208,12 +121,21 @@ def report(out: Path, *, plot: bool = True) -> dict[str, Any]:
     if not rows:
         raise StepsafeError(f"{out}: holds no rows (run `stepsafe sweep run ... --out {out}`)")
     table = summarize(rows)
-    doc = {"format": "stepsafe-sweep-report/1", "rows": len(rows), "table": table}
+    planners = planner_order(rows)
+    doc = {
+        "format": "stepsafe-sweep-report/2",
+        "rows": len(rows),
+        "planners": planners,
+        "split_speed_ratio_top": SPLIT,
+        "table": table,
+    }
     doc["errors"] = [
         {"key": r["key"], "error": r["error"]} for r in rows if r.get("error") is not None
     ][:50]
     (out / "report.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n")
-    (out / "report.md").write_text(format_table(table))
+    (out / "report.md").write_text(markdown(table, planners))
     if plot:
+        from app.sweeps.plots import plots
+
         doc["plots"] = [p.name for p in plots(rows, out)]
     return doc
