@@ -10,7 +10,8 @@ from app.scenes.scene import dump_scene, loads_scene
 from app.scenes.schema import SceneError
 from app.sweeps.family import generate, load_sweep, loads_sweep, scene_features, scene_hash
 from app.sweeps.outcome import longest_stall
-from app.sweeps.report import Z95, format_table, summarize, wilson
+from app.sweeps.report import format_table
+from app.sweeps.stats import Z95, summarize, wilson
 from controllers.navigation.distance import signed_distance
 from controllers.navigation.obstacles import ConstantVelocity, Waypoints
 
@@ -67,9 +68,11 @@ def test_generation_is_deterministic_valid_and_within_the_ranges(name):
 def test_shipped_generation_is_stable():
     # The README's tables were measured on these scenes: a change here changes the family.
     # (The hashes moved once, when scene files gained the planner's `barrier` key: without that
-    # line the TOML hashes to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd.)
+    # line the TOML hashes to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd; moving_crowd's
+    # moved again when its speeds were widened to 0.2-1.6x for issue 14's 0.8x-top-speed split,
+    # from 2836144db58fa0dd.)
     assert scene_hash(generate(load_sweep("static_clutter"), 0)) == "f54b7ec108bb6712"
-    assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "2836144db58fa0dd"
+    assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "800691d95e9cab69"
 
 
 def test_an_overlapping_start_is_redrawn_or_refused():
@@ -165,12 +168,17 @@ def test_summary_counts_and_table():
         return {**base, **outcome, **extra, "solve_p99_ms": 1.0}
 
     rows = [row(0, 1, True), row(1, 0, True), row(2, 0, False), row(3, 0, True, "Boom")]
-    (t,) = summarize(rows)
-    assert (t["runs"], t["errors"], t["collided"]) == (3, 1, 1)
+    (t,) = summarize(rows)  # rows from before blocked and route_exists: those rates are None
+    assert (t["runs"], t["errors"], t["collided"], t["subset"]) == (3, 1, 1, "all")
     assert t["success_rate"] == pytest.approx(2 / 3 - 1 / 3)
     assert t["stuck_rate"] == pytest.approx(1 / 3)
     assert t["collision_ci"] == pytest.approx(list(wilson(1, 3)))
-    assert "| f | p | step | 3 | 33.3% | 33.3% [" in format_table([t])
+    assert (t["blocked_rate"], t["success_route_rate"]) == (None, None)
+    assert t["min_clearance_m"] == pytest.approx(-0.9)
+    lo, hi = wilson(1, 3)
+    assert f"| f | step | all | p | 3 | 33.3% [{100 * lo:.1f}, {100 * hi:.1f}] | - |" in (
+        format_table([t])
+    )
 
 
 def test_progress_line_counts_collisions_and_errors():

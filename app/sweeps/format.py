@@ -130,7 +130,7 @@ class Run(_Table):
         description="path progress [m] that counts as progress for the stuck detector",
     )
     route_corridor: float = Field(
-        1.0,
+        2.0,
         gt=0.0,
         le=100.0,
         description="route_exists: the route keeps the walking centre within this distance "

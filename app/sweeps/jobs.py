@@ -59,7 +59,7 @@ class Job:
     features: dict[str, Any]
     stuck_steps: int = 30
     stuck_progress: float = 0.1
-    route_corridor: float = 1.0
+    route_corridor: float = 2.0
     keep_trace: bool = field(default=True, compare=False)
 
 

@@ -49,8 +49,9 @@ from controllers.navigation.paths import FunctionPath, PolylinePath
 
 CELL = 0.05
 """grid cell side [m] (4-8 cm is the useful range: finer cells narrow the unknown band)"""
-CORRIDOR = 1.0
-"""half-width [m] about the path within which a route must keep the walking centre"""
+CORRIDOR = 2.0
+"""half-width [m] about the path within which a route must keep the walking centre (today's
+planner walked round a wall reaching 1.6 m either side of the path, 1.8 m off it)"""
 _PATH_SAMPLES = 4001  # path points for the corridor test (a few mm apart on a sweep's paths)
 _FOUR = ndimage.generate_binary_structure(2, 1)
 _EIGHT = ndimage.generate_binary_structure(2, 2)

@@ -97,6 +97,8 @@ def entry(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "route_yes": route.count(True),
         "route_no": route.count(False),
         "route_unknown": len(_has(ok, "route_check")) - route.count(True) - route.count(False),
+        # A success where the check found no route would mean the check is too strict.
+        "route_no_succeeded": sum(bool(r["success"]) for r in ok if r.get("route_exists") is False),
         "unavoidable_runs": sum(bool(r.get("unavoidable_steps")) for r in ok),
         "fell": sum(bool(r["falls"]) for r in ok),
         "falls": sum(int(r["falls"]) for r in ok),
