@@ -8,13 +8,7 @@ the same scene. An obstacle closer than ``obstacles.start_clearance`` to either 
 t = 0 is re-drawn. The scene returned has gone through :func:`dump_scene` and
 :func:`loads_scene`, so it is a valid scene and exactly what its TOML file holds.
 
-Movers are aimed at the robot: a mover meets the path at arc length ``s`` (``along`` times the
-path length) when a robot walking ``robot_speed`` would be there, ``t = s / robot_speed``:
-head-on movers come down the path's tangent at ``s``, crossing movers across it, shuttles go
-back and forth across it on waypoints; overtaking movers start at ``s`` walking away along the
-tangent (the robot catches up when they are slower); a pincer is two crossing movers, one from
-each side, at the same speed and meeting point (two obstacles of ``count``; the last draw of
-a scene may leave room for one only, which then crosses alone).
+The parts are drawn by :mod:`app.sweeps.draw` (movers aimed at the robot, pincers).
 """
 
 from __future__ import annotations
@@ -33,11 +27,11 @@ import numpy as np
 from app.scenes.format import Planner
 from app.scenes.scene import Scene, dump_scene, loads_scene
 from app.scenes.schema import SceneError, format_value, validate
+from app.sweeps.draw import Arc, Draw, draw_obstacles, draw_path, near_start, start_footstep
 from app.sweeps.format import HAS_MODE, SWEEP
 from controllers.errors import StepsafeError
-from controllers.navigation.footstep_map import Footstep, FootstepMap
-from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
-from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.footstep_map import FootstepMap
+from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
 from controllers.navigation.planner import PlannerConfig
 
 SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
@@ -176,188 +170,15 @@ def load_sweep(path: str | Path) -> Sweep:
     return loads_sweep(text, source=str(path))
 
 
-# --- drawing -----------------------------------------------------------------------------------
-
-
-class Draw:
-    """Uniform draws from one stream, built from ``Generator.random`` only (stable)."""
-
-    def __init__(self, seed: int, salt: str) -> None:
-        key = int.from_bytes(hashlib.sha256(salt.encode()).digest()[:8], "little")
-        self.rng = np.random.default_rng([seed, key])
-
-    def uniform(self, bounds: list[float]) -> float:
-        lo, hi = bounds
-        return lo + (hi - lo) * float(self.rng.random())
-
-    def integer(self, bounds: list[int]) -> int:
-        """An integer in ``[low, high]``, both included."""
-        lo, hi = bounds
-        return min(hi, lo + math.floor((hi - lo + 1) * float(self.rng.random())))
-
-    def sign(self) -> float:
-        return 1.0 if self.rng.random() < 0.5 else -1.0
-
-    def pick(self, weights: dict[str, float]) -> str:
-        total = sum(weights.values())
-        u = float(self.rng.random()) * total
-        last = ""
-        for name, w in weights.items():
-            if w <= 0:
-                continue
-            last = name
-            if u < w:
-                return name
-            u -= w
-        return last
-
-
-def _r(x: float, digits: int = 3) -> float:
-    return float(round(x, digits)) + 0.0  # + 0.0 turns -0.0 into 0.0
-
-
-class _Arc:
-    """A path sampled densely, by arc length: points and unit tangents at ``s`` [m]."""
-
-    def __init__(self, path: FunctionPath | PolylinePath) -> None:
-        self.points = path.sample(2001)
-        seg = np.hypot(*np.diff(self.points, axis=0).T)
-        self.s = np.concatenate(([0.0], np.cumsum(seg)))
-        self.length = float(self.s[-1])
-
-    def point(self, s: float) -> np.ndarray:
-        return np.array([np.interp(s, self.s, self.points[:, i]) for i in (0, 1)])
-
-    def tangent(self, s: float) -> np.ndarray:
-        i = int(np.clip(np.searchsorted(self.s, s), 1, len(self.s) - 1))
-        d = self.points[i] - self.points[i - 1]
-        return d / np.hypot(*d)
-
-
-def _path(draw: Draw, spec: dict[str, Any]) -> FunctionPath | PolylinePath:
-    kind = draw.pick(spec["kinds"])
-    length = draw.uniform(spec["length"])
-    heading = draw.uniform(spec["heading"])
-    if kind == "points":
-        n = draw.integer(spec["bends"])
-        seg = length / (n + 1)
-        pts, h, p = [(0.0, 0.0)], heading, np.zeros(2)
-        for i in range(n + 1):
-            if i:
-                h += draw.uniform(spec["bend"])
-            p = p + seg * np.array([math.cos(h), math.sin(h)])
-            pts.append((_r(p[0]), _r(p[1])))
-        return PolylinePath(points=tuple(pts), interpolation=spec["interpolation"])
-    slope = _r(math.tan(heading), 4)
-    x_end = _r(length * math.cos(heading))
-    if kind == "sine":
-        return FunctionPath(
-            kind="sine",
-            slope=slope,
-            x_end=x_end,
-            amplitude=_r(draw.uniform(spec["amplitude"])),
-            wavelength=_r(draw.uniform(spec["wavelength"])),
-        )
-    return FunctionPath(kind="line", slope=slope, x_end=x_end)
-
-
-def _mover(ellipse: Ellipse, c: np.ndarray, vel: np.ndarray, name: str) -> Obstacle:
-    moved = Ellipse(center=(_r(c[0]), _r(c[1])), semi_axes=ellipse.semi_axes, yaw=ellipse.yaw)
-    return Obstacle(moved, ConstantVelocity((_r(vel[0], 4), _r(vel[1], 4))), name=name)
-
-
-def _obstacles(
-    draw: Draw, spec: dict[str, Any], arc: _Arc, speed_ref: float, i: int, room: int
-) -> tuple[Obstacle, ...]:
-    """Obstacle ``i``'s draw: one obstacle, or a pincer's two when ``room >= 2``."""
-    motion = draw.pick(spec["motion"])
-    if motion != "pincer":
-        return (_obstacle(draw, spec, arc, speed_ref, i, motion),)
-    s = draw.uniform(spec["along"]) * arc.length
-    p, t = arc.point(s), arc.tangent(s)
-    n = np.array([-t[1], t[0]])
-    axes = (_r(draw.uniform(spec["semi_axis"])), _r(draw.uniform(spec["semi_axis"])))
-    shape = Ellipse(center=(0.0, 0.0), semi_axes=axes, yaw=_r(draw.uniform(spec["yaw"])))
-    v = draw.uniform(spec["speed"]) * speed_ref
-    meet = p + n * draw.uniform(spec["meet_offset"])
-    reach = v * s / speed_ref  # each arrives at the meeting point when the robot would
-    side = draw.sign()
-    pair = [(meet + side * n * reach, -side * n * v), (meet - side * n * reach, side * n * v)]
-    return tuple(
-        _mover(shape, c, vel, f"pincer {i}{tag}")
-        for (c, vel), tag in zip(pair[: min(room, 2)], "ab", strict=False)
-    )
-
-
-def _obstacle(
-    draw: Draw, spec: dict[str, Any], arc: _Arc, speed_ref: float, i: int, motion: str
-) -> Obstacle:
-    s = draw.uniform(spec["along"]) * arc.length
-    p, t = arc.point(s), arc.tangent(s)
-    n = np.array([-t[1], t[0]])
-    axes = (_r(draw.uniform(spec["semi_axis"])), _r(draw.uniform(spec["semi_axis"])))
-    yaw = _r(draw.uniform(spec["yaw"]))
-    v = draw.uniform(spec["speed"]) * speed_ref
-    meet = p + n * draw.uniform(spec["meet_offset"])
-    t_meet = s / speed_ref
-    name = f"{motion} {i}"
-    kind: Static | ConstantVelocity | Waypoints = Static()
-    if motion == "static":
-        placement = draw.pick(spec["placement"])
-        name = f"{placement} {i}"
-        if placement == "on_path":
-            c = p
-        elif placement == "near_path":
-            c = p + n * draw.sign() * draw.uniform(spec["near_offset"])
-        else:
-            w = spec["clutter_width"]
-            c = p + n * draw.uniform([-w, w])
-    elif motion == "head_on":
-        c, vel = meet + t * v * t_meet, -t * v
-        kind = ConstantVelocity((_r(vel[0], 4), _r(vel[1], 4)))
-    elif motion == "crossing":
-        side = draw.sign()
-        c, vel = meet + side * n * v * t_meet, -side * n * v
-        kind = ConstantVelocity((_r(vel[0], 4), _r(vel[1], 4)))
-    elif motion == "overtaking":
-        c, vel = meet, t * v
-        kind = ConstantVelocity((_r(vel[0], 4), _r(vel[1], 4)))
-    else:  # shuttle: across the path through the meeting point, there at about t_meet
-        side = draw.sign()
-        reach = min(max(v * t_meet, 0.5), 3.0)
-        a, b = meet + side * n * reach, meet - side * n * reach
-        c = a
-        if v > 0:
-            pts = ((_r(a[0]), _r(a[1])), (_r(b[0]), _r(b[1])))
-            kind = Waypoints(points=pts, speed=_r(v, 4), loop=True)
-    center = (_r(c[0]), _r(c[1]))
-    return Obstacle(Ellipse(center=center, semi_axes=axes, yaw=yaw), motion=kind, name=name)
-
-
-def _near_start(e: Ellipse, feet: np.ndarray, grow: float) -> bool:
-    """Whether ellipse ``e`` grown by ``grow`` [m] covers one of the (2, 2) start ``feet``."""
-    grown = Ellipse(e.center, (e.semi_axes[0] + grow, e.semi_axes[1] + grow), e.yaw)
-    return bool(grown.contains(feet).any())
-
-
-def _start(arc: _Arc, fmap: FootstepMap) -> Footstep:
-    """The left stance foot half a step width left of the path's start, heading along it, so
-    the walking centre starts on the path."""
-    p, t = arc.point(0.0), arc.tangent(0.0)
-    n = np.array([-t[1], t[0]])
-    foot = p + n * fmap.step_width / 2
-    return Footstep(_r(foot[0]), _r(foot[1]), _r(math.atan2(t[1], t[0])), "left")
-
-
 def generate(sweep: Sweep, seed: int) -> Scene:
     """Scene ``seed`` of ``sweep``, with the first planner setting and model (a valid scene:
     what its TOML file, :func:`dump_scene`, reads back as)."""
     doc = sweep.doc
     draw = Draw(seed, sweep.name)
     fmap = FootstepMap()
-    path = _path(draw, doc["path"])
-    arc = _Arc(path)
-    start = _start(arc, fmap)
+    path = draw_path(draw, doc["path"])
+    arc = Arc(path)
+    start = start_footstep(arc, fmap)
     feet = np.array([start.position, fmap.next(start, 0.0, stop=True).position])
     spec = doc["obstacles"]
     grow = spec["start_clearance"]
@@ -366,8 +187,8 @@ def generate(sweep: Sweep, seed: int) -> Scene:
     i = 0
     while len(obstacles) < count:
         for _ in range(_MAX_REDRAWS):
-            drawn = _obstacles(draw, spec, arc, sweep.robot_speed, i, count - len(obstacles))
-            if not any(_near_start(o.ellipse, feet, grow) for o in drawn):
+            drawn = draw_obstacles(draw, spec, arc, sweep.robot_speed, i, count - len(obstacles))
+            if not any(near_start(o.ellipse, feet, grow) for o in drawn):
                 obstacles.extend(drawn)
                 i += 1
                 break

@@ -186,7 +186,8 @@ def base_row(job: Job) -> dict[str, Any]:
 
 def run_job(job: Job) -> dict[str, Any]:
     """Run one job; return ``{"row": ..., "trace_csv": ...}`` (the trace only when the run
-    collided, fell or got stuck, so the parent can save it next to the replayable scene)."""
+    collided, fell, got stuck or was blocked, so the parent can save it next to the
+    replayable scene)."""
     from app.runs.session import Session
 
     row = base_row(job)

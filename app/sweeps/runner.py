@@ -5,9 +5,9 @@ Output folder layout:
 - ``rows.jsonl``: one JSON row per finished job (:mod:`app.sweeps.jobs`), appended and flushed
   as each job finishes, in completion order; a line is written whole or (after a hard kill)
   cut short, and a cut-short last line is dropped on ``--resume``;
-- ``failures/KEY.toml`` and ``failures/KEY.trace.csv``: every run that collided, fell or got
-  stuck, as a scene ``stepsafe play`` replays, and the trace it gave (``stepsafe play KEY.toml
-  --out o`` writes an identical ``o/trace.csv``);
+- ``failures/KEY.toml`` and ``failures/KEY.trace.csv``: every run that collided, fell, got
+  stuck or was blocked, as a scene ``stepsafe play`` replays, and the trace it gave
+  (``stepsafe play KEY.toml --out o`` writes an identical ``o/trace.csv``);
 - ``runs.jsonl``: one line per invocation (workers, scheduler, jobs done, elapsed, rate).
 
 Local runs use a ``multiprocessing`` pool of spawned processes (one job at a time each, SIGINT
