@@ -93,20 +93,21 @@ def route_exists(
     ix, iy = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
     centres = lo + (np.stack((ix, iy), axis=-1) + 0.5) * cell  # (nx, ny, 2)
     flat = centres.reshape(-1, 2)
-    near, _ = cKDTree(path_points).query(flat, distance_upper_bound=corridor + cell)
-    inside = (near <= corridor).reshape(shape)
-    if obstacles:
-        ells = [o.ellipse_at(t) for o in obstacles]
-        d = signed_distance(
-            flat[:, None, :],
-            np.array([e.center for e in ells]),
-            np.array([e.semi_axes for e in ells]),
-            np.array([e.yaw for e in ells]),
-        ).min(axis=1)
-        d = d.reshape(shape)
-    else:
-        d = np.full(shape, np.inf)
+    to_path, _ = cKDTree(path_points).query(flat, distance_upper_bound=corridor + cell)
+    inside = (to_path <= corridor).reshape(shape)
     delta = cell / math.sqrt(2.0)
+    # Signed distance to the nearest obstacle, computed only where it can matter: a cell
+    # farther than max(a, b) + radius + delta from an ellipse's centre is clear of it in both
+    # grids, so it keeps +inf there (a tenth of the work on a sweep's scenes).
+    d = np.full(len(flat), np.inf)
+    for o in obstacles:
+        e = o.ellipse_at(t)
+        reach = max(e.semi_axes) + radius + delta + cell
+        near = np.flatnonzero(np.hypot(*(flat - e.center).T) <= reach)
+        if len(near):
+            here = signed_distance(flat[near], np.array(e.center), np.array(e.semi_axes), e.yaw)
+            d[near] = np.minimum(d[near], here)
+    d = d.reshape(shape)
 
     def index(p: np.ndarray) -> tuple[int, int]:
         i, j = np.floor((p - lo) / cell).astype(int)
