@@ -225,12 +225,13 @@ def test_the_report_splits_moving_scenes_at_0_8_of_the_top_speed():
     lines = text.splitlines()
     assert lines[0].startswith(
         "| family | model | scenes | runs | collision [95 % CI]: paper | collision [95 % CI]: "
-        "horizon | stuck: paper | stuck: horizon |"
+        "horizon | stuck [95 % CI]: paper | stuck [95 % CI]: horizon |"
     )
     lo, hi = wilson(1, 3)
     assert lines[3] == (
         f"| f | step | movers <= 0.8x top speed | 3 | 33.3% [{100 * lo:.1f}, {100 * hi:.1f}] "
-        "| 0.0% [0.0, 56.1] | 0.0% | 0.0% | 0.0% | 0.0% | 66.7% [20.8, 93.9] "
+        "| 0.0% [0.0, 56.1] | 0.0% [0.0, 56.1] | 0.0% [0.0, 56.1] | 0.0% [0.0, 56.1] "
+        "| 0.0% [0.0, 56.1] | 66.7% [20.8, 93.9] "
         "| 100.0% [43.9, 100.0] | 0 | 0 | -0.100 | 0.200 |"
     )
 

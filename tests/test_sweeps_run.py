@@ -75,11 +75,13 @@ def test_dask_local_cluster_gives_the_rows_of_the_local_pool(local_run, tmp_path
 
 def test_a_saved_failing_scene_replays_byte_for_byte(local_run, tmp_path, capsys):
     _, out = local_run
+
+    def failed(r):
+        return r["stuck"] or r["blocked"] or r["collisions"] or r["falls"]
+
     saved = [r for r in read_rows(out) if r.get("saved")]
-    assert saved and all(r["stuck"] or r["collisions"] or r["falls"] for r in saved)
-    assert {r["key"] for r in saved} == {
-        r["key"] for r in read_rows(out) if r["stuck"] or r["collisions"] or r["falls"]
-    }
+    assert saved and all(failed(r) for r in saved)
+    assert {r["key"] for r in saved} == {r["key"] for r in read_rows(out) if failed(r)}
     for r in saved[:3]:
         scene = out / r["saved"]
         main(["play", str(scene), "--out", str(tmp_path / r["key"]), "--no-plot"])

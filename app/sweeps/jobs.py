@@ -29,7 +29,7 @@ import traceback
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.scenes.scene import Scene, dump_scene, load_scene, loads_scene
 from app.sweeps.family import Sweep, generate, max_obstacle_speed, scene_features, scene_hash
@@ -38,6 +38,9 @@ from app.sweeps.outcome import stall_outcome
 from app.sweeps.route import scene_route
 from controllers.errors import StepsafeError
 from controllers.navigation.footstep_map import Footstep
+
+if TYPE_CHECKING:
+    from app.runs.session import Session
 
 WALL_FIELDS = ("wall_s", "solve_p50_ms", "solve_p99_ms")
 """Row fields measured on the wall clock: the only ones that differ between two runs."""
@@ -153,7 +156,7 @@ def _progress(scene: Scene, rows: list) -> list[float]:
     return out
 
 
-def _route(scene: Scene, session: Any, corridor: float) -> dict[str, Any]:
+def _route(scene: Scene, session: Session, corridor: float) -> dict[str, Any]:
     """The route check and the top-speed ratio, with the walker's own map and limits (MuJoCo:
     the identified map and its error bound)."""
     fmap = session.walker.footstep_map
@@ -198,6 +201,7 @@ def run_job(job: Job) -> dict[str, Any]:
         while not session.done:
             session.step()
         trace = session.trace
+        route = _route(scene, session, job.route_corridor)
     except Exception as exc:  # a failing scene is a row, never a lost sweep
         last = traceback.extract_tb(exc.__traceback__)[-1:]
         where = f" ({Path(last[0].filename).name}:{last[0].lineno})" if last else ""
@@ -221,7 +225,7 @@ def run_job(job: Job) -> dict[str, Any]:
         min_clearance_m=s["min_clearance_m"],
         falls=s["falls"],
         **outcome,
-        **_route(scene, session, job.route_corridor),
+        **route,
         infeasible_steps=s["infeasible_steps"],
         fallbacks=dict(sorted(fallbacks.items())),
         solve_p50_ms=s["solve_time"]["p50_ms"],

@@ -66,8 +66,8 @@ def format_table(table: list[dict[str, Any]]) -> str:
 
 _COMPARED = (
     ("collision [95 % CI]", lambda t: rate_cell(t, "collision")),
-    ("stuck", lambda t: _f(t["stuck_rate"], ".1%")),
-    ("blocked", lambda t: _f(t["blocked_rate"], ".1%")),
+    ("stuck [95 % CI]", lambda t: rate_cell(t, "stuck")),
+    ("blocked [95 % CI]", lambda t: rate_cell(t, "blocked")),
     ("success where a route exists [95 % CI]", lambda t: rate_cell(t, "success_route")),
     ("fell", lambda t: str(t["fell"])),
     ("min clearance [m]", lambda t: _f(t["min_clearance_m"], ".3f")),
