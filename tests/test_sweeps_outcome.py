@@ -20,6 +20,7 @@ from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from controllers.results import PlannerState
+from robot.gait_config import GaitConfig
 
 R = half_width(FootstepMap())  # 0.165 m: the robot's half-width on the kinematic map
 BAND = 2 * CELL * math.sqrt(2)  # gaps within this of 2 R may be "unknown"
@@ -132,7 +133,8 @@ def test_a_gap_wider_than_the_robot_has_a_route(tmp_path):
         tmp_path, [Obstacle(Ellipse((1.5, 3.0), (0.2, 0.2), 0.0), ConstantVelocity((0.0, -0.2)))]
     )
     assert moving["route_check"] == "t0_snapshot"
-    assert moving["max_speed_ratio_top"] == pytest.approx(0.2 / (0.165 / 0.45), abs=1e-4)
+    top = GaitConfig().limits.max_length / 0.45  # the walker's top speed [m/s]
+    assert moving["max_speed_ratio_top"] == pytest.approx(0.2 / top, abs=1e-4)
 
 
 # --- the route check ------------------------------------------------------------------------
