@@ -208,9 +208,13 @@ class LinearMpcDcbf:
         *,
         previous_length: float | None = None,
         first: bool = False,
+        reference: np.ndarray | None = None,
     ) -> MpcPlan:
         """Plan N steps from touchdown ``step`` at ``time`` [s]; ``previous_length`` [m] is the
-        step just taken (None: this planner's last first step, or the nominal length)."""
+        step just taken (None: this planner's last first step, or the nominal length);
+        ``first``: the first step from standing (no side step). ``reference`` (N, 3): the
+        commands to linearize about instead of the shifted previous plan (e.g. this stance's
+        last solution: one more sequential-QP iteration)."""
         t0 = _time.perf_counter()
         fmap = self.footstep_map
         self.tracker.update(fmap.centre(step))
@@ -218,7 +222,11 @@ class LinearMpcDcbf:
             previous_length = (
                 fmap.nominal_length if self._previous is None else float(self._previous[0, 1])
             )
-        if self._previous is None:
+        if reference is not None:
+            ref = np.asarray(reference, dtype=float)
+            n = self.config.horizon
+            check(ref.shape == (n, 3), "reference", ref.shape, f"must have shape ({n}, 3)")
+        elif self._previous is None:
             ref = self.nominal()
         else:  # the previous plan shifted by one step, its last command repeated
             ref = np.vstack((self._previous[1:], self._previous[-1:]))

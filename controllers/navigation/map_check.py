@@ -44,7 +44,8 @@ class MapCheck(NamedTuple):
     """A footstep sequence measured on the map.
 
     Attributes:
-        sole: (N,) least signed distance [m] of footstep j's sole to any obstacle at ``t_j``.
+        sole: (N,) least signed distance [m] of footstep j's sole to any obstacle at ``t_j``
+            where it may be negative (exact), else a lower bound of it >= 0.
         dcbf: (N,) least D-CBF margin [m] of step j,
             ``min_i h_i(p_{j+1}, t_{j+1}) - (1 - gamma) h_i(p_j, t_j)`` (inf without obstacles).
     """
@@ -94,15 +95,40 @@ def check_on_map(
     axes = np.array([o.ellipse.semi_axes for o in obstacles])
     yaw = np.array([o.ellipse.yaw for o in obstacles])
 
-    def h(step: Footstep, t: float) -> np.ndarray:
-        centres = np.array([o.center_at(t) for o in obstacles])
-        return signed_distance(step.position, centres, axes, yaw) - radius
+    def centres(t: float) -> np.ndarray:
+        return np.array([o.center_at(t) for o in obstacles])
 
-    before = h(start, time)
+    before = signed_distance(start.position, centres(time), axes, yaw) - radius
     for j, step in enumerate(footsteps):
         t = time + (j + 1) * step_time
-        sole[j] = min(sole_distance(o, step, t, foot) for o in obstacles)
-        after = h(step, t)
+        at = centres(t)
+        sole[j] = _least_sole_distance(obstacles, at, axes, yaw, step, t, foot)
+        after = signed_distance(step.position, at, axes, yaw) - radius
         dcbf[j] = float((after - (1.0 - gamma) * before).min())
         before = after
     return MapCheck(sole, dcbf)
+
+
+def _least_sole_distance(
+    obstacles: Sequence[Obstacle],
+    centres: np.ndarray,
+    axes: np.ndarray,
+    yaw: np.ndarray,
+    step: Footstep,
+    t: float,
+    foot: FootGeometry,
+) -> float:
+    """The least sole distance [m] to the obstacles (at ``centres`` (K, 2), time ``t``), exact
+    where it may be negative, else a lower bound >= 0.
+
+    The sole lies within ``foot.radius`` of the footstep point and the signed distance is
+    1-Lipschitz, so ``dist(p) - foot.radius`` bounds it from below: the exact rectangle
+    distance (~100 ellipse distances) is taken only for obstacles where that bound is
+    negative.
+    """
+    bound = signed_distance(step.position, centres, axes, yaw) - foot.radius
+    best = float(bound.min())
+    if best >= 0.0:
+        return best
+    exact = [sole_distance(obstacles[i], step, t, foot) for i in np.flatnonzero(bound < 0.0)]
+    return min(min(exact), float(bound[bound >= 0.0].min(initial=np.inf)))

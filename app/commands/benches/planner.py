@@ -30,6 +30,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeat", type=int, default=5, help="timed solves per program (exact)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random scenes")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument(
+        "--situations", type=int, default=100, help="situations per case (planner vs MPC section)"
+    )
+    parser.add_argument(
+        "--horizon", type=int, default=None, help="N of the horizon mode and the MPC baseline"
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="a few programs and situations (a smoke run)"
+    )
 
 
 def _problems(k: int, n: int, rng) -> tuple[list, list, list]:
@@ -203,11 +212,18 @@ def measure(problems_per_k: int, repeat: int, seed: int) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.commands.benches import planner_horizon
     from controllers.errors import check
 
+    if args.quick:
+        args.problems, args.repeat, args.situations = 10, 1, 5
     check(args.problems >= 10, "--problems", args.problems, "must be >= 10")
     check(args.repeat >= 1, "--repeat", args.repeat, "must be >= 1")
+    check(args.situations >= 1, "--situations", args.situations, "must be >= 1")
+    horizon = planner_horizon.default_horizon() if args.horizon is None else args.horizon
+    check(1 <= horizon <= 50, "--horizon", horizon, "must be in [1, 50]")
     result = measure(args.problems, args.repeat, args.seed)
+    result["horizon_comparison"] = planner_horizon.measure(args.situations, horizon, args.seed)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -247,4 +263,5 @@ def run(args: argparse.Namespace) -> int:
     print(f"exact solver growth K=10 -> 1000: {result['exact_growth_10_to_1000']:.1f}x")
     for name, ok in result["targets"].items():
         print(f"target {name}: {'met' if ok else 'NOT met'}")
+    planner_horizon.report(result["horizon_comparison"])
     return 0
