@@ -41,6 +41,7 @@ import numpy as np
 
 from controllers.angles import wrap
 from controllers.errors import check
+from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.distance import distance_and_normal, signed_distance
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
@@ -121,6 +122,8 @@ class LinearMpcDcbf:
         self.obstacles = tuple(obstacles)
         self._axes = np.array([o.ellipse.semi_axes for o in self.obstacles]).reshape(-1, 2)
         self._yaw = np.array([o.ellipse.yaw for o in self.obstacles], dtype=float)
+        # the poses at each step's time, vectorized (only its centres are used)
+        self._poses = EllipseBarrier(self.obstacles, gamma=self.config.gamma)
         self._previous = None
 
     def reset(self) -> None:
@@ -133,7 +136,8 @@ class LinearMpcDcbf:
         return signed_distance(point, self._centres(t), self._axes, self._yaw) - self.config.radius
 
     def _centres(self, t: float) -> np.ndarray:
-        return np.array([o.center_at(t) for o in self.obstacles]).reshape(-1, 2)
+        """(K, 2) obstacle centres at time ``t`` [s] [m]."""
+        return self._poses.centres(t)
 
     def nominal(self) -> np.ndarray:
         """(N, 3) the straight nominal rollout's commands."""

@@ -1,5 +1,5 @@
 """The linearized MPC-DCBF baseline's program as data: its parameters, the linearization about
-the reference (:meth:`controllers.navigation.linear_setup.LinearMpcDcbf.linearize` fills it) and
+the reference (:meth:`controllers.navigation.linear_mpc.LinearMpcDcbf.linearize` fills it) and
 the condensed QP in the stacked commands ``u = (dphi (N), l (N), s (N))``, solved by clarabel
 directly (:func:`solve_condensed`). The condensed form eliminates the states; the cvxpy program
 (:mod:`controllers.navigation.linear_mpc_cvxpy`) keeps them as variables with equality rows,

@@ -248,23 +248,28 @@ def report(section: dict) -> None:
     n, h = section["situations_per_case"], section["horizon"]
     print(
         f"\nplanner vs linearized MPC-DCBF baseline (N = {h}), {n} situations per case; "
-        f"on the footstep map: unsafe (whole plan / first step), infeasible"
+        "on the footstep map"
     )
     if not section["horizon_mode_available"]:
         print("(horizon mode not in this build: its rows and the ratios to it are null)")
     head = f"{'case':<11} {'method':<23} {'median us':>10} {'p99 us':>10}"
-    print(f"{head} {'unsafe':>7} {'first':>6} {'infeas':>7} {'x horizon':>10}")
+    print(f"{head} {'unsafe':>7} {'first':>6} {'sole':>5} {'dcbf':>5} {'infeas':>7} {'x hor.':>7}")
     for case, row in section["by_case"].items():
         for name, r in row.items():
             if r is None:
                 print(f"{case:<11} {name:<23} {'n/a':>10}")
                 continue
             ratio = r.get("ratio_to_horizon")
-            x = f"{ratio['median']:>10.1f}" if ratio else f"{'':>10}"
+            x = f"{ratio['median']:>7.1f}" if ratio else f"{'':>7}"
             print(
                 f"{case:<11} {name:<23} {r['median_us']:>10.1f} {r['p99_us']:>10.1f} "
                 f"{r['unsafe_fraction']:>7.0%} {r['first_unsafe_fraction']:>6.0%} "
+                f"{r['collision_fraction']:>5.0%} {r['dcbf_violation_fraction']:>5.0%} "
                 f"{r['infeasible_fraction']:>7.0%} {x}"
             )
+    print(
+        "unsafe: a sole overlaps (sole) or the true D-CBF fails (dcbf) on some planned step; "
+        "first: on the committed step; infeas: no solution (the planner falls back)"
+    )
     for name, ok in section["targets"].items():
         print(f"target {name}: {'n/a' if ok is None else 'met' if ok else 'NOT met'}")
