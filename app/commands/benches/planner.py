@@ -27,7 +27,12 @@ KS = (1, 10, 100, 1000)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--problems", type=int, default=100, help="programs per K")
-    parser.add_argument("--repeat", type=int, default=5, help="timed solves per program (exact)")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=5,
+        help="timed solves per program (exact; planner vs MPC: best of min(repeat, 3))",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the random scenes")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument(
@@ -223,7 +228,9 @@ def run(args: argparse.Namespace) -> int:
     horizon = planner_horizon.default_horizon() if args.horizon is None else args.horizon
     check(1 <= horizon <= 50, "--horizon", horizon, "must be in [1, 50]")
     result = measure(args.problems, args.repeat, args.seed)
-    result["horizon_comparison"] = planner_horizon.measure(args.situations, horizon, args.seed)
+    result["horizon_comparison"] = planner_horizon.measure(
+        args.situations, horizon, args.seed, min(args.repeat, 3)
+    )
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

@@ -4,7 +4,8 @@ linearized MPC-DCBF baseline (:mod:`controllers.navigation.linear_mpc`), on the 
 Situations: a stance foot among K = 1, 10, 100 random elliptic obstacles near a sinusoidal path
 (half of them with an obstacle right at the next step), static, or moving at 0.05-0.25 m/s
 roughly towards the robot; every stance starts clear (the barrier disc outside every
-obstacle). On each, one timed call of:
+obstacle). On each, the best of ``repeat`` timed calls (each from a fresh or reset planner,
+so every repeat gives the same answer) of:
 
 - ``decide`` with ``mode="paper"`` and with ``mode="horizon"`` (``horizon = N``; skipped, and
   reported as ``null``, while ``PlannerConfig`` has no ``mode`` field);
@@ -124,7 +125,7 @@ class _Tally:
         }
 
 
-def _case(situations, horizon: int, mpcs: dict) -> dict:
+def _case(situations, horizon: int, mpcs: dict, repeat: int) -> dict:
     """Every method on the situations of one (K, motion) case."""
     from controllers.navigation.config import PlannerConfig
     from controllers.navigation.footstep_map import FootstepMap
@@ -149,27 +150,36 @@ def _case(situations, horizon: int, mpcs: dict) -> dict:
         )
         return full, MapCheck(full.sole[:1], full.dcbf[:1])
 
-    def record(name, step, obstacles, plan):
+    def record(name, step, obstacles, plan, seconds):
         checks = (None, None)
         if plan.status == Status.OPTIMAL:
             checks = measure(step, obstacles, list(plan.footsteps))
-        tallies[name].add(plan.solve_time, plan.status, *checks)
+        tallies[name].add(seconds, plan.status, *checks)
+
+    def best_plan(mpc, step, reference=None):
+        """Best of ``repeat`` calls from a reset planner (each makes the same plan)."""
+        seconds = math.inf
+        for _ in range(repeat):
+            mpc.reset()
+            plan = mpc.plan(step, 0.0, reference=reference)
+            seconds = min(seconds, plan.solve_time)
+        return plan, seconds
 
     for i, (step, obstacles) in enumerate(situations):
         for name, fields in modes.items():
-            planner = NavigationPlanner(
-                PlannerConfig(**fields),
-                footstep_map=fmap,
-                path=path,
-                obstacles=obstacles,
-                limits=limits,
-            )
-            if i == 0:  # warm-up outside the timing
-                planner.decide(step, 0.0)
-                planner.reset()
-            t0 = time.perf_counter()
-            dec = planner.decide(step, 0.0)
-            seconds = time.perf_counter() - t0
+            seconds = math.inf
+            for r in range(repeat + (i == 0)):  # a fresh planner each time: the same decision
+                planner = NavigationPlanner(
+                    PlannerConfig(**fields),
+                    footstep_map=fmap,
+                    path=path,
+                    obstacles=obstacles,
+                    limits=limits,
+                )
+                t0 = time.perf_counter()
+                dec = planner.decide(step, 0.0)
+                if r or i:  # the very first call is a warm-up outside the timing
+                    seconds = min(seconds, time.perf_counter() - t0)
             feet = list(dec.plan) if dec.plan else [dec.next_step]
             tallies[name].add(seconds, dec.status, *measure(step, obstacles, feet))
         for backend, mpc in mpcs.items():
@@ -177,13 +187,11 @@ def _case(situations, horizon: int, mpcs: dict) -> dict:
             mpc.set_obstacles(obstacles)
             if i == 0:  # compile (cvxpy) and first solve outside the timing
                 mpc.plan(step, 0.0)
-                mpc.reset()
-            cold = mpc.plan(step, 0.0)
-            record(f"mpc_{backend}", step, obstacles, cold)
+            cold, seconds = best_plan(mpc, step)
+            record(f"mpc_{backend}", step, obstacles, cold, seconds)
             if backend == "cvxpy" and cold.status == Status.OPTIMAL:
-                mpc.reset()
-                warm = mpc.plan(step, 0.0, reference=cold.commands)
-                record("mpc_cvxpy_relinearized", step, obstacles, warm)
+                warm, seconds = best_plan(mpc, step, cold.commands)
+                record("mpc_cvxpy_relinearized", step, obstacles, warm, seconds)
     out = {name: t.summary() if t.times else None for name, t in tallies.items()}
     out.setdefault("horizon", None)
     for name in MPC_METHODS:
@@ -202,7 +210,7 @@ def _case(situations, horizon: int, mpcs: dict) -> dict:
     return out
 
 
-def measure(situations_per_case: int, horizon: int, seed: int) -> dict:
+def measure(situations_per_case: int, horizon: int, seed: int, repeat: int = 1) -> dict:
     """The section's result (see the module docstring); JSON-ready."""
     import numpy as np
 
@@ -226,7 +234,7 @@ def measure(situations_per_case: int, horizon: int, seed: int) -> dict:
     for motion in MOTIONS:
         for k in KS:
             situations = _situations(k, situations_per_case, motion == "moving", rng)
-            by[f"{motion}_k{k}"] = _case(situations, horizon, mpcs)
+            by[f"{motion}_k{k}"] = _case(situations, horizon, mpcs, repeat)
     ratios = [
         case["mpc_cvxpy"]["ratio_to_horizon"]["median"]
         for case in by.values()
@@ -236,6 +244,7 @@ def measure(situations_per_case: int, horizon: int, seed: int) -> dict:
         "horizon": horizon,
         "horizon_mode_available": horizon_available(),
         "situations_per_case": situations_per_case,
+        "repeat": repeat,
         "by_case": by,
         "targets": {
             "horizon_10x_faster_than_mpc_cvxpy": (min(ratios) >= 10.0) if ratios else None,
