@@ -68,6 +68,22 @@ def test_without_obstacles_the_mpc_walks_onto_the_path_within_the_walkers_limits
     assert step.x > 40 * 0.12  # it walks on, faster than the nominal 0.10 m steps
 
 
+def test_among_obstacles_every_committed_command_is_one_the_walker_takes():
+    mpc, limits = _mpc("clarabel", OBSTACLES), StepLimits()
+    step, t, previous, sides = Footstep(0.0, 0.0, 0.0, "left"), 0.0, 0.0, []
+    for i in range(25):
+        plan = mpc.plan(step, t, previous_length=previous, first=i == 0)
+        if plan.status != Status.OPTIMAL:
+            break
+        dphi, length, side = plan.commands[0]
+        swing = "right" if step.side == "left" else "left"
+        limits.check(dphi, length, side, swing, previous, first=i == 0)
+        sides.append(side)
+        step, t, previous = plan.footsteps[0], t + FMAP.step_time, length
+    assert i >= 10  # it planned a while before any infeasible program
+    assert max(abs(s) for s in sides) > 1e-3  # near the obstacles it stepped aside
+
+
 def test_the_linear_model_is_exact_at_the_reference():
     mpc = _mpc(obstacles=OBSTACLES)
     step = Footstep(0.1, -0.05, 0.15, "right")
