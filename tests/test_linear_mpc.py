@@ -144,6 +144,8 @@ def test_a_reference_of_the_wrong_shape_is_refused():
         ParameterError, match=re.escape("MpcConfig.horizon = 0: must be an int >= 1")
     ):
         MpcConfig(horizon=0)
+    with pytest.raises(ParameterError, match=re.escape("obstacles[1] = 3: an Obstacle")):
+        _mpc(obstacles=(OBSTACLES[0], 3))
 
 
 def _brute_sole_distance(obstacle, step, t, n=60):

@@ -101,6 +101,9 @@ class LinearMpcDcbf:
         backend: Backend = "cvxpy",
     ) -> None:
         check(backend in ("cvxpy", "clarabel"), "backend", backend, "'cvxpy' or 'clarabel'")
+        check(isinstance(footstep_map, FootstepMap), "footstep_map", footstep_map, "FootstepMap")
+        check(limits is None or isinstance(limits, StepLimits), "limits", limits, "StepLimits")
+        check(config is None or isinstance(config, MpcConfig), "config", config, "MpcConfig")
         self.footstep_map = footstep_map
         self.limits = StepLimits() if limits is None else limits
         self.config = MpcConfig() if config is None else config
@@ -114,12 +117,15 @@ class LinearMpcDcbf:
         return MpcSetup(self.footstep_map, self.limits, self.config)
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
+        check(isinstance(path, FunctionPath | PolylinePath), "path", path, "a path")
         self.path = path
         self.tracker = path.tracker()
         self._previous: np.ndarray | None = None
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
+        for i, o in enumerate(self.obstacles):
+            check(isinstance(o, Obstacle), f"obstacles[{i}]", o, "an Obstacle")
         self._axes = np.array([o.ellipse.semi_axes for o in self.obstacles]).reshape(-1, 2)
         self._yaw = np.array([o.ellipse.yaw for o in self.obstacles], dtype=float)
         # the poses at each step's time, vectorized (only its centres are used)
