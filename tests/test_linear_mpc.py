@@ -72,12 +72,12 @@ def test_among_obstacles_every_committed_command_is_one_the_walker_takes():
     mpc, limits = _mpc("clarabel", OBSTACLES), StepLimits()
     step, t, previous, sides = Footstep(0.0, 0.0, 0.0, "left"), 0.0, 0.0, []
     for i in range(25):
-        plan = mpc.plan(step, t, previous_length=previous, first=i == 0)
+        plan = mpc.plan(step, t, previous_length=previous, step_index=i)
         if plan.status != Status.OPTIMAL:
             break
         dphi, length, side = plan.commands[0]
         swing = "right" if step.side == "left" else "left"
-        limits.check(dphi, length, side, swing, previous, first=i == 0)
+        limits.check(dphi, length, side, swing, previous, step=i)
         sides.append(side)
         step, t, previous = plan.footsteps[0], t + FMAP.step_time, length
     assert i >= 10  # it planned a while before any infeasible program

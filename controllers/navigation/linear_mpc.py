@@ -158,7 +158,7 @@ class LinearMpcDcbf:
         reference: np.ndarray,
         *,
         previous_length: float,
-        first: bool = False,
+        step_index: int | None = None,
     ) -> Linearization:
         """The program's data at stance ``step``, time ``time`` [s], about the (N, 3)
         ``reference`` commands; the tracker must be at this stance already."""
@@ -195,8 +195,8 @@ class LinearMpcDcbf:
             offsets[j] = hj - normals[j] @ p_ref[j]
             near[j] = hj.min() if k else np.inf
         side_ok = near < cfg.side_zone
-        if first:
-            side_ok[0] = False
+        if step_index is not None:  # no side step before first_side_step from standing
+            side_ok &= step_index + np.arange(n) >= lim.first_side_step
         toward = np.array([-1.0 if s.side == "left" else 1.0 for s in stance])  # swing side
         s_lo = np.where(side_ok & (toward < 0), -lim.max_side, 0.0)
         s_hi = np.where(side_ok & (toward > 0), lim.max_side, 0.0)
@@ -209,7 +209,8 @@ class LinearMpcDcbf:
         along = np.cos(phi_ref - theta)
         return Linearization(step.heading, step.position, ref, phi_ref, p_ref, a, bl, bs, c,
                              grad, ek, e0, theta, along, normals, offsets, h0, l_hi, s_lo, s_hi,
-                             float(previous_length), change0)  # fmt: skip
+                             float(previous_length), change0,
+                             np.where(side_ok, lim.side_turn, lim.max_turn))  # fmt: skip
 
     def plan(
         self,
@@ -217,12 +218,13 @@ class LinearMpcDcbf:
         time: float,
         *,
         previous_length: float | None = None,
-        first: bool = False,
+        step_index: int | None = None,
         reference: np.ndarray | None = None,
     ) -> MpcPlan:
         """Plan N steps from touchdown ``step`` at ``time`` [s]; ``previous_length`` [m] is the
         step just taken (None: this planner's last first step, or the nominal length);
-        ``first``: the first step from standing (no side step). ``reference`` (N, 3): the
+        ``step_index``: the next step's index from standing (0 the first; None: well after
+        the start), for the walker's ``first_side_step``. ``reference`` (N, 3): the
         commands to linearize about instead of the shifted previous plan (e.g. this stance's
         last solution: one more sequential-QP iteration)."""
         t0 = _time.perf_counter()
@@ -240,7 +242,9 @@ class LinearMpcDcbf:
             ref = self.nominal()
         else:  # the previous plan shifted by one step, its last command repeated
             ref = np.vstack((self._previous[1:], self._previous[-1:]))
-        lin = self.linearize(step, time, ref, previous_length=previous_length, first=first)
+        lin = self.linearize(
+            step, time, ref, previous_length=previous_length, step_index=step_index
+        )
         if self.backend == "cvxpy":
             status, u, objective = self._cvxpy_program().solve(lin)
         else:

@@ -39,6 +39,7 @@ class CvxpyMpcProgram:
             param(name, n) for name in ("gx", "gy", "ek", "e0", "theta", "along")
         )
         l_hi, s_lo, s_hi = param("l_hi", n), param("s_lo", n), param("s_hi", n)
+        turn_hi = param("turn_hi", n, nonneg=True)
         l_prev, change0 = param("l_prev"), param("change0", nonneg=True)
         steps = np.arange(1, n + 1, dtype=float)
         px_prev = (
@@ -58,7 +59,7 @@ class CvxpyMpcProgram:
             + cp.multiply(bsx, side) + cx,
             py == py_prev + cp.multiply(ay, phi) + cp.multiply(bly, length)
             + cp.multiply(bsy, side) + cy,
-            cp.abs(dphi) <= lim.max_turn,
+            cp.abs(dphi) <= turn_hi,
             cp.abs(dphi) <= lim.max_turn + slope * (length - lim.full_turn_length),
             length >= lim.min_length,
             length <= l_hi,
@@ -119,6 +120,7 @@ class CvxpyMpcProgram:
             "theta": lin.theta,
             "along": lin.along,
             "l_hi": lin.l_hi,
+            "turn_hi": lin.turn_hi,
             "s_lo": lin.s_lo,
             "s_hi": lin.s_hi,
             "l_prev": lin.l_prev,

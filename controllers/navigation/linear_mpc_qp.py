@@ -97,6 +97,8 @@ class Linearization(NamedTuple):
         h0: (K,) ``h`` at the stance now [m].
         l_hi, s_lo, s_hi: (N,) step bounds [m] (the others are the limits' own).
         l_prev, change0: previous step length and the first step's allowed change [m].
+        turn_hi: (N,) ``|dphi|`` bound [rad]: ``max_turn``, or ``side_turn`` where a side step
+            is allowed (side steps only with small turns).
     """
 
     phi0: float
@@ -121,6 +123,7 @@ class Linearization(NamedTuple):
     s_hi: np.ndarray
     l_prev: float
     change0: float
+    turn_hi: np.ndarray
 
 
 class MpcSetup(NamedTuple):
@@ -231,8 +234,8 @@ def solve_condensed(setup: MpcSetup, lin: Linearization):
     turn_rhs = np.full(n, lim.max_turn - slope * lim.full_turn_length)
     fixed = lin.s_lo == lin.s_hi
     rows = [
-        (dphi, np.full(n, lim.max_turn)),
-        (-dphi, np.full(n, lim.max_turn)),
+        (dphi, lin.turn_hi),
+        (-dphi, lin.turn_hi),
         (dphi - slope * length, turn_rhs),
         (-dphi - slope * length, turn_rhs),
         (length, lin.l_hi),
