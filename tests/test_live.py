@@ -149,7 +149,7 @@ def test_parameters_apply_at_the_next_step_not_the_committed_one(live):
     live.advance(3.0)
     later = live.trace.rows[n:]
     assert later and all(abs(r.dphi) <= 0.02 + 1e-12 for r in later)
-    assert live.frame().config["gamma"] == 0.5
+    assert live.frame().config["gamma"] == "0.5"  # as the panel shows it
 
 
 def test_single_step_runs_to_the_next_touchdown_then_pauses(live):

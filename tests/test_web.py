@@ -4,6 +4,7 @@ the page is served, websocket clients drive the session, and stopping frees the 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import json
 import re
 import signal
@@ -28,6 +29,7 @@ from app.web.gui import WebApp
 from app.web.inputs import default_scene, parse_points, scene_catalogue
 from app.web.live import LiveSession
 from app.web.serve import start_app
+from controllers.navigation.config import PlannerConfig
 
 
 @pytest.fixture
@@ -84,12 +86,10 @@ def test_handles_exist_and_the_scene_is_drawn(app):
     pump(live, web)
     for name in ("play", "pause", "step", "reset"):
         assert getattr(web, name) is not None
-    assert set(web.fields) == {"speed", "preview_n", "gamma", "c3", "p", "dphi_max"} | {
-        "a",
-        "b",
-        "vx",
-        "vy",
-    }
+    # the run's and the obstacle's fields, and one per field the planner's config declares
+    planner = {f.name for f in dataclasses.fields(PlannerConfig)}
+    assert set(web.fields) == {"speed", "preview_n", "a", "b", "vx", "vy"} | planner
+    assert web.fields["barrier"].options == ("distance", "containment")  # a choice: a dropdown
     assert len(web.view._gizmos) == 2
     assert web.view.mirror.geom_count > 10
     assert web.obstacle.options == ("0: pillar", "1: crossing")

@@ -22,7 +22,8 @@ may hold larger ones:
 - :data:`MAX_PATH_LENGTH`: a drawn path's length, 1 km (over an hour of walking).
 
 The planner's parameters are held to their declared ranges
-(:data:`controllers.navigation.config.PLANNER_RANGES`), the walker's limits included.
+(:data:`controllers.navigation.config.PLANNER_RANGES`) and to the walker's limits
+(:func:`check_walker`: the turn bound, a fixed step length).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from app.scenes.scene import Scene, scene_to_document
 from app.scenes.schema import validate
 from controllers.errors import ParameterError
 from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import PlannerConfig
@@ -121,7 +123,24 @@ def check_path(path: FunctionPath | PolylinePath, *, drawn: bool = True) -> None
         raise ParameterError(f"path: length = {path.length:.6g}: must be <= {MAX_PATH_LENGTH:g} m")
 
 
-def check_config(config: PlannerConfig) -> None:
-    """Refuse planner parameters a scene file could not hold."""
+def check_config(config: PlannerConfig, limits: StepLimits | None = None) -> None:
+    """Refuse planner parameters a scene file could not hold, and (given the walker's
+    ``limits``) ones the walker cannot follow (:func:`check_walker`)."""
     doc = scene_to_document(_TEMPLATE.with_(planner=config))["planner"]
     validate(doc, scene_format.Planner, source="planner")
+    if limits is not None:
+        check_walker(config, limits)
+
+
+def check_walker(config: PlannerConfig, limits: StepLimits) -> None:
+    """Refuse planner parameters that plan steps the walker will not take: ``dphi_max``
+    beyond its turn (:meth:`StepLimits.admit`) and a fixed ``step_length`` [m] (the paper
+    mode's; ``None``: the walker's nominal step) outside ``(0, max_length]``: a fixed step
+    walks forward, and no longer than the walker steps."""
+    limits.admit(config)
+    length = getattr(config, "step_length", None)
+    if length is not None and not 0.0 < length <= limits.max_length:
+        raise ParameterError(
+            f"PlannerConfig.step_length = {length!r}: must be in (0, {limits.max_length!r}] m "
+            "(the walker's max_length; a fixed step walks forward)"
+        )

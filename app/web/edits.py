@@ -19,6 +19,7 @@ import numpy as np
 
 from app.scenes.scene import Scene
 from app.web import bounds
+from app.web.planner_fields import planner_fields
 from controllers.errors import ParameterError, StepsafeError
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static, Waypoints
@@ -239,26 +240,31 @@ class SetPath:
         target.set_path(self.path())
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SetParameters:
-    """Planner parameters of eq. 30 applied at the next touchdown (``None``: keep)."""
+    """Planner parameters applied at the next decision, by :class:`PlannerConfig` field name:
+    ``SetParameters(gamma=0.5, mode="paper")``; a fixed ``step_length`` [m] may be ``None``
+    (the walker's nominal step)."""
 
-    gamma: float | None = None
-    c3: float | None = None
-    p: float | None = None
-    dphi_max: float | None = None
+    changes: tuple[tuple[str, object], ...]
+
+    def __init__(self, **changes: object) -> None:
+        object.__setattr__(self, "changes", tuple(changes.items()))
 
     def config(self, config: PlannerConfig, limits: StepLimits | None = None) -> PlannerConfig:
         """``config`` with these parameters, validated by :class:`PlannerConfig` and against
-        the walker's ``limits``."""
-        changes = {k: getattr(self, k) for k in ("gamma", "c3", "p", "dphi_max")}
-        changes = {k: v for k, v in changes.items() if v is not None}
-        for k, v in changes.items():
-            finite(k, v)
+        the walker's ``limits`` (:func:`app.web.bounds.check_walker`)."""
+        known = {f.name: f for f in planner_fields(type(config))}
+        for k, v in self.changes:
+            if k not in known:
+                raise EditError(f"planner: no parameter {bounds.short(k)}")
+            problem = known[k].kind_problem(v)
+            if problem is not None:
+                raise EditError(f"{k} = {bounds.short(v)}: {problem}")
         try:
-            new = replace(config, **changes)
+            new = replace(config, **dict(self.changes))
             if limits is not None:
-                limits.admit(new)
+                bounds.check_walker(new, limits)
             return new
         except ParameterError as exc:
             raise EditError(str(exc)) from None

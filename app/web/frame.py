@@ -14,7 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.runs.trace import TraceRow
+from app.web.planner_fields import config_values
 from controllers.navigation.footstep_map import Footstep
+from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import Decision, PlannerConfig
@@ -46,10 +48,15 @@ class Snapshot:
         obstacles: the obstacles (pose at t = 0 plus motion).
         path: the desired path (frozen).
         inflation: how much the planner grows the obstacles [m].
+        inflation_parts: the inflation's parts by name [m]
+            (:meth:`~controllers.navigation.inflation.Inflation.parts`, ``total`` last).
         config: the planner's parameters (eq. 30).
+        limits: the walker's step limits.
         rows: the trace rows so far (frozen; only appended between restarts).
         decision: the decision taken at the last touchdown (None: fallen).
-        preview: the planned next footsteps.
+        preview: the planned next footsteps: the committed horizon (``Decision.plan``) when
+            the planner plans one, else the one-step planner rolled out.
+        backup: the footsteps of the committed decision's backup sequence (may be empty).
         playing, speed, fallen, reached_end, lagging: the run's state.
         preview_n: footsteps the preview plans ahead.
         edits_done: edits the live loop has taken from its queue so far.
@@ -63,10 +70,13 @@ class Snapshot:
     obstacles: tuple[Obstacle, ...]
     path: FunctionPath | PolylinePath
     inflation: float
+    inflation_parts: tuple[tuple[str, float], ...]
     config: PlannerConfig
+    limits: StepLimits
     rows: tuple[TraceRow, ...]
     decision: Decision | None
     preview: tuple[Footstep, ...]
+    backup: tuple[Footstep, ...]
     playing: bool
     speed: float
     fallen: bool
@@ -103,6 +113,10 @@ class Status:
     """steps of this run whose program was not solved to optimality (infeasible or failed)"""
     fallbacks: tuple[tuple[str, int], ...]
     """(fallback kind, steps of this run that applied it), in order of first use"""
+    planner_state: str = ""
+    """the last decision's :class:`~controllers.results.PlannerState` (empty: none)"""
+    inflation: tuple[tuple[str, float], ...] = ()
+    """the inflation's parts by name [m], ``total`` last"""
     fault: str = ""
     """what stopped the session on an error (:mod:`app.web.supervisor`); empty while healthy"""
 
@@ -127,7 +141,10 @@ class Frame:
         footsteps: (S, 3) x, y [m], yaw [rad] of the footsteps taken.
         sides: (S,) True for left footsteps.
         chosen: the footstep the planner chose at the last touchdown.
-        preview: (N, 3) x, y, heading of the planned next footsteps.
+        preview: (N, 3) x, y, heading of the planned next footsteps (the committed horizon
+            when the planner plans one).
+        backup: (M, 3) x, y, heading of the committed decision's backup footsteps.
+        limits: the walker's step limits.
         history: (H, 3) step, min barrier, V of the last steps.
         messages: (id, level, text) of recent messages.
         edits_done: edits the session has taken from its queue (applied or refused) when the
@@ -150,10 +167,12 @@ class Frame:
     sides: np.ndarray
     chosen: Footstep | None
     preview: np.ndarray
+    backup: np.ndarray
     history: np.ndarray
     status: Status
     messages: tuple[tuple[int, str, str], ...]
-    config: dict
+    config: dict[str, str]
+    limits: StepLimits
     edits_done: int
     path_closed: bool
     path_spline: bool
@@ -196,8 +215,9 @@ class Frame:
             preview_n=snap.preview_n,
             not_optimal=r.not_optimal,
             fallbacks=r.fallbacks,
+            planner_state="" if dec is None else str(dec.state),
+            inflation=snap.inflation_parts,
         )
-        cfg = snap.config
         return Frame(
             version=version,
             edit_stamp=stamp,
@@ -212,10 +232,12 @@ class Frame:
             sides=r.sides,
             chosen=None if dec is None else dec.next_step,
             preview=cache.preview(snap.preview),
+            backup=cache.backup(snap.backup),
             history=r.history,
             status=status,
             messages=messages,
-            config={"gamma": cfg.gamma, "c3": cfg.c3, "p": cfg.p, "dphi_max": cfg.dphi_max},
+            config=cache.config(snap.config),
+            limits=snap.limits,
             edits_done=snap.edits_done,
             path_closed=bool(getattr(snap.path, "closed", False)),
             path_spline=getattr(snap.path, "interpolation", "linear") == "spline",
@@ -254,6 +276,8 @@ class FrameCache:
         self._restarts, self._n, self._rows = None, -1, None
         self._path, self._path_arrays = None, None
         self._preview, self._preview_array = None, None
+        self._backup, self._backup_array = None, None
+        self._config, self._config_values = None, {}
 
     def rows(self, rows: tuple[TraceRow, ...], restarts: int) -> RowArrays:
         """The arrays of ``rows``, the rows so far since restart number ``restarts``."""
@@ -293,6 +317,21 @@ class FrameCache:
     def preview(self, preview: tuple[Footstep, ...]) -> np.ndarray:
         """(N, 3) x, y [m], heading [rad] of the previewed footsteps."""
         if preview is not self._preview:
-            array = np.array([(s.x, s.y, s.heading) for s in preview]).reshape(-1, 3)
-            self._preview, self._preview_array = preview, _frozen(array)
+            self._preview, self._preview_array = preview, _poses(preview)
         return self._preview_array
+
+    def backup(self, backup: tuple[Footstep, ...]) -> np.ndarray:
+        """(M, 3) x, y [m], heading [rad] of the backup footsteps."""
+        if backup is not self._backup:
+            self._backup, self._backup_array = backup, _poses(backup)
+        return self._backup_array
+
+    def config(self, config: PlannerConfig) -> dict[str, str]:
+        """The planner panel's text of every field of ``config`` (configs are frozen)."""
+        if config is not self._config:
+            self._config, self._config_values = config, config_values(config)
+        return self._config_values
+
+
+def _poses(steps: tuple[Footstep, ...]) -> np.ndarray:
+    return _frozen(np.array([(s.x, s.y, s.heading) for s in steps], dtype=float).reshape(-1, 3))

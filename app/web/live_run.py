@@ -68,6 +68,7 @@ class LiveRun:
         self.restarts += 1
         self.single_step = False
         self.preview: tuple[Footstep, ...] = ()
+        self.backup: tuple[Footstep, ...] = ()
         self.preview_stale = False
         row = self.session.tick()  # records the start stance (no simulation)
         assert row is not None
@@ -86,7 +87,7 @@ class LiveRun:
         if row.fallen:
             self.playing = False
             self.report("error", f"the robot fell at t = {row.time:.2f} s: press Reset")
-            self.preview = ()
+            self.preview = self.backup = ()
             return
         # Infeasible steps and fallbacks are counted in the status panel (Status.not_optimal,
         # Status.fallbacks), not reported one message per step.
@@ -95,19 +96,33 @@ class LiveRun:
             self.report("info", f"reached the end of the path at step {row.step}")
         if self.single_step:
             self.playing = self.single_step = False
-        self.refresh_preview()
+        self.refresh_preview(replan=False)
 
-    def refresh_preview(self) -> None:
-        """The committed next footstep, then the planner rolled out on the footstep map."""
+    def refresh_preview(self, *, replan: bool = True) -> None:
+        """The footsteps ahead, at most :attr:`preview_n` (and :data:`~app.web.edits.
+        MAX_PREVIEW`) of them, the committed next footstep first.
+
+        A decision with a horizon (``Decision.plan``) is shown as committed at its touchdown,
+        with its backup; after an edit (``replan``) the committed step stands and the rest is
+        planned again in the edited scene, rolled out on the footstep map as the planner will
+        re-plan at each touchdown (the backup shown stays the committed one). A one-step
+        decision is always rolled out so."""
         self.preview_stale = False
         s = self.session
-        if s.decision is None or s.fallen or self.preview_n == 0:
-            self.preview = ()
+        n = min(self.preview_n, edits.MAX_PREVIEW)
+        if s.decision is None or s.fallen or n == 0:
+            self.preview = self.backup = ()
             return
-        nxt = s.decision.next_step
-        later = s.landing.time + self.biped.footstep_map.step_time
-        rest = s.planner.preview(nxt, later, self.preview_n - 1) if self.preview_n > 1 else []
-        self.preview = (nxt, *rest)
+        dec = s.decision
+        if dec.plan and not replan:
+            self.preview = tuple(dec.plan[:n])
+        else:
+            if dec.plan:
+                n = min(n, len(dec.plan))
+            later = s.landing.time + self.biped.footstep_map.step_time
+            rest = s.planner.preview(dec.next_step, later, n - 1) if n > 1 else []
+            self.preview = (dec.next_step, *rest)
+        self.backup = tuple(dec.backup[: edits.MAX_PREVIEW])
 
     def reanchor(self) -> None:
         """Restart the pacing here: wall time and simulation time [s] that run in step."""
@@ -116,6 +131,7 @@ class LiveRun:
     def snapshot(self, *, lagging: bool, edits_done: int) -> Snapshot:
         """Copies of what a frame shows, now."""
         s, planner = self.session, self.session.planner
+        inflation = planner.inflation
         return Snapshot(
             restarts=self.restarts,
             time=self.biped.time,
@@ -123,11 +139,14 @@ class LiveRun:
             xquat=self.biped.data.xquat.copy(),
             obstacles=tuple(planner.obstacles),
             path=planner.path,
-            inflation=float(planner.inflation.total),
+            inflation=float(inflation.total),
+            inflation_parts=tuple(inflation.parts().items()),
             config=planner.config,
+            limits=self.limits,
             rows=tuple(s.trace.rows),
             decision=s.decision,
             preview=self.preview,
+            backup=self.backup,
             playing=self.playing,
             speed=self.speed,
             fallen=s.fallen,
@@ -181,7 +200,7 @@ class LiveRun:
         self.preview_stale = True
 
     def set_config(self, config: PlannerConfig) -> None:
-        bounds.check_config(config)
+        bounds.check_config(config, self.limits)
         self.session.set_config(config)
         self.preview_stale = True
 

@@ -27,6 +27,7 @@ _BORDER = 0.012  # [m] dark rim around each footprint, so overlapping prints sta
 _LIFT = 0.003  # [m] every other print of a side is raised by this (no z-fighting)
 LEFT_RGB, RIGHT_RGB = (60, 110, 220), (220, 80, 60)
 PREVIEW_RGB = (170, 40, 230)  # violet: apart from the green path and the left/right soles
+BACKUP_RGB = (0, 190, 200)  # cyan: the backup sequence, apart from the plan's violet
 
 
 def yaw_quat(yaw: float | np.ndarray) -> np.ndarray:
@@ -70,10 +71,13 @@ def _loop_segments(points: np.ndarray, z: float) -> np.ndarray:
 
 
 class _Batch:
-    """Instances of one mesh whose count changes (e.g. footsteps taken)."""
+    """Instances of one mesh whose count changes (e.g. footsteps taken), raised by ``lift``
+    [m] (a batch drawn over another one)."""
 
-    def __init__(self, scene: viser.SceneApi, name: str, mesh: trimesh.Trimesh) -> None:
-        self._scene, self._name, self._mesh = scene, name, mesh
+    def __init__(
+        self, scene: viser.SceneApi, name: str, mesh: trimesh.Trimesh, lift: float = 0.0
+    ) -> None:
+        self._scene, self._name, self._mesh, self._base = scene, name, mesh, lift
         self.count = -1
         self._handle: viser.BatchedGlbHandle | None = None
 
@@ -86,7 +90,7 @@ class _Batch:
             if self._handle is not None:
                 self._handle.visible = False
             return
-        lift = _FOOT_H / 2 + _LIFT * (np.arange(len(poses)) % 2)
+        lift = self._base + _FOOT_H / 2 + _LIFT * (np.arange(len(poses)) % 2)
         pos = np.column_stack((poses[:, :2], lift))
         wxyz = yaw_quat(poses[:, 2])
         if self._handle is None:
@@ -125,7 +129,11 @@ class SceneView:
             True: _Batch(scene, "/footsteps/left", _foot_mesh(LEFT_RGB)),
             False: _Batch(scene, "/footsteps/right", _foot_mesh(RIGHT_RGB)),
         }
+        # The footsteps ahead (the committed horizon, or the one-step planner rolled out) and
+        # the committed backup: one batched mesh each, sized by the frame (at most
+        # edits.MAX_PREVIEW footsteps each).
         self._preview = _Batch(scene, "/preview", _foot_mesh(PREVIEW_RGB, 190))
+        self._backup = _Batch(scene, "/backup", _foot_mesh(BACKUP_RGB, 150), 2 * _LIFT)
         self._chosen = scene.add_mesh_trimesh(
             "/chosen", _foot_mesh((255, 170, 0)), visible=False, scale=(1.0, 1.0, 2.0)
         )
@@ -202,6 +210,7 @@ class SceneView:
         for left, batch in self._taken.items():
             batch.set(frame.footsteps[frame.sides == left])
         self._preview.set(frame.preview)
+        self._backup.set(frame.backup)
         if frame.chosen != self._drawn_chosen:  # a new one at each touchdown
             self._drawn_chosen = c = frame.chosen
             if c is None:

@@ -7,6 +7,18 @@ import math
 import numpy as np
 
 from app.web.frame import Status
+from controllers.navigation.limits import StepLimits
+from controllers.results import PlannerState
+
+STATE_TEXT = {
+    PlannerState.TRACKING: "**tracking**: following the path",
+    PlannerState.EVADING: "**evading**: an obstacle constrains the plan",
+    PlannerState.BLOCKED: "**BLOCKED**: no safe progress within the horizon; holding a safe stance",
+    PlannerState.UNAVOIDABLE: (
+        "**UNAVOIDABLE**: no safe first step; taking the step that maximizes the time to collision"
+    ),
+}
+"""The planner state banner's line for each :class:`~controllers.results.PlannerState`."""
 
 
 def _num(value: float | None, fmt: str = ".3g") -> str:
@@ -40,8 +52,42 @@ def status_markdown(s: Status) -> str:
         ("min barrier B", _num(s.min_barrier)),
         ("clearance (last / min)", f"{_num(s.clearance)} / {_num(s.min_clearance)} m"),
         ("collisions", str(s.collisions)),
+        ("planner", s.planner_state or "-"),
+        ("inflation [m]", inflation_text(s.inflation)),
     ]
     return "| | |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
+
+
+def state_markdown(s: Status) -> str:
+    """The planner state banner: what the planner does at the last touchdown and why (empty
+    before a decision and after a fall)."""
+    if not s.planner_state:
+        return ""
+    try:
+        return "planner " + STATE_TEXT[PlannerState(s.planner_state)]
+    except ValueError:  # a state this app does not know yet: shown as it is
+        return f"planner **{s.planner_state}**"
+
+
+def inflation_text(parts: tuple[tuple[str, float], ...]) -> str:
+    """The inflation's parts [m] (``footprint 0.11, map error 0.02, ...; total 0.13``) so a
+    user sees why a gap is refused."""
+    if not parts:
+        return "-"
+    named = [f"{k.replace('_', ' ')} {v:.3g}" for k, v in parts if k != "total"]
+    total = dict(parts).get("total")
+    return ", ".join(named) + ("" if total is None else f"; total {total:.3g}")
+
+
+def limits_markdown(limits: StepLimits) -> str:
+    """What the walker takes in one step (its published :class:`StepLimits`)."""
+    lim = limits
+    return (
+        f"**Walker limits**: turn |dphi| <= {lim.max_turn:g} rad up to {lim.full_turn_length:g} m"
+        f" steps, {lim.fast_turn:g} rad at {lim.max_length:g} m; step length "
+        f"[{lim.min_length:g}, {lim.max_length:g}] m, changing <= {lim.max_length_change:g} m"
+        f" per step; side step |s| <= {lim.max_side:g} m at |length| <= {lim.side_length:g} m"
+    )
 
 
 def alert_markdown(s: Status) -> str:

@@ -27,17 +27,18 @@ from app.web.frame import Frame
 from app.web.inputs import (
     format_number,
     format_points,
-    parse_number,
     parse_points,
     path_spacing,
     pick_scene,
 )
-from app.web.panel import FIELDS, Panel, edit_for, field_keys
+from app.web.panel import Panel, edit_for, field_keys, parse_field
 from app.web.status import (
     alert_markdown,
     counter_markdown,
     history_arrays,
+    limits_markdown,
     messages_markdown,
+    state_markdown,
     status_markdown,
 )
 from controllers.errors import StepsafeError
@@ -187,7 +188,7 @@ class Tab:
             if text.strip() == self._session.get(key):
                 continue  # not edited
             try:
-                values[key] = parse_number(FIELDS[key][0], text, integer=key == "preview_n")
+                values[key] = parse_field(key, text)
             except edits.EditError as exc:
                 refused.append(str(exc))
                 self._revert(key)
@@ -344,7 +345,7 @@ class Tab:
                 self.ui.obstacle.options = names
                 self.ui.obstacle.value = keep
             self._sync_obstacle(frame, force)
-            values = {k: format_number(v) for k, v in frame.config.items()}
+            values = dict(frame.config)  # the planner's fields, formatted
             values["speed"] = format_number(frame.status.speed)
             values["preview_n"] = str(frame.status.preview_n)
             for key, text in values.items():
@@ -385,6 +386,8 @@ class Tab:
         self.ui.spline.value = frame.path_spline
 
     def _draw_status(self, frame: Frame) -> None:
+        self._set_text("state_md", state_markdown(frame.status))
+        self._set_text("limits_md", limits_markdown(frame.limits))
         self._set_text("status_md", status_markdown(frame.status))
         self._set_text("alert_md", alert_markdown(frame.status))
         self._set_text("counter_md", counter_markdown(frame.status))
