@@ -20,6 +20,11 @@ from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import Decision, PlannerConfig
+from controllers.results import Status as SolveStatus
+
+_ANSWERED = (SolveStatus.OPTIMAL, SolveStatus.BLOCKED, SolveStatus.UNAVOIDABLE)
+"""Statuses that are the planner's answer, not a failed program (blocked and unavoidable are
+reported by the planner state)."""
 
 HISTORY = 120
 """Steps kept for the live plot of the barriers and V."""
@@ -110,9 +115,13 @@ class Status:
     preview_n: int
     """footsteps the preview plans ahead (the session's setting)"""
     not_optimal: int
-    """steps of this run whose program was not solved to optimality (infeasible or failed)"""
+    """steps of this run whose program was not solved to optimality (infeasible or failed;
+    a blocked or unavoidable step is the planner's answer, counted in ``states``)"""
     fallbacks: tuple[tuple[str, int], ...]
     """(fallback kind, steps of this run that applied it), in order of first use"""
+    states: tuple[tuple[str, int], ...] = ()
+    """(planner state, steps of this run in it) for the states but tracking, in order of first
+    occurrence"""
     planner_state: str = ""
     """the last decision's :class:`~controllers.results.PlannerState` (empty: none)"""
     inflation: tuple[tuple[str, float], ...] = ()
@@ -210,11 +219,12 @@ class Frame:
             collisions=r.collisions,
             fallen=snap.fallen,
             reached_end=snap.reached_end,
-            infeasible=bool(dec is not None and not dec.feasible),
+            infeasible=bool(dec is not None and dec.status not in _ANSWERED),
             lagging=snap.lagging,
             preview_n=snap.preview_n,
             not_optimal=r.not_optimal,
             fallbacks=r.fallbacks,
+            states=r.states,
             planner_state="" if dec is None else str(dec.state),
             inflation=snap.inflation_parts,
         )
@@ -264,6 +274,7 @@ class RowArrays:
     collisions: int
     not_optimal: int
     fallbacks: tuple[tuple[str, int], ...]
+    states: tuple[tuple[str, int], ...]
 
 
 class FrameCache:
@@ -298,9 +309,14 @@ class FrameCache:
                 history=_frozen(np.array(hist, dtype=float).reshape(-1, 3)),
                 min_clearance=min(clear) if clear else None,
                 collisions=sum(r.collision for r in rows),
-                not_optimal=sum(r.status not in ("optimal", "") for r in rows),
+                not_optimal=sum(r.status not in ("", *_ANSWERED) for r in rows),
                 fallbacks=tuple(
                     Counter(r.fallback for r in rows if r.fallback not in ("none", "")).items()
+                ),
+                states=tuple(
+                    Counter(
+                        r.planner_state for r in rows if r.planner_state not in ("tracking", "")
+                    ).items()
                 ),
             )
         return self._rows

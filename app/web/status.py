@@ -107,10 +107,13 @@ def alert_markdown(s: Status) -> str:
 
 
 def counter_markdown(s: Status) -> str:
-    """The run's persistent count of steps not solved to optimality and of fallbacks by kind
-    (replaces one notification per step)."""
+    """The run's persistent count of steps not solved to optimality, of fallbacks by kind and
+    of steps by planner state other than tracking (replaces one notification per step)."""
     kinds = ", ".join(f"{kind} {n}" for kind, n in s.fallbacks) or "none"
-    return f"steps not optimal: **{s.not_optimal}**; fallbacks: {kinds}"
+    text = f"steps not optimal: **{s.not_optimal}**; fallbacks: {kinds}"
+    if s.states:
+        text += "; steps " + ", ".join(f"{state} {n}" for state, n in s.states)
+    return text
 
 
 def messages_markdown(messages: tuple[tuple[int, str, str], ...], n: int = 5) -> str:
