@@ -110,26 +110,19 @@ class WholeBodyClearance:
         self.set_obstacles(obstacles)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
-        """Rebuild the measuring model for these obstacles (a few ms) and restart the swing."""
-        spec = mujoco.MjSpec.from_file(self._mjcf)
-        add_obstacles(spec, obstacles)
-        self.model = model = spec.compile()
-        self.data = mujoco.MjData(model)
-        robot_root = self._root
-        self.obstacles = tuple(obstacles)
-        root = model.body(robot_root).id
-        below = [b for b in range(model.nbody) if _descends(model, b, root)]
-        self.robot_geoms = np.array(
-            [g for g in range(model.ngeom) if model.geom_bodyid[g] in below], dtype=int
-        )
-        self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
-        self.obstacle_geoms = np.array(
-            [model.geom(obstacle_name(i)).id for i in range(len(self.obstacles))], dtype=int
-        )
-        self._mocap = np.array(
-            [model.body_mocapid[model.body(obstacle_name(i)).id] for i in range(len(obstacles))],
-            dtype=int,
-        )
+        """Measure against these obstacles from now on and restart the swing. New shapes (or
+        a new count) rebuild the measuring model (~15 ms); obstacles of the same shapes, as a
+        drag or a new velocity in the web app leaves them, only move its mocap bodies."""
+        obstacles = tuple(obstacles)
+        shapes = tuple(o.ellipse.semi_axes for o in obstacles)
+        if shapes != getattr(self, "_shapes", None):
+            self._build(obstacles)  # placed where they are by the compiled model
+            self._shapes = shapes
+        else:
+            for i, o in enumerate(obstacles):
+                self.data.mocap_pos[self._mocap[i]] = (*o.ellipse.center, 0.0)
+                self.data.mocap_quat[self._mocap[i]] = _yaw_quat(o.ellipse.yaw)
+        self.obstacles = obstacles
         self._linear = [
             (int(self._mocap[i]), (*o.ellipse.center, *o.motion.velocity))
             for i, o in enumerate(self.obstacles)
@@ -139,11 +132,31 @@ class WholeBodyClearance:
             i for i, o in enumerate(self.obstacles) if isinstance(o.motion, Waypoints)
         ]
         self._pair_speed = [ROBOT_SPEED + obstacle_speed(o) for o in self.obstacles]
+        self._pending: list[tuple[int, int, float]] = []
+        self.start_swing()
+
+    def _build(self, obstacles: tuple[Obstacle, ...]) -> None:
+        """The measuring model: the robot's, with ``obstacles``' prisms on mocap bodies."""
+        spec = mujoco.MjSpec.from_file(self._mjcf)
+        add_obstacles(spec, obstacles)
+        self.model = model = spec.compile()
+        self.data = mujoco.MjData(model)
+        root = model.body(self._root).id
+        below = [b for b in range(model.nbody) if _descends(model, b, root)]
+        self.robot_geoms = np.array(
+            [g for g in range(model.ngeom) if model.geom_bodyid[g] in below], dtype=int
+        )
+        self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
+        self.obstacle_geoms = np.array(
+            [model.geom(obstacle_name(i)).id for i in range(len(obstacles))], dtype=int
+        )
+        self._mocap = np.array(
+            [model.body_mocapid[model.body(obstacle_name(i)).id] for i in range(len(obstacles))],
+            dtype=int,
+        )
         self._robot_ids = [int(g) for g in self.robot_geoms]
         self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
-        self._pending: list[tuple[int, int, float]] = []
         self._fromto = np.zeros(6)
-        self.start_swing()
 
     def motion_bound(self, dt: float) -> float:
         """Bound [m] on how far any robot point moves in ``dt`` [s] (``ROBOT_SPEED dt``): with

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -27,6 +27,7 @@ from controllers.errors import ParameterError
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.results import PlannerState, Status
 
 HAS_STEP_LENGTH = "step_length" in {f.name for f in dataclasses.fields(PlannerConfig)}
@@ -371,3 +372,37 @@ def test_choices_apply_with_the_form_and_bad_ones_are_refused(served):
         live.apply_pending()
         assert last_message(live) == message
     assert live.planner.config.barrier == "containment"
+
+
+# --- edit latency: a drag does not rebuild the whole-body clearance model ----------------------
+
+
+def test_moving_obstacles_measures_as_a_rebuilt_model_would():
+    """The whole-body clearance moves its prisms for a drag or a new velocity (same shapes)
+    instead of compiling its model again; what it measures then equals a model built for the
+    moved obstacles (every pair measured); a new shape rebuilds."""
+    from robot.biped import Biped
+    from robot.clearance import WholeBodyClearance
+    from robot.mjcf import model_path
+
+    start = (
+        Obstacle(Ellipse((1.0, 0.6), (0.3, 0.2), 0.4)),
+        Obstacle(Ellipse((2.0, -0.8), (0.25, 0.25)), motion=ConstantVelocity((0.0, 0.1))),
+    )
+    moved = (
+        Obstacle(Ellipse((0.7, 0.45), (0.3, 0.2), -1.1)),
+        Obstacle(Ellipse((1.2, -0.5), (0.25, 0.25)), motion=ConstantVelocity((-0.2, 0.05))),
+    )
+    biped = Biped()
+    biped.reset()
+    qpos = biped.data.qpos.copy()
+    body = WholeBodyClearance(model_path(), start)
+    model = body.model
+    body.set_obstacles(moved)
+    assert body.model is model  # not compiled again
+    fresh = WholeBodyClearance(model_path(), moved)
+    for t in (0.0, 1.3):
+        got, want = body.measure_all(qpos, t), fresh.measure_all(qpos, t)
+        assert got[1:] == want[1:] and got[0] == pytest.approx(want[0], abs=1e-9)
+    body.set_obstacles((moved[0], replace(moved[1], ellipse=Ellipse((1.2, -0.5), (0.4, 0.25)))))
+    assert body.model is not model  # a new shape: a new model
