@@ -22,7 +22,7 @@ from app.web.inputs import default_scene
 from app.web.live import LiveSession
 from app.web.planner_fields import planner_fields
 from app.web.scene_view import _Batch
-from app.web.status import state_markdown
+from app.web.status import inflation_text, state_markdown
 from controllers.errors import ParameterError
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.footstep_map import Footstep
@@ -174,10 +174,15 @@ def test_the_status_shows_the_inflations_parts(served):
     inf = live.planner.inflation
     total = inf.footprint + inf.map_error + inf.margin  # what every footstep keeps clear
     row = next(r for r in tab.ui.status_md.content.splitlines() if "inflation" in r)
-    assert row.startswith(f"| inflation [m] | footprint {inf.footprint:.3g}, ")
-    assert f"map error {inf.map_error:.3g}, margin 0, " in row
-    assert f"motion {inf.motion:.3g}; total {total:.3g} |" in row
+    assert row == (
+        f"| inflation [m] | footprint {inf.footprint:.3g} + map error {inf.map_error:.3g} + "
+        f"margin 0 = {total:.3g}; + centre offset {inf.centre_offset:.3g}, motion "
+        f"{inf.motion:.3g} where they apply |"
+    )
     assert inf.motion > 0  # the default scene's crossing obstacle moves
+    # parts that do not add up to the total (another inflation model): all listed, then it
+    odd = (("footprint", 0.1), ("swing", 0.05), ("total", 0.2))
+    assert inflation_text(odd) == "footprint 0.1, swing 0.05; total 0.2"
 
 
 # --- the committed horizon in the preview -------------------------------------------------------

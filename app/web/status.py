@@ -69,14 +69,29 @@ def state_markdown(s: Status) -> str:
         return f"planner **{s.planner_state}**"
 
 
+_IN_TOTAL = ("footprint", "map_error", "margin")
+"""The parts :attr:`~controllers.navigation.inflation.Inflation.total` adds up today; the text
+checks the sum and lists every part plainly if the inflation's model changed."""
+
+
 def inflation_text(parts: tuple[tuple[str, float], ...]) -> str:
-    """The inflation's parts [m] (``footprint 0.11, map error 0.02, ...; total 0.13``) so a
-    user sees why a gap is refused."""
+    """The inflation's parts [m] so a user sees why a gap is refused: the ones that add up to
+    the total first (``footprint 0.136 + map error 0.0333 + margin 0 = 0.17``), then the ones
+    the barriers add on top where they apply (``; + centre offset 0.0957, motion 0.054 ...``)."""
     if not parts:
         return "-"
-    named = [f"{k.replace('_', ' ')} {v:.3g}" for k, v in parts if k != "total"]
-    total = dict(parts).get("total")
-    return ", ".join(named) + ("" if total is None else f"; total {total:.3g}")
+    by_name = dict(parts)
+    total = by_name.pop("total", None)
+
+    def shown(names) -> list[str]:
+        return [f"{k.replace('_', ' ')} {by_name[k]:.3g}" for k in names]
+
+    inside = [k for k in _IN_TOTAL if k in by_name]
+    if total is None or abs(sum(by_name[k] for k in inside) - total) > 1e-12:
+        return ", ".join(shown(by_name)) + ("" if total is None else f"; total {total:.3g}")
+    text = " + ".join(shown(inside)) + f" = {total:.3g}"
+    extra = shown(k for k in by_name if k not in _IN_TOTAL)
+    return text + (f"; + {', '.join(extra)} where they apply" if extra else "")
 
 
 def limits_markdown(limits: StepLimits) -> str:
