@@ -156,39 +156,27 @@ class WholeBodyClearance:
         self.set_obstacles(obstacles)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
-        """Rebuild the measuring model for these obstacles (a few ms) and restart the swing."""
-        spec = mujoco.MjSpec.from_file(self._mjcf)
-        add_obstacles(spec, obstacles)
-        self.model = model = spec.compile()
-        self.data = mujoco.MjData(model)
-        self.obstacles = tuple(obstacles)
-        self.robot_geoms = _robot_geoms(model, self._root)
-        self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
-        self.obstacle_geoms = np.array(
-            [model.geom(obstacle_name(i)).id for i in range(len(self.obstacles))], dtype=int
-        )
-        self._mocap = [
-            int(model.body_mocapid[model.body(obstacle_name(i)).id]) for i in range(len(obstacles))
-        ]
-        skip = _dominated(self._mjcf, self._root)  # the robot's geoms come first: same ids
-        keep = [i for i in range(len(self.robot_geoms)) if i not in skip]
-        self.measured_geoms = self.robot_geoms[keep]
-        """the robot geoms the broad phase measures (not inside another one in every pose)"""
-        self._measured_parts = [self.parts[i] for i in keep]
-        self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
+        """Measure against these obstacles from now on and restart the swing. New shapes (or
+        a new count) rebuild the measuring model (a few ms); obstacles of the same shapes, as a
+        drag or a new velocity in the web app leaves them, only move its mocap bodies."""
+        obstacles = tuple(obstacles)
+        shapes = tuple(o.ellipse.semi_axes for o in obstacles)
+        if shapes != getattr(self, "_shapes", None):
+            self._build(obstacles)  # placed where they are by the compiled model
+            self._shapes = shapes
+        else:
+            for i, o in enumerate(obstacles):
+                self.data.mocap_pos[self._mocap[i]] = (*o.ellipse.center, 0.0)
+                self.data.mocap_quat[self._mocap[i]] = _yaw_quat(o.ellipse.yaw)
+        self.obstacles = obstacles
         n_o = len(self.obstacles)
-        self._n_obstacles = n_o
         n_pairs = len(self.measured_geoms) * n_o
-        self._pair_ids = [
-            (self._obstacle_ids[p % n_o], int(self.measured_geoms[p // n_o]))
-            for p in range(n_pairs)
-        ]
         self._linear = [
             (self._mocap[i], *o.ellipse.center, *o.motion.velocity)
             for i, o in enumerate(self.obstacles)
             if isinstance(o.motion, ConstantVelocity)
         ]
-        self._extent, self._round = geom_extents(model, self.measured_geoms)
+        self._extent, self._round = geom_extents(self.model, self.measured_geoms)
         grow = prism_growth(PRISM_SIDES)
         self._center0 = np.array([o.ellipse.center for o in self.obstacles]).reshape(n_o, 2)
         self._velocity = np.array(
@@ -216,6 +204,35 @@ class WholeBodyClearance:
         self._last = -math.inf  # time of the last observed tick [s]
         self._synced = math.nan
         self.start_swing()
+
+    def _build(self, obstacles: tuple[Obstacle, ...]) -> None:
+        """The measuring model: the robot's, with ``obstacles``' prisms on mocap bodies, and
+        the pair tables of the broad phase."""
+        spec = mujoco.MjSpec.from_file(self._mjcf)
+        add_obstacles(spec, obstacles)
+        self.model = model = spec.compile()
+        self.data = mujoco.MjData(model)
+        self.robot_geoms = _robot_geoms(model, self._root)
+        self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
+        self.obstacle_geoms = np.array(
+            [model.geom(obstacle_name(i)).id for i in range(len(obstacles))], dtype=int
+        )
+        self._mocap = [
+            int(model.body_mocapid[model.body(obstacle_name(i)).id]) for i in range(len(obstacles))
+        ]
+        skip = _dominated(self._mjcf, self._root)  # the robot's geoms come first: same ids
+        keep = [i for i in range(len(self.robot_geoms)) if i not in skip]
+        self.measured_geoms = self.robot_geoms[keep]
+        """the robot geoms the broad phase measures (not inside another one in every pose)"""
+        self._measured_parts = [self.parts[i] for i in keep]
+        self._obstacle_ids = [int(g) for g in self.obstacle_geoms]
+        n_o = len(obstacles)
+        self._n_obstacles = n_o
+        n_pairs = len(self.measured_geoms) * n_o
+        self._pair_ids = [
+            (self._obstacle_ids[p % n_o], int(self.measured_geoms[p // n_o]))
+            for p in range(n_pairs)
+        ]
 
     def motion_bound(self, dt: float) -> float:
         """Bound [m] on how far any robot point moves in ``dt`` [s] (``ROBOT_SPEED dt``): with
