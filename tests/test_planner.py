@@ -197,8 +197,11 @@ def test_reference_solvers_drive_the_planner_safely_and_agree_when_inactive(solv
         a, b = exact.decide(step, t), ref.decide(step, t)
         if b.status == Status.OPTIMAL:
             assert b.barriers.min() >= -1e-7
-        if a.status == Status.OPTIMAL and not a.active.any() and b.status == Status.OPTIMAL:
-            assert b.dphi == pytest.approx(a.dphi, abs=1e-5)
+        # the references solve the linearized program (eq. 26) the exact planner now only
+        # builds (it solves eq. 30 on the map): they agree with its exact solution
+        lin = solve(exact.build_problem(step, t))
+        if lin.status == Status.OPTIMAL and not lin.active.any() and b.status == Status.OPTIMAL:
+            assert b.dphi == pytest.approx(lin.dphi, abs=1e-5)
         step, t = a.next_step, t + FMAP.step_time
         ref.tracker.progress = exact.tracker.progress  # follow the exact planner's trajectory
 

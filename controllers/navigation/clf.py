@@ -103,6 +103,14 @@ class PathClf:
             return here.error**2
         return here.error**2 + self.heading_weight * self.heading_error(step.heading, here) ** 2
 
+    def values(self, heading: np.ndarray, error: np.ndarray, path_heading: np.ndarray):
+        """(n,) ``V = e^2 + w psi^2`` [m^2] at n states: headings [rad], path errors [m] and
+        the path's headings where they are measured [rad] (:meth:`value`, vectorized)."""
+        if self.heading_weight == 0.0:
+            return error * error
+        psi = wrap(heading - (path_heading - np.arctan2(error, self.lookahead)))
+        return error * error + self.heading_weight * psi * psi
+
     def rows(
         self,
         step: Footstep,

@@ -225,6 +225,10 @@ class DistanceBarrier(EllipseBarrier):
         self._axes = np.array([o.ellipse.semi_axes for o in self.obstacles]).reshape(-1, 2)
         self._yaw = np.array([o.ellipse.yaw for o in self.obstacles], dtype=float)
 
+    def shapes(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(semi_axes (K, 2) [m], yaw (K,) [rad])`` of the obstacles (read-only)."""
+        return self._axes, self._yaw
+
     def values(self, points: np.ndarray, t: float) -> np.ndarray:
         """(K,) ``h_i(p_i)`` [m] for one (2,) point or (K, 2) points [m] at time ``t`` [s]."""
         d = signed_distance(points, self.centres(t), self._axes, self._yaw)

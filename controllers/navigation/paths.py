@@ -55,6 +55,10 @@ class PathTracker(Protocol):
         """The error at a (2,) point [m] given the current progress; changes nothing."""
         ...
 
+    def locate_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(error, heading)`` of :meth:`locate` at (n, 2) points, (n,) each."""
+        ...
+
     def update(self, point: np.ndarray) -> PathPoint:
         """:meth:`locate` and move the progress there."""
         ...
@@ -159,6 +163,11 @@ class FunctionTracker:
         grad = np.array([-float(self.path.dzeta(x)), 1.0])
         s = float(np.interp(x, self._x, self._s))
         return PathPoint(y - z, grad, s, np.array([x, z]), math.atan2(-grad[0], 1.0))
+
+    def locate_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(error, heading)``, (n,) each [m], [rad]: :meth:`locate`'s at (n, 2) points."""
+        p = np.asarray(points, dtype=float)
+        return p[:, 1] - self.path.zeta(p[:, 0]), np.arctan2(self.path.dzeta(p[:, 0]), 1.0)
 
     def update(self, point: np.ndarray) -> PathPoint:
         out = self.locate(point)
@@ -392,6 +401,11 @@ class PolylineTracker:
 
     def locate(self, point: np.ndarray) -> PathPoint:
         return self.path.project(np.asarray(point, dtype=float), *self._window())
+
+    def locate_many(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(error, heading)``, (n,) each [m], [rad]: :meth:`locate`'s at (n, 2) points."""
+        found = [self.locate(p) for p in np.asarray(points, dtype=float)]
+        return np.array([f.error for f in found]), np.array([f.heading for f in found])
 
     def update(self, point: np.ndarray) -> PathPoint:
         out = self.locate(point)

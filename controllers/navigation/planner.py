@@ -33,6 +33,7 @@ from dataclasses import replace
 import numpy as np
 
 from controllers.errors import check
+from controllers.navigation.arc_rows import ArcRows
 from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.clf import PathClf, centre_affine
 from controllers.navigation.config import Decision, PlannerConfig
@@ -48,6 +49,7 @@ from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.map_program import MapObjective, solve_on_map
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.problem import NavProblem, NavSolution
@@ -232,6 +234,8 @@ class NavigationPlanner:
             )
         now = bar.values(centre if bar.point == "centre" else step.position, time)
         problem = self.build_problem(step, time, centre=centre, now=now)
+        if self.config.barrier == "distance" and self.config.solver == "exact":
+            return self._decide_on_map(step, time, problem, common)
         later = time + fmap.step_time
         solve_time, iterations = 0.0, 0
         for _ in range(self.config.relinearize + 1):
@@ -260,6 +264,38 @@ class NavigationPlanner:
         status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
         return self._fallback(step, time, problem, status, solve_time, iterations, common)
 
+    def _decide_on_map(
+        self, step: Footstep, time: float, problem: NavProblem, common: dict
+    ) -> Decision:
+        """Eq. 30 solved globally on the footstep map (:mod:`controllers.navigation.
+        map_program`): the barrier rows' exact forbidden intervals on the map's arc of next
+        footsteps, the CLF on the map's next footstep; ``problem`` (the linearized program)
+        gives the rows' right-hand sides and the fallbacks' reference."""
+        fmap, bar = self.footstep_map, self._barrier
+        rows = ArcRows(bar, step, fmap, time, problem.barrier.rhs)
+        objective = MapObjective(
+            self._clf, fmap, step, self._tracker, common["V"], self.config.p
+        )
+        sol, _ = solve_on_map(objective, rows, self.config.dphi_max)
+        if sol.status == Status.OPTIMAL:
+            margins = rows.margins(sol.dphi) if len(rows) else np.zeros(0)
+            tol = _VERIFY_TOL * (1.0 + np.abs(rows.rhs).max()) if len(margins) else 0.0
+            if not len(margins) or margins.min() >= -tol:
+                return self._decision(
+                    fmap.next(step, sol.dphi),
+                    time,
+                    dphi=sol.dphi,
+                    d=sol.d,
+                    active=sol.active,
+                    solve_time=sol.solve_time,
+                    iterations=1,
+                    **common,
+                )
+        status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
+        return self._fallback(
+            step, time, problem, status, sol.solve_time, 1, common, slack=objective.slack
+        )
+
     def _fallback(
         self,
         step: Footstep,
@@ -269,9 +305,13 @@ class NavigationPlanner:
         solve_time: float,
         iterations: int,
         common: dict,
+        *,
+        slack: Callable[[float], float] | None = None,
     ) -> Decision:
         """The configured fallback (:mod:`controllers.navigation.fallback`), named in the
-        decision."""
+        decision. ``slack`` (the CLF slack on the map) is given when the program was solved on
+        the map (:meth:`_decide_on_map`): its ``infeasible`` is exact, so no grid heading can
+        pass and ``"grid_heading"`` is not tried."""
         fmap, bar = self.footstep_map, self._barrier
         report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
         stay = fmap.next(step, 0.0, stop=True)
@@ -279,18 +319,20 @@ class NavigationPlanner:
             return self._decision(stay, time, stop=True, fallback=Fallback.STOP, **report)
         later = time + fmap.step_time
         stay_ok = (bar.values(bar.where(stay, fmap), later) - row_rhs(bar, fmap, step, time)).min()
-        dphi = grid_heading(
-            bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
-        )
-        if dphi is not None:
-            return self._decision(
-                fmap.next(step, dphi),
-                time,
-                dphi=dphi,
-                d=max(float(problem.clf_value(dphi)), 0.0),
-                fallback=Fallback.GRID_HEADING,
-                **report,
+        if slack is None:
+            slack = lambda x: max(float(problem.clf_value(x)), 0.0)  # noqa: E731
+            dphi = grid_heading(
+                bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
             )
+            if dphi is not None:
+                return self._decision(
+                    fmap.next(step, dphi),
+                    time,
+                    dphi=dphi,
+                    d=slack(dphi),
+                    fallback=Fallback.GRID_HEADING,
+                    **report,
+                )
         turning = self.config.fallback == Fallback.TURN_IN_PLACE
         moving = np.array([o.moving for o in self.obstacles])
         dmax = self.config.dphi_max
@@ -305,7 +347,11 @@ class NavigationPlanner:
                 return self._decision(
                     nxt, time, dphi=turn, stop=True, fallback=Fallback.TURN_IN_PLACE, **report
                 )
-        dphi, in_place = max_min_barrier(bar, fmap, step, time, dphi_max=dmax, turning=turning)
+        # ranked by the real foot's barrier (the footprint disc about the foot, not the
+        # centre point's grown one): the step that keeps the foot farthest out
+        dphi, in_place = max_min_barrier(
+            self._footsteps, fmap, step, time, dphi_max=dmax, turning=turning
+        )
         if in_place:
             return self._decision(
                 fmap.turn_in_place(step, dphi),
@@ -319,7 +365,7 @@ class NavigationPlanner:
             fmap.next(step, dphi),
             time,
             dphi=dphi,
-            d=max(float(problem.clf_value(dphi)), 0.0),
+            d=slack(dphi),
             fallback=Fallback.MAX_MIN_BARRIER,
             **report,
         )
