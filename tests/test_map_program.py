@@ -71,8 +71,7 @@ def brute_force(planner: NavigationPlanner, step: Footstep, t: float):
     here = fmap.centre(step)
     e_now = here[1] - float(path.zeta(here[0]))
     psi_now = wrap(
-        step.heading
-        - (math.atan(float(path.dzeta(here[0]))) - math.atan2(e_now, cfg.lookahead))
+        step.heading - (math.atan(float(path.dzeta(here[0]))) - math.atan2(e_now, cfg.lookahead))
     )
     v_now = e_now**2 + cfg.heading_weight * psi_now**2
     d = np.maximum(v_next - (1.0 - cfg.c3) * v_now, 0.0)

@@ -200,7 +200,8 @@ def test_reference_solvers_drive_the_planner_safely_and_agree_when_inactive(solv
         # the references solve the linearized program (eq. 26) the exact planner now only
         # builds (it solves eq. 30 on the map): they agree with its exact solution
         lin = solve(exact.build_problem(step, t))
-        if lin.status == Status.OPTIMAL and not lin.active.any() and b.status == Status.OPTIMAL:
+        once = b.iterations == 1  # the reference's answer, not a re-linearized one
+        if once and lin.status == Status.OPTIMAL and not lin.active.any() and b.status == "optimal":
             assert b.dphi == pytest.approx(lin.dphi, abs=1e-5)
         step, t = a.next_step, t + FMAP.step_time
         ref.tracker.progress = exact.tracker.progress  # follow the exact planner's trajectory
@@ -209,8 +210,10 @@ def test_reference_solvers_drive_the_planner_safely_and_agree_when_inactive(solv
 def test_linearization_is_checked_on_the_footstep_map():
     # head-on at a round obstacle with large turns: the affine footstep of eq. 26 errs, a
     # barrier fails on the footstep map and the rows are re-linearized about the solution
+    # (the linearized programs: eq. 29's containment rows; the distance rows with the exact
+    # solver are solved on the map itself, tests/test_map_program.py)
     fmap = FootstepMap(step_length=0.125, step_width=0.25)
-    config = PlannerConfig(gamma=0.5, p=1.0, dphi_max=0.5)
+    config = PlannerConfig(gamma=0.5, p=1.0, dphi_max=0.5, barrier="containment")
     obstacle = Obstacle(Ellipse((1.0, 0.0), (0.5, 0.5)))
     planner = NavigationPlanner(
         config, footstep_map=fmap, path=FunctionPath("line", x_end=3.0), obstacles=[obstacle]

@@ -7,6 +7,7 @@ earlier CLF most of these walked off (docs/fidelity.md has the numbers).
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -159,10 +160,15 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
 
 
 def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
+    # the linearized rows (containment; the distance rows are solved on the map itself, where
+    # no grid heading can pass when the exact program found none)
     scene = load_shipped("drawn_path")
     fmap = scene.footstep_map
     planner = NavigationPlanner(
-        scene.planner, footstep_map=fmap, path=scene.path, obstacles=scene.obstacles
+        replace(scene.planner, barrier="containment"),
+        footstep_map=fmap,
+        path=scene.path,
+        obstacles=scene.obstacles,
     )
     step, t, seen = scene.start, 0.0, 0
     grid = np.linspace(-0.3, 0.3, 121)
@@ -199,7 +205,8 @@ def test_in_place_steps_with_creep_do_not_creep_into_an_obstacle():
     assert scene.planner.fallback == "turn_in_place"  # the default
     trace = run_scenario(scene, walker=StepWalker(scene.footstep_map, creep=0.003))
     rows = trace.rows
-    assert len(rows) == 300 and sum(r.fallback == "turn_in_place" for r in rows) > 40
+    # (the paper mode on the map walks back out of the pocket and round it: 258 steps)
+    assert len(rows) <= 300 and sum(r.fallback == "turn_in_place" for r in rows) > 40
     assert trace.summary()["collisions"] == 0
     assert min(r.min_barrier for r in rows) > 0.0  # never inside an inflated obstacle
     # the creep happened: in-place steps did not land where the map predicts

@@ -174,7 +174,7 @@ class _Cells:
         self.a, self.b, self.fa, self.fb, self.da, self.db, self.idx = a, b, fa, fb, da, db, idx
 
     def take(self, mask: np.ndarray) -> _Cells:
-        return _Cells(*(getattr(self, k)[mask] for k in self.__slots__))
+        return _Cells(**{k: getattr(self, k)[mask] for k in self.__slots__})
 
     def halves(self, mid: np.ndarray, fm: np.ndarray, dm: np.ndarray) -> _Cells:
         cat = np.concatenate
@@ -225,7 +225,9 @@ def merged(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo[start], hi[end]
 
 
-def feasible_intervals(lo: np.ndarray, hi: np.ndarray, dphi_max: float) -> list[tuple[float, float]]:
+def feasible_intervals(
+    lo: np.ndarray, hi: np.ndarray, dphi_max: float
+) -> list[tuple[float, float]]:
     """The closed intervals of ``[-dphi_max, dphi_max]`` outside every open ``(lo_j, hi_j)``
     (sorted by ``lo``), left to right."""
     out, at = [], -dphi_max

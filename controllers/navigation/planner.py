@@ -273,9 +273,7 @@ class NavigationPlanner:
         gives the rows' right-hand sides and the fallbacks' reference."""
         fmap, bar = self.footstep_map, self._barrier
         rows = ArcRows(bar, step, fmap, time, problem.barrier.rhs)
-        objective = MapObjective(
-            self._clf, fmap, step, self._tracker, common["V"], self.config.p
-        )
+        objective = MapObjective(self._clf, fmap, step, self._tracker, common["V"], self.config.p)
         sol, _ = solve_on_map(objective, rows, self.config.dphi_max)
         if sol.status == Status.OPTIMAL:
             margins = rows.margins(sol.dphi) if len(rows) else np.zeros(0)
