@@ -159,33 +159,89 @@ def segment_distance(
     """``min`` over the segment ``p0 p1`` [m] of the signed distance to ``ellipse`` [m]; (S,)
     for (S, 2) segment ends.
 
-    The signed distance to a convex set is convex, so along a segment it is unimodal: golden
-    section on all segments at once (80 steps shrink the bracket by 1e-17), then the best of
-    the ends and the bracket's middle.
+    In closed form where the segment stays outside: with ``nu`` the line's unit normal
+    (pointing away from the centre) and ``k = sqrt(a^2 nu_x^2 + b^2 nu_y^2)`` the ellipse's
+    support along it, a line that misses the ellipse comes closest, ``nu . p0 - k``, at the
+    foot of the support point ``(a^2 nu_x, b^2 nu_y) / k``; the signed distance is convex
+    along the line, so off the segment's span the least value is at the end nearer that
+    foot, and likewise the end nearer the chord for a line that crosses the ellipse beyond
+    the segment. Only a segment that enters the ellipse (an overlap) needs a search: golden
+    section on its chord (``iters`` steps shrink it by 1e-17), the chord's ends included.
     """
     p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
     one = p0.ndim == 1
     p0, p1 = np.atleast_2d(p0), np.atleast_2d(p1)
+    a, b = ellipse.semi_axes
+    c, s = math.cos(ellipse.yaw), math.sin(ellipse.yaw)
+    ctr = np.asarray(ellipse.center, dtype=float)
+    d0, d1 = p0 - ctr, p1 - ctr
+    x0, y0 = c * d0[:, 0] + s * d0[:, 1], -s * d0[:, 0] + c * d0[:, 1]  # the ellipse's frame
+    dx = (c * d1[:, 0] + s * d1[:, 1]) - x0
+    dy = (-s * d1[:, 0] + c * d1[:, 1]) - y0
+    span2 = dx * dx + dy * dy
+    span = np.sqrt(span2)
+    long = span > 1e-12
+    safe_span = np.where(long, span, 1.0)
+    nx, ny = -dy / safe_span, dx / safe_span
+    level = nx * x0 + ny * y0
+    flip = np.where(level < 0.0, -1.0, 1.0)
+    nx, ny, level = nx * flip, ny * flip, level * flip  # nu points away from the centre
+    k = np.sqrt(a * a * nx * nx + b * b * ny * ny)
+    misses = long & (level >= k)
+    # where along the segment (0..1) the line comes closest (misses) or its chord lies (not)
+    foot = ((a * a * nx / k - x0) * dx + (b * b * ny / k - y0) * dy) / np.where(long, span2, 1.0)
+    qa = (dx / a) ** 2 + (dy / b) ** 2
+    qb = 2.0 * (x0 * dx / (a * a) + y0 * dy / (b * b))
+    qc = (x0 / a) ** 2 + (y0 / b) ** 2 - 1.0
+    disc = np.maximum(qb * qb - 4.0 * qa * qc, 0.0)
+    root = np.sqrt(disc)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_in = np.where(long, (-qb - root) / (2.0 * np.where(long, qa, 1.0)), 0.0)
+        w_out = np.where(long, (-qb + root) / (2.0 * np.where(long, qa, 1.0)), 0.0)
+    enters = long & ~misses & (w_out >= 0.0) & (w_in <= 1.0)
+    out = np.where(misses & (foot >= 0.0) & (foot <= 1.0), level - k, np.nan)
+    # the rest outside: the end nearer the foot (misses) or the chord (crosses beyond)
+    near = np.where(misses, foot, 0.5 * (w_in + w_out))
+    at_end = np.isnan(out) & ~enters
+    if at_end.any():
+        ends = np.where((near > 0.5)[:, None] & long[:, None], p1, p0)[at_end]
+        out[at_end] = ellipse_distance(ellipse, ends)  # (a point segment: p0's own)
+    if enters.any():
+        out[enters] = _inside_minimum(
+            ellipse,
+            p0[enters],
+            p1[enters],
+            np.maximum(w_in[enters], 0.0),
+            np.minimum(w_out[enters], 1.0),
+            iters,
+        )
+    return float(out[0]) if one else out
+
+
+def _inside_minimum(
+    ellipse: Ellipse, p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray, iters: int
+) -> np.ndarray:
+    """(S,) least signed distance [m] over the parts ``[lo, hi]`` (fractions of each segment)
+    inside the ellipse: golden section (the signed distance is convex), both ends kept."""
     span = p1 - p0
 
     def f(w: np.ndarray) -> np.ndarray:
         return ellipse_distance(ellipse, p0 + w[:, None] * span)
 
-    lo, hi = np.zeros(len(p0)), np.ones(len(p0))
-    x1, x2 = hi - _GOLDEN, lo + _GOLDEN
+    a, b = lo.copy(), hi.copy()
+    x1, x2 = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
     f1, f2 = f(x1), f(x2)
     for _ in range(iters):
-        if np.all(hi - lo < 1e-15):
+        if np.all(b - a < 1e-15):
             break
-        left = f1 < f2  # the minimum lies in [lo, x2]
-        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
-        x1n = np.where(left, hi - _GOLDEN * (hi - lo), x2)
-        x2n = np.where(left, x1, lo + _GOLDEN * (hi - lo))
+        left = f1 < f2  # the minimum lies in [a, x2]
+        b, a = np.where(left, x2, b), np.where(left, a, x1)
+        x1n = np.where(left, b - _GOLDEN * (b - a), x2)
+        x2n = np.where(left, x1, a + _GOLDEN * (b - a))
         fresh = f(np.where(left, x1n, x2n))
         f1, f2 = np.where(left, fresh, f2), np.where(left, f1, fresh)
         x1, x2 = x1n, x2n
-    best = np.minimum(np.minimum(f(np.zeros(len(p0))), f(np.ones(len(p0)))), f(0.5 * (lo + hi)))
-    return float(best[0]) if one else best
+    return np.minimum(np.minimum(f(lo), f(hi)), f(0.5 * (a + b)))
 
 
 def rectangle_distance(
