@@ -159,7 +159,7 @@ class ArcRows:
             ok = (newton >= a) & (newton <= b)
             step = np.where(ok, newton, 0.5 * (a + b)) - x
             x = x + step
-            if np.all((b - a <= _ROOT_TOL) | (np.abs(step) <= _ROOT_TOL)):
+            if np.all((b - a <= _ROOT_TOL) | (np.abs(step) <= _ROOT_TOL) | (f == 0.0)):
                 break
         # x: the root to _ROOT_TOL (a Newton step that small, or a bracket that small)
         return np.where(left_bad, cells.a, x), np.where(left_bad, x, cells.b)

@@ -116,6 +116,12 @@ class EllipseBarrier:
             _values_block(block[:, 0], block[:, 1], centres, m, out[i : i + rows])
         return out
 
+    def min_margins(self, points: np.ndarray, t: float, offset: np.ndarray) -> np.ndarray:
+        """(M,) ``min_i (B_i(p_m) - offset_mi)`` for (M, 2) points [m] at time ``t`` [s] and
+        offsets broadcastable to (M, K): the least margin of each point over the obstacles
+        (:meth:`values_grid`'s, reduced)."""
+        return (self.values_grid(points, t) - offset).min(axis=1)
+
     def next_points(self, step: Footstep, fmap: FootstepMap, dphis: np.ndarray) -> np.ndarray:
         """(G, 2) barrier points of the next footstep on the (nonlinear) footstep map for
         each of (G,) ``dphis`` [rad].

@@ -30,6 +30,7 @@ from controllers.navigation.obstacles import Ellipse
 _TINY = 1e-12  # [m] coordinates floored at this (moves a distance by <= 1e-12: 1-Lipschitz)
 _NEWTON = 200  # Newton steps at most (typical 5-10; a point near the major axis inside: ~40)
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+_SMALL = 512  # up to this many points _root steps all at once (no index sets)
 
 
 def _frame(points, centers, semi_axes, yaw):
@@ -59,6 +60,8 @@ def _root(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndar
     m = np.minimum(a, b) ** 2
     pa, pb = a * a - m, b * b - m  # one of the two is exactly 0
     s = np.maximum(au - pa, bv - pb)
+    if len(s) <= _SMALL:
+        return _root_small(s, au, bv, pa, pb)
     todo = np.arange(len(s))
     for _ in range(_NEWTON):
         if not len(todo):
@@ -73,6 +76,25 @@ def _root(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndar
         s[todo] = new
         done = ~grow | (step <= 1e-16 * new)
         todo = todo[~done]
+    return s
+
+
+def _root_small(s, au, bv, pa, pb) -> np.ndarray:
+    """:func:`_root`'s Newton steps on all entries at once, converged ones held (the same
+    floats as the index-set version, without its gathers: a few obstacles' worth of points
+    costs one numpy call per operation, not per gather)."""
+    active = np.ones(len(s), bool)
+    for _ in range(_NEWTON):
+        ga, gb = s + pa, s + pb
+        ra, rb = au / ga, bv / gb
+        ra2, rb2 = ra * ra, rb * rb
+        step = (ra2 + rb2 - 1.0) / (2.0 * (ra2 / ga + rb2 / gb))  # -F / F'
+        grow = active & (step > 0.0)
+        new = np.where(grow, s + step, s)
+        active = grow & (step > 1e-16 * new)
+        s = new
+        if not active.any():
+            break
     return s
 
 

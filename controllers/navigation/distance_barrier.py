@@ -245,6 +245,32 @@ class DistanceBarrier(EllipseBarrier):
             centres, axes, yaw, r = centres[only], axes[only], yaw[only], r[only]
         return signed_distance(points, centres[None], axes[None], yaw[None]) - r
 
+    def min_margins(self, points: np.ndarray, t: float, offset: np.ndarray) -> np.ndarray:
+        """(M,) ``min_i (h_i(p_m) - offset_mi)`` [m] for (M, 2) points [m] at time ``t`` [s],
+        offsets broadcastable to (M, K), with a broad phase: the signed distance lies within
+        ``[|p - c| - max(a, b), |p - c| - min(a, b)]``, so an obstacle whose lower bound at a
+        point exceeds the least upper bound there cannot be that point's minimum and its exact
+        distance (a root solve) is skipped. The minimum is exact: the same floats as
+        :meth:`values_grid` reduced."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        centres = self.centres(t)
+        m, k = len(points), len(centres)
+        if not k:
+            return np.full(m, np.inf)
+        offset = np.broadcast_to(np.asarray(offset, dtype=float), (m, k))
+        gap = np.hypot(
+            np.subtract.outer(points[:, 0], centres[:, 0]),
+            np.subtract.outer(points[:, 1], centres[:, 1]),
+        )
+        base = gap - self.radius - offset
+        high = (base - self._axes.min(axis=1)).min(axis=1)
+        need = np.flatnonzero((base - self._axes.max(axis=1) <= high[:, None]).ravel())
+        row, col = np.divmod(need, k)
+        d = signed_distance(points[row], centres[col], self._axes[col], self._yaw[col])
+        out = np.full(m, np.inf)
+        np.minimum.at(out, row, d - self.radius[col] - offset[row, col])
+        return out
+
     def rows(
         self,
         step: Footstep,

@@ -119,8 +119,9 @@ def two_step_scores(
     n, g, _ = points.shape
     scale = 1.0 - bar.gamma
     if len(bar) <= _FULL_UP_TO:
-        forward = bar.values_grid(points.reshape(-1, 2), later).reshape(n, g, -1)
-        return (forward - scale * b_now[:, None, :]).min(axis=2).max(axis=1).tolist()
+        offset = np.repeat(scale * b_now, g, axis=0)  # (n g, K): stance j's for its g points
+        least = bar.min_margins(points.reshape(-1, 2), later, offset).reshape(n, g)
+        return least.max(axis=1).tolist()
     out = []
     for pts, b in zip(points, b_now, strict=True):
         near = np.argpartition(b, _NEAR)[:_NEAR]
@@ -152,7 +153,7 @@ def max_min_barrier(
         [bar.next_points(step, fmap, grid)]
         + [bar.where(fmap.turn_in_place(step, float(t)), fmap) for t in turns]
     )
-    best = int(np.argmax(bar.values_grid(points, time + fmap.step_time).min(axis=1)))
+    best = int(np.argmax(bar.min_margins(points, time + fmap.step_time, np.zeros(1))))
     if best >= len(grid):
         return float(turns[best - len(grid)]), True
     return float(grid[best]), False
@@ -176,8 +177,8 @@ def grid_heading(
     could be followed by another in-place turn, and so on.
     """
     grid = heading_grid(dphi_max)
-    forward = bar.values_grid(bar.next_points(step, fmap, grid), time + fmap.step_time)
-    ok = (forward - row_rhs(bar, fmap, step, time)).min(axis=1) >= 0.0
+    points = bar.next_points(step, fmap, grid)
+    ok = bar.min_margins(points, time + fmap.step_time, row_rhs(bar, fmap, step, time)) >= 0.0
     if not ok.any():
         return None
     return float(grid[ok][int(np.argmin(objective(grid[ok])))])

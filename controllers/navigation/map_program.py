@@ -46,8 +46,9 @@ from controllers.navigation.problem import NavSolution
 from controllers.results import Status
 
 _GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
-_XTOL = 1e-11  # [rad] Brent's absolute tolerance on the minimizer
+_XTOL = 1e-9  # [rad] Brent's tolerance on an interior minimizer (J is flat there: J'' x^2)
 _BRENT_ITERS = 100
+_VERIFY_TOL = 1e-9  # accepted violation of a row at the answer (relative), as the planner's
 _SAMPLES = 49  # headings the objective is sampled on before Brent refines its minima
 
 
@@ -77,6 +78,7 @@ class MapObjective:
         ref = fmap.next(step, 0.0)
         self._ref = fmap.centre(ref)  # the next centre point at x = 0
         self._phi0 = ref.heading
+        self._c0, self._s0, self._side = math.cos(ref.heading), math.sin(ref.heading), ref.side
         self._forward = float(fmap.offset(step.side, False)[0])
         self._half = 0.5 * fmap.offset(ref.side, True)  # the centre offset in its frame
         self._path_heading = tracker.locate(self._ref).heading  # held over x (see above)
@@ -86,11 +88,17 @@ class MapObjective:
         """``V_{k+1}(x) - (1 - c3) V_k`` [m^2] on the map; the slack must be at least this."""
         got = self._cache.get(x)
         if got is None:
-            nxt = self.fmap.next(self.step, x)
             if self.clf.heading_weight == 0.0:
+                nxt = self.fmap.next(self.step, x)
                 point = self.fmap.centre(nxt)
-            else:
-                point = self._walking_line(np.array([x]))[0]
+            else:  # the walking-line point (:meth:`_walking_line`), in plain floats
+                step, fmap = self.step, self.fmap
+                phi = step.heading + fmap.heading_gain * x + fmap.heading_bias  # as values()
+                c, s = math.cos(phi) - self._c0, math.sin(phi) - self._s0
+                point = np.array(
+                    (self._ref[0] + self._forward * c, self._ref[1] + self._forward * s)
+                )
+                nxt = Footstep(float(point[0]), float(point[1]), phi, self._side)
             here = self.tracker.locate(point)._replace(heading=self._path_heading)
             got = self._cache[x] = self.clf.value(nxt, self.fmap, here) - self.bound
         return got
@@ -115,9 +123,10 @@ class MapObjective:
     def _walking_line(self, x: np.ndarray) -> np.ndarray:
         """(n, 2) walking-line points [m]: the next centre point at ``x = 0`` plus the
         forward advance turned to the new heading (the lateral lever arm held)."""
-        phi = self._phi0 + self.fmap.heading_gain * x
-        c0, s0 = math.cos(self._phi0), math.sin(self._phi0)
-        return self._ref + self._forward * np.column_stack((np.cos(phi) - c0, np.sin(phi) - s0))
+        fmap = self.fmap
+        phi = self.step.heading + fmap.heading_gain * x + fmap.heading_bias
+        turned = np.column_stack((np.cos(phi) - self._c0, np.sin(phi) - self._s0))
+        return self._ref + self._forward * turned
 
     def slack(self, x: float) -> float:
         """The optimal slack ``d(x) = max(0, clf(x))`` [m^2]."""
@@ -128,17 +137,32 @@ class MapObjective:
         return x * x + self.p * d * d
 
 
-def brent(f, lo: float, hi: float, x: float, tol: float = _XTOL) -> float:
+def brent(
+    f,
+    lo: float,
+    hi: float,
+    x: float,
+    tol: float = _XTOL,
+    *,
+    known: tuple[float, float, float] | None = None,
+) -> float:
     """Brent's minimization of a unimodal ``f`` on ``[lo, hi]`` from ``x`` (parabolic steps
     through the three best points, golden section when they fail); the best point seen is
-    returned, the ends included."""
+    returned, the ends included. ``known = (f(x), f(lo), f(hi))`` (a sampled bracket) lets
+    the first step be parabolic through the three samples."""
     a, b = lo, hi
-    w = v = x
-    fx = fw = fv = f(x)
-    d = e = 0.0
+    if known is None:
+        w = v = x
+        fx = fw = fv = f(x)
+        d = e = 0.0
+        flo = fhi = math.nan
+    else:
+        fx, flo, fhi = known
+        (w, fw), (v, fv) = sorted(((lo, flo), (hi, fhi)), key=lambda p: p[1])
+        d = e = hi - lo  # as if the last steps were the bracket's: parabolic steps allowed
     for _ in range(_BRENT_ITERS):
         m = 0.5 * (a + b)
-        tol1 = tol + 1e-10 * abs(x)
+        tol1 = tol
         tol2 = 2.0 * tol1
         if abs(x - m) <= tol2 - 0.5 * (b - a):
             break
@@ -177,9 +201,9 @@ def brent(f, lo: float, hi: float, x: float, tol: float = _XTOL) -> float:
                 v, fv, w, fw = w, fw, u, fu
             elif fu <= fv or v in (x, w):
                 v, fv = u, fu
-    for end in (lo, hi):  # a minimum at an end is approached to tol only: take the end
-        if f(end) < fx:
-            x, fx = end, f(end)
+    for end, f_end in ((lo, flo), (hi, fhi)) if known else ((lo, f(lo)), (hi, f(hi))):
+        if f_end < fx:  # a minimum at an end is approached to tol only: take the end
+            x, fx = end, f_end
     return x
 
 
@@ -188,7 +212,8 @@ def solve_on_map(
 ) -> tuple[NavSolution, list[tuple[float, float]]]:
     """The global minimizer of eq. 30 on the map, and the feasible intervals [rad].
 
-    ``infeasible`` when no heading of the box satisfies every row on the map. The objective
+    ``infeasible`` when no heading of the box satisfies every row on the map (the answer is
+    checked on the rows before it is returned). The objective
     is sampled on ``_SAMPLES`` headings plus every feasible interval's ends; each sampled
     local minimum inside a feasible interval is refined by Brent's method between its
     neighbours, and the least of those and of the ends wins.
@@ -204,7 +229,10 @@ def solve_on_map(
     x = _least(objective, feasible, dphi_max)
     if len(rows):
         margins = rows.margins(x)
-        active = margins <= 1e-9 * (1.0 + np.abs(rows.rhs))
+        scale = 1.0 + np.abs(rows.rhs)
+        if margins.min() < -_VERIFY_TOL * scale.max():  # checked on the map (never seen)
+            return failed_n(len(rows), Status.INFEASIBLE, time.perf_counter() - t0), []
+        active = margins <= 1e-9 * scale
     else:
         active = np.zeros(0, bool)
     sol = NavSolution(
@@ -220,28 +248,31 @@ def solve_on_map(
 
 def _least(objective: MapObjective, feasible: list[tuple[float, float]], dphi_max: float) -> float:
     """The heading of least ``J`` over the union of the closed ``feasible`` intervals [rad]."""
-    grid = np.linspace(-dphi_max, dphi_max, _SAMPLES)
-    ends = np.array(feasible, dtype=float).ravel()
-    xs = np.concatenate((grid, ends))
-    order = np.argsort(xs, kind="stable")
-    xs = xs[order]
-    js = objective.values(xs)
-    best_x, best_j = 0.0, math.inf
-    for a, b in feasible:
-        i0, i1 = np.searchsorted(xs, a, "left"), np.searchsorted(xs, b, "right")
-        sx, sj = xs[i0:i1], js[i0:i1]
-        for k in range(len(sx)):
-            if sj[k] < best_j and (k == 0 or k == len(sx) - 1):
-                best_x, best_j = float(sx[k]), float(sj[k])
-            inner = 0 < k < len(sx) - 1
-            if inner and sj[k] <= sj[k - 1] and sj[k] <= sj[k + 1]:
-                x = brent(objective, float(sx[k - 1]), float(sx[k + 1]), float(sx[k]))
-                j = objective(x)
-                if j < best_j:
-                    best_x, best_j = x, j
     # the CLF row holds at 0 and 0 is feasible: J(0) = 0, the least value there is
     if objective.clf_value(0.0) <= 0.0 and any(a <= 0.0 <= b for a, b in feasible):
         return 0.0
+    ends = np.array(feasible, dtype=float)  # (n, 2)
+    grid = np.linspace(-dphi_max, dphi_max, _SAMPLES)
+    xs = np.concatenate((grid, ends.ravel()))
+    xs = xs[np.argsort(xs, kind="stable")]
+    js = objective.values(xs)
+    # which feasible interval each sample is in (-1: none), by the sorted interval ends
+    k = np.searchsorted(ends[:, 0], xs, side="right") - 1
+    inside = (k >= 0) & (xs <= ends[np.maximum(k, 0), 1])
+    k = np.where(inside, k, -1)
+    # local minima of the samples within one interval: both neighbours in it and no lower
+    mid = slice(1, -1)
+    same = (k[mid] >= 0) & (k[:-2] == k[mid]) & (k[2:] == k[mid])
+    local = same & (js[mid] <= js[:-2]) & (js[mid] <= js[2:])
+    at = np.flatnonzero(inside)
+    best = int(at[np.argmin(js[at])])
+    best_x, best_j = float(xs[best]), float(js[best])
+    for i in np.flatnonzero(local) + 1:
+        known = (float(js[i]), float(js[i - 1]), float(js[i + 1]))
+        x = brent(objective, float(xs[i - 1]), float(xs[i + 1]), float(xs[i]), known=known)
+        j = objective(x)
+        if j < best_j:
+            best_x, best_j = x, j
     return best_x
 
 

@@ -275,23 +275,19 @@ class NavigationPlanner:
         rows = ArcRows(bar, step, fmap, time, problem.barrier.rhs)
         objective = MapObjective(self._clf, fmap, step, self._tracker, common["V"], self.config.p)
         sol, _ = solve_on_map(objective, rows, self.config.dphi_max)
-        if sol.status == Status.OPTIMAL:
-            margins = rows.margins(sol.dphi) if len(rows) else np.zeros(0)
-            tol = _VERIFY_TOL * (1.0 + np.abs(rows.rhs).max()) if len(margins) else 0.0
-            if not len(margins) or margins.min() >= -tol:
-                return self._decision(
-                    fmap.next(step, sol.dphi),
-                    time,
-                    dphi=sol.dphi,
-                    d=sol.d,
-                    active=sol.active,
-                    solve_time=sol.solve_time,
-                    iterations=1,
-                    **common,
-                )
-        status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
+        if sol.status == Status.OPTIMAL:  # its rows are checked on the map by the solve
+            return self._decision(
+                fmap.next(step, sol.dphi),
+                time,
+                dphi=sol.dphi,
+                d=sol.d,
+                active=sol.active,
+                solve_time=sol.solve_time,
+                iterations=1,
+                **common,
+            )
         return self._fallback(
-            step, time, problem, status, sol.solve_time, 1, common, slack=objective.slack
+            step, time, problem, sol.status, sol.solve_time, 1, common, slack=objective.slack
         )
 
     def _fallback(
