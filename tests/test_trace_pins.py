@@ -18,14 +18,14 @@ PINS = [
     (
         "step",
         "crowd",
-        "2e8a6a217ec747540f458f1a01626e2eff2dc13f2944538e3ee0d138f7ec2997",
-        "bd6d2a9069d73cfc177191ef17c1545e12d511f79ee660208b05fac220f59c8e",
+        "23bf7023e432f4c0e770c8bdb05f00093faa893e0c82a443188fa2bac5c0c744",
+        "49dcc382ef3e8354d7128ffe2748bc6803cbca8a43144006f0c39cfb01d3fdae",
     ),
     (
         "step",
         "fig8",
-        "193583dbe46c1b4bc92fa3fe3c1d8990f7a0f871a281a75076c575a17d5876b6",
-        "a9f6de0ec5377dbc560ac1780525bb1aab3e0b236e90d3974ff8cd1701943032",
+        "7735552aca2f88c84ab701f59603c7ec68ef52a470641e97e1fe8338f077fc68",
+        "205125f1531b733b5fb2c030a69e63e2e88aaef008c352896dc6d73583b86254",
     ),
     (
         "step",
@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "7f9fb4374fecc28fb00a1c74f99d15ca0c4445aa6eda023d65978d8c3ae3e83f",
-        "5027142cbdf454fba98b5b45f770deeacceae623a706bc00a0fc13fa3fa27f2f",
+        "eb7735c3f99e2e2b64139ac25cfa26bbc500759c6db95a4ea2b2c6962a562952",
+        "8321cbb46eb99d3c07c9b3e2371abbeef1faf2fafe6ac64d28f5dc15d7f9189d",
     ),
 ]
 
