@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from controllers.navigation.barrier import EllipseBarrier
+from controllers.navigation.distance_barrier import DistanceBarrier
 from controllers.navigation.fallback import best_turn_in_place, heading_grid, two_step_scores
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
@@ -107,9 +108,15 @@ def test_batched_turns_are_the_footstep_maps_floats(point, side):
 
 
 @pytest.mark.parametrize("k", [5, 64, 65, 500])
-def test_bounded_two_step_scores_equal_the_full_max_min(k):
+@pytest.mark.parametrize("kind", ["containment", "distance"])
+def test_bounded_two_step_scores_equal_the_full_max_min(k, kind):
+    # the distance barrier's broad phase skips exact distances: the same floats all the same
     rng = np.random.default_rng(k)
-    bar = EllipseBarrier(_obstacles(rng, k, half=1.0), gamma=0.3)
+    obstacles = _obstacles(rng, k, half=1.0)
+    if kind == "distance":
+        bar = DistanceBarrier(obstacles, radius=rng.uniform(0.0, 0.3, k), gamma=0.3)
+    else:
+        bar = EllipseBarrier(obstacles, gamma=0.3)
     points = rng.uniform(-1.2, 1.2, (6, 121, 2))
     b_now = bar.values_grid(rng.uniform(-1.2, 1.2, (6, 2)), 0.2)
     full = bar.values_grid(points.reshape(-1, 2), 0.65).reshape(6, 121, k)

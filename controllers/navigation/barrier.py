@@ -120,7 +120,17 @@ class EllipseBarrier:
         """(M,) ``min_i (B_i(p_m) - offset_mi)`` for (M, 2) points [m] at time ``t`` [s] and
         offsets broadcastable to (M, K): the least margin of each point over the obstacles
         (:meth:`values_grid`'s, reduced)."""
-        return (self.values_grid(points, t) - offset).min(axis=1)
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        m, k = len(points), len(self)
+        offset = np.broadcast_to(np.asarray(offset, dtype=float), (m, k))
+        rows = max(1, _BLOCK_VALUES // max(1, k))  # (rows, K) values at a time: in cache
+        return np.concatenate(
+            [np.zeros(0)]
+            + [
+                (self.values_grid(points[i : i + rows], t) - offset[i : i + rows]).min(axis=1)
+                for i in range(0, m, rows)
+            ]
+        )
 
     def next_points(self, step: Footstep, fmap: FootstepMap, dphis: np.ndarray) -> np.ndarray:
         """(G, 2) barrier points of the next footstep on the (nonlinear) footstep map for

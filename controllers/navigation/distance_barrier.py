@@ -36,6 +36,7 @@ from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import Obstacle
 
 _NUDGE = 1e-10  # [rad] interval ends move out by this, as in exact.forbidden_intervals
+_BLOCK_PAIRS = 1 << 16  # point-obstacle pairs bounded at once by min_margins
 _ITERS = 100  # safeguarded Newton / bisection steps at most
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
@@ -258,6 +259,14 @@ class DistanceBarrier(EllipseBarrier):
         if not k:
             return np.full(m, np.inf)
         offset = np.broadcast_to(np.asarray(offset, dtype=float), (m, k))
+        rows = max(1, _BLOCK_PAIRS // k)
+        if m > rows:  # in blocks of point-obstacle pairs that stay in the cache
+            return np.concatenate(
+                [
+                    self.min_margins(points[i : i + rows], t, offset[i : i + rows])
+                    for i in range(0, m, rows)
+                ]
+            )
         gap = np.hypot(
             np.subtract.outer(points[:, 0], centres[:, 0]),
             np.subtract.outer(points[:, 1], centres[:, 1]),
