@@ -189,29 +189,45 @@ def test_an_arc_can_cross_a_thin_wall_twice():
 
 
 def test_max_min_barrier_ranks_by_the_real_foot():
-    # the step model's fallback case: no heading and no in-place step satisfies every row
+    # two obstacles closing in: no heading, no stop satisfies every row, so max_min_barrier.
+    # Ranked at the centre point (grown by half the step width) stepping in place would win
+    # with the foot 0.04 m clear; ranked by the real foot a forward step keeps it 0.10 m clear
     fmap = FootstepMap()
     path = FunctionPath("line", x_start=-5, x_end=5)
-    wall = Obstacle(Ellipse((0.2, 0.0), (0.06, 1.5)))
-    behind = Obstacle(Ellipse((-0.32, 0.0), (0.06, 1.5)))
+    obstacles = [
+        Obstacle(
+            Ellipse((-0.4925, -0.0216), (0.1893, 0.8965), 0.1009),
+            ConstantVelocity((0.1302, 0.0057)),
+        ),
+        Obstacle(
+            Ellipse((0.315, 0.6852), (0.2319, 0.6889), 0.4139), ConstantVelocity((-0.0892, -0.1941))
+        ),
+    ]
     config = PlannerConfig(fallback="stop")
-    planner = NavigationPlanner(config, footstep_map=fmap, path=path, obstacles=[wall, behind])
+    planner = NavigationPlanner(config, footstep_map=fmap, path=path, obstacles=obstacles)
     step = Footstep(0.0, 0.1, 0.0, "left")
     dec = planner.decide(step, 0.0)
     assert dec.fallback == Fallback.MAX_MIN_BARRIER
-    # every candidate: forward headings of the grid, and stepping in place
+    # every candidate: the forward headings of the grid, and stepping in place
     grid = heading_grid(config.dphi_max)
     cands = [(float(g), fmap.next(step, float(g)), False) for g in grid]
     cands.append((0.0, fmap.turn_in_place(step, 0.0), True))
-    inf = planner.inflation
+    inf, later = planner.inflation, fmap.step_time
 
     def foot_barrier(foot: Footstep) -> float:
+        """The real foot's barrier: its footprint disc (plus the motion term) to each obstacle
+        at the next touchdown, computed here from the obstacles' own poses."""
         return min(
-            float(signed_distance(foot.position, o.ellipse.center, o.ellipse.semi_axes, 0.0))
+            float(signed_distance(foot.position, e.center, e.semi_axes, e.yaw))
             - inf.total
+            - later * obstacle_speed(o)
             for o in planner.obstacles
+            for e in [o.ellipse_at(later)]
         )
 
     best = max(cands, key=lambda c: foot_barrier(c[1]))
     assert (dec.dphi, dec.stop) == (best[0], best[2])
-    assert foot_barrier(dec.next_step) == pytest.approx(foot_barrier(best[1]), abs=1e-12)
+    assert not dec.stop  # the enlarged centre point's ranking would have stepped in place
+    stay = foot_barrier(fmap.turn_in_place(step, 0.0))
+    assert foot_barrier(dec.next_step) > stay + 0.05
+    np.testing.assert_allclose(dec.barriers.min(), foot_barrier(dec.next_step), atol=1e-12)
