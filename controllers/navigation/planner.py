@@ -1,15 +1,17 @@
 """The step-to-step navigation planner: D-CLF path following with ellipse D-CBFs (eq. 30).
 
 At each touchdown :meth:`NavigationPlanner.decide` builds the program of
-:mod:`controllers.navigation.problem` (CLF row from the path tracker, one barrier row per inflated
-obstacle) and solves it exactly (:mod:`controllers.navigation.exact`) or with a reference solver.
-The
-footstep map is linearized in ``dphi`` (eq. 26), so the solution is checked on the footstep
-map itself and, if a barrier fails there, the rows are re-linearized about the solution and the
-program solved again (``PlannerConfig.relinearize`` times at most). When no heading passes,
-the status is ``infeasible`` and a named fallback is applied. First ``"grid_heading"``: the
-least-cost heading of a grid over the box whose footstep satisfies every row on the footstep
-map, if one does (the linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
+:mod:`controllers.navigation.problem` (CLF row from the path tracker, one barrier row per
+obstacle). With the distance barrier and the exact solver (the default) eq. 30 is then solved
+globally on the footstep map itself (:mod:`controllers.navigation.map_program`: the rows'
+exact forbidden intervals on the map, :mod:`controllers.navigation.arc_rows`, and the CLF on
+the map); otherwise the program with the footstep linearized in ``dphi`` (eq. 26) is solved
+(:mod:`controllers.navigation.exact` or a reference solver), its solution checked on the map
+and, if a barrier fails there, re-linearized about it (``PlannerConfig.relinearize`` times at
+most). When no heading passes, the status is ``infeasible`` and a named fallback is applied.
+First, for the linearized programs only, ``"grid_heading"``: the least-cost heading of a grid
+over the box whose footstep satisfies every row on the footstep map, if one does (the
+linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
 
 - ``"turn_in_place"`` (default): ``"stop"`` (step in place) if a moving obstacle blocks the way
   and that footstep satisfies every barrier row, else ``"turn_in_place"``: step in place turning
@@ -18,9 +20,9 @@ map, if one does (the linearized rows can miss it). Then, per ``PlannerConfig.fa
 - ``"stop"``: step in place if that footstep satisfies every barrier row.
 
 Otherwise ``"max_min_barrier"``: of the headings on a grid over the box and the in-place steps
-(turning ones with ``"turn_in_place"``), the one whose next footstep has the largest smallest
-barrier value ``min_i B_i(p_{k+1})`` on the footstep map (it violates a row: there is no choice
-satisfying them all).
+(turning ones with ``"turn_in_place"``), the one whose next foot has the largest smallest
+real-foot barrier value (its footprint disc, not the centre point's grown one) on the footstep
+map (it violates a row: there is no choice satisfying them all).
 """
 
 from __future__ import annotations
