@@ -15,6 +15,7 @@ When no heading in the box satisfies every D-CBF row (the paper assumes this nev
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -25,6 +26,9 @@ from controllers.navigation.turns import barrier_points, next_barrier_points, tu
 
 FALLBACK_GRID = 121
 """headings tried by the fallbacks (odd: 0 is the middle one)"""
+
+_NEAR = 32  # obstacles bounding the two-step score when there are many more (two_step_scores)
+_FULL_UP_TO = 64  # up to this many obstacles two_step_scores takes every one's least margin
 
 _BATCH_VALUES = 1 << 18  # barrier values evaluated at once by best_turn_in_place (2 MB)
 
@@ -108,14 +112,31 @@ def two_step_scores(
     the best D-CBF margin of a forward step (points (n, G, 2) [m] at time ``later`` [s]) after
     each of n in-place footsteps whose (n, K) barrier values are ``b_now``.
 
-    The least margin over the obstacles is :meth:`EllipseBarrier.min_margins` (with the
-    distance barrier, a broad phase skips the obstacles that cannot be the least); min and max
-    are exact, so this is the same float as the full evaluation.
+    Up to ``_FULL_UP_TO`` obstacles the least margin over them is
+    :meth:`EllipseBarrier.min_margins` (with the distance barrier, a broad phase skips the
+    obstacles that cannot be the least). With many more, the (G, K) margins of one stance are
+    bounded from above by those of the ``_NEAR`` obstacles of smallest ``b_now`` (a min over
+    fewer is larger); only the headings whose bound beats the best exact value so far need all
+    K. Min and max are exact, so this is the same float as the full evaluation.
     """
     n, g, _ = points.shape
-    offset = np.repeat((1.0 - bar.gamma) * b_now, g, axis=0)  # (n g, K): stance j's, g times
-    least = bar.min_margins(points.reshape(-1, 2), later, offset).reshape(n, g)
-    return least.max(axis=1).tolist()
+    scale = 1.0 - bar.gamma
+    if len(bar) <= _FULL_UP_TO:
+        offset = np.repeat(scale * b_now, g, axis=0)  # (n g, K): stance j's, g times
+        least = bar.min_margins(points.reshape(-1, 2), later, offset).reshape(n, g)
+        return least.max(axis=1).tolist()
+    out = []
+    for pts, b in zip(points, b_now, strict=True):
+        near = np.argpartition(b, _NEAR)[:_NEAR]
+        bound = (bar.values_grid(pts, later, only=near) - scale * b[near]).min(axis=1)
+        best = -math.inf
+        for j in np.argsort(-bound, kind="stable").tolist():
+            if bound[j] <= best:
+                break  # every remaining heading's margin is at most its bound
+            least = bar.min_margins(pts[j : j + 1], later, scale * b)[0]
+            best = max(best, float(least))
+        out.append(best)
+    return out
 
 
 def max_min_barrier(
