@@ -18,14 +18,14 @@ PINS = [
     (
         "step",
         "crowd",
-        "2e8a6a217ec747540f458f1a01626e2eff2dc13f2944538e3ee0d138f7ec2997",
-        "bd6d2a9069d73cfc177191ef17c1545e12d511f79ee660208b05fac220f59c8e",
+        "23bf7023e432f4c0e770c8bdb05f00093faa893e0c82a443188fa2bac5c0c744",
+        "49dcc382ef3e8354d7128ffe2748bc6803cbca8a43144006f0c39cfb01d3fdae",
     ),
     (
         "step",
         "fig8",
-        "193583dbe46c1b4bc92fa3fe3c1d8990f7a0f871a281a75076c575a17d5876b6",
-        "a9f6de0ec5377dbc560ac1780525bb1aab3e0b236e90d3974ff8cd1701943032",
+        "7735552aca2f88c84ab701f59603c7ec68ef52a470641e97e1fe8338f077fc68",
+        "205125f1531b733b5fb2c030a69e63e2e88aaef008c352896dc6d73583b86254",
     ),
     (
         "step",
@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "a896214762f7ea347c31519d0e19d96847fded1e46b1a2392d86c81a163c4569",
-        "5796b29082330de3cf7e7460c963086609b7f7c4f7ab85ed40ad62a56b397774",
+        "8ae6e25abc143ebbdc80cbb2d7d3a527d513fec57d2fd6861ec4775acd8babd4",
+        "ce1028b4ff68f07d09518b68f90e7b5a30c7224d187ab0ae8a4141c4253dab99",
     ),
 ]
 

@@ -116,6 +116,22 @@ class EllipseBarrier:
             _values_block(block[:, 0], block[:, 1], centres, m, out[i : i + rows])
         return out
 
+    def min_margins(self, points: np.ndarray, t: float, offset: np.ndarray) -> np.ndarray:
+        """(M,) ``min_i (B_i(p_m) - offset_mi)`` for (M, 2) points [m] at time ``t`` [s] and
+        offsets broadcastable to (M, K): the least margin of each point over the obstacles
+        (:meth:`values_grid`'s, reduced)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        m, k = len(points), len(self)
+        offset = np.broadcast_to(np.asarray(offset, dtype=float), (m, k))
+        rows = max(1, _BLOCK_VALUES // max(1, k))  # (rows, K) values at a time: in cache
+        return np.concatenate(
+            [np.zeros(0)]
+            + [
+                (self.values_grid(points[i : i + rows], t) - offset[i : i + rows]).min(axis=1)
+                for i in range(0, m, rows)
+            ]
+        )
+
     def next_points(self, step: Footstep, fmap: FootstepMap, dphis: np.ndarray) -> np.ndarray:
         """(G, 2) barrier points of the next footstep on the (nonlinear) footstep map for
         each of (G,) ``dphis`` [rad].

@@ -36,6 +36,7 @@ from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import Obstacle
 
 _NUDGE = 1e-10  # [rad] interval ends move out by this, as in exact.forbidden_intervals
+_BLOCK_PAIRS = 1 << 16  # point-obstacle pairs bounded at once by min_margins
 _ITERS = 100  # safeguarded Newton / bisection steps at most
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
@@ -225,6 +226,10 @@ class DistanceBarrier(EllipseBarrier):
         self._axes = np.array([o.ellipse.semi_axes for o in self.obstacles]).reshape(-1, 2)
         self._yaw = np.array([o.ellipse.yaw for o in self.obstacles], dtype=float)
 
+    def shapes(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(semi_axes (K, 2) [m], yaw (K,) [rad])`` of the obstacles (read-only)."""
+        return self._axes, self._yaw
+
     def values(self, points: np.ndarray, t: float) -> np.ndarray:
         """(K,) ``h_i(p_i)`` [m] for one (2,) point or (K, 2) points [m] at time ``t`` [s]."""
         d = signed_distance(points, self.centres(t), self._axes, self._yaw)
@@ -240,6 +245,40 @@ class DistanceBarrier(EllipseBarrier):
         if only is not None:
             centres, axes, yaw, r = centres[only], axes[only], yaw[only], r[only]
         return signed_distance(points, centres[None], axes[None], yaw[None]) - r
+
+    def min_margins(self, points: np.ndarray, t: float, offset: np.ndarray) -> np.ndarray:
+        """(M,) ``min_i (h_i(p_m) - offset_mi)`` [m] for (M, 2) points [m] at time ``t`` [s],
+        offsets broadcastable to (M, K), with a broad phase: the signed distance lies within
+        ``[|p - c| - max(a, b), |p - c| - min(a, b)]``, so an obstacle whose lower bound at a
+        point exceeds the least upper bound there cannot be that point's minimum and its exact
+        distance (a root solve) is skipped. The minimum is exact: the same floats as
+        :meth:`values_grid` reduced."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        centres = self.centres(t)
+        m, k = len(points), len(centres)
+        if not k:
+            return np.full(m, np.inf)
+        offset = np.broadcast_to(np.asarray(offset, dtype=float), (m, k))
+        rows = max(1, _BLOCK_PAIRS // k)
+        if m > rows:  # in blocks of point-obstacle pairs that stay in the cache
+            return np.concatenate(
+                [
+                    self.min_margins(points[i : i + rows], t, offset[i : i + rows])
+                    for i in range(0, m, rows)
+                ]
+            )
+        gap = np.hypot(
+            np.subtract.outer(points[:, 0], centres[:, 0]),
+            np.subtract.outer(points[:, 1], centres[:, 1]),
+        )
+        base = gap - self.radius - offset
+        high = (base - self._axes.min(axis=1)).min(axis=1)
+        need = np.flatnonzero((base - self._axes.max(axis=1) <= high[:, None]).ravel())
+        row, col = np.divmod(need, k)
+        d = signed_distance(points[row], centres[col], self._axes[col], self._yaw[col])
+        out = np.full(m, np.inf)
+        np.minimum.at(out, row, d - self.radius[col] - offset[row, col])
+        return out
 
     def rows(
         self,

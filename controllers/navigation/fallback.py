@@ -28,7 +28,8 @@ FALLBACK_GRID = 121
 """headings tried by the fallbacks (odd: 0 is the middle one)"""
 
 _NEAR = 32  # obstacles bounding the two-step score when there are many more (two_step_scores)
-_FULL_UP_TO = 64  # up to this many obstacles two_step_scores evaluates them all
+_FULL_UP_TO = 64  # up to this many obstacles two_step_scores takes every one's least margin
+
 _BATCH_VALUES = 1 << 18  # barrier values evaluated at once by best_turn_in_place (2 MB)
 
 
@@ -111,16 +112,19 @@ def two_step_scores(
     the best D-CBF margin of a forward step (points (n, G, 2) [m] at time ``later`` [s]) after
     each of n in-place footsteps whose (n, K) barrier values are ``b_now``.
 
-    With many obstacles, the (G, K) margins of one stance are bounded from above by those of
-    the ``_NEAR`` obstacles of smallest ``b_now`` (a min over fewer is larger); only the
-    headings whose bound beats the best exact value so far need all K. Min and max are exact,
-    so this is the same float as the full evaluation.
+    Up to ``_FULL_UP_TO`` obstacles the least margin over them is
+    :meth:`EllipseBarrier.min_margins` (with the distance barrier, a broad phase skips the
+    obstacles that cannot be the least). With many more, the (G, K) margins of one stance are
+    bounded from above by those of the ``_NEAR`` obstacles of smallest ``b_now`` (a min over
+    fewer is larger); only the headings whose bound beats the best exact value so far need all
+    K. Min and max are exact, so this is the same float as the full evaluation.
     """
     n, g, _ = points.shape
     scale = 1.0 - bar.gamma
     if len(bar) <= _FULL_UP_TO:
-        forward = bar.values_grid(points.reshape(-1, 2), later).reshape(n, g, -1)
-        return (forward - scale * b_now[:, None, :]).min(axis=2).max(axis=1).tolist()
+        offset = np.repeat(scale * b_now, g, axis=0)  # (n g, K): stance j's, g times
+        least = bar.min_margins(points.reshape(-1, 2), later, offset).reshape(n, g)
+        return least.max(axis=1).tolist()
     out = []
     for pts, b in zip(points, b_now, strict=True):
         near = np.argpartition(b, _NEAR)[:_NEAR]
@@ -129,7 +133,8 @@ def two_step_scores(
         for j in np.argsort(-bound, kind="stable").tolist():
             if bound[j] <= best:
                 break  # every remaining heading's margin is at most its bound
-            best = max(best, float((bar.values_grid(pts[j : j + 1], later)[0] - scale * b).min()))
+            least = bar.min_margins(pts[j : j + 1], later, scale * b)[0]
+            best = max(best, float(least))
         out.append(best)
     return out
 
@@ -152,7 +157,7 @@ def max_min_barrier(
         [bar.next_points(step, fmap, grid)]
         + [bar.where(fmap.turn_in_place(step, float(t)), fmap) for t in turns]
     )
-    best = int(np.argmax(bar.values_grid(points, time + fmap.step_time).min(axis=1)))
+    best = int(np.argmax(bar.min_margins(points, time + fmap.step_time, np.zeros(1))))
     if best >= len(grid):
         return float(turns[best - len(grid)]), True
     return float(grid[best]), False
@@ -176,8 +181,8 @@ def grid_heading(
     could be followed by another in-place turn, and so on.
     """
     grid = heading_grid(dphi_max)
-    forward = bar.values_grid(bar.next_points(step, fmap, grid), time + fmap.step_time)
-    ok = (forward - row_rhs(bar, fmap, step, time)).min(axis=1) >= 0.0
+    points = bar.next_points(step, fmap, grid)
+    ok = bar.min_margins(points, time + fmap.step_time, row_rhs(bar, fmap, step, time)) >= 0.0
     if not ok.any():
         return None
     return float(grid[ok][int(np.argmin(objective(grid[ok])))])

@@ -1,15 +1,17 @@
 """The step-to-step navigation planner: D-CLF path following with ellipse D-CBFs (eq. 30).
 
 At each touchdown :meth:`NavigationPlanner.decide` builds the program of
-:mod:`controllers.navigation.problem` (CLF row from the path tracker, one barrier row per inflated
-obstacle) and solves it exactly (:mod:`controllers.navigation.exact`) or with a reference solver.
-The
-footstep map is linearized in ``dphi`` (eq. 26), so the solution is checked on the footstep
-map itself and, if a barrier fails there, the rows are re-linearized about the solution and the
-program solved again (``PlannerConfig.relinearize`` times at most). When no heading passes,
-the status is ``infeasible`` and a named fallback is applied. First ``"grid_heading"``: the
-least-cost heading of a grid over the box whose footstep satisfies every row on the footstep
-map, if one does (the linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
+:mod:`controllers.navigation.problem` (CLF row from the path tracker, one barrier row per
+obstacle). With the distance barrier and the exact solver (the default) eq. 30 is then solved
+globally on the footstep map itself (:mod:`controllers.navigation.map_program`: the rows'
+exact forbidden intervals on the map, :mod:`controllers.navigation.arc_rows`, and the CLF on
+the map); otherwise the program with the footstep linearized in ``dphi`` (eq. 26) is solved
+(:mod:`controllers.navigation.exact` or a reference solver), its solution checked on the map
+and, if a barrier fails there, re-linearized about it (``PlannerConfig.relinearize`` times at
+most). When no heading passes, the status is ``infeasible`` and a named fallback is applied.
+First, for the linearized programs only, ``"grid_heading"``: the least-cost heading of a grid
+over the box whose footstep satisfies every row on the footstep map, if one does (the
+linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
 
 - ``"turn_in_place"`` (default): ``"stop"`` (step in place) if a moving obstacle blocks the way
   and that footstep satisfies every barrier row, else ``"turn_in_place"``: step in place turning
@@ -18,9 +20,9 @@ map, if one does (the linearized rows can miss it). Then, per ``PlannerConfig.fa
 - ``"stop"``: step in place if that footstep satisfies every barrier row.
 
 Otherwise ``"max_min_barrier"``: of the headings on a grid over the box and the in-place steps
-(turning ones with ``"turn_in_place"``), the one whose next footstep has the largest smallest
-barrier value ``min_i B_i(p_{k+1})`` on the footstep map (it violates a row: there is no choice
-satisfying them all).
+(turning ones with ``"turn_in_place"``), the one whose next foot has the largest smallest
+real-foot barrier value (its footprint disc, not the centre point's grown one) on the footstep
+map (it violates a row: there is no choice satisfying them all).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from dataclasses import replace
 import numpy as np
 
 from controllers.errors import check
+from controllers.navigation.arc_rows import ArcRows
 from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.clf import PathClf, centre_affine
 from controllers.navigation.config import Decision, PlannerConfig
@@ -48,6 +51,7 @@ from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.map_program import MapObjective, solve_on_map
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.problem import NavProblem, NavSolution
@@ -248,6 +252,8 @@ class NavigationPlanner:
             )
         now = bar.values(centre if bar.point == "centre" else step.position, time)
         problem = self.build_problem(step, time, centre=centre, now=now)
+        if self.config.barrier == "distance" and self.config.solver == "exact":
+            return self._decide_on_map(step, time, problem, common)
         later = time + fmap.step_time
         solve_time, iterations = 0.0, 0
         for _ in range(self.config.relinearize + 1):
@@ -276,6 +282,32 @@ class NavigationPlanner:
         status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
         return self._fallback(step, time, problem, status, solve_time, iterations, common)
 
+    def _decide_on_map(
+        self, step: Footstep, time: float, problem: NavProblem, common: dict
+    ) -> Decision:
+        """Eq. 30 solved globally on the footstep map (:mod:`controllers.navigation.
+        map_program`): the barrier rows' exact forbidden intervals on the map's arc of next
+        footsteps, the CLF on the map's next footstep; ``problem`` (the linearized program)
+        gives the rows' right-hand sides and the fallbacks' reference."""
+        fmap, bar = self.footstep_map, self._barrier
+        rows = ArcRows(bar, step, fmap, time, problem.barrier.rhs)
+        objective = MapObjective(self._clf, fmap, step, self._tracker, common["V"], self.config.p)
+        sol, _ = solve_on_map(objective, rows, self.config.dphi_max)
+        if sol.status == Status.OPTIMAL:  # its rows are checked on the map by the solve
+            return self._decision(
+                fmap.next(step, sol.dphi),
+                time,
+                dphi=sol.dphi,
+                d=sol.d,
+                active=sol.active,
+                solve_time=sol.solve_time,
+                iterations=1,
+                **common,
+            )
+        return self._fallback(
+            step, time, problem, sol.status, sol.solve_time, 1, common, slack=objective.slack
+        )
+
     def _fallback(
         self,
         step: Footstep,
@@ -285,9 +317,13 @@ class NavigationPlanner:
         solve_time: float,
         iterations: int,
         common: dict,
+        *,
+        slack: Callable[[float], float] | None = None,
     ) -> Decision:
         """The configured fallback (:mod:`controllers.navigation.fallback`), named in the
-        decision."""
+        decision. ``slack`` (the CLF slack on the map) is given when the program was solved on
+        the map (:meth:`_decide_on_map`): its ``infeasible`` is exact, so no grid heading can
+        pass and ``"grid_heading"`` is not tried."""
         fmap, bar = self.footstep_map, self._barrier
         report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
         stay = fmap.next(step, 0.0, stop=True)
@@ -295,18 +331,20 @@ class NavigationPlanner:
             return self._decision(stay, time, stop=True, fallback=Fallback.STOP, **report)
         later = time + fmap.step_time
         stay_ok = (bar.values(bar.where(stay, fmap), later) - row_rhs(bar, fmap, step, time)).min()
-        dphi = grid_heading(
-            bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
-        )
-        if dphi is not None:
-            return self._decision(
-                fmap.next(step, dphi),
-                time,
-                dphi=dphi,
-                d=max(float(problem.clf_value(dphi)), 0.0),
-                fallback=Fallback.GRID_HEADING,
-                **report,
+        if slack is None:
+            slack = lambda x: max(float(problem.clf_value(x)), 0.0)  # noqa: E731
+            dphi = grid_heading(
+                bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
             )
+            if dphi is not None:
+                return self._decision(
+                    fmap.next(step, dphi),
+                    time,
+                    dphi=dphi,
+                    d=slack(dphi),
+                    fallback=Fallback.GRID_HEADING,
+                    **report,
+                )
         turning = self.config.fallback == Fallback.TURN_IN_PLACE
         moving = np.array([o.moving for o in self.obstacles])
         dmax = self.config.dphi_max
@@ -321,7 +359,11 @@ class NavigationPlanner:
                 return self._decision(
                     nxt, time, dphi=turn, stop=True, fallback=Fallback.TURN_IN_PLACE, **report
                 )
-        dphi, in_place = max_min_barrier(bar, fmap, step, time, dphi_max=dmax, turning=turning)
+        # ranked by the real foot's barrier (the footprint disc about the foot, not the
+        # centre point's grown one): the step that keeps the foot farthest out
+        dphi, in_place = max_min_barrier(
+            self._footsteps, fmap, step, time, dphi_max=dmax, turning=turning
+        )
         if in_place:
             return self._decision(
                 fmap.turn_in_place(step, dphi),
@@ -335,7 +377,7 @@ class NavigationPlanner:
             fmap.next(step, dphi),
             time,
             dphi=dphi,
-            d=max(float(problem.clf_value(dphi)), 0.0),
+            d=slack(dphi),
             fallback=Fallback.MAX_MIN_BARRIER,
             **report,
         )
