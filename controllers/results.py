@@ -30,9 +30,10 @@ class Status(StrEnum):
 class Fallback(StrEnum):
     """Which substitute input was applied when the program had no usable solution.
 
-    The first three are the CBF-CLF controller's (:mod:`controllers.cbf.program`), the others
-    the navigation planner's (:mod:`controllers.navigation.planner`, in the order it tries
-    them). Traces record the value strings.
+    The first three are the CBF-CLF controller's (:mod:`controllers.cbf.program`), the next
+    five the paper-mode navigation planner's (:mod:`controllers.navigation.planner`, in the
+    order it tries them), the last three the horizon planner's
+    (:mod:`controllers.navigation.horizon`). Traces record the value strings.
     """
 
     NONE = "none"
@@ -49,6 +50,14 @@ class Fallback(StrEnum):
     """Step in place turning by the smallest turn after which a forward step passes."""
     MAX_MIN_BARRIER = "max_min_barrier"
     """No choice passes every row: the one with the largest smallest barrier value."""
+    DECAY_RELAXED = "decay_relaxed"
+    """Horizon planner: no plan keeps the barrier decay ``B_{j+1} >= (1 - gamma) B_{j-1}`` on
+    every step; the plan keeps every barrier ``>= 0`` (safe, not decaying)."""
+    HOLD = "hold"
+    """Horizon planner, blocked: step in place holding the heading (as safe as the best plan)."""
+    MAX_TIME_TO_COLLISION = "max_time_to_collision"
+    """Horizon planner, unavoidable: the step whose plan violates a barrier latest, then
+    least."""
 
 
 class PlannerState(StrEnum):

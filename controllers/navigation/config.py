@@ -32,6 +32,16 @@ PLANNER_RANGES: dict[str, Range] = {
     # [m]: atan(e / lookahead) is meaningless below a centimetre (e is a path error in metres).
     "lookahead": Range(ge=0.01, le=1.0e6),
     "footprint": Range(ge=0.0, le=10.0),  # [m]
+    # The receding-horizon planner (mode = "horizon"):
+    "horizon": Range(ge=1, le=12),  # [steps]: 12 steps of 0.45 s look 5.4 s ahead
+    "beam": Range(ge=1, le=4096),  # [sequences] kept per step of the search
+    "speed_uncertainty": Range(ge=0.0, le=10.0),  # [m/s]
+    "barrier_cap": Range(gt=0.0, le=100.0),  # [m]
+    "track_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
+    "turn_weight": Range(ge=0.0, le=1.0e3),  # [m/rad]
+    "side_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
+    "length_change_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
+    "progress_epsilon": Range(ge=0.0, le=10.0),  # [m]
 }
 """Allowed values of :class:`PlannerConfig`'s numeric fields (the scene format and the GUI read
 them too)."""
@@ -42,6 +52,9 @@ class PlannerConfig:
     """Parameters of eq. 30 and of the planner around it.
 
     Attributes:
+        mode: ``"horizon"`` (default: the receding-horizon planner over heading, step length
+            and side step, :mod:`controllers.navigation.horizon`) or ``"paper"`` (eq. 30: one
+            step, heading only, the nominal step length; what reproduces the paper).
         gamma: D-CBF decay rate in (0, 1] [-].
         c3: D-CLF decrease rate in [0, 1] [-].
         p: weight of the CLF slack ``d`` [-].
@@ -70,6 +83,22 @@ class PlannerConfig:
             turning toward a feasible next step; the state changes, so it cannot loop) or
             ``"stop"`` (step in place holding the heading, which loops in front of a static
             obstacle).
+        horizon: steps ``N`` the horizon planner plans ahead (each followed by a step in
+            place it can hold) [steps].
+        beam: partial sequences the horizon search keeps per step [-].
+        speed_uncertainty: how fast a moving obstacle's predicted position may err [m/s]: its
+            radius grows by this times the prediction time.
+        barrier_cap: the horizon planner's barrier is ``min(B, barrier_cap)`` [m]: the same
+            safe set; obstacles farther than this do not slow the robot (eq. 30's decay
+            applies within it).
+        track_weight: weight of ``e^2 + heading_weight psi^2`` per planned step [1/m] (the
+            cost is in metres of progress along the path).
+        turn_weight: weight of ``|dphi|`` per planned step [m/rad] (linear: alternating
+            turns gain ``~ step_width |dphi|`` of progress per step on the map).
+        side_weight: weight of the side step's square per planned step [1/m].
+        length_change_weight: weight of the step length change's square per step [1/m].
+        progress_epsilon: a plan gaining no more progress than this over the horizon is
+            ``blocked`` [m].
     """
 
     gamma: float = 0.3
@@ -85,6 +114,16 @@ class PlannerConfig:
     relinearize: int = 4
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
     barrier: Literal["distance", "containment"] = "distance"
+    mode: Literal["horizon", "paper"] = "horizon"
+    horizon: int = 5
+    beam: int = 24
+    speed_uncertainty: float = 0.05
+    barrier_cap: float = 0.5
+    track_weight: float = 0.1
+    turn_weight: float = 0.3
+    side_weight: float = 1.0
+    length_change_weight: float = 1.0
+    progress_epsilon: float = 0.02
 
     def __post_init__(self) -> None:
         for name, rng in PLANNER_RANGES.items():
@@ -113,6 +152,20 @@ class PlannerConfig:
             self.barrier,
             "'distance' or 'containment'",
         )
+        check(
+            self.mode in ("horizon", "paper"),
+            "PlannerConfig.mode",
+            self.mode,
+            "'horizon' or 'paper'",
+        )
+        for name in ("horizon", "beam"):
+            value = getattr(self, name)
+            check(
+                isinstance(value, int) and not isinstance(value, bool),
+                f"PlannerConfig.{name}",
+                value,
+                "must be an int",
+            )
         check(
             isinstance(self.relinearize, int) and self.relinearize >= 0,
             "PlannerConfig.relinearize",

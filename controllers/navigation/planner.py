@@ -46,6 +46,7 @@ from controllers.navigation.fallback import (
 )
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.horizon import HorizonPlanner
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
@@ -87,14 +88,17 @@ class NavigationPlanner:
         check(limits is None or isinstance(limits, StepLimits), "limits", limits, "StepLimits")
         self.footstep_map = footstep_map
         self.limits = limits
+        self._horizon: HorizonPlanner | None = None
         self.set_path(path)
         self.obstacles = _checked_obstacles(obstacles)
         self.set_config(config)  # builds the solver and the barriers
 
     # --- state ---------------------------------------------------------------------------
     def reset(self) -> None:
-        """Forget the progress along the path."""
+        """Forget the progress along the path (and the horizon planner's previous plan)."""
         self._tracker.reset()
+        if self._horizon is not None:
+            self._horizon.reset()
 
     def set_path(self, path: Path) -> None:
         check(
@@ -105,10 +109,14 @@ class NavigationPlanner:
         )
         self.path = path
         self._tracker = path.tracker()
+        if self._horizon is not None:
+            self._horizon.set_path(path)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = _checked_obstacles(obstacles)
         self._rebuild()
+        if self._horizon is not None:
+            self._horizon.set_obstacles(self.obstacles)
 
     def set_config(self, config: PlannerConfig) -> None:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
@@ -120,6 +128,19 @@ class NavigationPlanner:
         )
         self._solver = _make_solver(config.solver)
         self._rebuild()
+        if config.mode == "horizon":  # the receding-horizon planner (its own module)
+            if self._horizon is None:
+                self._horizon = HorizonPlanner(
+                    config,
+                    footstep_map=self.footstep_map,
+                    limits=self.limits,
+                    obstacles=self.obstacles,
+                    path=self.path,
+                )
+            else:
+                self._horizon.set_config(config)
+        else:
+            self._horizon = None
 
     def _rebuild(self) -> None:
         inflation = self.inflation
@@ -197,7 +218,10 @@ class NavigationPlanner:
 
     def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
         """(K,) ``B_i`` of the barriers the planner enforces, at ``step``'s barrier point
-        (its centre-line point or the foot, per ``barrier_point``) and time ``time`` [s]."""
+        (its centre-line point or the foot, per ``barrier_point``) and time ``time`` [s]; in
+        horizon mode the sole's barrier (:meth:`HorizonPlanner.barrier_values`)."""
+        if self._horizon is not None:
+            return self._horizon.barrier_values(step, time)
         return np.atleast_1d(
             self._barrier.values(self._barrier.where(step, self.footstep_map), time)
         )
@@ -218,6 +242,8 @@ class NavigationPlanner:
             step,
             "position and heading must be finite",
         )
+        if self._horizon is not None:
+            return self._horizon.decide(step, time, self._tracker)
         fmap, bar = self.footstep_map, self._barrier
         centre = fmap.centre(step)
         here = self._tracker.update(centre)
@@ -365,8 +391,11 @@ class NavigationPlanner:
 
     def preview(self, step: Footstep, time: float, n: int) -> list[Footstep]:
         """Up to ``n`` footsteps planned ahead on the footstep map (fewer if the path ends);
-        the planner's own state (the tracker) is left as it was."""
+        the planner's own state (the tracker) is left as it was. In horizon mode: the
+        committed plan after ``step`` (no re-planning)."""
         check(n >= 0, "preview n", n, "must be >= 0")
+        if self._horizon is not None:
+            return self._horizon.preview(n)
         # a tracker's state is its attributes, rebound (never mutated) on update: a shallow
         # copy saves it without copying the path's tables
         saved = copy.copy(self._tracker)

@@ -1,0 +1,245 @@
+"""The footprint barrier of the receding-horizon planner, vectorized: soles and swings covered
+by discs, their exact signed distances to the (moving) ellipses.
+
+A sole (``FootGeometry``, length ``L`` along the heading, width ``W``) is covered by ``n`` discs
+centred on its long axis at spacing ``L / n``, radius ``sqrt((W/2)^2 + (L/2n)^2)`` (4 discs on
+the 0.24 x 0.13 m biped sole: radius 0.0716 m, 6.6 mm wider than the sole each side). A disc is
+clear of an ellipse by ``signed_distance(centre, E) - radius`` exactly (the Minkowski sum of an
+ellipse and a disc is ``{dist <= r}``), so the smallest disc clearance, less the map error and
+margin, is a lower bound of the sole's clearance: the barrier ``B`` is certified, never
+optimistic.
+
+Moving obstacles: a sole placed at ``t`` stands until ``t + T`` and its swing ends at ``t``; it is
+checked against the centre predicted at ``t`` grown by ``speed * T`` (every pose within
+``[t - T, t + T]``) plus ``speed_uncertainty * (t + T - now)``. The swing from the previous
+footstep of the same foot is the swept box of :func:`controllers.navigation.footprint.
+swing_distance` (its sole stays within it whatever the timing), covered the same way by discs
+along the box, against the centre at the swing's middle grown by ``speed * T / 2``.
+
+A broad phase keeps the exact distance to the pairs that can be closer than a ``cap``: the
+barrier used by the D-CBF condition is ``min(B, cap)`` (the same safe set ``B >= 0``; far away
+it holds at ``cap`` and the condition ``B' >= (1 - gamma) B`` is then met at once).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.angles import wrap
+from controllers.navigation.distance import signed_distance
+from controllers.navigation.foot import FootGeometry
+from controllers.navigation.footprint import obstacle_speed
+from controllers.navigation.obstacles import Obstacle
+
+_ZERO_SWING = 1e-6  # [m] a swing shorter than this keeps the sole's own yaw (an in-place pair)
+
+
+@dataclass(frozen=True)
+class SoleCover:
+    """The discs covering a sole: ``offsets`` (n,) along the heading [m] and one ``radius`` [m]."""
+
+    offsets: np.ndarray
+    radius: float
+    spacing: float
+    half_length: float
+    half_width: float
+
+    @staticmethod
+    def of(foot: FootGeometry, n: int = 4) -> SoleCover:
+        s = foot.length / n
+        offsets = -0.5 * foot.length + s * (np.arange(n) + 0.5)
+        r = math.hypot(0.5 * foot.width, 0.5 * s)
+        return SoleCover(offsets, r, s, 0.5 * foot.length, 0.5 * foot.width)
+
+    @property
+    def reach(self) -> float:
+        """Farthest any disc point lies from the sole's centre [m]."""
+        return float(np.abs(self.offsets).max()) + self.radius
+
+
+@dataclass(frozen=True)
+class ObstacleTable:
+    """The obstacles of one decision as arrays (K obstacles), and their predicted centres.
+
+    Attributes:
+        centres: (T, K, 2) centres at the horizon's touchdown times ``now + j T`` [m].
+        mids: (T, K, 2) centres at the middle of the step ending there, ``now + (j - 1/2) T``.
+        axes: (K, 2) semi-axes [m]; yaw (K,) [rad]; circle (K,) bool.
+        reach: (K,) the larger semi-axis [m].
+        speed: (K,) speed bounds [m/s]; moving (K,) bool.
+        index: (K,) the obstacles' indices in the planner's list (after the broad phase).
+    """
+
+    centres: np.ndarray
+    mids: np.ndarray
+    axes: np.ndarray
+    yaw: np.ndarray
+    circle: np.ndarray
+    reach: np.ndarray
+    speed: np.ndarray
+    moving: np.ndarray
+    index: np.ndarray
+
+    @staticmethod
+    def of(
+        obstacles: Sequence[Obstacle], now: float, step_time: float, depth: int
+    ) -> ObstacleTable:
+        """The table for touchdowns ``j = 0..depth`` after ``now`` [s]."""
+        k = len(obstacles)
+        times = now + step_time * np.arange(depth + 1)
+        centres = np.zeros((depth + 1, k, 2))
+        mids = np.zeros((depth + 1, k, 2))
+        for i, o in enumerate(obstacles):
+            if o.moving:
+                centres[:, i] = [o.center_at(float(t)) for t in times]
+                mids[:, i] = [o.center_at(float(t) - 0.5 * step_time) for t in times]
+            else:
+                centres[:, i] = mids[:, i] = o.ellipse.center
+        axes = np.array([o.ellipse.semi_axes for o in obstacles], float).reshape(k, 2)
+        return ObstacleTable(
+            centres=centres,
+            mids=mids,
+            axes=axes,
+            yaw=np.array([o.ellipse.yaw for o in obstacles], float),
+            circle=axes[:, 0] == axes[:, 1],
+            reach=axes.max(axis=1) if k else np.zeros(0),
+            speed=np.array([obstacle_speed(o) for o in obstacles], float),
+            moving=np.array([o.moving for o in obstacles], bool),
+            index=np.arange(k),
+        )
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def subset(self, keep: np.ndarray) -> ObstacleTable:
+        """The obstacles where ``keep`` (K,) bool is set."""
+        return ObstacleTable(
+            self.centres[:, keep],
+            self.mids[:, keep],
+            self.axes[keep],
+            self.yaw[keep],
+            self.circle[keep],
+            self.reach[keep],
+            self.speed[keep],
+            self.moving[keep],
+            self.index[keep],
+        )
+
+
+def _pair_distance(points, k_index, table: ObstacleTable, centres: np.ndarray) -> np.ndarray:
+    """(P,) exact signed distance [m] of (P, 2) points to obstacles ``k_index`` (P,) whose
+    centres are ``centres`` (K, 2): circles in closed form, ellipses by Newton."""
+    out = np.empty(len(k_index))
+    circ = table.circle[k_index]
+    if circ.any():
+        kc = k_index[circ]
+        d = points[circ] - centres[kc]
+        out[circ] = np.hypot(d[:, 0], d[:, 1]) - table.axes[kc, 0]
+    ell = ~circ
+    if ell.any():
+        ke = k_index[ell]
+        out[ell] = signed_distance(points[ell], centres[ke], table.axes[ke], table.yaw[ke])
+    return out
+
+
+def sole_values(
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    table: ObstacleTable,
+    centres: np.ndarray,
+    grow: np.ndarray,
+    cover: SoleCover,
+    cap: float,
+) -> np.ndarray:
+    """(M, K) ``min(B, cap)``: each sole's (M,) barrier [m] to each obstacle, ``B = min over
+    discs of signed_distance - radius - grow`` (``centres`` (K, 2), ``grow`` (K,) [m]: map
+    error, margin, motion); exact wherever it is below ``cap`` [m]."""
+    m, k = len(x), len(table)
+    out = np.full((m, k), cap)
+    if not (m and k):
+        return out
+    dx = x[:, None] - centres[None, :, 0]
+    dy = y[:, None] - centres[None, :, 1]
+    lower = np.hypot(dx, dy) - table.reach[None, :] - cover.reach - grow[None, :]
+    mi, ki = np.nonzero(lower < cap)
+    if not len(mi):
+        return out
+    n = len(cover.offsets)
+    c, s = np.cos(heading[mi]), np.sin(heading[mi])
+    px = (x[mi, None] + c[:, None] * cover.offsets[None, :]).ravel()
+    py = (y[mi, None] + s[:, None] * cover.offsets[None, :]).ravel()
+    kk = np.repeat(ki, n)
+    d = _pair_distance(np.column_stack((px, py)), kk, table, centres).reshape(-1, n)
+    out[mi, ki] = np.minimum(d.min(axis=1) - cover.radius - grow[ki], cap)
+    return out
+
+
+def swing_values(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray],
+    end: tuple[np.ndarray, np.ndarray, np.ndarray],
+    table: ObstacleTable,
+    centres: np.ndarray,
+    grow: np.ndarray,
+    cover: SoleCover,
+    cap: float = 0.0,
+) -> np.ndarray:
+    """(M,) the smallest clearance [m] over the obstacles of a sole swinging from ``start`` to
+    ``end`` (``(x, y, heading)`` (M,) each), exact where below ``cap`` [m] (elsewhere a lower
+    bound ``>= cap``); ``centres`` (K, 2) at the swing's middle, ``grow`` (K,) [m].
+
+    The swept box (:func:`controllers.navigation.footprint.swing_distance`): along the line
+    between the footholds, ``|line| + 2 (l cos delta + w sin delta)`` long and ``2 (w cos delta
+    + l sin delta)`` wide (``l, w`` half the sole, ``delta`` the largest angle between the
+    sole's yaw and the line), covered by discs at spacing at most the sole cover's, so that a
+    swing that does not move is its sole's own cover.
+    """
+    x0, y0, h0 = start
+    x1, y1, h1 = end
+    m, k = len(x0), len(table)
+    out = np.full(m, np.inf)
+    if not (m and k):
+        return out
+    sx, sy = x1 - x0, y1 - y0
+    span = np.hypot(sx, sy)
+    still = span < _ZERO_SWING
+    along = np.where(still, h1, np.arctan2(sy, sx))
+    delta = np.maximum(np.abs(wrap(h0 - along)), np.abs(wrap(h1 - along)))
+    delta = np.where(delta > 0.5 * math.pi, math.pi - delta, delta)
+    hl, hw = cover.half_length, cover.half_width
+    cd, sd = np.cos(delta), np.sin(delta)
+    ext = hl * cd + hw * sd  # the box's reach beyond each foothold along the line
+    half_w = hw * cd + hl * sd
+    box = np.where(still, 0.0, span) + 2.0 * ext
+    n = np.maximum(1, np.ceil(box / cover.spacing - 1e-9)).astype(int)
+    radius = np.hypot(half_w, 0.5 * box / n)
+    # broad phase: the box lies within hypot(ext, half_w) of the segment
+    cx = centres[None, :, 0] - x0[:, None]
+    cy = centres[None, :, 1] - y0[:, None]
+    n2 = np.maximum(span * span, 1e-18)[:, None]
+    u = np.clip((cx * sx[:, None] + cy * sy[:, None]) / n2, 0.0, 1.0)
+    gap = np.hypot(cx - u * sx[:, None], cy - u * sy[:, None])
+    lower = gap - table.reach[None, :] - (ext + radius)[:, None] - grow[None, :]
+    best = lower.min(axis=1)
+    mi, ki = np.nonzero(lower < cap)
+    if not len(mi):
+        return np.maximum(best, cap)
+    nmax = int(n[mi].max())
+    j = np.arange(nmax)[None, :]
+    nn = n[mi][:, None]
+    frac = (np.minimum(j, nn - 1) + 0.5) / nn - 0.5  # pad with the last disc
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    ca, sa = np.cos(along[mi]), np.sin(along[mi])
+    off = frac * box[mi][:, None]
+    px = (mx[mi][:, None] + ca[:, None] * off).ravel()
+    py = (my[mi][:, None] + sa[:, None] * off).ravel()
+    d = _pair_distance(np.column_stack((px, py)), np.repeat(ki, nmax), table, centres)
+    val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - grow[ki]
+    exact = np.full((m, k), np.inf)
+    exact[mi, ki] = val
+    far = np.where(lower < cap, np.inf, np.maximum(lower, cap))
+    return np.minimum(exact, far).min(axis=1)

@@ -1,0 +1,400 @@
+"""The receding-horizon footstep planner (``PlannerConfig.mode = "horizon"``).
+
+At each touchdown :meth:`HorizonPlanner.decide` searches sequences of ``N = config.horizon``
+step commands (heading change, step length, side step, in place; :mod:`~controllers.
+navigation.lattice`) on the footstep map, each followed by a step in place, with the beam of
+:mod:`~controllers.navigation.search`, and commits the first command of the best one. A step is
+safe when its sole (a disc cover, :mod:`~controllers.navigation.cover`) and its swing stay
+clear of every obstacle's predicted pose, exactly on the map; the discrete barrier condition
+``B(x_{j+1}) >= (1 - gamma) B(x_{j-1})`` (per foot) holds on every step of a plan of tier 0.
+
+Safe by construction: the committed first step always has a whole sequence behind it (the
+plan) that is safe to the horizon's end and ends in a stance held by stepping in place. For
+static obstacles the previous plan, shifted by one step and closed by another step in place,
+is again such a sequence (the stance after two steps in place is the one before them, so the
+terminal condition holds again), and it is always among the candidates: the planner never
+runs out of safe plans unless the map's prediction misses the touchdown.
+
+Then, in order: the first command is refined locally (continuous heading and length about the
+lattice optimum, the rest of the plan fixed, re-verified on the map); a plan that makes no
+progress (``progress_epsilon``) is reported ``blocked`` and the robot steps in place at its
+heading if that is as safe; with no safe plan at all (a faster obstacle aimed at the robot) the
+step that puts the first violation latest, then the least violation, is taken and reported
+``unavoidable``; a plan safe but not decaying is ``Fallback.DECAY_RELAXED``.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from controllers.navigation.clf import PathClf
+from controllers.navigation.config import Decision, PlannerConfig
+from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
+from controllers.navigation.foot import BIPED_FOOT, FootGeometry
+from controllers.navigation.footprint import obstacle_speed
+from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
+from controllers.navigation.lattice import COARSE, FINE, STOP, Lattice, build_lattice
+from controllers.navigation.limits import StepLimits
+from controllers.navigation.local_path import LocalPath
+from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.search import (
+    Problem,
+    Result,
+    Weights,
+    beam_search,
+    evaluate,
+    root,
+    total_cost,
+)
+from controllers.results import Fallback, PlannerState, Status
+
+_OTHER_FOOT_RANGE = 1.0  # [m] a remembered previous footstep farther than this is stale
+_HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
+_REFINE = (5, 3)  # refinement grid: headings, lengths about the lattice optimum
+
+
+class HorizonPlanner:
+    """The receding-horizon planner (see the module docstring); stateful: it remembers the
+    previous stance, step length and plan.
+
+    Args:
+        config: parameters (``mode = "horizon"``).
+        footstep_map: the map predicting touchdowns.
+        limits: the walker's step limits (default: :class:`StepLimits`'s).
+        obstacles: the obstacles.
+        path: the path to follow.
+        foot: the sole geometry.
+    """
+
+    def __init__(
+        self,
+        config: PlannerConfig,
+        *,
+        footstep_map: FootstepMap,
+        limits: StepLimits | None,
+        obstacles: Sequence[Obstacle],
+        path: FunctionPath | PolylinePath,
+        foot: FootGeometry = BIPED_FOOT,
+    ) -> None:
+        self.footstep_map = footstep_map
+        self.limits = limits if limits is not None else StepLimits()
+        self.cover = SoleCover.of(foot)
+        self.obstacles = tuple(obstacles)
+        self.path = path
+        self.set_config(config)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous stance, step and plan (the next step is the first)."""
+        self._previous: Footstep | None = None
+        self._length = 0.0
+        self._decisions = 0
+        self._plan: Lattice | None = None
+        self.last: Decision | None = None
+
+    def prime(self, *, previous: Footstep | None, length: float, first: bool) -> None:
+        """Resume as if the walker had just taken a step of ``length`` [m] from ``previous``
+        (the other foot's footstep; ``first``: no step taken yet)."""
+        self._previous, self._length = previous, float(length)
+        self._decisions = 0 if first else max(1, self._decisions)
+
+    def set_config(self, config: PlannerConfig) -> None:
+        self.config = config
+        turn = min(config.dphi_max, self.limits.max_turn)
+        self._lattices = (
+            build_lattice(self.limits, turn, FINE),
+            build_lattice(self.limits, turn, COARSE),
+        )
+        self._clf = PathClf(
+            config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
+        )
+        self._weights = Weights(
+            track=config.track_weight,
+            heading=config.heading_weight,
+            lookahead=config.lookahead,
+            turn=config.turn_weight,
+            side=config.side_weight,
+            length_change=config.length_change_weight,
+        )
+
+    def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        self.obstacles = tuple(obstacles)
+
+    def set_path(self, path: FunctionPath | PolylinePath) -> None:
+        self.path = path
+        self._plan = None
+
+    # --- the barrier --------------------------------------------------------------------------
+    def _grow(self, depth: int) -> tuple[np.ndarray, np.ndarray]:
+        """(depth + 2, K) what the sole and swing barriers subtract at each depth [m]."""
+        fmap, cfg = self.footstep_map, self.config
+        t = fmap.step_time
+        speed = np.array([obstacle_speed(o) for o in self.obstacles])
+        moving = np.array([o.moving for o in self.obstacles], bool)
+        unc = np.where(moving, cfg.speed_uncertainty, 0.0)
+        j = np.arange(depth + 2)[:, None]
+        base = fmap.error_bound + cfg.margin
+        sole = base + speed[None, :] * t + unc[None, :] * (j + 1) * t
+        swing = base + 0.5 * speed[None, :] * t + unc[None, :] * np.maximum(j, 0) * t
+        return sole.reshape(depth + 2, -1), swing.reshape(depth + 2, -1)
+
+    def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
+        """(K,) the sole barrier [m] of ``step`` at time ``time`` [s] (as a step placed then
+        is checked: disc cover, map error, margin, the obstacle's motion over a step)."""
+        table = ObstacleTable.of(self.obstacles, time, self.footstep_map.step_time, 0)
+        grow = self._grow(0)[0][0]
+        b = sole_values(
+            np.array([step.x]),
+            np.array([step.y]),
+            np.array([step.heading]),
+            table,
+            table.centres[0],
+            grow,
+            self.cover,
+            math.inf,
+        )
+        return b[0]
+
+    # --- deciding -----------------------------------------------------------------------------
+    def decide(self, step: Footstep, time: float, tracker) -> Decision:
+        """The step command at touchdown ``step``, time ``time`` [s]; ``tracker`` is the
+        planner's path tracker (updated here)."""
+        t0 = _time.perf_counter()
+        fmap, cfg = self.footstep_map, self.config
+        centre = fmap.centre(step)
+        here = tracker.update(centre)
+        common = {
+            "V": self._clf.value(step, fmap, here),
+            "error": here.error,
+            "progress": here.progress,
+        }
+        if tracker.reached_end:
+            out = self._commit(step, time, STOP, plan=(), common=common, reached_end=True)
+            return self._finish(out, t0)
+        n = cfg.horizon
+        problem = self.build_problem(step, time, here.progress)
+        start = self.start(problem, step)
+        result = beam_search(problem, start, step.side, self._lattices, cfg.beam)
+        best_cmds = result.commands()
+        extra, names = self._candidates(best_cmds, n)
+        checked = evaluate(problem, start, step.side, extra)
+        fin, cfin = result.final, checked.final
+        tiers = np.concatenate(([fin.tier[result.best]], cfin.tier))
+        costs = np.concatenate(
+            (
+                [total_cost(fin, problem.progress0)[result.best]],
+                total_cost(cfin, problem.progress0),
+            )
+        )
+        order = np.lexsort((costs, tiers))
+        pick = int(order[0])
+        warm = names.get("warm")
+        if (
+            warm is not None
+            and tiers[warm + 1] <= tiers[pick]
+            and tiers[pick] <= 1
+            and costs[warm + 1] <= costs[pick] + _HYSTERESIS
+        ):
+            pick = warm + 1
+        if tiers[pick] >= 2:  # nothing safe: the beam ranks unsafe plans by time to violation
+            pick = 0
+        chosen, index = (result, result.best) if pick == 0 else (checked, pick - 1)
+        cmds = chosen.commands(index)
+        tier = int(tiers[pick])
+        final = chosen.final
+        gain = float(final.progress[index] - problem.progress0)
+        status, state, fallback = Status.OPTIMAL, PlannerState.TRACKING, Fallback.NONE
+        if result.constrained or tier == 1:
+            state = PlannerState.EVADING
+        if tier == 1:
+            fallback = Fallback.DECAY_RELAXED
+        if tier >= 2:
+            status, state = Status.UNAVOIDABLE, PlannerState.UNAVOIDABLE
+            fallback = Fallback.MAX_TIME_TO_COLLISION
+        elif gain <= cfg.progress_epsilon:
+            status, state = Status.BLOCKED, PlannerState.BLOCKED
+            hold = names["hold"] + 1
+            if tiers[hold] <= tier:
+                chosen, index, cmds = checked, hold - 1, checked.commands(hold - 1)
+                fallback = Fallback.HOLD
+        backup = ()
+        b = names["backup"]
+        if cfin.tier[b] <= 1:
+            backup = self._footsteps(step, checked.commands(b))
+        out = self._commit(
+            step,
+            time,
+            cmds,
+            plan=self._footsteps(step, cmds),
+            backup=backup,
+            status=status,
+            state=state,
+            fallback=fallback,
+            common=common,
+        )
+        return self._finish(out, t0)
+
+    def build_problem(self, step: Footstep, time: float, progress: float) -> Problem:
+        """The search of the decision at ``step``, time ``time`` [s], with the path's progress
+        ``progress`` [m] (the tracker's): the obstacles that can come within ``barrier_cap``
+        of the horizon's reach (a broad phase), their predicted centres and growth, the local
+        path."""
+        fmap, cfg, lim = self.footstep_map, self.config, self.limits
+        n = cfg.horizon
+        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, n + 1)
+        sole, swing = self._grow(n)
+        if len(table):  # broad phase: drop what stays a cap away from every reachable point
+            hop = math.hypot(max(lim.max_length, -lim.min_length), fmap.step_width + lim.max_side)
+            reach = (n + 1) * hop + 2.0 * self.cover.reach + lim.max_length
+            d = np.hypot(*(table.centres - step.position[None, None, :]).transpose(2, 0, 1))
+            slack = d - 0.5 * table.speed[None, :] * fmap.step_time - table.reach[None, :]
+            near = (slack - sole.max(axis=0)[None, :]).min(axis=0) - reach < cfg.barrier_cap
+            table = table.subset(near)
+            sole, swing = sole[:, near], swing[:, near]
+        ahead = (n + 1) * lim.max_length + 1.0
+        local = LocalPath.around(self.path, progress, behind=0.5, ahead=ahead, spacing=0.1)
+        s0 = float(local.project(fmap.centre(step)[None, :])[0][0])
+        return Problem(
+            fmap=fmap,
+            limits=lim,
+            table=table,
+            cover=self.cover,
+            path=local,
+            progress0=s0,
+            gamma=cfg.gamma,
+            cap=cfg.barrier_cap,
+            grow_sole=sole,
+            grow_swing=swing,
+            weights=self._weights,
+            depth=n,
+            first=self._decisions == 0,
+        )
+
+    def start(self, problem: Problem, step: Footstep):
+        """The search's root: the stance ``step``, the other foot (:meth:`other_foot`) and the
+        previous step length."""
+        other = self.other_foot(step)
+        here = (step.x, step.y, step.heading)
+        return root(problem, here, (other.x, other.y, other.heading), self._length)
+
+    def other_foot(self, step: Footstep) -> Footstep:
+        """Where the other foot stands: the previous stance if it is plausible, else beside."""
+        p = self._previous
+        if (
+            p is not None
+            and p.side != step.side
+            and math.hypot(p.x - step.x, p.y - step.y) <= _OTHER_FOOT_RANGE
+        ):
+            return p
+        return self.footstep_map.next(step, 0.0, stop=True)
+
+    def _candidates(self, best: Lattice, n: int) -> tuple[list[Lattice], dict[str, int]]:
+        """Explicit sequences checked after the beam: the first command refined, the
+        shifted previous plan, the backup of the best first step, holding in place."""
+        rows: list[Lattice] = []
+        names: dict[str, int] = {}
+        first = best.take(np.array([0]))
+        rest = best.take(np.arange(1, len(best)))
+        fine = self._lattices[0]
+        dstep = 2.0 * float(np.abs(np.diff(np.unique(fine.dphi))).min(initial=0.1))
+        lstep = 0.5 * self.limits.max_length / FINE.forward
+        for dd in np.linspace(-0.5, 0.5, _REFINE[0]) * dstep:
+            for dl in np.linspace(-0.5, 0.5, _REFINE[1]) * lstep:
+                if dd == 0.0 and dl == 0.0:
+                    continue
+                if first.in_place[0] and dl != 0.0:
+                    continue
+                ln = first.length + (0.0 if first.in_place[0] else dl)
+                cmd = Lattice(first.dphi + dd, ln, first.side, first.in_place)
+                rows.append(Lattice.concat(cmd, rest))
+        if self._plan is not None and len(self._plan) == n + 1:
+            names["warm"] = len(rows)
+            rows.append(Lattice.concat(self._plan.take(np.arange(1, n + 1)), STOP))
+        names["backup"] = len(rows)
+        rows.append(Lattice.concat(first, *([STOP] * n)))
+        names["hold"] = len(rows)
+        rows.append(Lattice.concat(*([STOP] * (n + 1))))
+        by_depth = [Lattice.concat(*(r.take(np.array([j])) for r in rows)) for j in range(n + 1)]
+        return by_depth, names
+
+    def _footsteps(self, step: Footstep, cmds: Lattice) -> tuple[Footstep, ...]:
+        """The footsteps the map predicts for ``cmds`` from ``step``."""
+        out = []
+        for c in range(len(cmds)):
+            step = self._next(step, cmds, c)
+            out.append(step)
+        return tuple(out)
+
+    def _next(self, step: Footstep, cmds: Lattice, c: int) -> Footstep:
+        fmap = self.footstep_map
+        dphi = float(cmds.dphi[c])
+        if cmds.in_place[c]:
+            return fmap.turn_in_place(step, dphi)
+        side = float(cmds.signed_side(other_side(step.side))[c])
+        return fmap.next(step, dphi, length=float(cmds.length[c]), side=side)
+
+    def _commit(
+        self,
+        step: Footstep,
+        time: float,
+        cmds: Lattice,
+        *,
+        plan: tuple[Footstep, ...],
+        common: dict,
+        backup: tuple[Footstep, ...] = (),
+        status: Status = Status.OPTIMAL,
+        state: PlannerState = PlannerState.TRACKING,
+        fallback: Fallback = Fallback.NONE,
+        reached_end: bool = False,
+    ) -> Decision:
+        """The decision for the first of ``cmds``, checked against the walker's limits."""
+        in_place = bool(cmds.in_place[0])
+        dphi = float(cmds.dphi[0])
+        length = 0.0 if in_place else float(cmds.length[0])
+        side = 0.0 if in_place else float(cmds.signed_side(other_side(step.side))[0])
+        self.limits.check(
+            dphi, length, side, other_side(step.side), self._length, first=self._decisions == 0
+        )
+        nxt = self._next(step, cmds, 0)
+        barriers = self.barrier_values(nxt, time + self.footstep_map.step_time)
+        self._previous, self._length = step, length
+        self._decisions += 1
+        self._plan = cmds if len(plan) else None
+        return Decision(
+            dphi=dphi,
+            d=math.nan,
+            barriers=barriers,
+            active=np.zeros(len(self.obstacles), bool),
+            status=status,
+            fallback=fallback,
+            stop=in_place,
+            solve_time=0.0,
+            reached_end=reached_end,
+            next_step=nxt,
+            length=length,
+            side=side,
+            plan=plan,
+            backup=backup,
+            state=state,
+            **common,
+        )
+
+    def _finish(self, out: Decision, t0: float) -> Decision:
+        out = replace(out, solve_time=_time.perf_counter() - t0)
+        self.last = out
+        return out
+
+    def preview(self, n: int) -> list[Footstep]:
+        """Up to ``n`` footsteps of the committed plan after its first."""
+        if self.last is None:
+            return []
+        return list(self.last.plan[1 : 1 + n])
+
+
+__all__ = ["HorizonPlanner", "Result"]

@@ -1,0 +1,370 @@
+"""The receding-horizon search: a beam over the input lattice, vectorized over beam x lattice.
+
+A :class:`Stances` batch holds M partial sequences, each at its stance after ``j`` steps: the
+stance foot and the other foot (the previous footstep), the last step length, both feet's
+barriers (K,) (:func:`controllers.navigation.cover.sole_values`, capped), the stage cost so far
+and the progress of the walking centre. :func:`advance` takes each one a step further with a
+command; a step is
+
+- **safe** when the new sole's barrier ``B_i >= 0`` and its swing from the previous footstep of
+  the same foot is clear (:func:`~controllers.navigation.cover.swing_values`) for every
+  obstacle ``i``;
+- **decaying** when ``B_i(x_{j+1}) >= (1 - gamma) B_i(x_{j-1})`` for every ``i``: the discrete
+  barrier condition of eq. 30, taken per foot (each foot's successive placements; the two feet
+  alternate sides, so a barrier over alternating feet would jump by the step width every
+  step and forbid walking close past an obstacle).
+
+Every sequence has a tier: 0 (every step safe and decaying), 1 (safe), 2 (a step not safe:
+``viol`` is its depth, ``worst`` the smallest value), 3 (a command the walker refuses).
+:func:`beam_search` expands every stance by every admissible command of the depth's lattice
+and keeps the best ``beam`` (by tier, then partial cost, then, among unsafe ones, the latest
+violation; one per bin of centre, heading and length when it has to prune); the last stance is
+followed by a step in place (the terminal condition: the plan ends in a stance it can hold).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from controllers.angles import wrap
+from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values, swing_values
+from controllers.navigation.footstep_map import FootstepMap, Side, other_side
+from controllers.navigation.lattice import STOP, Lattice, admissible, admissible_pairs
+from controllers.navigation.limits import StepLimits
+from controllers.navigation.local_path import LocalPath
+
+NO_VIOLATION = 1 << 20  # ``viol`` of a sequence that never violates
+_BIN = (0.03, 0.03, 0.05, 0.04)  # state bins: centre x, y [m], heading [rad], length [m]
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Cost weights: per step ``track (e^2 + heading psi^2) + turn |dphi| + side s^2 +
+    length_change (l - l_prev)^2``, less the progress [m] at the end.
+
+    The turn term is linear: on the footstep map a step's lateral offset turns with the
+    heading, so alternating turns of ``+-delta`` land each foot ``~ step_width * delta``
+    farther along; a quadratic penalty loses to that for small ``delta`` and the plans zigzag.
+    """
+
+    track: float  # [1/m]
+    heading: float  # [m^2/rad^2]
+    lookahead: float  # [m]
+    turn: float  # [m/rad]
+    side: float  # [1/m]
+    length_change: float  # [1/m]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What one decision searches over (fixed for the decision).
+
+    ``grow_sole`` / ``grow_swing`` (depth + 2, K): what each obstacle's barrier subtracts at
+    each depth [m] (map error, margin, motion over the step, velocity uncertainty).
+    """
+
+    fmap: FootstepMap
+    limits: StepLimits
+    table: ObstacleTable
+    cover: SoleCover
+    path: LocalPath
+    progress0: float
+    gamma: float
+    cap: float
+    grow_sole: np.ndarray
+    grow_swing: np.ndarray
+    weights: Weights
+    depth: int
+    first: bool
+
+
+@dataclass(frozen=True)
+class Stances:
+    """M partial sequences (see the module docstring); every field (M,) or (M, K)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    h: np.ndarray
+    ox: np.ndarray
+    oy: np.ndarray
+    oh: np.ndarray
+    length: np.ndarray
+    bar: np.ndarray  # (M, K) stance foot's capped barrier
+    other_bar: np.ndarray  # (M, K) the other foot's
+    cost: np.ndarray
+    progress: np.ndarray
+    tier: np.ndarray
+    viol: np.ndarray
+    worst: np.ndarray
+    parent: np.ndarray
+    command: np.ndarray  # index into the depth's commands
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def take(self, index: np.ndarray) -> Stances:
+        return Stances(*(getattr(self, f.name)[index] for f in fields(self)))
+
+    def score(self, progress0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sort keys, best first under ``np.lexsort((k2, k1, tier))``: tiers 0-1 by cost less
+        progress, unsafe ones by the latest first violation, then the largest worst value."""
+        total = self.cost - (self.progress - progress0)
+        unsafe = self.tier >= 2
+        k1 = np.where(unsafe, -self.viol.astype(float), total)
+        k2 = np.where(unsafe, -self.worst, 0.0)
+        return k2, k1, self.tier
+
+
+def root(
+    problem: Problem,
+    stance: tuple[float, float, float],
+    other: tuple[float, float, float],
+    length: float,
+) -> Stances:
+    """The one-sequence batch at the current stance (``(x, y, heading)``), with the other
+    foot where it stands and the previous step's ``length`` [m]."""
+    t, cov, cap = problem.table, problem.cover, problem.cap
+    a = [np.array([v], float) for v in (*stance, *other)]
+    bar = sole_values(a[0], a[1], a[2], t, t.centres[0], problem.grow_sole[0], cov, cap)
+    obar = sole_values(a[3], a[4], a[5], t, t.centres[0], problem.grow_sole[0], cov, cap)
+    return Stances(
+        *a,
+        length=np.array([float(length)]),
+        bar=bar,
+        other_bar=obar,
+        cost=np.zeros(1),
+        progress=np.array([problem.progress0]),
+        tier=np.zeros(1, int),
+        viol=np.full(1, NO_VIOLATION),
+        worst=np.full(1, np.inf),
+        parent=np.zeros(1, int),
+        command=np.zeros(1, int),
+    )
+
+
+def _centre(fmap: FootstepMap, x, y, h, side: Side) -> np.ndarray:
+    """(M, 2) walking centre of stances with stance foot ``side`` (``FootstepMap.centre``)."""
+    half = (-0.5 if side == "left" else 0.5) * fmap.step_width
+    return np.column_stack((x - half * np.sin(h), y + half * np.cos(h)))
+
+
+def advance(
+    problem: Problem,
+    parents: Stances,
+    side: Side,
+    pidx: np.ndarray,
+    cmds: Lattice,
+    depth: int,
+    ok: np.ndarray | None = None,
+) -> Stances:
+    """Each ``parents[pidx[c]]`` (stance foot ``side``) a step further with command ``c`` of
+    ``cmds`` (C,) at depth ``depth`` (1 = the first step); ``ok`` (C,) bool marks the commands
+    the walker takes (False: tier 3)."""
+    fmap, w, t = problem.fmap, problem.weights, problem.table
+    p = parents.take(pidx)
+    swing = other_side(side)
+    base = -fmap.step_width if side == "left" else fmap.step_width
+    lateral = cmds.signed_side(swing)
+    fwd = fmap.step_length + fmap.length_gain * (cmds.length - fmap.nominal_length)
+    fwd = np.where(cmds.in_place, 0.0, fwd)
+    phi = p.h + fmap.heading_gain * cmds.dphi + np.where(cmds.in_place, 0.0, fmap.heading_bias)
+    oy_ = base + fmap.side_gain * np.where(cmds.in_place, 0.0, lateral)
+    c, s = np.cos(phi), np.sin(phi)
+    x = p.x + c * fwd - s * oy_
+    y = p.y + s * fwd + c * oy_
+    centre = _centre(fmap, x, y, phi, swing)
+    prog, err, path_heading = problem.path.project(centre)
+    psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
+    length = np.where(cmds.in_place, 0.0, cmds.length)
+    stage = (
+        w.track * (err * err + w.heading * psi * psi)
+        + w.turn * np.abs(cmds.dphi)
+        + w.side * lateral**2
+        + w.length_change * (length - p.length) ** 2
+    )
+    bar = sole_values(
+        x, y, phi, t, t.centres[depth], problem.grow_sole[depth], problem.cover, problem.cap
+    )
+    clear = swing_values(
+        (p.ox, p.oy, p.oh), (x, y, phi), t, t.mids[depth], problem.grow_swing[depth], problem.cover
+    )
+    safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
+    decays = np.all(bar >= (1.0 - problem.gamma) * p.other_bar, axis=1)
+    tier = p.tier.copy()
+    unsafe = safety < 0.0
+    viol = np.where(unsafe & (p.viol == NO_VIOLATION), depth, p.viol)
+    tier = np.where(unsafe, np.maximum(tier, 2), np.where(decays, tier, np.maximum(tier, 1)))
+    if ok is not None:
+        tier = np.where(ok, tier, 3)
+    return Stances(
+        x=x,
+        y=y,
+        h=phi,
+        ox=p.x,
+        oy=p.y,
+        oh=p.h,
+        length=length,
+        bar=bar,
+        other_bar=p.bar,
+        cost=p.cost + stage,
+        progress=prog,
+        tier=tier,
+        viol=viol,
+        worst=np.minimum(p.worst, safety),
+        parent=pidx,
+        command=np.arange(len(pidx)),
+    )
+
+
+@dataclass(frozen=True)
+class Result:
+    """The best sequence found: ``commands`` (one per step, the terminal stop last),
+    ``stances`` (the batch at each depth, the root first) and ``best`` (the index of the
+    sequence in the last batch), plus whether a barrier pruned a cheaper partial sequence."""
+
+    layers: tuple[tuple[Stances, Lattice], ...]
+    best: int
+    constrained: bool
+
+    @property
+    def final(self) -> Stances:
+        return self.layers[-1][0]
+
+    def path(self, index: int | None = None) -> tuple[list[int], list[Stances]]:
+        """Per depth, the index of the chosen sequence's stance in that batch (root first)."""
+        i = self.best if index is None else index
+        out = []
+        for stances, _ in reversed(self.layers):
+            out.append(i)
+            i = int(stances.parent[i])
+        return out[::-1], [s for s, _ in self.layers]
+
+    def commands(self, index: int | None = None) -> Lattice:
+        """The chosen sequence's commands, first step first (the terminal stop last)."""
+        idx, _ = self.path(index)
+        picks = [
+            lat.take(np.array([int(st.command[i])]))
+            for (st, lat), i in zip(self.layers[1:], idx[1:], strict=True)
+        ]
+        return Lattice.concat(*picks)
+
+    def stances(self, index: int | None = None) -> list[tuple[float, float, float]]:
+        """The chosen sequence's stance poses ``(x, y, heading)`` after each step."""
+        idx, layers = self.path(index)
+        return [
+            (float(s.x[i]), float(s.y[i]), float(s.h[i]))
+            for s, i in zip(layers[1:], idx[1:], strict=True)
+        ]
+
+
+def _order(st: Stances, progress0: float) -> np.ndarray:
+    return np.lexsort(st.score(progress0))
+
+
+def _prune(st: Stances, fmap: FootstepMap, side: Side, beam: int, progress0: float) -> Stances:
+    """The best ``beam`` of ``st`` (all of them if no more), one per state bin."""
+    order = _order(st, progress0)
+    if len(st) <= beam:
+        return st.take(order)
+    centre = _centre(fmap, st.x, st.y, st.h, side)
+    q = np.column_stack(
+        (centre[:, 0] / _BIN[0], centre[:, 1] / _BIN[1], st.h / _BIN[2], st.length / _BIN[3])
+    )
+    key = np.floor(q[order]).astype(np.int64)
+    packed = (
+        (key[:, 0] & 0xFFFF)
+        | ((key[:, 1] & 0xFFFF) << 16)
+        | ((key[:, 2] & 0xFFF) << 32)
+        | ((key[:, 3] & 0xFF) << 44)
+    )
+    _, first = np.unique(packed, return_index=True)
+    keep = order[np.sort(first)][:beam]
+    return st.take(keep)
+
+
+def beam_search(
+    problem: Problem,
+    start: Stances,
+    side: Side,
+    lattices: tuple[Lattice, Lattice],
+    beam: int,
+) -> Result:
+    """The best sequence of ``problem.depth`` commands from ``start`` (stance foot ``side``):
+    the first step from ``lattices[0]``, the others from ``lattices[1]``, then a stop."""
+    layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
+    parents, constrained = start, False
+    for depth in range(1, problem.depth + 1):
+        lat = lattices[0] if depth == 1 else lattices[1]
+        mask = admissible(lat, parents.length, problem.limits, first=problem.first and depth == 1)
+        pidx, cidx = np.nonzero(mask)
+        cmds = lat.take(cidx)
+        kids = advance(problem, parents, side, pidx, cmds, depth)
+        kids = replace(kids, command=cidx)
+        if len(kids):
+            total = kids.cost - (kids.progress - problem.progress0)
+            free = kids.tier == 0
+            if free.any() and total.min() < total[free].min() - 1e-9:
+                constrained = True
+        side = other_side(side)
+        if depth < problem.depth:
+            kids = _prune(kids, problem.fmap, side, beam, problem.progress0)
+        layers.append((kids, lat))
+        parents = kids
+    # terminal: a step in place from every last stance (the plan ends in a stance it holds)
+    stop_ok = admissible(STOP, parents.length, problem.limits)[:, 0]
+    n = len(parents)
+    final = advance(
+        problem,
+        parents,
+        side,
+        np.arange(n),
+        STOP.take(np.zeros(n, int)),
+        problem.depth + 1,
+        ok=stop_ok,
+    )
+    final = replace(final, command=np.zeros(n, int))
+    layers.append((final, STOP))
+    best = int(_order(final, problem.progress0)[0]) if n else -1
+    return Result(tuple(layers), best, constrained)
+
+
+def evaluate(problem: Problem, start: Stances, side: Side, sequences: list[Lattice]) -> Result:
+    """Explicit sequences: ``sequences[j]`` (S,) the commands of step ``j + 1`` of each of S
+    sequences (the last one should be the terminal stop), all from ``start``; inadmissible
+    commands make a sequence tier 3."""
+    layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
+    s = len(sequences[0])
+    parents = start.take(np.zeros(s, int))
+    parents = replace(parents, parent=np.zeros(s, int))
+    bad = np.zeros(s, bool)
+    for depth, cmds in enumerate(sequences, start=1):
+        first = problem.first and depth == 1
+        ok = admissible_pairs(cmds, parents.length, problem.limits, first=first)
+        bad |= ~ok
+        kids = advance(problem, parents, side, np.arange(s), cmds, depth, ok=~bad)
+        layers.append((kids, cmds))
+        parents, side = kids, other_side(side)
+    layers[1] = (replace(layers[1][0], parent=np.zeros(s, int)), layers[1][1])
+    best = int(_order(parents, problem.progress0)[0]) if s else -1
+    return Result(tuple(layers), best, False)
+
+
+def total_cost(st: Stances, progress0: float) -> np.ndarray:
+    """(M,) the cost of finished sequences: stage costs less the progress made [m]."""
+    return st.cost - (st.progress - progress0)
+
+
+__all__ = [
+    "NO_VIOLATION",
+    "Problem",
+    "Result",
+    "Stances",
+    "Weights",
+    "advance",
+    "beam_search",
+    "evaluate",
+    "root",
+    "total_cost",
+]
