@@ -117,7 +117,7 @@ def reference(config, obstacles, start, other, time, previous, first, seq):
         else:
             nxt = FMAP.next(step, dphi, length=length, side=side)
         if not _accepted(dphi, length, side, swing, prev, first and j == 1):
-            tier = 3
+            tier = 4  # refused
         t = time + j * FMAP.step_time
         bar = _sole(obstacles, nxt, t, _grow(config, obstacles, j, False), cap)
         sw = _swing(
@@ -126,7 +126,7 @@ def reference(config, obstacles, start, other, time, previous, first, seq):
         safety = min(bar.min(initial=np.inf), sw)
         worst = min(worst, safety)
         if safety < 0:
-            tier = max(tier, 2)
+            tier = max(tier, 3)  # unsafe
             viol = j if viol is None else viol
         elif not np.all(bar >= (1 - gamma) * bars[-2]):
             tier = max(tier, 1)
@@ -143,7 +143,7 @@ def reference(config, obstacles, start, other, time, previous, first, seq):
         bars.append(bar)
         prev = length
     total = cost - (FMAP.centre(feet[-1])[0] + 5.0 - prog0)
-    return tier, (total if tier < 2 else (-(viol or 0), -worst))
+    return tier, (total if tier < 3 else (-(viol or 0), -worst))
 
 
 # --- the scenes -----------------------------------------------------------------------------
@@ -166,7 +166,7 @@ SMALL = LatticeSpec(turns=3, forward=3, backward=1, sides=2, in_place_turns=3)
 @pytest.mark.parametrize("seed", range(4))
 def test_beam_search_equals_brute_force_at_n_2(seed, moving):
     rng = np.random.default_rng(100 * seed + moving)
-    config = PlannerConfig(horizon=2, beam=4096)
+    config = PlannerConfig(horizon=2, beam=4096, detour_weight=0.0, hold_steps=0)
     obstacles = _scene(rng, moving)
     start = Footstep(0.0, rng.uniform(-0.1, 0.1), rng.uniform(-0.3, 0.3), "left")
     other = FMAP.next(start, 0.0, stop=True)
@@ -179,7 +179,7 @@ def test_beam_search_equals_brute_force_at_n_2(seed, moving):
     time = float(rng.uniform(0, 2))
     problem = planner.build_problem(start, time, FMAP.centre(start)[0] + 5.0)
     lat = build_lattice(LIMITS, 0.3, SMALL)
-    result = beam_search(problem, planner.start(problem, start), "left", (lat, lat), 10**4)
+    result, _ = beam_search(problem, planner.start(problem, start), "left", (lat, lat), 10**4)
     cmds = [
         (float(lat.dphi[c]), float(lat.length[c]), float(lat.side[c]), bool(lat.in_place[c]))
         for c in range(len(lat))
@@ -192,7 +192,7 @@ def test_beam_search_equals_brute_force_at_n_2(seed, moving):
     top = [s for s in scored if s[0] == best_tier]
     fin = result.final
     assert int(fin.tier[result.best]) == best_tier
-    if best_tier < 2:
+    if best_tier < 3:
         want = min(s[1] for s in top)
         got = float(total_cost(fin, problem.progress0)[result.best])
         assert got == pytest.approx(want, abs=1e-9)

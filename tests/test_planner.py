@@ -34,7 +34,7 @@ def walk(planner, step=START, n=200):
 
 def test_straight_path_is_followed_without_turning_and_ends():
     planner = NavigationPlanner(
-        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line", x_end=2.0)
+        PlannerConfig(mode="paper"), footstep_map=FMAP, path=FunctionPath("line", x_end=2.0)
     )
     decisions = walk(planner)
     assert all(d.dphi == pytest.approx(0.0, abs=1e-12) for d in decisions[:-1])
@@ -47,7 +47,7 @@ def test_straight_path_is_followed_without_turning_and_ends():
 
 def test_offset_start_converges_to_the_path():
     path = FunctionPath("sine", amplitude=0.3, wavelength=3.0, x_end=6.0)
-    planner = NavigationPlanner(PlannerConfig(p=1e4), footstep_map=FMAP, path=path)
+    planner = NavigationPlanner(PlannerConfig(mode="paper", p=1e4), footstep_map=FMAP, path=path)
     decisions = walk(planner, Footstep(0.0, 0.6, 0.0, "left"))
     assert abs(decisions[0].error) == pytest.approx(0.5)
     assert max(abs(d.error) for d in decisions[-20:]) < 0.1
@@ -57,7 +57,7 @@ def test_offset_start_converges_to_the_path():
 
 def test_drawn_u_turn_is_followed_back():
     path = PolylinePath(((0, 0), (2, 0), (2.0, 1.2), (0, 1.2)), interpolation="spline")
-    planner = NavigationPlanner(PlannerConfig(p=1e4), footstep_map=FMAP, path=path)
+    planner = NavigationPlanner(PlannerConfig(mode="paper", p=1e4), footstep_map=FMAP, path=path)
     decisions = walk(planner, n=400)
     assert decisions[-1].reached_end
     assert max(abs(d.error) for d in decisions) < 0.4
@@ -69,7 +69,10 @@ def test_a_moving_obstacle_grows_the_distance_barrier_by_its_motion_over_a_step(
     still = Obstacle(Ellipse((4.0, -0.5), (0.2, 0.2)))
     obstacles = [still, walker]
     planner = NavigationPlanner(
-        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=obstacles
+        PlannerConfig(mode="paper"),
+        footstep_map=FMAP,
+        path=FunctionPath("line"),
+        obstacles=obstacles,
     )
     inf = planner.inflation
     assert inf.motion == pytest.approx(0.5 * FMAP.step_time)  # |v| = 0.5 m/s, the fastest
@@ -84,7 +87,7 @@ def test_a_moving_obstacle_grows_the_distance_barrier_by_its_motion_over_a_step(
     ]
     # the motion is the distance barrier's alone, and not part of the total either way
     old = NavigationPlanner(
-        PlannerConfig(barrier="containment"),
+        PlannerConfig(mode="paper", barrier="containment"),
         footstep_map=FMAP,
         path=FunctionPath("line"),
         obstacles=obstacles,
@@ -103,7 +106,7 @@ def test_a_moving_obstacle_grows_the_distance_barrier_by_its_motion_over_a_step(
 def test_inflation_is_reported_and_applied():
     fmap = FMAP.with_(error_bound=0.02)
     obstacle = Obstacle(Ellipse((2.0, 0.5), (0.3, 0.2), 0.4), name="rock")
-    config = PlannerConfig(margin=0.05)
+    config = PlannerConfig(mode="paper", margin=0.05)
     planner = NavigationPlanner(
         config, footstep_map=fmap, path=FunctionPath("line"), obstacles=[obstacle]
     )
@@ -133,7 +136,7 @@ def test_inflation_is_reported_and_applied():
 def test_obstacle_on_the_path_is_avoided():
     obstacle = Obstacle(Ellipse((1.5, 0.0), (0.25, 0.25)))
     planner = NavigationPlanner(
-        PlannerConfig(p=1e4),
+        PlannerConfig(mode="paper", p=1e4),
         footstep_map=FMAP,
         path=FunctionPath("line", x_end=3.5),
         obstacles=[obstacle],
@@ -152,7 +155,7 @@ def test_no_heading_passes_then_stop_is_taken_and_recorded():
     # away the box's edge headings pass on the nonlinear map: "grid_heading" takes them)
     wall = Obstacle(Ellipse((0.3, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
-        PlannerConfig(fallback="stop"),
+        PlannerConfig(mode="paper", fallback="stop"),
         footstep_map=FMAP,
         path=FunctionPath("line"),
         obstacles=[wall],
@@ -169,7 +172,7 @@ def test_when_stepping_in_place_fails_too_the_max_min_barrier_heading_is_taken()
     # an obstacle running at the robot: standing still does not satisfy the row either
     runner = Obstacle(Ellipse((0.9, 0.0), (0.15, 0.15)), ConstantVelocity((-0.8, 0.0)))
     planner = NavigationPlanner(
-        PlannerConfig(fallback="stop"),
+        PlannerConfig(mode="paper", fallback="stop"),
         footstep_map=FMAP,
         path=FunctionPath("line"),
         obstacles=[runner],
@@ -188,9 +191,14 @@ def test_when_stepping_in_place_fails_too_the_max_min_barrier_heading_is_taken()
 def test_reference_solvers_drive_the_planner_safely_and_agree_when_inactive(solver):
     path = FunctionPath("sine", amplitude=0.4, x_end=4.0)
     obstacles = [Obstacle(Ellipse((2.0, 0.1), (0.2, 0.3)))]
-    exact = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=path, obstacles=obstacles)
+    exact = NavigationPlanner(
+        PlannerConfig(mode="paper"), footstep_map=FMAP, path=path, obstacles=obstacles
+    )
     ref = NavigationPlanner(
-        PlannerConfig(solver=solver), footstep_map=FMAP, path=path, obstacles=obstacles
+        PlannerConfig(mode="paper", solver=solver),
+        footstep_map=FMAP,
+        path=path,
+        obstacles=obstacles,
     )
     step, t = START, 0.0
     for _ in range(60):
@@ -207,7 +215,7 @@ def test_linearization_is_checked_on_the_footstep_map():
     # head-on at a round obstacle with large turns: the affine footstep of eq. 26 errs, a
     # barrier fails on the footstep map and the rows are re-linearized about the solution
     fmap = FootstepMap(step_length=0.125, step_width=0.25)
-    config = PlannerConfig(gamma=0.5, p=1.0, dphi_max=0.5)
+    config = PlannerConfig(mode="paper", gamma=0.5, p=1.0, dphi_max=0.5)
     obstacle = Obstacle(Ellipse((1.0, 0.0), (0.5, 0.5)))
     planner = NavigationPlanner(
         config, footstep_map=fmap, path=FunctionPath("line", x_end=3.0), obstacles=[obstacle]
@@ -231,8 +239,8 @@ def test_linearization_is_checked_on_the_footstep_map():
 
 def test_preview_does_not_disturb_the_planner():
     path = PolylinePath(((0, 0), (1, 0), (1.5, 1.0)), interpolation="spline")
-    planner = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=path)
-    fresh = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=path)
+    planner = NavigationPlanner(PlannerConfig(mode="paper"), footstep_map=FMAP, path=path)
+    fresh = NavigationPlanner(PlannerConfig(mode="paper"), footstep_map=FMAP, path=path)
     first = planner.decide(START, 0.0)
     fresh.decide(START, 0.0)
     ahead = planner.preview(first.next_step, 0.45, 8)
@@ -244,14 +252,16 @@ def test_preview_does_not_disturb_the_planner():
 
 
 def test_setters_and_reset():
-    planner = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"))
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper"), footstep_map=FMAP, path=FunctionPath("line")
+    )
     planner.decide(START, 0.0)
     assert planner.tracker.progress is not None
     planner.reset()
     assert planner.tracker.progress is None
     planner.set_obstacles([Obstacle(Ellipse((3.0, 0.0), (0.2, 0.2)))])
     assert len(planner.decide(START, 0.0).barriers) == 1
-    planner.set_config(PlannerConfig(margin=0.1))
+    planner.set_config(PlannerConfig(mode="paper", margin=0.1))
     assert planner.inflation.margin == 0.1
     planner.set_path(FunctionPath("line", offset=1.0))
     assert planner.decide(START, 0.0).error == pytest.approx(-1.0)
@@ -259,30 +269,32 @@ def test_setters_and_reset():
 
 def test_bad_config_is_named():
     with pytest.raises(ParameterError, match=r"^PlannerConfig.gamma = 0.0: must be in \(0, 1\]$"):
-        PlannerConfig(gamma=0.0)
+        PlannerConfig(mode="paper", gamma=0.0)
     with pytest.raises(
         ParameterError, match=r"^PlannerConfig.dphi_max = -0.1: must be in \(0, 3.2\]$"
     ):
-        PlannerConfig(dphi_max=-0.1)
+        PlannerConfig(mode="paper", dphi_max=-0.1)
     with pytest.raises(
         ParameterError, match=r"^PlannerConfig.lookahead = 1e-300: must be in \[0.01, 1e\+06\]$"
     ):
-        PlannerConfig(lookahead=1e-300)  # atan(e / lookahead) would divide by ~0
+        PlannerConfig(mode="paper", lookahead=1e-300)  # atan(e / lookahead) would divide by ~0
     with pytest.raises(ParameterError, match=r"^PlannerConfig.solver = 'osqp': 'exact', "):
-        PlannerConfig(solver="osqp")
-    planner = NavigationPlanner(PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"))
+        PlannerConfig(mode="paper", solver="osqp")
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper"), footstep_map=FMAP, path=FunctionPath("line")
+    )
     with pytest.raises(ParameterError, match=r"^step = .*: position and heading must be finite$"):
         planner.decide(Footstep(math.nan, 0.0, 0.0, "left"), 0.0)
     with pytest.raises(ParameterError, match=r"^time = inf: must be finite$"):
         planner.decide(START, math.inf)
     with pytest.raises(ParameterError, match=r"^obstacles\[0\] = 3: an Obstacle$"):
         NavigationPlanner(
-            PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[3]
+            PlannerConfig(mode="paper"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[3]
         )
 
 
 def test_v_is_the_clf_value_with_its_heading_term():
-    config = PlannerConfig(heading_weight=0.04)
+    config = PlannerConfig(mode="paper", heading_weight=0.04)
     planner = NavigationPlanner(config, footstep_map=FMAP, path=FunctionPath("line", offset=-0.2))
     step = Footstep(0.0, 0.1, 0.3, "left")
     dec = planner.decide(step, 0.0)

@@ -60,7 +60,7 @@ SHAPES = {
 
 @pytest.mark.parametrize("shape", SHAPES)
 def test_a_gap_wider_than_the_footprint_plus_two_cm_is_passed(shape):
-    config = PlannerConfig(gamma=0.6)
+    config = PlannerConfig(mode="paper", gamma=0.6)
     planner = NavigationPlanner(config, footstep_map=FMAP, path=FunctionPath("line"))
     inf = planner.inflation
     # the centre-point barrier's disc: footprint + map error + half the step width
@@ -71,7 +71,7 @@ def test_a_gap_wider_than_the_footprint_plus_two_cm_is_passed(shape):
 
 @pytest.mark.parametrize("shape", ["long_ellipses", "walls", "rotated_walls"])
 def test_the_containment_ellipse_refuses_the_same_gap(shape):
-    config = PlannerConfig(gamma=0.6)
+    config = PlannerConfig(mode="paper", gamma=0.6)
     planner = NavigationPlanner(config, footstep_map=FMAP, path=FunctionPath("line"))
     inf = planner.inflation
     gap = 2.0 * (inf.total + inf.centre_offset) + 0.02
@@ -81,7 +81,7 @@ def test_the_containment_ellipse_refuses_the_same_gap(shape):
 
 def test_the_gap_passed_is_tight():
     # 2 cm narrower than the footprint disc needs: refused
-    config = PlannerConfig(gamma=0.6)
+    config = PlannerConfig(mode="paper", gamma=0.6)
     planner = NavigationPlanner(config, footstep_map=FMAP, path=FunctionPath("line"))
     inf = planner.inflation
     gap = 2.0 * (inf.total + inf.centre_offset) - 0.02

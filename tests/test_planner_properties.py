@@ -50,6 +50,7 @@ def scenes(draw, moving: bool = False):
         error_bound=draw(st.floats(0.0, 0.03)),
     )
     config = PlannerConfig(
+        mode="paper",
         gamma=draw(st.floats(0.05, 1.0)),
         p=draw(st.sampled_from([1.0, 10.0, 1e4])),
         dphi_max=draw(st.floats(0.1, 0.5)),

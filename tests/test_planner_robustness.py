@@ -70,7 +70,7 @@ def follow(path: PolylinePath, config: PlannerConfig) -> tuple[bool, int, float]
 @pytest.mark.parametrize("seed", range(12))
 def test_random_drawn_paths_are_followed_to_their_end(seed):
     path = random_path(seed)
-    reached, steps, rms = follow(path, PlannerConfig())
+    reached, steps, rms = follow(path, PlannerConfig(mode="paper"))
     assert reached, f"did not reach the end in {steps} steps (path RMS {rms:.2f} m)"
     assert rms < RMS_BOUND
     # no detour: at most twice the steps the path's length needs
@@ -94,7 +94,9 @@ def test_obstacle_on_the_path_is_passed_without_deadlock():
         'steps = 200\n[robot]\ny = 0.1\n[path]\nkind = "line"\nx_end = 4.0\n'
         "[[obstacles]]\ncenter = [2.0, 0.0]\nsemi_axes = [0.4, 0.4]\n"
     )
-    stuck = run_scenario(scene.with_(planner=PlannerConfig(fallback="stop")), model="step")
+    stuck = run_scenario(
+        scene.with_(planner=PlannerConfig(mode="paper", fallback="stop")), model="step"
+    )
     assert not stuck.reached_end and stuck.rows[-1].x < 2.0
     trace = run_scenario(scene, model="step")
     summary = trace.summary(timings=False)
@@ -106,7 +108,7 @@ def test_obstacle_on_the_path_is_passed_without_deadlock():
 def test_the_drawn_path_that_deadlocked_reaches_its_end():
     # the lead's case: heading_weight 0.05 stepped in place for ever before the "return leg"
     scene = load_shipped("drawn_path")
-    config = PlannerConfig(heading_weight=0.05)
+    config = PlannerConfig(mode="paper", heading_weight=0.05)
     trace = run_scenario(scene.with_(planner=config), model="step")
     summary = trace.summary(timings=False)
     assert summary["reached_end"] and summary["collisions"] == 0
@@ -117,7 +119,7 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     # straight into a wide wall right ahead: every heading in the box enters it
     wall = Obstacle(Ellipse((0.3, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
-        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
+        PlannerConfig(mode="paper"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
     )
     start = Footstep(0.0, 0.1, 0.0, "left")
     grid = np.linspace(-0.3, 0.3, 121)

@@ -168,6 +168,58 @@ class Planner(_Table):
         description='the barrier: "distance" (exact signed distance of the footprint disc to '
         'the obstacle) or "containment" (eq. 29 on an ellipse containing the grown obstacle)',
     )
+    mode: Literal["horizon", "paper"] = Field(
+        _PC.mode,
+        description='"horizon" (receding-horizon planner over heading, step length and side '
+        'step) or "paper" (eq. 30: one step, heading only, as in the paper)',
+    )
+    horizon: int = _num("steps the horizon planner plans ahead [steps]", _PC.horizon, _P["horizon"])
+    beam: int = _num(
+        "partial sequences the horizon search keeps per step [-]", _PC.beam, _P["beam"]
+    )
+    speed_uncertainty: float = _num(
+        "how fast a moving obstacle's predicted position may err [m/s]",
+        _PC.speed_uncertainty,
+        _P["speed_uncertainty"],
+    )
+    barrier_cap: float = _num(
+        "the horizon planner's barrier is min(B, barrier_cap) [m]",
+        _PC.barrier_cap,
+        _P["barrier_cap"],
+    )
+    track_weight: float = _num(
+        "weight of e^2 + heading_weight psi^2 per planned step [1/m]",
+        _PC.track_weight,
+        _P["track_weight"],
+    )
+    turn_weight: float = _num(
+        "weight of |dphi| per planned step [m/rad]", _PC.turn_weight, _P["turn_weight"]
+    )
+    side_weight: float = _num(
+        "weight of the side step squared per planned step [1/m]",
+        _PC.side_weight,
+        _P["side_weight"],
+    )
+    length_change_weight: float = _num(
+        "weight of the step length change squared per planned step [1/m]",
+        _PC.length_change_weight,
+        _P["length_change_weight"],
+    )
+    progress_epsilon: float = _num(
+        "a plan gaining less progress than this over the horizon is blocked [m]",
+        _PC.progress_epsilon,
+        _P["progress_epsilon"],
+    )
+    hold_steps: int = _num(
+        "a plan's last stance must stay clear of moving obstacles this many steps more [steps]",
+        _PC.hold_steps,
+        _P["hold_steps"],
+    )
+    detour_weight: float = _num(
+        "weight of the detour static obstacles impose beyond the horizon [-]",
+        _PC.detour_weight,
+        _P["detour_weight"],
+    )
 
 
 class Map(_Table):

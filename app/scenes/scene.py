@@ -235,6 +235,18 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
         "solver": c.solver,
         "fallback": c.fallback,
         "barrier": c.barrier,
+        "mode": c.mode,
+        "horizon": int(c.horizon),
+        "beam": int(c.beam),
+        "speed_uncertainty": float(c.speed_uncertainty),
+        "barrier_cap": float(c.barrier_cap),
+        "track_weight": float(c.track_weight),
+        "turn_weight": float(c.turn_weight),
+        "side_weight": float(c.side_weight),
+        "length_change_weight": float(c.length_change_weight),
+        "progress_epsilon": float(c.progress_epsilon),
+        "detour_weight": float(c.detour_weight),
+        "hold_steps": int(c.hold_steps),
     }
     m = scene.footstep_map
     doc["footstep_map"] = {k: float(getattr(m, k)) for k in (*_MAP_FIELDS, "error_bound")}

@@ -42,6 +42,8 @@ PLANNER_RANGES: dict[str, Range] = {
     "side_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
     "length_change_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
     "progress_epsilon": Range(ge=0.0, le=10.0),  # [m]
+    "detour_weight": Range(ge=0.0, le=100.0),  # [-]
+    "hold_steps": Range(ge=0, le=20),  # [steps]
 }
 """Allowed values of :class:`PlannerConfig`'s numeric fields (the scene format and the GUI read
 them too)."""
@@ -99,6 +101,11 @@ class PlannerConfig:
         length_change_weight: weight of the step length change's square per step [1/m].
         progress_epsilon: a plan gaining no more progress than this over the horizon is
             ``blocked`` [m].
+        hold_steps: a plan's last stance, held by stepping in place, must stay clear of the
+            moving obstacles' predicted motion for this many steps more [steps] (a plan must
+            not end where a moving obstacle is headed).
+        detour_weight: weight of the detour static obstacles impose beyond the horizon, at
+            the plan's end (:mod:`controllers.navigation.route`) [-]; 0: none.
     """
 
     gamma: float = 0.3
@@ -116,7 +123,7 @@ class PlannerConfig:
     barrier: Literal["distance", "containment"] = "distance"
     mode: Literal["horizon", "paper"] = "horizon"
     horizon: int = 5
-    beam: int = 24
+    beam: int = 16
     speed_uncertainty: float = 0.05
     barrier_cap: float = 0.5
     track_weight: float = 0.1
@@ -124,6 +131,8 @@ class PlannerConfig:
     side_weight: float = 1.0
     length_change_weight: float = 1.0
     progress_epsilon: float = 0.02
+    detour_weight: float = 1.0
+    hold_steps: int = 8
 
     def __post_init__(self) -> None:
         for name, rng in PLANNER_RANGES.items():
@@ -158,7 +167,7 @@ class PlannerConfig:
             self.mode,
             "'horizon' or 'paper'",
         )
-        for name in ("horizon", "beam"):
+        for name in ("horizon", "beam", "hold_steps"):
             value = getattr(self, name)
             check(
                 isinstance(value, int) and not isinstance(value, bool),

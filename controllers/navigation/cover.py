@@ -130,19 +130,18 @@ class ObstacleTable:
         )
 
 
-def _pair_distance(points, k_index, table: ObstacleTable, centres: np.ndarray) -> np.ndarray:
-    """(P,) exact signed distance [m] of (P, 2) points to obstacles ``k_index`` (P,) whose
-    centres are ``centres`` (K, 2): circles in closed form, ellipses by Newton."""
+def _pair_distance(points, ctr, k_index, table: ObstacleTable) -> np.ndarray:
+    """(P,) exact signed distance [m] of (P, 2) points to obstacles ``k_index`` (P,) centred at
+    ``ctr`` (P, 2): circles in closed form, ellipses by Newton."""
     out = np.empty(len(k_index))
     circ = table.circle[k_index]
     if circ.any():
-        kc = k_index[circ]
-        d = points[circ] - centres[kc]
-        out[circ] = np.hypot(d[:, 0], d[:, 1]) - table.axes[kc, 0]
+        d = points[circ] - ctr[circ]
+        out[circ] = np.hypot(d[:, 0], d[:, 1]) - table.axes[k_index[circ], 0]
     ell = ~circ
     if ell.any():
         ke = k_index[ell]
-        out[ell] = signed_distance(points[ell], centres[ke], table.axes[ke], table.yaw[ke])
+        out[ell] = signed_distance(points[ell], ctr[ell], table.axes[ke], table.yaw[ke])
     return out
 
 
@@ -157,15 +156,18 @@ def sole_values(
     cap: float,
 ) -> np.ndarray:
     """(M, K) ``min(B, cap)``: each sole's (M,) barrier [m] to each obstacle, ``B = min over
-    discs of signed_distance - radius - grow`` (``centres`` (K, 2), ``grow`` (K,) [m]: map
-    error, margin, motion); exact wherever it is below ``cap`` [m]."""
+    discs of signed_distance - radius - grow`` (``centres`` (K, 2) or per sole (M, K, 2),
+    ``grow`` (K,) or (M, K) [m]: map error, margin, motion); exact wherever it is below
+    ``cap`` [m]."""
     m, k = len(x), len(table)
     out = np.full((m, k), cap)
     if not (m and k):
         return out
-    dx = x[:, None] - centres[None, :, 0]
-    dy = y[:, None] - centres[None, :, 1]
-    lower = np.hypot(dx, dy) - table.reach[None, :] - cover.reach - grow[None, :]
+    per_row = centres.ndim == 3
+    grow2 = grow if grow.ndim == 2 else grow[None, :]
+    cx = centres[..., 0] if per_row else centres[None, :, 0]
+    cy = centres[..., 1] if per_row else centres[None, :, 1]
+    lower = np.hypot(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
     mi, ki = np.nonzero(lower < cap)
     if not len(mi):
         return out
@@ -173,9 +175,10 @@ def sole_values(
     c, s = np.cos(heading[mi]), np.sin(heading[mi])
     px = (x[mi, None] + c[:, None] * cover.offsets[None, :]).ravel()
     py = (y[mi, None] + s[:, None] * cover.offsets[None, :]).ravel()
-    kk = np.repeat(ki, n)
-    d = _pair_distance(np.column_stack((px, py)), kk, table, centres).reshape(-1, n)
-    out[mi, ki] = np.minimum(d.min(axis=1) - cover.radius - grow[ki], cap)
+    ctr = np.repeat(centres[mi, ki] if per_row else centres[ki], n, axis=0)
+    d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, n), table).reshape(-1, n)
+    g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
+    out[mi, ki] = np.minimum(d.min(axis=1) - cover.radius - g, cap)
     return out
 
 
@@ -237,7 +240,8 @@ def swing_values(
     off = frac * box[mi][:, None]
     px = (mx[mi][:, None] + ca[:, None] * off).ravel()
     py = (my[mi][:, None] + sa[:, None] * off).ravel()
-    d = _pair_distance(np.column_stack((px, py)), np.repeat(ki, nmax), table, centres)
+    ctr = np.repeat(centres[ki], nmax, axis=0)
+    d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, nmax), table)
     val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - grow[ki]
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val

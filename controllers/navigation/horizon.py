@@ -43,20 +43,27 @@ from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.route import RouteField
 from controllers.navigation.search import (
+    HELD_UNSAFE,
+    SAFE,
+    UNSAFE,
     Problem,
     Result,
+    Stances,
     Weights,
     beam_search,
     evaluate,
     root,
-    total_cost,
 )
 from controllers.results import Fallback, PlannerState, Status
 
 _OTHER_FOOT_RANGE = 1.0  # [m] a remembered previous footstep farther than this is stale
 _HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
 _REFINE = (5, 3)  # refinement grid: headings, lengths about the lattice optimum
+_ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
+_ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
+_ROUTE_MOVE = 1.0  # [m] the route field is rebuilt when its goal lags by this much
 
 
 class HorizonPlanner:
@@ -87,6 +94,7 @@ class HorizonPlanner:
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)
         self.path = path
+        self._route_cache: RouteField | None = None
         self.set_config(config)
         self.reset()
 
@@ -121,24 +129,32 @@ class HorizonPlanner:
             turn=config.turn_weight,
             side=config.side_weight,
             length_change=config.length_change_weight,
+            detour=config.detour_weight,
         )
+        self._route_cache = None
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
+        self._route_cache = None
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
         self.path = path
         self._plan = None
+        self._route_cache = None
 
     # --- the barrier --------------------------------------------------------------------------
-    def _grow(self, depth: int) -> tuple[np.ndarray, np.ndarray]:
-        """(depth + 2, K) what the sole and swing barriers subtract at each depth [m]."""
+    def _grow(self, depth: int, frozen: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(depth + 2, K) what the sole and swing barriers subtract at each depth [m]; the
+        velocity uncertainty stops growing after depth ``frozen`` (the held steps past the
+        horizon only shape the plan: there the prediction is what it was at the horizon)."""
         fmap, cfg = self.footstep_map, self.config
         t = fmap.step_time
         speed = np.array([obstacle_speed(o) for o in self.obstacles])
         moving = np.array([o.moving for o in self.obstacles], bool)
         unc = np.where(moving, cfg.speed_uncertainty, 0.0)
         j = np.arange(depth + 2)[:, None]
+        if frozen is not None:
+            j = np.minimum(j, frozen)
         base = fmap.error_bound + cfg.margin
         sole = base + speed[None, :] * t + unc[None, :] * (j + 1) * t
         swing = base + 0.5 * speed[None, :] * t + unc[None, :] * np.maximum(j, 0) * t
@@ -174,59 +190,60 @@ class HorizonPlanner:
             "error": here.error,
             "progress": here.progress,
         }
-        if tracker.reached_end:
-            out = self._commit(step, time, STOP, plan=(), common=common, reached_end=True)
+        if tracker.reached_end:  # stop (or slow down towards a stop the walker accepts)
+            lim = self.limits
+            cmd = STOP
+            if abs(self._length) > lim.restart_change:
+                slower = math.copysign(
+                    abs(self._length) - 0.95 * lim.max_length_change, self._length
+                )
+                cmd = Lattice.of([(0.0, slower, 0.0, False)])
+            out = self._commit(step, time, cmd, plan=(), common=common, reached_end=True)
             return self._finish(out, t0)
         n = cfg.horizon
         problem = self.build_problem(step, time, here.progress)
         start = self.start(problem, step)
-        result = beam_search(problem, start, step.side, self._lattices, cfg.beam)
-        best_cmds = result.commands()
-        extra, names = self._candidates(best_cmds, n)
-        checked = evaluate(problem, start, step.side, extra)
-        fin, cfin = result.final, checked.final
-        tiers = np.concatenate(([fin.tier[result.best]], cfin.tier))
-        costs = np.concatenate(
-            (
-                [total_cost(fin, problem.progress0)[result.best]],
-                total_cost(cfin, problem.progress0),
-            )
-        )
-        order = np.lexsort((costs, tiers))
-        pick = int(order[0])
-        warm = names.get("warm")
-        if (
-            warm is not None
-            and tiers[warm + 1] <= tiers[pick]
-            and tiers[pick] <= 1
-            and costs[warm + 1] <= costs[pick] + _HYSTERESIS
-        ):
-            pick = warm + 1
-        if tiers[pick] >= 2:  # nothing safe: the beam ranks unsafe plans by time to violation
-            pick = 0
-        chosen, index = (result, result.best) if pick == 0 else (checked, pick - 1)
-        cmds = chosen.commands(index)
+        ride, names = self._known_candidates(n)
+        result, known = beam_search(problem, start, step.side, self._lattices, cfg.beam, ride)
+        assert known is not None
+        post, post_names = self._refinements(result.commands(), n)
+        checked = evaluate(problem, start, step.side, post)
+        # every candidate: (result, index in its last batch), ranked as the beam ranks
+        cands = [(result, result.best)]
+        cands += [(known, i) for i in range(len(known.final))]
+        cands += [(checked, i) for i in range(len(checked.final))]
+        keys = [
+            np.array([float(r.final.score(problem.progress0)[j][i]) for r, i in cands])
+            for j in range(3)
+        ]
+        tiers, costs = keys[2].astype(int), keys[1]
+        pick = int(np.lexsort(keys)[0])
+        if "warm" in names:
+            w = 1 + names["warm"]
+            if tiers[w] <= min(tiers[pick], SAFE) and costs[w] <= costs[pick] + _HYSTERESIS:
+                pick = w  # keep the previous plan unless clearly beaten (no dithering)
+        chosen, index = cands[pick]
         tier = int(tiers[pick])
-        final = chosen.final
-        gain = float(final.progress[index] - problem.progress0)
+        gain = float(chosen.final.progress[index] - problem.progress0)
         status, state, fallback = Status.OPTIMAL, PlannerState.TRACKING, Fallback.NONE
-        if result.constrained or tier == 1:
+        if result.constrained or tier >= SAFE:
             state = PlannerState.EVADING
-        if tier == 1:
-            fallback = Fallback.DECAY_RELAXED
-        if tier >= 2:
+        if tier in (SAFE, HELD_UNSAFE):
+            fallback = Fallback.DECAY_RELAXED  # (a held-unsafe plan may decay or not)
+        if tier >= UNSAFE:
             status, state = Status.UNAVOIDABLE, PlannerState.UNAVOIDABLE
             fallback = Fallback.MAX_TIME_TO_COLLISION
-        elif gain <= cfg.progress_epsilon:
+        elif tier <= SAFE and gain <= cfg.progress_epsilon:
             status, state = Status.BLOCKED, PlannerState.BLOCKED
-            hold = names["hold"] + 1
+            hold = 1 + names["hold"]
             if tiers[hold] <= tier:
-                chosen, index, cmds = checked, hold - 1, checked.commands(hold - 1)
+                chosen, index = cands[hold]
                 fallback = Fallback.HOLD
+        cmds = chosen.commands(index)
+        b = 1 + len(known.final) + post_names["backup"]
         backup = ()
-        b = names["backup"]
-        if cfin.tier[b] <= 1:
-            backup = self._footsteps(step, checked.commands(b))
+        if tiers[b] <= SAFE:
+            backup = self._footsteps(step, checked.commands(post_names["backup"]))
         out = self._commit(
             step,
             time,
@@ -247,19 +264,20 @@ class HorizonPlanner:
         path."""
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
         n = cfg.horizon
-        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, n + 1)
-        sole, swing = self._grow(n)
+        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, n + 1 + cfg.hold_steps)
+        sole, swing = self._grow(n + cfg.hold_steps, frozen=n + 1)
         if len(table):  # broad phase: drop what stays a cap away from every reachable point
             hop = math.hypot(max(lim.max_length, -lim.min_length), fmap.step_width + lim.max_side)
-            reach = (n + 1) * hop + 2.0 * self.cover.reach + lim.max_length
+            reach = (n + 1) * hop + 2.0 * self.cover.reach + lim.max_length  # every foot
             d = np.hypot(*(table.centres - step.position[None, None, :]).transpose(2, 0, 1))
             slack = d - 0.5 * table.speed[None, :] * fmap.step_time - table.reach[None, :]
             near = (slack - sole.max(axis=0)[None, :]).min(axis=0) - reach < cfg.barrier_cap
             table = table.subset(near)
             sole, swing = sole[:, near], swing[:, near]
-        ahead = (n + 1) * lim.max_length + 1.0
+        ahead = (n + 1) * lim.max_length + _ROUTE_AHEAD + 1.0
         local = LocalPath.around(self.path, progress, behind=0.5, ahead=ahead, spacing=0.1)
         s0 = float(local.project(fmap.centre(step)[None, :])[0][0])
+        route = self._route(local, s0, fmap.centre(step), n) if cfg.detour_weight > 0 else None
         return Problem(
             fmap=fmap,
             limits=lim,
@@ -274,9 +292,35 @@ class HorizonPlanner:
             weights=self._weights,
             depth=n,
             first=self._decisions == 0,
+            route=route,
+            hold=cfg.hold_steps,
         )
 
-    def start(self, problem: Problem, step: Footstep):
+    def _route(self, local: LocalPath, s0: float, centre: np.ndarray, n: int) -> RouteField | None:
+        """The detour field to a path point beyond the horizon (:mod:`~controllers.navigation.
+        route`), around the static obstacles; kept while its goal and box still fit."""
+        static = tuple(o for o in self.obstacles if not o.moving)
+        if not static:
+            return None
+        reach = (n + 1) * self.limits.max_length
+        target = s0 + reach + _ROUTE_AHEAD
+        field = self._route_cache
+        if field is not None:
+            goal = field.origin + field.spacing * field.goal_cell[::-1]
+            inside = np.all(centre - field.origin > reach) and np.all(
+                field.origin + field.spacing * (np.array(field.shape[::-1]) - 1) - centre > reach
+            )
+            if inside and np.hypot(*(goal - local.point_at([target])[0])) < _ROUTE_MOVE:
+                return field
+        goals = local.point_at(target + 0.1 * np.arange(20))
+        lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
+        hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
+        fmap, cfg = self.footstep_map, self.config
+        radius = 0.5 * fmap.step_width + self.cover.half_width + fmap.error_bound + cfg.margin
+        self._route_cache = RouteField(static, goals, lo, hi, radius)
+        return self._route_cache
+
+    def start(self, problem: Problem, step: Footstep) -> Stances:
         """The search's root: the stance ``step``, the other foot (:meth:`other_foot`) and the
         previous step length."""
         other = self.other_foot(step)
@@ -294,34 +338,39 @@ class HorizonPlanner:
             return p
         return self.footstep_map.next(step, 0.0, stop=True)
 
-    def _candidates(self, best: Lattice, n: int) -> tuple[list[Lattice], dict[str, int]]:
-        """Explicit sequences checked after the beam: the first command refined, the
-        shifted previous plan, the backup of the best first step, holding in place."""
+    def _known_candidates(self, n: int) -> tuple[list[Lattice], dict[str, int]]:
+        """Sequences known before the search, evaluated alongside it: the previous plan
+        shifted by one step and closed by a step in place (the warm start), and holding in
+        place."""
         rows: list[Lattice] = []
         names: dict[str, int] = {}
+        if self._plan is not None and len(self._plan) == n + 1:
+            names["warm"] = len(rows)
+            rows.append(Lattice.concat(self._plan.take(np.arange(1, n + 1)), STOP))
+        names["hold"] = len(rows)
+        rows.append(Lattice.concat(*([STOP] * (n + 1))))
+        return _by_depth(rows, n), names
+
+    def _refinements(self, best: Lattice, n: int) -> tuple[list[Lattice], dict[str, int]]:
+        """Sequences checked after the search: the lattice optimum's first command refined
+        (headings and lengths between its lattice neighbours, the rest of the plan fixed) and
+        its backup (the first command, then steps in place)."""
+        rows: list[Lattice] = []
         first = best.take(np.array([0]))
         rest = best.take(np.arange(1, len(best)))
         fine = self._lattices[0]
-        dstep = 2.0 * float(np.abs(np.diff(np.unique(fine.dphi))).min(initial=0.1))
+        dstep = float(np.diff(np.unique(fine.dphi)).min(initial=0.1))
         lstep = 0.5 * self.limits.max_length / FINE.forward
         for dd in np.linspace(-0.5, 0.5, _REFINE[0]) * dstep:
             for dl in np.linspace(-0.5, 0.5, _REFINE[1]) * lstep:
-                if dd == 0.0 and dl == 0.0:
-                    continue
-                if first.in_place[0] and dl != 0.0:
+                if (dd == 0.0 and dl == 0.0) or (first.in_place[0] and dl != 0.0):
                     continue
                 ln = first.length + (0.0 if first.in_place[0] else dl)
                 cmd = Lattice(first.dphi + dd, ln, first.side, first.in_place)
                 rows.append(Lattice.concat(cmd, rest))
-        if self._plan is not None and len(self._plan) == n + 1:
-            names["warm"] = len(rows)
-            rows.append(Lattice.concat(self._plan.take(np.arange(1, n + 1)), STOP))
-        names["backup"] = len(rows)
+        names = {"backup": len(rows)}
         rows.append(Lattice.concat(first, *([STOP] * n)))
-        names["hold"] = len(rows)
-        rows.append(Lattice.concat(*([STOP] * (n + 1))))
-        by_depth = [Lattice.concat(*(r.take(np.array([j])) for r in rows)) for j in range(n + 1)]
-        return by_depth, names
+        return _by_depth(rows, n), names
 
     def _footsteps(self, step: Footstep, cmds: Lattice) -> tuple[Footstep, ...]:
         """The footsteps the map predicts for ``cmds`` from ``step``."""
@@ -395,6 +444,19 @@ class HorizonPlanner:
         if self.last is None:
             return []
         return list(self.last.plan[1 : 1 + n])
+
+
+def _by_depth(rows: list[Lattice], n: int) -> list[Lattice]:
+    """``n + 1`` lattices, the ``j``-th holding step ``j`` of every row."""
+    return [
+        Lattice(
+            *(
+                np.array([getattr(r, f)[j] for r in rows])
+                for f in ("dphi", "length", "side", "in_place")
+            )
+        )
+        for j in range(n + 1)
+    ]
 
 
 __all__ = ["HorizonPlanner", "Result"]

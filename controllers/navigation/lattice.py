@@ -54,6 +54,14 @@ class Lattice:
         """The commands at ``index`` (any integer array)."""
         return Lattice(self.dphi[index], self.length[index], self.side[index], self.in_place[index])
 
+    def static_mask(self, limits: StepLimits, first: bool) -> np.ndarray:
+        """:func:`static_ok`, kept per ``(limits, first)`` (a lattice is built once)."""
+        cache = self.__dict__.setdefault("_static", {})
+        out = cache.get((limits, first))
+        if out is None:
+            out = cache[(limits, first)] = static_ok(self, limits, first=first)
+        return out
+
     @staticmethod
     def of(commands: list[tuple[float, float, float, bool]]) -> Lattice:
         """A lattice from ``(dphi, length, side magnitude, in_place)`` tuples."""
@@ -102,8 +110,8 @@ class LatticeSpec:
 
 FINE = LatticeSpec(turns=9, forward=8, backward=2, sides=3, in_place_turns=9)
 """The first step's lattice (~250 commands with the shipped biped's limits)."""
-COARSE = LatticeSpec(turns=5, forward=4, backward=1, sides=2, in_place_turns=3)
-"""The later steps' lattice (~45 commands)."""
+COARSE = LatticeSpec(turns=5, forward=3, backward=1, sides=2, in_place_turns=3)
+"""The later steps' lattice (~33 commands)."""
 
 
 def build_lattice(limits: StepLimits, dphi_max: float, spec: LatticeSpec) -> Lattice:
@@ -175,7 +183,7 @@ def admissible(
     """
     prev = np.asarray(previous, dtype=float)[:, None]
     ok = length_change_ok(lattice.length[None, :], prev, limits)
-    return ok & static_ok(lattice, limits, first=first)[None, :]
+    return ok & lattice.static_mask(limits, first)[None, :]
 
 
 def admissible_pairs(

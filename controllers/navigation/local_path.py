@@ -50,26 +50,49 @@ class LocalPath:
                     pts[beyond] = a[0] + np.abs(s[beyond] - end)[:, None] * t
         return LocalPath(pts, s)
 
-    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def point_at(self, s: np.ndarray) -> np.ndarray:
+        """(n, 2) local path points at arc lengths ``s`` (n,) [m] (clamped to the window)."""
+        s = np.asarray(s, dtype=float)
+        return np.column_stack(
+            (np.interp(s, self.s, self.vertices[:, 0]), np.interp(s, self.s, self.vertices[:, 1]))
+        )
+
+    def project(
+        self, points: np.ndarray, near: np.ndarray | None = None, window: int = 3
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(progress, error, heading)``, each (M,), of (M, 2) points [m]: the arc length of
         the closest local path point [m], the signed distance to it [m] (left positive) and
-        the path's direction there [rad]."""
-        a = self.vertices[:-1]
-        d = np.diff(self.vertices, axis=0)
-        seg2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-18)
-        rx = points[:, 0, None] - a[None, :, 0]
-        ry = points[:, 1, None] - a[None, :, 1]
-        t = np.clip((rx * d[None, :, 0] + ry * d[None, :, 1]) / seg2[None, :], 0.0, 1.0)
-        ex, ey = rx - t * d[None, :, 0], ry - t * d[None, :, 1]
+        the path's direction there [rad].
+
+        ``near`` (M,) [m]: search only the ``2 window + 1`` segments about that arc length
+        (a footstep's parent's progress: a step moves the centre less than ``window``
+        segments), else every segment.
+        """
+        verts, s = self.vertices, self.s
+        nseg = len(verts) - 1
+        if near is None:
+            seg = np.broadcast_to(np.arange(nseg), (len(points), nseg))
+        else:
+            spacing = (s[-1] - s[0]) / nseg
+            j0 = np.floor((np.asarray(near) - s[0]) / spacing).astype(int)
+            seg = np.clip(j0[:, None] + np.arange(-window, window + 1)[None, :], 0, nseg - 1)
+        a = verts[seg]  # (M, W, 2)
+        d = verts[seg + 1] - a
+        seg2 = np.maximum(d[..., 0] ** 2 + d[..., 1] ** 2, 1e-18)
+        rx = points[:, 0, None] - a[..., 0]
+        ry = points[:, 1, None] - a[..., 1]
+        t = np.clip((rx * d[..., 0] + ry * d[..., 1]) / seg2, 0.0, 1.0)
+        ex, ey = rx - t * d[..., 0], ry - t * d[..., 1]
         dist2 = ex * ex + ey * ey
-        j = np.argmin(dist2, axis=1)
+        k = np.argmin(dist2, axis=1)
         rows = np.arange(len(points))
-        tj = t[rows, j]
-        progress = self.s[j] + tj * (self.s[j + 1] - self.s[j])
-        dj = d[j]
-        cross = dj[:, 0] * ey[rows, j] - dj[:, 1] * ex[rows, j]
-        error = np.copysign(np.sqrt(dist2[rows, j]), cross)
-        heading = np.arctan2(dj[:, 1], dj[:, 0])
+        j = seg[rows, k]
+        tj = t[rows, k]
+        progress = s[j] + tj * (s[j + 1] - s[j])
+        dx, dy = d[rows, k, 0], d[rows, k, 1]
+        cross = dx * ey[rows, k] - dy * ex[rows, k]
+        error = np.copysign(np.sqrt(dist2[rows, k]), cross)
+        heading = np.arctan2(dy, dx)
         return progress, error, heading
 
 

@@ -14,8 +14,10 @@ command; a step is
   alternate sides, so a barrier over alternating feet would jump by the step width every
   step and forbid walking close past an obstacle).
 
-Every sequence has a tier: 0 (every step safe and decaying), 1 (safe), 2 (a step not safe:
-``viol`` is its depth, ``worst`` the smallest value), 3 (a command the walker refuses).
+Every sequence has a tier (:data:`DECAYING` ... :data:`REFUSED`): every step safe and decaying;
+safe; safe, but its last stance, held, is in a moving obstacle's way (``viol``: the held step
+that is hit); a step not safe (``viol`` is its depth, ``worst`` the smallest value); a command
+the walker refuses.
 :func:`beam_search` expands every stance by every admissible command of the depth's lattice
 and keeps the best ``beam`` (by tier, then partial cost, then, among unsafe ones, the latest
 violation; one per bin of centre, heading and length when it has to prune); the last stance is
@@ -34,8 +36,11 @@ from controllers.navigation.footstep_map import FootstepMap, Side, other_side
 from controllers.navigation.lattice import STOP, Lattice, admissible, admissible_pairs
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
+from controllers.navigation.route import RouteField
 
 NO_VIOLATION = 1 << 20  # ``viol`` of a sequence that never violates
+DECAYING, SAFE, HELD_UNSAFE, UNSAFE, REFUSED = range(5)  # the tiers, best first
+_OVERLAP_STEP = 0.02  # [m] held-unsafe plans differing by less overlap than this rank by cost
 _BIN = (0.03, 0.03, 0.05, 0.04)  # state bins: centre x, y [m], heading [rad], length [m]
 
 
@@ -55,6 +60,7 @@ class Weights:
     turn: float  # [m/rad]
     side: float  # [1/m]
     length_change: float  # [1/m]
+    detour: float = 0.0  # [-] weight of the route field's detour at the plan's end
 
 
 @dataclass(frozen=True)
@@ -78,6 +84,8 @@ class Problem:
     weights: Weights
     depth: int
     first: bool
+    route: RouteField | None = None
+    hold: int = 0
 
 
 @dataclass(frozen=True)
@@ -105,16 +113,23 @@ class Stances:
         return len(self.x)
 
     def take(self, index: np.ndarray) -> Stances:
-        return Stances(*(getattr(self, f.name)[index] for f in fields(self)))
+        return Stances(*[getattr(self, f)[index] for f in _STANCE_FIELDS])
 
     def score(self, progress0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Sort keys, best first under ``np.lexsort((k2, k1, tier))``: tiers 0-1 by cost less
-        progress, unsafe ones by the latest first violation, then the largest worst value."""
+        """Sort keys, best first under ``np.lexsort((k2, k1, tier))``: safe ones by cost less
+        progress; those unsafe when held by the least overlap (to :data:`_OVERLAP_STEP`: out
+        of the moving obstacle's way, not merely hit later), then cost; unsafe ones by the
+        latest first violation, then the largest worst value."""
         total = self.cost - (self.progress - progress0)
-        unsafe = self.tier >= 2
-        k1 = np.where(unsafe, -self.viol.astype(float), total)
-        k2 = np.where(unsafe, -self.worst, 0.0)
+        held = self.tier == HELD_UNSAFE
+        unsafe = self.tier >= UNSAFE
+        overlap = -np.floor(np.minimum(self.worst, 0.0) / _OVERLAP_STEP)
+        k1 = np.where(unsafe, -self.viol.astype(float), np.where(held, overlap, total))
+        k2 = np.where(held, total, np.where(unsafe, -self.worst, 0.0))
         return k2, k1, self.tier
+
+
+_STANCE_FIELDS = tuple(f.name for f in fields(Stances))
 
 
 def root(
@@ -161,7 +176,7 @@ def advance(
 ) -> Stances:
     """Each ``parents[pidx[c]]`` (stance foot ``side``) a step further with command ``c`` of
     ``cmds`` (C,) at depth ``depth`` (1 = the first step); ``ok`` (C,) bool marks the commands
-    the walker takes (False: tier 3)."""
+    the walker takes (False: :data:`REFUSED`)."""
     fmap, w, t = problem.fmap, problem.weights, problem.table
     p = parents.take(pidx)
     swing = other_side(side)
@@ -175,7 +190,7 @@ def advance(
     x = p.x + c * fwd - s * oy_
     y = p.y + s * fwd + c * oy_
     centre = _centre(fmap, x, y, phi, swing)
-    prog, err, path_heading = problem.path.project(centre)
+    prog, err, path_heading = problem.path.project(centre, near=p.progress)
     psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
     length = np.where(cmds.in_place, 0.0, cmds.length)
     stage = (
@@ -184,6 +199,8 @@ def advance(
         + w.side * lateral**2
         + w.length_change * (length - p.length) ** 2
     )
+    if depth == problem.depth + 1 and problem.route is not None and w.detour > 0.0:
+        stage = stage + w.detour * problem.route.detour(centre)  # the cost beyond the horizon
     bar = sole_values(
         x, y, phi, t, t.centres[depth], problem.grow_sole[depth], problem.cover, problem.cap
     )
@@ -195,9 +212,11 @@ def advance(
     tier = p.tier.copy()
     unsafe = safety < 0.0
     viol = np.where(unsafe & (p.viol == NO_VIOLATION), depth, p.viol)
-    tier = np.where(unsafe, np.maximum(tier, 2), np.where(decays, tier, np.maximum(tier, 1)))
+    tier = np.where(
+        unsafe, np.maximum(tier, UNSAFE), np.where(decays, tier, np.maximum(tier, SAFE))
+    )
     if ok is not None:
-        tier = np.where(ok, tier, 3)
+        tier = np.where(ok, tier, REFUSED)
     return Stances(
         x=x,
         y=y,
@@ -290,21 +309,56 @@ def beam_search(
     side: Side,
     lattices: tuple[Lattice, Lattice],
     beam: int,
-) -> Result:
+    extra: list[Lattice] | None = None,
+) -> tuple[Result, Result | None]:
     """The best sequence of ``problem.depth`` commands from ``start`` (stance foot ``side``):
-    the first step from ``lattices[0]``, the others from ``lattices[1]``, then a stop."""
+    the first step from ``lattices[0]``, the others from ``lattices[1]``, then a stop.
+
+    ``extra``: explicit sequences evaluated alongside in the same batches (``extra[j]`` (S,)
+    the commands of step ``j + 1``, ``depth + 1`` of them, the terminal stop last); an
+    inadmissible command makes its sequence :data:`REFUSED`. Returns the beam's result and theirs.
+    """
     layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
     parents, constrained = start, False
-    for depth in range(1, problem.depth + 1):
-        lat = lattices[0] if depth == 1 else lattices[1]
-        mask = admissible(lat, parents.length, problem.limits, first=problem.first and depth == 1)
-        pidx, cidx = np.nonzero(mask)
+    n_extra = len(extra[0]) if extra else 0
+    ride = start.take(np.zeros(n_extra, int))
+    ride_layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
+    bad = np.zeros(n_extra, bool)
+    for depth in range(1, problem.depth + 2):
+        last = depth == problem.depth + 1
+        first = problem.first and depth == 1
+        if last:  # terminal: a step in place from every last stance (a stance it holds)
+            lat = STOP
+            ok_beam = admissible(STOP, parents.length, problem.limits)[:, 0]
+            pidx, cidx = np.arange(len(parents)), np.zeros(len(parents), int)
+        else:
+            lat = lattices[0] if depth == 1 else lattices[1]
+            mask = admissible(lat, parents.length, problem.limits, first=first)
+            pidx, cidx = np.nonzero(mask)
+            ok_beam = None
         cmds = lat.take(cidx)
-        kids = advance(problem, parents, side, pidx, cmds, depth)
+        if n_extra:
+            more = extra[depth - 1]  # type: ignore[index]
+            bad |= ~admissible_pairs(more, ride.length, problem.limits, first=first)
+            both = concat_stances(parents, ride)
+            ok = np.concatenate((np.ones(len(cidx), bool) if ok_beam is None else ok_beam, ~bad))
+            pidx_all = np.concatenate((pidx, len(parents) + np.arange(n_extra)))
+            out = advance(problem, both, side, pidx_all, Lattice.concat(cmds, more), depth, ok=ok)
+            kids = out.take(np.arange(len(cidx)))
+            ride = out.take(len(cidx) + np.arange(n_extra))
+            ride = replace(ride, parent=np.arange(n_extra) if depth > 1 else np.zeros(n_extra, int))
+            ride_layers.append((replace(ride, command=np.arange(n_extra)), more))
+        else:
+            kids = advance(problem, parents, side, pidx, cmds, depth, ok=ok_beam)
         kids = replace(kids, command=cidx)
-        if len(kids):
+        if last:
+            kids = hold_check(problem, kids, depth)
+            if n_extra:
+                ride = hold_check(problem, ride, depth)
+                ride_layers[-1] = (replace(ride, command=np.arange(n_extra)), ride_layers[-1][1])
+        if len(kids) and not last:
             total = kids.cost - (kids.progress - problem.progress0)
-            free = kids.tier == 0
+            free = kids.tier == DECAYING
             if free.any() and total.min() < total[free].min() - 1e-9:
                 constrained = True
         side = other_side(side)
@@ -312,43 +366,66 @@ def beam_search(
             kids = _prune(kids, problem.fmap, side, beam, problem.progress0)
         layers.append((kids, lat))
         parents = kids
-    # terminal: a step in place from every last stance (the plan ends in a stance it holds)
-    stop_ok = admissible(STOP, parents.length, problem.limits)[:, 0]
-    n = len(parents)
-    final = advance(
-        problem,
-        parents,
-        side,
-        np.arange(n),
-        STOP.take(np.zeros(n, int)),
-        problem.depth + 1,
-        ok=stop_ok,
+    best = int(_order(parents, problem.progress0)[0]) if len(parents) else -1
+    result = Result(tuple(layers), best, constrained)
+    if not n_extra:
+        return result, None
+    ride_best = int(_order(ride, problem.progress0)[0])
+    return result, Result(tuple(ride_layers), ride_best, False)
+
+
+def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
+    """``st`` with the stance it ends in held (stepping in place) for ``problem.hold`` more
+    steps checked against the moving obstacles' predicted motion: a plan must not end where a
+    moving obstacle is headed (an unsafe held step makes a safe plan :data:`HELD_UNSAFE`, its
+    depth the violation's). Not a safety condition: the plan is re-made at every step."""
+    t = problem.table
+    moving = t.moving
+    if problem.hold <= 0 or not moving.any() or not len(st):
+        return st
+    sub = t.subset(moving)
+    m, h, k = len(st), problem.hold, len(sub)
+    feet_x, feet_y = np.concatenate((st.x, st.ox)), np.concatenate((st.y, st.oy))
+    feet_h = np.concatenate((st.h, st.oh))
+    steps = depth + 1 + np.arange(h)  # the held steps' depths
+    ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
+    grow = np.repeat(problem.grow_sole[steps][:, moving], 2 * m, axis=0)
+    vals = (
+        sole_values(
+            np.tile(feet_x, h),
+            np.tile(feet_y, h),
+            np.tile(feet_h, h),
+            sub,
+            ctr,
+            grow,
+            problem.cover,
+            problem.cap,
+        )
+        .reshape(h, 2, m, k)
+        .min(axis=(1, 3))
+    )  # (h, m)
+    unsafe = vals < 0.0
+    bad = unsafe.any(axis=0)
+    first = steps[np.argmax(unsafe, axis=0)]
+    viol = np.where(bad & (st.viol == NO_VIOLATION), first, st.viol)
+    return replace(
+        st,
+        tier=np.where(bad & (st.tier < HELD_UNSAFE), HELD_UNSAFE, st.tier),
+        viol=viol,
+        worst=np.minimum(st.worst, vals.min(axis=0)),
     )
-    final = replace(final, command=np.zeros(n, int))
-    layers.append((final, STOP))
-    best = int(_order(final, problem.progress0)[0]) if n else -1
-    return Result(tuple(layers), best, constrained)
+
+
+def concat_stances(a: Stances, b: Stances) -> Stances:
+    """``a`` then ``b`` as one batch."""
+    return Stances(*[np.concatenate((getattr(a, f), getattr(b, f))) for f in _STANCE_FIELDS])
 
 
 def evaluate(problem: Problem, start: Stances, side: Side, sequences: list[Lattice]) -> Result:
-    """Explicit sequences: ``sequences[j]`` (S,) the commands of step ``j + 1`` of each of S
-    sequences (the last one should be the terminal stop), all from ``start``; inadmissible
-    commands make a sequence tier 3."""
-    layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
-    s = len(sequences[0])
-    parents = start.take(np.zeros(s, int))
-    parents = replace(parents, parent=np.zeros(s, int))
-    bad = np.zeros(s, bool)
-    for depth, cmds in enumerate(sequences, start=1):
-        first = problem.first and depth == 1
-        ok = admissible_pairs(cmds, parents.length, problem.limits, first=first)
-        bad |= ~ok
-        kids = advance(problem, parents, side, np.arange(s), cmds, depth, ok=~bad)
-        layers.append((kids, cmds))
-        parents, side = kids, other_side(side)
-    layers[1] = (replace(layers[1][0], parent=np.zeros(s, int)), layers[1][1])
-    best = int(_order(parents, problem.progress0)[0]) if s else -1
-    return Result(tuple(layers), best, False)
+    """Explicit sequences only (see :func:`beam_search`'s ``extra``)."""
+    _, out = beam_search(problem, start, side, (STOP, STOP), 0, extra=sequences)
+    assert out is not None
+    return out
 
 
 def total_cost(st: Stances, progress0: float) -> np.ndarray:

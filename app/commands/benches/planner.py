@@ -55,7 +55,7 @@ def _problems(k: int, n: int, rng) -> tuple[list, list, list]:
             for c in centres
         ]
         planner = NavigationPlanner(
-            PlannerConfig(p=1e4), footstep_map=fmap, path=path, obstacles=obstacles
+            PlannerConfig(mode="paper", p=1e4), footstep_map=fmap, path=path, obstacles=obstacles
         )
         if planner.barrier_values(step, 0.0).min() <= 0.0:
             continue  # the robot must start outside every obstacle

@@ -1,0 +1,145 @@
+"""The horizon planner's cost-to-go beyond its horizon: how far static obstacles make the
+walking centre detour on its way to a point on the path ahead.
+
+A plan that ends in front of an obstacle on the path has made progress along the path but
+must walk around it later; one that ends beside it need not. :class:`RouteField` measures the
+difference on a grid of ``spacing`` [m]: the geodesic distance to the ``goal`` (a path point
+beyond the horizon) around the static obstacles, Dijkstra on the 8-connected grid
+(:func:`scipy.sparse.csgraph.dijkstra`), less the same grid's distance without obstacles (the
+octile distance), so the detour is exactly 0 where nothing is in the way and the grid's
+metrication error cancels.
+
+A cell is blocked only if the walking centre cannot be anywhere in it: the robot's half width
+``radius`` (half the step width plus half the sole, map error and margin) exceeds the signed
+distance of its centre plus the cell's half diagonal. The grid is therefore optimistic: a gap
+the footsteps can pass stays open, and an unreachable goal is truly unreachable for a robot of
+that width. The field shapes the cost only; safety is the footstep barriers' business.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from controllers.navigation.distance import signed_distance
+from controllers.navigation.obstacles import Obstacle
+
+UNREACHABLE = 100.0  # [m] the detour reported where the goal cannot be reached
+_SQRT2 = math.sqrt(2.0)
+
+
+class RouteField:
+    """Detour [m] to ``goal`` around ``obstacles`` (static) over the box ``lo``-``hi`` [m].
+
+    Args:
+        obstacles: the static obstacles.
+        goal: (G, 2) points on the path to reach [m], in order of preference: the first whose
+            cell is free is the goal (the first if none is).
+        lo, hi: (2,) the box's corners [m].
+        radius: the robot's half width about its walking centre [m].
+        spacing: cell size [m].
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle],
+        goal: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        radius: float,
+        spacing: float = 0.1,
+    ) -> None:
+        self.spacing = h = spacing
+        self.origin = np.asarray(lo, dtype=float)
+        self.shape = ny, nx = (
+            math.ceil((hi[1] - lo[1]) / h) + 1,
+            math.ceil((hi[0] - lo[0]) / h) + 1,
+        )
+        xs = self.origin[0] + h * np.arange(nx)
+        ys = self.origin[1] + h * np.arange(ny)
+        cx, cy = np.meshgrid(xs, ys)
+        cells = np.column_stack((cx.ravel(), cy.ravel()))
+        free = np.ones(len(cells), bool)
+        need = radius - 0.5 * _SQRT2 * h  # blocked: no point of the cell is far enough out
+        for o in obstacles:
+            e = o.ellipse
+            near = np.hypot(*(cells - np.asarray(e.center)).T) - max(e.semi_axes) < need
+            if near.any():
+                d = signed_distance(cells[near], e.center, e.semi_axes, e.yaw)
+                idx = np.flatnonzero(near)
+                free[idx[d < need]] = False
+        self.free = free.reshape(ny, nx)
+        goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
+        ok = self.free[goals[:, 0], goals[:, 1]]
+        self.goal_cell = goals[int(np.argmax(ok))] if ok.any() else goals[0]
+        self.dist = self._dijkstra()
+        gi, gj = self.goal_cell
+        iy, ix = np.mgrid[0:ny, 0:nx]
+        dx, dy = np.abs(ix - gj), np.abs(iy - gi)
+        octile = h * (np.maximum(dx, dy) + (_SQRT2 - 1.0) * np.minimum(dx, dy))
+        self.detour_grid = np.where(np.isfinite(self.dist), self.dist - octile, np.inf)
+
+    def _cell(self, points: np.ndarray) -> np.ndarray:
+        """(M, 2) the ``(row, column)`` of the nearest cell centre, clamped to the grid."""
+        q = np.rint((points - self.origin) / self.spacing).astype(int)
+        ny, nx = self.shape
+        return np.column_stack((np.clip(q[:, 1], 0, ny - 1), np.clip(q[:, 0], 0, nx - 1)))
+
+    def _dijkstra(self) -> np.ndarray:
+        ny, nx = self.shape
+        free = self.free
+        gi, gj = self.goal_cell
+        if not free[gi, gj]:
+            return np.full((ny, nx), np.inf)
+        node = np.arange(ny * nx).reshape(ny, nx)
+        rows, cols, w = [], [], []
+        h = self.spacing
+
+        def link(a, b, ok, cost):
+            rows.append(a[ok])
+            cols.append(b[ok])
+            w.append(np.full(int(ok.sum()), cost))
+
+        link(node[:, :-1], node[:, 1:], free[:, :-1] & free[:, 1:], h)
+        link(node[:-1, :], node[1:, :], free[:-1, :] & free[1:, :], h)
+        # diagonals only where both cells beside them are free (no cutting a corner)
+        side = free[:-1, :-1] & free[1:, 1:] & free[:-1, 1:] & free[1:, :-1]
+        link(node[:-1, :-1], node[1:, 1:], side, _SQRT2 * h)
+        link(node[:-1, 1:], node[1:, :-1], side, _SQRT2 * h)
+        graph = csr_matrix(
+            (np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(ny * nx, ny * nx),
+        )
+        d = dijkstra(graph, directed=False, indices=int(node[gi, gj]))
+        return np.asarray(d).reshape(ny, nx)
+
+    @property
+    def reachable(self) -> bool:
+        """Whether the goal's cell is free."""
+        gi, gj = self.goal_cell
+        return bool(self.free[gi, gj])
+
+    def detour(self, points: np.ndarray) -> np.ndarray:
+        """(M,) the detour [m] at (M, 2) points: bilinear over the 4 surrounding cells, a
+        blocked or unreachable one replaced by the largest finite of them
+        (:data:`UNREACHABLE` if none); outside the box, the nearest edge cell's."""
+        q = (np.asarray(points, dtype=float) - self.origin) / self.spacing
+        ny, nx = self.shape
+        x = np.clip(q[:, 0], 0.0, nx - 1.0)
+        y = np.clip(q[:, 1], 0.0, ny - 1.0)
+        j0 = np.minimum(np.floor(x).astype(int), max(nx - 2, 0))
+        i0 = np.minimum(np.floor(y).astype(int), max(ny - 2, 0))
+        j1, i1 = np.minimum(j0 + 1, nx - 1), np.minimum(i0 + 1, ny - 1)
+        fx, fy = x - j0, y - i0
+        g = self.detour_grid
+        vals = np.stack((g[i0, j0], g[i0, j1], g[i1, j0], g[i1, j1]), axis=1)
+        wts = np.stack(((1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy), axis=1)
+        finite = np.isfinite(vals)
+        fill = np.where(finite, vals, -np.inf).max(axis=1)
+        fill = np.where(np.isfinite(fill), fill, UNREACHABLE)
+        vals = np.where(finite, vals, fill[:, None])
+        return np.minimum((vals * wts).sum(axis=1), UNREACHABLE)
