@@ -18,20 +18,20 @@ PINS = [
     (
         "step",
         "crowd",
-        "2e8a6a217ec747540f458f1a01626e2eff2dc13f2944538e3ee0d138f7ec2997",
-        "bd6d2a9069d73cfc177191ef17c1545e12d511f79ee660208b05fac220f59c8e",
+        "32c67f17a5853df2a1a6be217ff7377f41e1fcd93dbe7ea6b9baed05f68431e3",
+        "f88369674086b37ae20e6ca335daae9eba83a9db5a666ac746e44a30b90bb79f",
     ),
     (
         "step",
         "fig8",
         "193583dbe46c1b4bc92fa3fe3c1d8990f7a0f871a281a75076c575a17d5876b6",
-        "a9f6de0ec5377dbc560ac1780525bb1aab3e0b236e90d3974ff8cd1701943032",
+        "b1faa796696be717d2d5cda129c76545983dfc5b26415fa5080beba6c15c16b8",
     ),
     (
         "step",
         "narrow_passage",
-        "1911860a536d7bfc3c62862e20e5023f050f40fdcfbbc750086b4f0a7b2defb0",
-        "29f123590277f8f546097b60789655b44e6b07a6846e08a2343bb8b9a64e8e2c",
+        "e24732da3c2d9995013c88776e2a8017bb31c6e4b05357cd4444edf321044c75",
+        "b5183875be372eaa6708d6d2da3b92bfd65dfa7fc0821467798f878b7f59f9cc",
     ),
     (
         "mujoco",

@@ -104,8 +104,9 @@ class PlannerConfig:
         hold_steps: a plan's last stance, held by stepping in place, must stay clear of the
             moving obstacles' predicted motion for this many steps more [steps] (a plan must
             not end where a moving obstacle is headed).
-        detour_weight: weight of the detour static obstacles impose beyond the horizon, at
-            the plan's end (:mod:`controllers.navigation.route`) [-]; 0: none.
+        detour_weight: weight of the cost beyond the horizon at the plan's end [-]: the detour
+            static obstacles impose (:mod:`controllers.navigation.route`) and the depth of the
+            last stance in moving obstacles' predicted paths; 0: none.
     """
 
     gamma: float = 0.3
@@ -122,7 +123,7 @@ class PlannerConfig:
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
     barrier: Literal["distance", "containment"] = "distance"
     mode: Literal["horizon", "paper"] = "horizon"
-    horizon: int = 5
+    horizon: int = 7
     beam: int = 16
     speed_uncertainty: float = 0.05
     barrier_cap: float = 0.5

@@ -38,6 +38,7 @@ from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
+from controllers.navigation.inflation import Inflation
 from controllers.navigation.lattice import COARSE, FINE, STOP, Lattice, build_lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
@@ -159,6 +160,17 @@ class HorizonPlanner:
         sole = base + speed[None, :] * t + unc[None, :] * (j + 1) * t
         swing = base + 0.5 * speed[None, :] * t + unc[None, :] * np.maximum(j, 0) * t
         return sole.reshape(depth + 2, -1), swing.reshape(depth + 2, -1)
+
+    @property
+    def inflation(self) -> Inflation:
+        """The inflation's parts [m]: the sole cover's disc radius (each disc about a point
+        of the sole's axis), map error, margin, no centre offset (the soles themselves are
+        checked) and the fastest obstacle's motion over a step (velocity uncertainty not
+        included: it grows with the prediction time)."""
+        t = self.footstep_map.step_time
+        motion = t * max((obstacle_speed(o) for o in self.obstacles), default=0.0)
+        fmap, cfg = self.footstep_map, self.config
+        return Inflation(self.cover.radius, fmap.error_bound, cfg.margin, 0.0, motion)
 
     def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
         """(K,) the sole barrier [m] of ``step`` at time ``time`` [s] (as a step placed then
@@ -294,7 +306,14 @@ class HorizonPlanner:
             first=self._decisions == 0,
             route=route,
             hold=cfg.hold_steps,
+            half_width=self._half_width(),
         )
+
+    def _half_width(self) -> float:
+        """The robot's half width about its walking centre [m]: half the step width, half the
+        sole, the map error and the margin."""
+        fmap = self.footstep_map
+        return 0.5 * fmap.step_width + self.cover.half_width + fmap.error_bound + self.config.margin
 
     def _route(self, local: LocalPath, s0: float, centre: np.ndarray, n: int) -> RouteField | None:
         """The detour field to a path point beyond the horizon (:mod:`~controllers.navigation.
@@ -315,9 +334,7 @@ class HorizonPlanner:
         goals = local.point_at(target + 0.1 * np.arange(20))
         lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
         hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
-        fmap, cfg = self.footstep_map, self.config
-        radius = 0.5 * fmap.step_width + self.cover.half_width + fmap.error_bound + cfg.margin
-        self._route_cache = RouteField(static, goals, lo, hi, radius)
+        self._route_cache = RouteField(static, goals, lo, hi, self._half_width())
         return self._route_cache
 
     def start(self, problem: Problem, step: Footstep) -> Stances:
@@ -438,6 +455,10 @@ class HorizonPlanner:
         out = replace(out, solve_time=_time.perf_counter() - t0)
         self.last = out
         return out
+
+    def committed(self) -> Lattice | None:
+        """The commands of the plan committed last (its first step taken), or None."""
+        return self._plan
 
     def preview(self, n: int) -> list[Footstep]:
         """Up to ``n`` footsteps of the committed plan after its first."""

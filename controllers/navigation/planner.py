@@ -183,6 +183,8 @@ class NavigationPlanner:
         such); with ``"containment"`` they stay out of the :attr:`inflated_obstacles`, ellipses
         containing ``E`` grown by ``total`` (also kept for drawing).
         """
+        if self._horizon is not None:
+            return self._horizon.inflation
         return Inflation.of(self.config, self.footstep_map, self.obstacles)
 
     @property

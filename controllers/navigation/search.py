@@ -86,6 +86,7 @@ class Problem:
     first: bool
     route: RouteField | None = None
     hold: int = 0
+    half_width: float = 0.0  # [m] the robot's half width about its walking centre
 
 
 @dataclass(frozen=True)
@@ -199,8 +200,8 @@ def advance(
         + w.side * lateral**2
         + w.length_change * (length - p.length) ** 2
     )
-    if depth == problem.depth + 1 and problem.route is not None and w.detour > 0.0:
-        stage = stage + w.detour * problem.route.detour(centre)  # the cost beyond the horizon
+    if depth == problem.depth + 1 and w.detour > 0.0:
+        stage = stage + w.detour * beyond(problem, centre, depth)
     bar = sole_values(
         x, y, phi, t, t.centres[depth], problem.grow_sole[depth], problem.cover, problem.cap
     )
@@ -372,6 +373,30 @@ def beam_search(
         return result, None
     ride_best = int(_order(ride, problem.progress0)[0])
     return result, Result(tuple(ride_layers), ride_best, False)
+
+
+def beyond(problem: Problem, centre: np.ndarray, depth: int) -> np.ndarray:
+    """(M,) the cost beyond the horizon [m] of plans ending with their walking centre at
+    (M, 2) ``centre`` at depth ``depth``: the detour the static obstacles impose
+    (:class:`~controllers.navigation.route.RouteField`), plus how deep the centre stands in
+    each moving obstacle's predicted path over the ``hold`` steps after (its centre's segment
+    grown by its reach, the robot's half width and the barrier's growth)."""
+    out = np.zeros(len(centre))
+    if problem.route is not None:
+        out += problem.route.detour(centre)
+    t = problem.table
+    if problem.hold > 0 and t.moving.any():
+        k = np.flatnonzero(t.moving)
+        a = t.centres[depth, k]
+        d = t.centres[min(depth + problem.hold, len(t.centres) - 1), k] - a
+        r = t.reach[k] + problem.half_width + problem.grow_sole[depth, k]
+        px = centre[:, 0, None] - a[None, :, 0]
+        py = centre[:, 1, None] - a[None, :, 1]
+        n2 = np.maximum(d[:, 0] ** 2 + d[:, 1] ** 2, 1e-18)[None, :]
+        u = np.clip((px * d[None, :, 0] + py * d[None, :, 1]) / n2, 0.0, 1.0)
+        gap = np.hypot(px - u * d[None, :, 0], py - u * d[None, :, 1])
+        out += np.maximum(r[None, :] - gap, 0.0).sum(axis=1)
+    return out
 
 
 def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
