@@ -20,7 +20,8 @@ from controllers.navigation.horizon import HorizonPlanner
 from controllers.navigation.lattice import STOP, Lattice
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.search import DECAYING, beam_search
+from controllers.navigation.search import beam_search
+from controllers.navigation.search_data import DECAYING
 from controllers.results import PlannerState, Status
 
 

@@ -18,26 +18,26 @@ PINS = [
     (
         "step",
         "crowd",
-        "32c67f17a5853df2a1a6be217ff7377f41e1fcd93dbe7ea6b9baed05f68431e3",
-        "f88369674086b37ae20e6ca335daae9eba83a9db5a666ac746e44a30b90bb79f",
+        "ab74c1c19d74454b15c25ab2ee0c22fb193f96b617ede1c7fccf1dba3afd5ce4",
+        "490d988b2f3f70ec2bcbaf1b7b38e243068eca8e6050075a39c2d171ab62fdbf",
     ),
     (
         "step",
         "fig8",
         "193583dbe46c1b4bc92fa3fe3c1d8990f7a0f871a281a75076c575a17d5876b6",
-        "b1faa796696be717d2d5cda129c76545983dfc5b26415fa5080beba6c15c16b8",
+        "9f9d82e190ddb06e881a28d2e17692b3d80cb0a429c0afe2b178b434d1e00c60",
     ),
     (
         "step",
         "narrow_passage",
         "e24732da3c2d9995013c88776e2a8017bb31c6e4b05357cd4444edf321044c75",
-        "b5183875be372eaa6708d6d2da3b92bfd65dfa7fc0821467798f878b7f59f9cc",
+        "0eaf0cd613a6ebabff761c16e9b4c876ac8110da7953d4e6bca804a6dd136653",
     ),
     (
         "mujoco",
         "fig8",
         "7f9fb4374fecc28fb00a1c74f99d15ca0c4445aa6eda023d65978d8c3ae3e83f",
-        "5027142cbdf454fba98b5b45f770deeacceae623a706bc00a0fc13fa3fa27f2f",
+        "7942a488297c746246cc28f068721f3ece89639afcebf86df8c7fc719df701ae",
     ),
 ]
 

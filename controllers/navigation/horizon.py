@@ -32,6 +32,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from controllers.navigation.candidates import known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
@@ -45,23 +46,20 @@ from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.route import RouteField
-from controllers.navigation.search import (
+from controllers.navigation.search import Result, beam_search, evaluate
+from controllers.navigation.search_data import (
     HELD_UNSAFE,
     SAFE,
     UNSAFE,
     Problem,
-    Result,
     Stances,
     Weights,
-    beam_search,
-    evaluate,
     root,
 )
 from controllers.results import Fallback, PlannerState, Status
 
 _OTHER_FOOT_RANGE = 1.0  # [m] a remembered previous footstep farther than this is stale
 _HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
-_REFINE = (5, 3)  # refinement grid: headings, lengths about the lattice optimum
 _ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
 _ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
 _ROUTE_MOVE = 1.0  # [m] the route field is rebuilt when its goal lags by this much
@@ -105,6 +103,8 @@ class HorizonPlanner:
         self._length = 0.0
         self._decisions = 0
         self._plan: Lattice | None = None
+        self._stance: Footstep | None = None
+        self._edited = False
         self.last: Decision | None = None
 
     def prime(self, *, previous: Footstep | None, length: float, first: bool) -> None:
@@ -133,15 +133,18 @@ class HorizonPlanner:
             detour=config.detour_weight,
         )
         self._route_cache = None
+        self._edited = True
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
         self._route_cache = None
+        self._edited = True
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
         self.path = path
         self._plan = None
         self._route_cache = None
+        self._edited = True
 
     # --- the barrier --------------------------------------------------------------------------
     def _grow(self, depth: int, frozen: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -224,6 +227,13 @@ class HorizonPlanner:
         cands = [(result, result.best)]
         cands += [(known, i) for i in range(len(known.final))]
         cands += [(checked, i) for i in range(len(checked.final))]
+        if all(int(r.final.tier[i]) >= UNSAFE for r, i in cands):
+            # the beam found no safe plan: try every first step followed by steps in place
+            # (stop, back off, step aside) before saying unavoidable
+            fine = self._lattices[0]
+            rows = [fine] + [STOP.take(np.zeros(len(fine), int))] * n
+            backups = evaluate(problem, start, step.side, rows)
+            cands += [(backups, i) for i in range(len(fine))]
         keys = [
             np.array([float(r.final.score(problem.progress0)[j][i]) for r, i in cands])
             for j in range(3)
@@ -246,11 +256,23 @@ class HorizonPlanner:
             status, state = Status.UNAVOIDABLE, PlannerState.UNAVOIDABLE
             fallback = Fallback.MAX_TIME_TO_COLLISION
         elif tier <= SAFE and gain <= cfg.progress_epsilon:
-            status, state = Status.BLOCKED, PlannerState.BLOCKED
-            hold = 1 + names["hold"]
-            if tiers[hold] <= tier:
-                chosen, index = cands[hold]
-                fallback = Fallback.HOLD
+            # no decaying plan progresses: blocked only if no safe one does either (the decay
+            # B' >= (1 - gamma) B forbids entering a channel a few mm wider than the robot at
+            # any useful speed); search again with the decay off (gamma = 1: B' >= 0)
+            relaxed, _ = beam_search(
+                replace(problem, gamma=1.0), start, step.side, self._lattices, cfg.beam
+            )
+            rf = relaxed.final
+            r_gain = float(rf.progress[relaxed.best] - problem.progress0)
+            if int(rf.tier[relaxed.best]) <= SAFE and r_gain > cfg.progress_epsilon:
+                chosen, index = relaxed, relaxed.best
+                state, fallback = PlannerState.EVADING, Fallback.DECAY_RELAXED
+            else:
+                status, state = Status.BLOCKED, PlannerState.BLOCKED
+                hold = 1 + names["hold"]
+                if tiers[hold] <= tier:
+                    chosen, index = cands[hold]
+                    fallback = Fallback.HOLD
         cmds = chosen.commands(index)
         b = 1 + len(known.final) + post_names["backup"]
         backup = ()
@@ -356,38 +378,10 @@ class HorizonPlanner:
         return self.footstep_map.next(step, 0.0, stop=True)
 
     def _known_candidates(self, n: int) -> tuple[list[Lattice], dict[str, int]]:
-        """Sequences known before the search, evaluated alongside it: the previous plan
-        shifted by one step and closed by a step in place (the warm start), and holding in
-        place."""
-        rows: list[Lattice] = []
-        names: dict[str, int] = {}
-        if self._plan is not None and len(self._plan) == n + 1:
-            names["warm"] = len(rows)
-            rows.append(Lattice.concat(self._plan.take(np.arange(1, n + 1)), STOP))
-        names["hold"] = len(rows)
-        rows.append(Lattice.concat(*([STOP] * (n + 1))))
-        return _by_depth(rows, n), names
+        return known_candidates(self._plan, n)
 
     def _refinements(self, best: Lattice, n: int) -> tuple[list[Lattice], dict[str, int]]:
-        """Sequences checked after the search: the lattice optimum's first command refined
-        (headings and lengths between its lattice neighbours, the rest of the plan fixed) and
-        its backup (the first command, then steps in place)."""
-        rows: list[Lattice] = []
-        first = best.take(np.array([0]))
-        rest = best.take(np.arange(1, len(best)))
-        fine = self._lattices[0]
-        dstep = float(np.diff(np.unique(fine.dphi)).min(initial=0.1))
-        lstep = 0.5 * self.limits.max_length / FINE.forward
-        for dd in np.linspace(-0.5, 0.5, _REFINE[0]) * dstep:
-            for dl in np.linspace(-0.5, 0.5, _REFINE[1]) * lstep:
-                if (dd == 0.0 and dl == 0.0) or (first.in_place[0] and dl != 0.0):
-                    continue
-                ln = first.length + (0.0 if first.in_place[0] else dl)
-                cmd = Lattice(first.dphi + dd, ln, first.side, first.in_place)
-                rows.append(Lattice.concat(cmd, rest))
-        names = {"backup": len(rows)}
-        rows.append(Lattice.concat(first, *([STOP] * n)))
-        return _by_depth(rows, n), names
+        return refinements(best, n, self._lattices[0], self.limits)
 
     def _footsteps(self, step: Footstep, cmds: Lattice) -> tuple[Footstep, ...]:
         """The footsteps the map predicts for ``cmds`` from ``step``."""
@@ -430,7 +424,9 @@ class HorizonPlanner:
         nxt = self._next(step, cmds, 0)
         barriers = self.barrier_values(nxt, time + self.footstep_map.step_time)
         self._previous, self._length = step, length
+        self._stance = step
         self._decisions += 1
+        self._edited = False
         self._plan = cmds if len(plan) else None
         return Decision(
             dphi=dphi,
@@ -456,28 +452,32 @@ class HorizonPlanner:
         self.last = out
         return out
 
+    def lattices(self) -> tuple[Lattice, Lattice]:
+        """The first step's lattice and the later steps' (:mod:`~controllers.navigation.
+        lattice`)."""
+        return self._lattices
+
     def committed(self) -> Lattice | None:
         """The commands of the plan committed last (its first step taken), or None."""
         return self._plan
 
-    def preview(self, n: int) -> list[Footstep]:
-        """Up to ``n`` footsteps of the committed plan after its first."""
-        if self.last is None:
-            return []
-        return list(self.last.plan[1 : 1 + n])
-
-
-def _by_depth(rows: list[Lattice], n: int) -> list[Lattice]:
-    """``n + 1`` lattices, the ``j``-th holding step ``j`` of every row."""
-    return [
-        Lattice(
-            *(
-                np.array([getattr(r, f)[j] for r in rows])
-                for f in ("dphi", "length", "side", "in_place")
-            )
-        )
-        for j in range(n + 1)
-    ]
+    def preview(self, step: Footstep, time: float, n: int, tracker) -> list[Footstep]:
+        """Up to ``n`` footsteps planned after ``step`` (the committed next footstep, reached
+        at ``time`` [s]): the committed plan's, or, if the scene was edited since (obstacles,
+        path, parameters), a plan made afresh from ``step`` with the planner's state left as
+        it was (``tracker`` is a copy the caller may lose)."""
+        last = self.last
+        if not self._edited and last is not None and last.plan and last.next_step == step:
+            return list(last.plan[1 : 1 + n])
+        saved = (self._previous, self._length, self._decisions, self._plan, self.last)
+        try:
+            if last is not None:
+                self.prime(previous=last.next_step, length=self._length, first=False)
+                self._previous = self._stance
+            dec = self.decide(step, time, tracker)
+        finally:
+            self._previous, self._length, self._decisions, self._plan, self.last = saved
+        return [dec.next_step, *dec.plan[1:]][:n] if dec.plan else []
 
 
 __all__ = ["HorizonPlanner", "Result"]

@@ -394,10 +394,10 @@ class NavigationPlanner:
     def preview(self, step: Footstep, time: float, n: int) -> list[Footstep]:
         """Up to ``n`` footsteps planned ahead on the footstep map (fewer if the path ends);
         the planner's own state (the tracker) is left as it was. In horizon mode: the
-        committed plan after ``step`` (no re-planning)."""
+        committed plan after ``step`` (re-planned once if the scene was edited since)."""
         check(n >= 0, "preview n", n, "must be >= 0")
         if self._horizon is not None:
-            return self._horizon.preview(n)
+            return self._horizon.preview(step, time, n, copy.copy(self._tracker))
         # a tracker's state is its attributes, rebound (never mutated) on update: a shallow
         # copy saves it without copying the path's tables
         saved = copy.copy(self._tracker)

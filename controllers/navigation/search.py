@@ -26,144 +26,31 @@ followed by a step in place (the terminal condition: the plan ends in a stance i
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from controllers.angles import wrap
-from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values, swing_values
+from controllers.navigation.cover import sole_values, swing_values
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
 from controllers.navigation.lattice import STOP, Lattice, admissible, admissible_pairs
-from controllers.navigation.limits import StepLimits
-from controllers.navigation.local_path import LocalPath
-from controllers.navigation.route import RouteField
+from controllers.navigation.search_data import (
+    DECAYING,
+    NO_VIOLATION,
+    REFUSED,
+    SAFE,
+    UNSAFE,
+    Problem,
+    Stances,
+    Weights,
+    beyond,
+    centre_of,
+    concat_stances,
+    hold_check,
+    root,
+)
 
-NO_VIOLATION = 1 << 20  # ``viol`` of a sequence that never violates
-DECAYING, SAFE, HELD_UNSAFE, UNSAFE, REFUSED = range(5)  # the tiers, best first
-_OVERLAP_STEP = 0.02  # [m] held-unsafe plans differing by less overlap than this rank by cost
 _BIN = (0.03, 0.03, 0.05, 0.04)  # state bins: centre x, y [m], heading [rad], length [m]
-
-
-@dataclass(frozen=True)
-class Weights:
-    """Cost weights: per step ``track (e^2 + heading psi^2) + turn |dphi| + side s^2 +
-    length_change (l - l_prev)^2``, less the progress [m] at the end.
-
-    The turn term is linear: on the footstep map a step's lateral offset turns with the
-    heading, so alternating turns of ``+-delta`` land each foot ``~ step_width * delta``
-    farther along; a quadratic penalty loses to that for small ``delta`` and the plans zigzag.
-    """
-
-    track: float  # [1/m]
-    heading: float  # [m^2/rad^2]
-    lookahead: float  # [m]
-    turn: float  # [m/rad]
-    side: float  # [1/m]
-    length_change: float  # [1/m]
-    detour: float = 0.0  # [-] weight of the route field's detour at the plan's end
-
-
-@dataclass(frozen=True)
-class Problem:
-    """What one decision searches over (fixed for the decision).
-
-    ``grow_sole`` / ``grow_swing`` (depth + 2, K): what each obstacle's barrier subtracts at
-    each depth [m] (map error, margin, motion over the step, velocity uncertainty).
-    """
-
-    fmap: FootstepMap
-    limits: StepLimits
-    table: ObstacleTable
-    cover: SoleCover
-    path: LocalPath
-    progress0: float
-    gamma: float
-    cap: float
-    grow_sole: np.ndarray
-    grow_swing: np.ndarray
-    weights: Weights
-    depth: int
-    first: bool
-    route: RouteField | None = None
-    hold: int = 0
-    half_width: float = 0.0  # [m] the robot's half width about its walking centre
-
-
-@dataclass(frozen=True)
-class Stances:
-    """M partial sequences (see the module docstring); every field (M,) or (M, K)."""
-
-    x: np.ndarray
-    y: np.ndarray
-    h: np.ndarray
-    ox: np.ndarray
-    oy: np.ndarray
-    oh: np.ndarray
-    length: np.ndarray
-    bar: np.ndarray  # (M, K) stance foot's capped barrier
-    other_bar: np.ndarray  # (M, K) the other foot's
-    cost: np.ndarray
-    progress: np.ndarray
-    tier: np.ndarray
-    viol: np.ndarray
-    worst: np.ndarray
-    parent: np.ndarray
-    command: np.ndarray  # index into the depth's commands
-
-    def __len__(self) -> int:
-        return len(self.x)
-
-    def take(self, index: np.ndarray) -> Stances:
-        return Stances(*[getattr(self, f)[index] for f in _STANCE_FIELDS])
-
-    def score(self, progress0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Sort keys, best first under ``np.lexsort((k2, k1, tier))``: safe ones by cost less
-        progress; those unsafe when held by the least overlap (to :data:`_OVERLAP_STEP`: out
-        of the moving obstacle's way, not merely hit later), then cost; unsafe ones by the
-        latest first violation, then the largest worst value."""
-        total = self.cost - (self.progress - progress0)
-        held = self.tier == HELD_UNSAFE
-        unsafe = self.tier >= UNSAFE
-        overlap = -np.floor(np.minimum(self.worst, 0.0) / _OVERLAP_STEP)
-        k1 = np.where(unsafe, -self.viol.astype(float), np.where(held, overlap, total))
-        k2 = np.where(held, total, np.where(unsafe, -self.worst, 0.0))
-        return k2, k1, self.tier
-
-
-_STANCE_FIELDS = tuple(f.name for f in fields(Stances))
-
-
-def root(
-    problem: Problem,
-    stance: tuple[float, float, float],
-    other: tuple[float, float, float],
-    length: float,
-) -> Stances:
-    """The one-sequence batch at the current stance (``(x, y, heading)``), with the other
-    foot where it stands and the previous step's ``length`` [m]."""
-    t, cov, cap = problem.table, problem.cover, problem.cap
-    a = [np.array([v], float) for v in (*stance, *other)]
-    bar = sole_values(a[0], a[1], a[2], t, t.centres[0], problem.grow_sole[0], cov, cap)
-    obar = sole_values(a[3], a[4], a[5], t, t.centres[0], problem.grow_sole[0], cov, cap)
-    return Stances(
-        *a,
-        length=np.array([float(length)]),
-        bar=bar,
-        other_bar=obar,
-        cost=np.zeros(1),
-        progress=np.array([problem.progress0]),
-        tier=np.zeros(1, int),
-        viol=np.full(1, NO_VIOLATION),
-        worst=np.full(1, np.inf),
-        parent=np.zeros(1, int),
-        command=np.zeros(1, int),
-    )
-
-
-def _centre(fmap: FootstepMap, x, y, h, side: Side) -> np.ndarray:
-    """(M, 2) walking centre of stances with stance foot ``side`` (``FootstepMap.centre``)."""
-    half = (-0.5 if side == "left" else 0.5) * fmap.step_width
-    return np.column_stack((x - half * np.sin(h), y + half * np.cos(h)))
 
 
 def advance(
@@ -190,7 +77,7 @@ def advance(
     c, s = np.cos(phi), np.sin(phi)
     x = p.x + c * fwd - s * oy_
     y = p.y + s * fwd + c * oy_
-    centre = _centre(fmap, x, y, phi, swing)
+    centre = centre_of(fmap, x, y, phi, swing)
     prog, err, path_heading = problem.path.project(centre, near=p.progress)
     psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
     length = np.where(cmds.in_place, 0.0, cmds.length)
@@ -288,7 +175,7 @@ def _prune(st: Stances, fmap: FootstepMap, side: Side, beam: int, progress0: flo
     order = _order(st, progress0)
     if len(st) <= beam:
         return st.take(order)
-    centre = _centre(fmap, st.x, st.y, st.h, side)
+    centre = centre_of(fmap, st.x, st.y, st.h, side)
     q = np.column_stack(
         (centre[:, 0] / _BIN[0], centre[:, 1] / _BIN[1], st.h / _BIN[2], st.length / _BIN[3])
     )
@@ -373,77 +260,6 @@ def beam_search(
         return result, None
     ride_best = int(_order(ride, problem.progress0)[0])
     return result, Result(tuple(ride_layers), ride_best, False)
-
-
-def beyond(problem: Problem, centre: np.ndarray, depth: int) -> np.ndarray:
-    """(M,) the cost beyond the horizon [m] of plans ending with their walking centre at
-    (M, 2) ``centre`` at depth ``depth``: the detour the static obstacles impose
-    (:class:`~controllers.navigation.route.RouteField`), plus how deep the centre stands in
-    each moving obstacle's predicted path over the ``hold`` steps after (its centre's segment
-    grown by its reach, the robot's half width and the barrier's growth)."""
-    out = np.zeros(len(centre))
-    if problem.route is not None:
-        out += problem.route.detour(centre)
-    t = problem.table
-    if problem.hold > 0 and t.moving.any():
-        k = np.flatnonzero(t.moving)
-        a = t.centres[depth, k]
-        d = t.centres[min(depth + problem.hold, len(t.centres) - 1), k] - a
-        r = t.reach[k] + problem.half_width + problem.grow_sole[depth, k]
-        px = centre[:, 0, None] - a[None, :, 0]
-        py = centre[:, 1, None] - a[None, :, 1]
-        n2 = np.maximum(d[:, 0] ** 2 + d[:, 1] ** 2, 1e-18)[None, :]
-        u = np.clip((px * d[None, :, 0] + py * d[None, :, 1]) / n2, 0.0, 1.0)
-        gap = np.hypot(px - u * d[None, :, 0], py - u * d[None, :, 1])
-        out += np.maximum(r[None, :] - gap, 0.0).sum(axis=1)
-    return out
-
-
-def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
-    """``st`` with the stance it ends in held (stepping in place) for ``problem.hold`` more
-    steps checked against the moving obstacles' predicted motion: a plan must not end where a
-    moving obstacle is headed (an unsafe held step makes a safe plan :data:`HELD_UNSAFE`, its
-    depth the violation's). Not a safety condition: the plan is re-made at every step."""
-    t = problem.table
-    moving = t.moving
-    if problem.hold <= 0 or not moving.any() or not len(st):
-        return st
-    sub = t.subset(moving)
-    m, h, k = len(st), problem.hold, len(sub)
-    feet_x, feet_y = np.concatenate((st.x, st.ox)), np.concatenate((st.y, st.oy))
-    feet_h = np.concatenate((st.h, st.oh))
-    steps = depth + 1 + np.arange(h)  # the held steps' depths
-    ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
-    grow = np.repeat(problem.grow_sole[steps][:, moving], 2 * m, axis=0)
-    vals = (
-        sole_values(
-            np.tile(feet_x, h),
-            np.tile(feet_y, h),
-            np.tile(feet_h, h),
-            sub,
-            ctr,
-            grow,
-            problem.cover,
-            problem.cap,
-        )
-        .reshape(h, 2, m, k)
-        .min(axis=(1, 3))
-    )  # (h, m)
-    unsafe = vals < 0.0
-    bad = unsafe.any(axis=0)
-    first = steps[np.argmax(unsafe, axis=0)]
-    viol = np.where(bad & (st.viol == NO_VIOLATION), first, st.viol)
-    return replace(
-        st,
-        tier=np.where(bad & (st.tier < HELD_UNSAFE), HELD_UNSAFE, st.tier),
-        viol=viol,
-        worst=np.minimum(st.worst, vals.min(axis=0)),
-    )
-
-
-def concat_stances(a: Stances, b: Stances) -> Stances:
-    """``a`` then ``b`` as one batch."""
-    return Stances(*[np.concatenate((getattr(a, f), getattr(b, f))) for f in _STANCE_FIELDS])
 
 
 def evaluate(problem: Problem, start: Stances, side: Side, sequences: list[Lattice]) -> Result:
