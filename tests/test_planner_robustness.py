@@ -7,6 +7,7 @@ earlier CLF most of these walked off (docs/fidelity.md has the numbers).
 
 import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -92,6 +93,7 @@ def test_obstacle_on_the_path_is_passed_without_deadlock():
     # for ever; turning in place gets it round
     scene = loads_scene(
         'steps = 200\n[robot]\ny = 0.1\n[path]\nkind = "line"\nx_end = 4.0\n'
+        '[planner]\nmode = "paper"\n'
         "[[obstacles]]\ncenter = [2.0, 0.0]\nsemi_axes = [0.4, 0.4]\n"
     )
     stuck = run_scenario(
@@ -152,7 +154,7 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     assert dec.dphi == expected[0]
     # and the runner walks it and records it
     scene = loads_scene(
-        'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n'
+        'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n[planner]\nmode = "paper"\n'
         "[[obstacles]]\ncenter = [0.3, 0.0]\nsemi_axes = [0.05, 2.0]\n"
     )
     row = Session(scene, model="step").step()
@@ -164,7 +166,10 @@ def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
     scene = load_shipped("drawn_path")
     fmap = scene.footstep_map
     planner = NavigationPlanner(
-        scene.planner, footstep_map=fmap, path=scene.path, obstacles=scene.obstacles
+        replace(scene.planner, mode="paper"),
+        footstep_map=fmap,
+        path=scene.path,
+        obstacles=scene.obstacles,
     )
     step, t, seen = scene.start, 0.0, 0
     grid = np.linspace(-0.3, 0.3, 121)
@@ -186,6 +191,7 @@ def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
 
 POCKET = (
     'steps = 300\n[robot]\ny = 0.1\n[path]\nkind = "line"\n[footstep_map]\nerror_bound = 0.01\n'
+    '[planner]\nmode = "paper"\n'
     "[[obstacles]]\ncenter = [0.9, 0.0]\nsemi_axes = [0.05, 1.2]\n"
     "[[obstacles]]\ncenter = [0.2, 0.9]\nsemi_axes = [0.8, 0.05]\n"
     "[[obstacles]]\ncenter = [0.2, -0.9]\nsemi_axes = [0.8, 0.05]\n"

@@ -201,7 +201,9 @@ def test_unknown_nested_key():
     text = BASE + "[planner]\ngama = 0.3\n"
     assert error_of(text) == (
         "bad.toml: planner.gama: unknown key (allowed: gamma, c3, p, dphi_max, margin, "
-        "heading_weight, lookahead, footprint, barrier_point, solver, fallback, barrier)"
+        "heading_weight, lookahead, footprint, barrier_point, solver, fallback, barrier, mode, "
+        "horizon, beam, speed_uncertainty, barrier_cap, track_weight, turn_weight, side_weight, "
+        "length_change_weight, progress_epsilon, hold_steps, detour_weight)"
     )
 
 

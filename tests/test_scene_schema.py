@@ -57,6 +57,18 @@ def test_defaults_are_filled_in():
         "solver",
         "fallback",
         "barrier",
+        "mode",
+        "horizon",
+        "beam",
+        "speed_uncertainty",
+        "barrier_cap",
+        "track_weight",
+        "turn_weight",
+        "side_weight",
+        "length_change_weight",
+        "progress_epsilon",
+        "hold_steps",
+        "detour_weight",
     ]
     defaults = PlannerConfig()  # the schema's defaults are the planner's own
     assert out["planner"] == {k: getattr(defaults, k) for k in out["planner"]}

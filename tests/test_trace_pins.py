@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "ab74c1c19d74454b15c25ab2ee0c22fb193f96b617ede1c7fccf1dba3afd5ce4",
-        "490d988b2f3f70ec2bcbaf1b7b38e243068eca8e6050075a39c2d171ab62fdbf",
+        "84940395caa557d0934083d5408f99da2f7d79e80c8b5079d2da785c1475f455",
+        "b0c72a10343246a8a53fce5586519a7fba7a1453d688821d9035935d80b6c011",
     ),
     (
         "step",

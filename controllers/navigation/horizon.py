@@ -234,10 +234,8 @@ class HorizonPlanner:
             rows = [fine] + [STOP.take(np.zeros(len(fine), int))] * n
             backups = evaluate(problem, start, step.side, rows)
             cands += [(backups, i) for i in range(len(fine))]
-        keys = [
-            np.array([float(r.final.score(problem.progress0)[j][i]) for r, i in cands])
-            for j in range(3)
-        ]
+        scores = {id(r): r.final.score(problem.progress0) for r, _ in cands}
+        keys = [np.array([float(scores[id(r)][j][i]) for r, i in cands]) for j in range(3)]
         tiers, costs = keys[2].astype(int), keys[1]
         pick = int(np.lexsort(keys)[0])
         if "warm" in names:

@@ -119,7 +119,8 @@ def build_lattice(limits: StepLimits, dphi_max: float, spec: LatticeSpec) -> Lat
 
     Forward lengths are :func:`forward_lengths`, backward ones ``min_length * i / backward``;
     at each length the turns spread evenly over ``min(dphi_max, turn_limit(length))`` and the
-    side offsets over ``[0, max_side]`` where ``|length| <= side_length`` (none elsewhere).
+    side offsets over ``[0, max_side]`` where ``|length| <= side_length`` (none elsewhere), on
+    straight steps only.
     In-place steps turn over ``[-dphi_max, dphi_max]`` (at most ``max_turn``).
     """
     check(math.isfinite(dphi_max) and dphi_max > 0, "dphi_max", dphi_max, "must be > 0")
@@ -133,7 +134,9 @@ def build_lattice(limits: StepLimits, dphi_max: float, spec: LatticeSpec) -> Lat
         if spec.sides > 1 and abs(length) <= limits.side_length + _TOL:
             sides = [limits.max_side * i / (spec.sides - 1) for i in range(spec.sides)]
         for dphi in _spread(turn, spec.turns):
-            cmds += [(dphi, length, s, False) for s in sides]
+            # side steps straight only: on the MuJoCo biped a side step with a turn, then a
+            # long turning step, fell (crowd, step 15) though each was within the limits
+            cmds += [(dphi, length, s, False) for s in sides if s == 0.0 or dphi == 0.0]
     turn = min(dphi_max, limits.max_turn)
     cmds += [(dphi, 0.0, 0.0, True) for dphi in _spread(turn, spec.in_place_turns)]
     return Lattice.of(cmds)
