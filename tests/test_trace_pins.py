@@ -18,26 +18,26 @@ PINS = [
     (
         "step",
         "crowd",
-        "84940395caa557d0934083d5408f99da2f7d79e80c8b5079d2da785c1475f455",
-        "b0c72a10343246a8a53fce5586519a7fba7a1453d688821d9035935d80b6c011",
+        "2685f56635100f16409fafac84250db1d0146a363cfe824be0b6b62f82279045",
+        "e1f16a39eac84ceb21ec55742b684add62a49cdab6a4829454c4cd2d32ca673e",
     ),
     (
         "step",
         "fig8",
         "193583dbe46c1b4bc92fa3fe3c1d8990f7a0f871a281a75076c575a17d5876b6",
-        "9f9d82e190ddb06e881a28d2e17692b3d80cb0a429c0afe2b178b434d1e00c60",
+        "5e7ca8aebd4cfa0ff487cdebf7f49b99ac315c6eca0d9bf556bc3f5494796756",
     ),
     (
         "step",
         "narrow_passage",
         "e24732da3c2d9995013c88776e2a8017bb31c6e4b05357cd4444edf321044c75",
-        "0eaf0cd613a6ebabff761c16e9b4c876ac8110da7953d4e6bca804a6dd136653",
+        "b4aca69c8c76dfeace801257535f0b91c8b0095438dfcefbcbffeff7e72b7ae8",
     ),
     (
         "mujoco",
         "fig8",
         "7f9fb4374fecc28fb00a1c74f99d15ca0c4445aa6eda023d65978d8c3ae3e83f",
-        "7942a488297c746246cc28f068721f3ece89639afcebf86df8c7fc719df701ae",
+        "173460341224d09b0b25d504abbcc923f6df6b3ceaf15d395cb0f9d2ff7771ee",
     ),
 ]
 

@@ -123,7 +123,7 @@ class PlannerConfig:
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
     barrier: Literal["distance", "containment"] = "distance"
     mode: Literal["horizon", "paper"] = "horizon"
-    horizon: int = 7
+    horizon: int = 8
     beam: int = 16
     speed_uncertainty: float = 0.05
     barrier_cap: float = 0.5
