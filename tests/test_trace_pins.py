@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "2685f56635100f16409fafac84250db1d0146a363cfe824be0b6b62f82279045",
-        "e1f16a39eac84ceb21ec55742b684add62a49cdab6a4829454c4cd2d32ca673e",
+        "e9a8380fd15836b8d4ae405b230eb6bb94414b106631b793f5061ee67a8a0aef",
+        "ff1b608be33a4a7608b597ed1f1a9062dda32b9d427b8ceb84a21324212e065c",
     ),
     (
         "step",

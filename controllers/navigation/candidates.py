@@ -32,11 +32,12 @@ def known_candidates(plan: Lattice | None, n: int) -> tuple[list[Lattice], dict[
 
 
 def refinements(
-    best: Lattice, n: int, fine: Lattice, limits: StepLimits
+    best: Lattice, n: int, fine: Lattice, limits: StepLimits, dphi_max: float
 ) -> tuple[list[Lattice], dict[str, int]]:
     """Sequences checked after the search: the lattice optimum ``best``'s first command
     refined (headings and lengths between its neighbours on the ``fine`` lattice, the rest of
-    the plan fixed; each re-verified on the map by the search) and its backup (``"backup"``:
+    the plan fixed, within ``|dphi| <= dphi_max`` [rad]; each re-verified on the map by the
+    search) and its backup (``"backup"``:
     the first command, then steps in place)."""
     rows: list[Lattice] = []
     first = best.take(np.array([0]))
@@ -48,6 +49,8 @@ def refinements(
             if (dd == 0.0 and dl == 0.0) or (first.in_place[0] and dl != 0.0):
                 continue
             ln = first.length + (0.0 if first.in_place[0] else dl)
+            if abs(float(first.dphi[0]) + dd) > dphi_max + 1e-12:
+                continue  # the planner's box (eq. 30's |dphi| <= dphi_max) holds too
             cmd = Lattice(first.dphi + dd, ln, first.side, first.in_place)
             rows.append(Lattice.concat(cmd, rest))
     names = {"backup": len(rows)}

@@ -62,7 +62,7 @@ _OTHER_FOOT_RANGE = 1.0  # [m] a remembered previous footstep farther than this 
 _HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
 _ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
 _ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
-_ROUTE_MOVE = 1.0  # [m] the route field is rebuilt when its goal lags by this much
+_ROUTE_MOVE = 0.3  # [m] the route field is rebuilt when its goal lags by this much
 
 
 class HorizonPlanner:
@@ -253,7 +253,8 @@ class HorizonPlanner:
         if tier >= UNSAFE:
             status, state = Status.UNAVOIDABLE, PlannerState.UNAVOIDABLE
             fallback = Fallback.MAX_TIME_TO_COLLISION
-        elif tier <= SAFE and gain <= cfg.progress_epsilon:
+        elif tier <= SAFE and gain <= cfg.progress_epsilon and result.constrained:
+            # (unconstrained, little progress is the walker turning round a sharp corner)
             # no decaying plan progresses: blocked only if no safe one does either (the decay
             # B' >= (1 - gamma) B forbids entering a channel a few mm wider than the robot at
             # any useful speed); search again with the decay off (gamma = 1: B' >= 0)
@@ -379,7 +380,7 @@ class HorizonPlanner:
         return known_candidates(self._plan, n)
 
     def _refinements(self, best: Lattice, n: int) -> tuple[list[Lattice], dict[str, int]]:
-        return refinements(best, n, self._lattices[0], self.limits)
+        return refinements(best, n, self._lattices[0], self.limits, self.config.dphi_max)
 
     def _footsteps(self, step: Footstep, cmds: Lattice) -> tuple[Footstep, ...]:
         """The footsteps the map predicts for ``cmds`` from ``step``."""
@@ -467,14 +468,15 @@ class HorizonPlanner:
         last = self.last
         if not self._edited and last is not None and last.plan and last.next_step == step:
             return list(last.plan[1 : 1 + n])
-        saved = (self._previous, self._length, self._decisions, self._plan, self.last)
+        names = ("_previous", "_length", "_decisions", "_plan", "last", "_stance", "_edited")
+        saved = [getattr(self, k) for k in names]
         try:
             if last is not None:
-                self.prime(previous=last.next_step, length=self._length, first=False)
-                self._previous = self._stance
+                self._previous, self._decisions = self._stance, max(1, self._decisions)
             dec = self.decide(step, time, tracker)
         finally:
-            self._previous, self._length, self._decisions, self._plan, self.last = saved
+            for k, v in zip(names, saved, strict=True):
+                setattr(self, k, v)
         return [dec.next_step, *dec.plan[1:]][:n] if dec.plan else []
 
 
