@@ -66,9 +66,9 @@ def test_generation_is_deterministic_valid_and_within_the_ranges(name):
 
 def test_shipped_generation_is_stable():
     # The README's tables were measured on these scenes: a change here changes the family.
-    # (The hashes moved when scene files gained the planner's `barrier` key, and again with the
-    # horizon planner's keys (mode, horizon, ...); before `barrier`
-    # line the TOML hashes to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd.)
+    # (The hashes moved when scene files gained the planner's `barrier` key, whose absence
+    # hashed to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd, and again with the horizon
+    # planner's keys: mode, horizon, beam, ... .)
     assert scene_hash(generate(load_sweep("static_clutter"), 0)) == "048ceb76cf767198"
     assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "3f26c5cb44d0f61a"
 
