@@ -71,7 +71,7 @@ def follow(path: PolylinePath, config: PlannerConfig) -> tuple[bool, int, float]
 @pytest.mark.parametrize("seed", range(12))
 def test_random_drawn_paths_are_followed_to_their_end(seed):
     path = random_path(seed)
-    reached, steps, rms = follow(path, PlannerConfig())
+    reached, steps, rms = follow(path, PlannerConfig(mode="paper"))
     assert reached, f"did not reach the end in {steps} steps (path RMS {rms:.2f} m)"
     assert rms < RMS_BOUND
     # no detour: at most twice the steps the path's length needs
@@ -93,9 +93,12 @@ def test_obstacle_on_the_path_is_passed_without_deadlock():
     # for ever; turning in place gets it round
     scene = loads_scene(
         'steps = 200\n[robot]\ny = 0.1\n[path]\nkind = "line"\nx_end = 4.0\n'
+        '[planner]\nmode = "paper"\n'
         "[[obstacles]]\ncenter = [2.0, 0.0]\nsemi_axes = [0.4, 0.4]\n"
     )
-    stuck = run_scenario(scene.with_(planner=PlannerConfig(fallback="stop")), model="step")
+    stuck = run_scenario(
+        scene.with_(planner=PlannerConfig(mode="paper", fallback="stop")), model="step"
+    )
     assert not stuck.reached_end and stuck.rows[-1].x < 2.0
     trace = run_scenario(scene, model="step")
     summary = trace.summary(timings=False)
@@ -107,7 +110,7 @@ def test_obstacle_on_the_path_is_passed_without_deadlock():
 def test_the_drawn_path_that_deadlocked_reaches_its_end():
     # the lead's case: heading_weight 0.05 stepped in place for ever before the "return leg"
     scene = load_shipped("drawn_path")
-    config = PlannerConfig(heading_weight=0.05)
+    config = PlannerConfig(mode="paper", heading_weight=0.05)
     trace = run_scenario(scene.with_(planner=config), model="step")
     summary = trace.summary(timings=False)
     assert summary["reached_end"] and summary["collisions"] == 0
@@ -118,7 +121,7 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     # straight into a wide wall right ahead: every heading in the box enters it
     wall = Obstacle(Ellipse((0.3, 0.0), (0.05, 2.0)))
     planner = NavigationPlanner(
-        PlannerConfig(), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
+        PlannerConfig(mode="paper"), footstep_map=FMAP, path=FunctionPath("line"), obstacles=[wall]
     )
     start = Footstep(0.0, 0.1, 0.0, "left")
     grid = np.linspace(-0.3, 0.3, 121)
@@ -151,7 +154,7 @@ def test_a_forced_infeasible_step_turns_in_place_and_the_trace_says_so():
     assert dec.dphi == expected[0]
     # and the runner walks it and records it
     scene = loads_scene(
-        'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n'
+        'steps = 3\n[robot]\ny = 0.1\n[path]\nkind = "line"\n[planner]\nmode = "paper"\n'
         "[[obstacles]]\ncenter = [0.3, 0.0]\nsemi_axes = [0.05, 2.0]\n"
     )
     row = Session(scene, model="step").step()
@@ -165,7 +168,7 @@ def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
     scene = load_shipped("drawn_path")
     fmap = scene.footstep_map
     planner = NavigationPlanner(
-        replace(scene.planner, barrier="containment"),
+        replace(scene.planner, mode="paper", barrier="containment"),
         footstep_map=fmap,
         path=scene.path,
         obstacles=scene.obstacles,
@@ -190,6 +193,7 @@ def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
 
 POCKET = (
     'steps = 300\n[robot]\ny = 0.1\n[path]\nkind = "line"\n[footstep_map]\nerror_bound = 0.01\n'
+    '[planner]\nmode = "paper"\n'
     "[[obstacles]]\ncenter = [0.9, 0.0]\nsemi_axes = [0.05, 1.2]\n"
     "[[obstacles]]\ncenter = [0.2, 0.9]\nsemi_axes = [0.8, 0.05]\n"
     "[[obstacles]]\ncenter = [0.2, -0.9]\nsemi_axes = [0.8, 0.05]\n"

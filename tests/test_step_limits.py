@@ -86,23 +86,23 @@ def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
 
 def test_a_fixed_step_length_is_admitted_within_the_walker_and_refused_beyond():
     limits = GaitConfig().limits
-    limits.admit(PlannerConfig(step_length=limits.max_length, dphi_max=limits.fast_turn))
-    limits.admit(PlannerConfig(step_length=0.05))
+    limits.admit(PlannerConfig(mode="paper", step_length=limits.max_length, dphi_max=limits.fast_turn))
+    limits.admit(PlannerConfig(mode="paper", step_length=0.05))
     with pytest.raises(ParameterError) as err:
-        limits.admit(PlannerConfig(step_length=0.15))
+        limits.admit(PlannerConfig(mode="paper", step_length=0.15))
     assert str(err.value) == (
         "PlannerConfig.step_length = 0.15: outside the walker's [min_length, max_length] = "
         "[-0.07, 0.13] m"
     )
     with pytest.raises(ParameterError) as err:
-        limits.admit(PlannerConfig(step_length=0.13, dphi_max=0.3))
+        limits.admit(PlannerConfig(mode="paper", step_length=0.13, dphi_max=0.3))
     assert str(err.value) == (
         "PlannerConfig.dphi_max = 0.3: exceeds the walker's turn limit 0.1 rad at "
         "step_length = 0.13 m"
     )
     zero = r"^PlannerConfig.step_length = 0.0: must be in \(0, 10\]$"
     with pytest.raises(ParameterError, match=zero):
-        PlannerConfig(step_length=0.0)
+        PlannerConfig(mode="paper", step_length=0.0)
 
 
 def test_a_scene_with_a_step_length_beyond_the_walker_exits_2_naming_both_numbers(tmp_path, capsys):
@@ -135,7 +135,7 @@ def test_scene_check_prints_the_walkers_published_limits(capsys):
 
 def test_the_planner_commands_the_fixed_length_and_predicts_with_it():
     fmap = FootstepMap(step_length=0.1064, length_gain=0.99, side_gain=0.98)
-    config = PlannerConfig(step_length=0.13, dphi_max=0.1)
+    config = PlannerConfig(mode="paper", step_length=0.13, dphi_max=0.1)
     planner = NavigationPlanner(
         config, footstep_map=fmap, path=FunctionPath("sine", amplitude=0.5), limits=LIMITS
     )
@@ -150,7 +150,9 @@ def test_the_planner_commands_the_fixed_length_and_predicts_with_it():
     assert lengths == [0.1, 0.13, 0.13, 0.13, 0.13, 0.13]
     planner.reset()
     assert planner.decide(Footstep(0.0, 0.0, 0.0, "left"), 0.0).length == 0.1
-    nominal = NavigationPlanner(PlannerConfig(), footstep_map=fmap, path=FunctionPath("line"))
+    nominal = NavigationPlanner(
+        PlannerConfig(mode="paper"), footstep_map=fmap, path=FunctionPath("line")
+    )
     dec = nominal.decide(Footstep(0.0, 0.0, 0.0, "left"), 0.0)
     assert dec.length is None and nominal.footstep_map is fmap
     assert dec.next_step == fmap.next(Footstep(0.0, 0.0, 0.0, "left"), dec.dphi)

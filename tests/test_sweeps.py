@@ -67,12 +67,12 @@ def test_generation_is_deterministic_valid_and_within_the_ranges(name):
 
 def test_shipped_generation_is_stable():
     # The README's tables were measured on these scenes: a change here changes the family.
-    # (The hashes moved once, when scene files gained the planner's `barrier` key: without that
-    # line the TOML hashes to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd; moving_crowd's
-    # moved again when its speeds were widened to 0.2-1.6x for issue 14's 0.8x-top-speed split,
-    # from 2836144db58fa0dd.)
-    assert scene_hash(generate(load_sweep("static_clutter"), 0)) == "f54b7ec108bb6712"
-    assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "800691d95e9cab69"
+    # (The hashes moved when scene files gained the planner's `barrier` key, whose absence
+    # hashed to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd; moving_crowd's when its speeds
+    # were widened to 0.2-1.6x for issue 14's 0.8x-top-speed split; both again with the
+    # planner's new keys: step_length, mode, horizon, beam, ... .)
+    assert scene_hash(generate(load_sweep("static_clutter"), 0)) == "fd04f6ad5e085150"
+    assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "53c32041cad096ab"
 
 
 def test_an_overlapping_start_is_redrawn_or_refused():

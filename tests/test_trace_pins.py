@@ -18,26 +18,26 @@ PINS = [
     (
         "step",
         "crowd",
-        "23bf7023e432f4c0e770c8bdb05f00093faa893e0c82a443188fa2bac5c0c744",
-        "49dcc382ef3e8354d7128ffe2748bc6803cbca8a43144006f0c39cfb01d3fdae",
+        "8d368f4c526ae9c50836030b89cb21c993a9003be2ef3fc06139e7e291333fef",
+        "4f544cc13cadb9716ad0d07aea8ca26a027027a8b3c9855d3d7174b5ecae5d30",
     ),
     (
         "step",
         "fig8",
         "7735552aca2f88c84ab701f59603c7ec68ef52a470641e97e1fe8338f077fc68",
-        "205125f1531b733b5fb2c030a69e63e2e88aaef008c352896dc6d73583b86254",
+        "a64550553791431db2473d7c5deea0f1e1e111912b5e817a06b073342f66d1a3",
     ),
     (
         "step",
         "narrow_passage",
-        "1911860a536d7bfc3c62862e20e5023f050f40fdcfbbc750086b4f0a7b2defb0",
-        "29f123590277f8f546097b60789655b44e6b07a6846e08a2343bb8b9a64e8e2c",
+        "4d7230bcbd47e45d7e30cb3fed59811bdda3b37ae37b7037992c7aea09703892",
+        "4e5dd30723d633e4ba881e2ca580ff184e4d058515594d0ffc594ada532c8c4d",
     ),
     (
         "mujoco",
         "fig8",
         "8ae6e25abc143ebbdc80cbb2d7d3a527d513fec57d2fd6861ec4775acd8babd4",
-        "ce1028b4ff68f07d09518b68f90e7b5a30c7224d187ab0ae8a4141c4253dab99",
+        "1d2212a7c2a7474e18fe36aff7d146a3757973102d1288b605d557b94d653f51",
     ),
 ]
 

@@ -34,6 +34,18 @@ PLANNER_RANGES: dict[str, Range] = {
     "footprint": Range(ge=0.0, le=10.0),  # [m]
     # [m] when given; a step of 0 would never advance (the walker's limits are narrower).
     "step_length": Range(gt=0.0, le=10.0),
+    # The receding-horizon planner (mode = "horizon"):
+    "horizon": Range(ge=1, le=12),  # [steps]: 12 steps of 0.45 s look 5.4 s ahead
+    "beam": Range(ge=1, le=4096),  # [sequences] kept per step of the search
+    "speed_uncertainty": Range(ge=0.0, le=10.0),  # [m/s]
+    "barrier_cap": Range(gt=0.0, le=100.0),  # [m]
+    "track_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
+    "turn_weight": Range(ge=0.0, le=1.0e3),  # [m/rad]
+    "side_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
+    "length_change_weight": Range(ge=0.0, le=1.0e3),  # [1/m]
+    "progress_epsilon": Range(ge=0.0, le=10.0),  # [m]
+    "detour_weight": Range(ge=0.0, le=100.0),  # [-]
+    "hold_steps": Range(ge=0, le=20),  # [steps]
 }
 """Allowed values of :class:`PlannerConfig`'s numeric fields (the scene format and the GUI read
 them too)."""
@@ -44,6 +56,9 @@ class PlannerConfig:
     """Parameters of eq. 30 and of the planner around it.
 
     Attributes:
+        mode: ``"horizon"`` (default: the receding-horizon planner over heading, step length
+            and side step, :mod:`controllers.navigation.horizon`) or ``"paper"`` (eq. 30: one
+            step, heading only, the nominal step length; what reproduces the paper).
         gamma: D-CBF decay rate in (0, 1] [-].
         c3: D-CLF decrease rate in [0, 1] [-].
         p: weight of the CLF slack ``d`` [-].
@@ -77,6 +92,28 @@ class PlannerConfig:
             step. The walker's limits (``StepLimits.admit``) refuse one outside its range or
             whose turn limit is below ``dphi_max``; from standing or a stop it is approached
             within the walker's per-step length change.
+        horizon: steps ``N`` the horizon planner plans ahead (each followed by a step in
+            place it can hold) [steps].
+        beam: partial sequences the horizon search keeps per step [-].
+        speed_uncertainty: how fast a moving obstacle's predicted position may err [m/s]: its
+            radius grows by this times the prediction time.
+        barrier_cap: the horizon planner's barrier is ``min(B, barrier_cap)`` [m]: the same
+            safe set; obstacles farther than this do not slow the robot (eq. 30's decay
+            applies within it).
+        track_weight: weight of ``e^2 + heading_weight psi^2`` per planned step [1/m] (the
+            cost is in metres of progress along the path).
+        turn_weight: weight of ``|dphi|`` per planned step [m/rad] (linear: alternating
+            turns gain ``~ step_width |dphi|`` of progress per step on the map).
+        side_weight: weight of the side step's square per planned step [1/m].
+        length_change_weight: weight of the step length change's square per step [1/m].
+        progress_epsilon: a plan gaining no more progress than this over the horizon is
+            ``blocked`` [m].
+        hold_steps: a plan's last stance, held by stepping in place, must stay clear of the
+            moving obstacles' predicted motion for this many steps more [steps] (a plan must
+            not end where a moving obstacle is headed).
+        detour_weight: weight of the cost beyond the horizon at the plan's end [-]: the detour
+            static obstacles impose (:mod:`controllers.navigation.route`) and the depth of the
+            last stance in moving obstacles' predicted paths; 0: none.
     """
 
     gamma: float = 0.3
@@ -93,6 +130,18 @@ class PlannerConfig:
     fallback: Literal["turn_in_place", "stop"] = "turn_in_place"
     barrier: Literal["distance", "containment"] = "distance"
     step_length: float | None = None
+    mode: Literal["horizon", "paper"] = "horizon"
+    horizon: int = 8
+    beam: int = 16
+    speed_uncertainty: float = 0.05
+    barrier_cap: float = 0.5
+    track_weight: float = 0.1
+    turn_weight: float = 0.3
+    side_weight: float = 1.0
+    length_change_weight: float = 1.0
+    progress_epsilon: float = 0.02
+    detour_weight: float = 1.0
+    hold_steps: int = 8
 
     def __post_init__(self) -> None:
         for name, rng in PLANNER_RANGES.items():
@@ -122,6 +171,27 @@ class PlannerConfig:
             self.barrier,
             "'distance' or 'containment'",
         )
+        check(
+            self.step_length is None or self.mode == "paper",
+            "PlannerConfig.step_length",
+            self.step_length,
+            "fixes the paper mode's step length; the horizon planner chooses its own "
+            '(set mode = "paper")',
+        )
+        check(
+            self.mode in ("horizon", "paper"),
+            "PlannerConfig.mode",
+            self.mode,
+            "'horizon' or 'paper'",
+        )
+        for name in ("horizon", "beam", "hold_steps"):
+            value = getattr(self, name)
+            check(
+                isinstance(value, int) and not isinstance(value, bool),
+                f"PlannerConfig.{name}",
+                value,
+                "must be an int",
+            )
         check(
             isinstance(self.relinearize, int) and self.relinearize >= 0,
             "PlannerConfig.relinearize",
