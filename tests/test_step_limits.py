@@ -86,7 +86,9 @@ def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
 
 def test_a_fixed_step_length_is_admitted_within_the_walker_and_refused_beyond():
     limits = GaitConfig().limits
-    limits.admit(PlannerConfig(mode="paper", step_length=limits.max_length, dphi_max=limits.fast_turn))
+    limits.admit(
+        PlannerConfig(mode="paper", step_length=limits.max_length, dphi_max=limits.fast_turn)
+    )
     limits.admit(PlannerConfig(mode="paper", step_length=0.05))
     with pytest.raises(ParameterError) as err:
         limits.admit(PlannerConfig(mode="paper", step_length=0.15))

@@ -282,7 +282,9 @@ STEP_REFUSED = (
 @pytest.mark.parametrize("length", [0.3, 0.1301])
 def test_a_fixed_step_length_outside_the_walkers_range_is_refused(length):
     with pytest.raises(ParameterError) as err:
-        bounds.check_walker(PlannerConfig(mode="paper", step_length=length, dphi_max=0.1), StepLimits())
+        bounds.check_walker(
+            PlannerConfig(mode="paper", step_length=length, dphi_max=0.1), StepLimits()
+        )
     assert str(err.value) == STEP_REFUSED.format(length)
     for ok in (None, 0.13, 0.05):
         bounds.check_walker(PlannerConfig(mode="paper", step_length=ok, dphi_max=0.1), StepLimits())
