@@ -76,7 +76,7 @@ def walk(
     out = Walk(steps=[start])
     step, t = start, 0.0
     other = fmap.next(start, 0.0, stop=True)  # the other foot stands beside the first
-    prev_len, first = 0.0, True
+    prev_len, index = 0.0, 0  # the step's index from standing (StepLimits.first_side_step)
     for o in obstacles:
         out.sole = min(out.sole, sole_distance(o, start, 0.0), sole_distance(o, other, 0.0))
     for _ in range(steps):
@@ -87,7 +87,7 @@ def walk(
             break
         length = 0.0 if dec.stop else (fmap.nominal_length if dec.length is None else dec.length)
         try:
-            LIMITS.check(dec.dphi, length, dec.side, other_side(step.side), prev_len, first=first)
+            LIMITS.check(dec.dphi, length, dec.side, other_side(step.side), prev_len, step=index)
         except ParameterError as err:  # recorded: the test fails on it
             out.refused.append(str(err))
         if dec.stop:
@@ -105,6 +105,6 @@ def walk(
                 out.sole = min(out.sole, sole_distance(o, nxt, when))
             out.sole = min(out.sole, sole_distance(o, step, t1))
         other, step, t = step, nxt, t1
-        prev_len, first = length, False
+        prev_len, index = length, index + 1
         out.steps.append(step)
     return out

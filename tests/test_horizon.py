@@ -73,7 +73,7 @@ def test_unavoidable_is_reported_never_a_silent_unsafe_step():
 def test_a_corner_next_to_a_pillar_is_passed_or_blocked_without_oscillating():
     wall = Obstacle(Ellipse((2.0, 1.0), (1.6, 0.1)))  # along the path, left of it
     pillar = Obstacle(Ellipse((2.3, -0.45), (0.15, 0.15)))
-    w = walk([wall, pillar], steps=60)
+    w = walk([wall, pillar], steps=90)  # 63 steps to the end at the walker's 0.13 m steps
     assert w.sole >= 0.0 and w.swing >= 0.0
     assert w.two_cycles() == 0
     assert w.reached_end or w.decisions[-1].status == Status.BLOCKED
@@ -91,8 +91,10 @@ def test_a_dead_end_is_reported_blocked_and_held():
     tail = w.decisions[-10:]
     assert all(d.status == Status.BLOCKED for d in tail)
     assert all(d.state == PlannerState.BLOCKED for d in tail)
-    xs = [s.x for s in w.steps[-10:]]
-    assert max(xs) - min(xs) < 0.05  # holding, not walking into it
+    # holding, not walking into it: each foot steps back onto its own place (the two feet may
+    # stand staggered along the heading)
+    for now, before in zip(w.steps[-8:], w.steps[-10:-2], strict=True):
+        assert abs(now.x - before.x) < 0.01 and abs(now.y - before.y) < 0.01
 
 
 def test_clutter_makes_progress_or_says_blocked_without_a_2_cycle():

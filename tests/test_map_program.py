@@ -101,7 +101,7 @@ def random_situation(rng: np.random.Generator, moving: bool):
         motion = ConstantVelocity(tuple(rng.uniform(-0.3, 0.3, 2))) if moving and j % 2 else None
         ellipse = Ellipse(tuple(centre), axes, float(rng.uniform(-3, 3)))
         obstacles.append(Obstacle(ellipse, motion) if motion else Obstacle(ellipse))
-    config = PlannerConfig(p=float(rng.choice([1e2, 1e4])), dphi_max=DPHI_MAX)
+    config = PlannerConfig(mode="paper", p=float(rng.choice([1e2, 1e4])), dphi_max=DPHI_MAX)
     planner = NavigationPlanner(config, footstep_map=fmap, path=path, obstacles=obstacles)
     return planner, step
 
@@ -203,7 +203,7 @@ def test_max_min_barrier_ranks_by_the_real_foot():
             Ellipse((0.315, 0.6852), (0.2319, 0.6889), 0.4139), ConstantVelocity((-0.0892, -0.1941))
         ),
     ]
-    config = PlannerConfig(fallback="stop")
+    config = PlannerConfig(mode="paper", fallback="stop")
     planner = NavigationPlanner(config, footstep_map=fmap, path=path, obstacles=obstacles)
     step = Footstep(0.0, 0.1, 0.0, "left")
     dec = planner.decide(step, 0.0)

@@ -18,8 +18,7 @@ from app.sweeps.stats import subset, summarize, wilson
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
-from controllers.navigation.planner import NavigationPlanner, PlannerConfig
-from controllers.results import PlannerState
+from controllers.navigation.planner import PlannerConfig
 from robot.gait_config import GaitConfig
 
 R = half_width(FootstepMap())  # 0.165 m: the robot's half-width on the kinematic map
@@ -81,7 +80,7 @@ def test_a_stall_reported_as_blocked_is_blocked_not_stuck():
         stall_outcome([0.0] * 3, ["", ""], False, eps=0.1, steps=1)
 
 
-def _scene(tmp_path, obstacles, steps=70) -> dict:
+def _scene(tmp_path, obstacles, steps=70, planner=None) -> dict:
     fmap = FootstepMap()
     start = Footstep(0.0, fmap.step_width / 2, 0.0, "left")
     scene = Scene(
@@ -90,7 +89,7 @@ def _scene(tmp_path, obstacles, steps=70) -> dict:
         start=start,
         path=FunctionPath(kind="line", slope=0.0, x_end=3.0),
         obstacles=tuple(obstacles),
-        planner=PlannerConfig(),
+        planner=planner or PlannerConfig(),
         footstep_map=fmap,
         steps=steps,
     )
@@ -99,28 +98,13 @@ def _scene(tmp_path, obstacles, steps=70) -> dict:
     return run_job(dataclasses.replace(job, keep_trace=False))["row"]
 
 
-def test_a_wall_across_the_path_is_stuck_today_and_blocked_when_the_planner_says_so(
-    tmp_path, monkeypatch
-):
-    row = _scene(tmp_path, [_wall(1.5)])
-    assert row["error"] is None
-    assert (row["route_exists"], row["route_check"]) == (False, "static")
-    assert (row["reached_end"], row["stuck"], row["blocked"]) == (False, True, False)
-    assert row["blocked_steps"] == 0  # today's planner reports no state but tracking
-    # A planner that reports blocked once it made no progress over its last 10 decisions (a
-    # stand-in for issue 14's "no sequence within the horizon makes progress"): the same
-    # stall now counts as blocked, not stuck.
-    decide = NavigationPlanner.decide
-    best: list[float] = []
-
-    def reporting(self, *args, **kwargs):
-        dec = decide(self, *args, **kwargs)
-        best.append(max([dec.progress, *best[-1:]]))
-        if len(best) > 10 and best[-1] - best[-11] < 0.05 and not dec.reached_end:
-            return dataclasses.replace(dec, state=PlannerState.BLOCKED)
-        return dec
-
-    monkeypatch.setattr(NavigationPlanner, "decide", reporting)
+def test_a_wall_across_the_path_is_stuck_in_paper_mode_and_blocked_in_horizon_mode(tmp_path):
+    paper = _scene(tmp_path, [_wall(1.5)], planner=PlannerConfig(mode="paper"))
+    assert paper["error"] is None
+    assert (paper["route_exists"], paper["route_check"]) == (False, "static")
+    assert (paper["reached_end"], paper["stuck"], paper["blocked"]) == (False, True, False)
+    assert paper["blocked_steps"] == 0  # the paper mode reports no state but tracking
+    # The horizon planner reports the wall: the same stall counts as blocked, not stuck.
     told = _scene(tmp_path, [_wall(1.5)])
     assert told["blocked_steps"] > told["longest_stall_steps"] / 2
     assert (told["stuck"], told["blocked"], told["success"]) == (False, True, False)
@@ -245,13 +229,8 @@ def test_the_report_splits_moving_scenes_at_0_8_of_the_top_speed():
     ("extra", "message"),
     [
         (
-            '[[planners]]\nname = "h"\nmode = "horizon"\n',
-            'x.toml: planners[0].mode = "horizon": this planner has no horizon mode yet '
-            '(PlannerConfig.mode); today\'s planner is mode = "paper"',
-        ),
-        (
             '[[planners]]\nname = "h"\nmode = "fast"\n',
-            'x.toml: planners[0].mode = "fast": must be one of "paper", "horizon"',
+            'x.toml: planners[0].mode = "fast": must be one of "horizon", "paper"',
         ),
         ("[run]\nroute_corridor = 0.0\n", "x.toml: run.route_corridor = 0.0: must be > 0"),
         ("[obstacles]\nmotion = { pincer = -1 }\n", "x.toml: obstacles.motion.pincer = -1: must"),
@@ -274,7 +253,7 @@ def test_mode_paper_is_todays_planner_and_pincers_come_in_pairs():
         source="x.toml",
     )
     (setting,) = sweep.planners
-    assert setting.config == PlannerConfig() and setting.overrides == {"mode": "paper"}
+    assert setting.config == PlannerConfig(mode="paper") and setting.overrides == {"mode": "paper"}
     for seed in range(10):
         obs = generate(sweep, seed).obstacles
         assert [o.name for o in obs] == ["pincer 0a", "pincer 0b", "pincer 1a"]

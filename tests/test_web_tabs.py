@@ -199,14 +199,23 @@ def test_the_status_is_final_at_the_path_end_and_counts_fallbacks(two_tabs):
     )
     assert "**Reached the path end**: the robot stopped." in a.ui.alert_md.content
     rows = live.trace.rows
-    not_optimal = sum(r.status != "optimal" for r in rows)
+    # blocked and unavoidable are the horizon planner's answers, counted by state
+    not_optimal = sum(r.status not in ("optimal", "blocked", "unavoidable") for r in rows)
     kinds = {}
     for r in rows:
         if r.fallback != "none":
             kinds[r.fallback] = kinds.get(r.fallback, 0) + 1
-    assert not_optimal > 0  # the default scene has infeasible steps (the test needs some)
+    assert kinds  # the default scene has fallback steps (the test needs some)
     text = ", ".join(f"{kind} {n}" for kind, n in kinds.items())
-    assert a.ui.counter_md.content == f"steps not optimal: **{not_optimal}**; fallbacks: {text}"
+    states = [
+        f"{s} {n}"
+        for s in ("evading", "blocked", "unavoidable")
+        if (n := sum(r.planner_state == s for r in rows))
+    ]
+    tail = f"; steps {', '.join(states)}" if states else ""
+    assert a.ui.counter_md.content == (
+        f"steps not optimal: **{not_optimal}**; fallbacks: {text}{tail}"
+    )
     assert not a.toasts  # no toast per infeasible step
 
 
