@@ -1,28 +1,12 @@
 """The step-to-step navigation planner: D-CLF path following with ellipse D-CBFs (eq. 30).
 
-At each touchdown :meth:`NavigationPlanner.decide` builds the program of
+:class:`NavigationPlanner` is the stateful facade: it holds the path tracker, the obstacles,
+their barriers and the solver, and at each touchdown :meth:`NavigationPlanner.decide` either
+dispatches to the receding-horizon planner (``mode = "horizon"``,
+:mod:`controllers.navigation.horizon`) or builds the program of
 :mod:`controllers.navigation.problem` (CLF row from the path tracker, one barrier row per
-obstacle). With the distance barrier and the exact solver (the default) eq. 30 is then solved
-globally on the footstep map itself (:mod:`controllers.navigation.map_program`: the rows'
-exact forbidden intervals on the map, :mod:`controllers.navigation.arc_rows`, and the CLF on
-the map); otherwise the program with the footstep linearized in ``dphi`` (eq. 26) is solved
-(:mod:`controllers.navigation.exact` or a reference solver), its solution checked on the map
-and, if a barrier fails there, re-linearized about it (``PlannerConfig.relinearize`` times at
-most). When no heading passes, the status is ``infeasible`` and a named fallback is applied.
-First, for the linearized programs only, ``"grid_heading"``: the least-cost heading of a grid
-over the box whose footstep satisfies every row on the footstep map, if one does (the
-linearized rows can miss it). Then, per ``PlannerConfig.fallback``:
-
-- ``"turn_in_place"`` (default): ``"stop"`` (step in place) if a moving obstacle blocks the way
-  and that footstep satisfies every barrier row, else ``"turn_in_place"``: step in place turning
-  by the smallest turn that satisfies every row and after which some forward step does
-  (:meth:`NavigationPlanner.turn_in_place`); a static scene's state changes, so it cannot loop;
-- ``"stop"``: step in place if that footstep satisfies every barrier row.
-
-Otherwise ``"max_min_barrier"``: of the headings on a grid over the box and the in-place steps
-(turning ones with ``"turn_in_place"``), the one whose next foot has the largest smallest
-real-foot barrier value (its footprint disc, not the centre point's grown one) on the footstep
-map (it violates a row: there is no choice satisfying them all).
+obstacle) and solves it one step ahead (the paper mode, :mod:`controllers.navigation.
+paper_mode`: eq. 30 on the footstep map or linearized, eq. 26, and the named fallbacks).
 """
 
 from __future__ import annotations
@@ -35,33 +19,23 @@ from dataclasses import replace
 import numpy as np
 
 from controllers.errors import check
-from controllers.navigation.arc_rows import ArcRows
 from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.clf import PathClf, centre_affine
 from controllers.navigation.config import Decision, PlannerConfig
 from controllers.navigation.distance_barrier import DistanceBarrier
-from controllers.navigation.fallback import (
-    best_turn_in_place,
-    blocked_by_moving,
-    grid_heading,
-    max_min_barrier,
-    row_rhs,
-)
+from controllers.navigation.fallback import best_turn_in_place
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.horizon import HorizonPlanner
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.map_program import MapObjective, solve_on_map
 from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.paper_mode import PaperStep
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.problem import NavProblem, NavSolution
 from controllers.results import Fallback, Status
 
 __all__ = ["Decision", "Inflation", "NavigationPlanner", "PlannerConfig"]
-
-_VERIFY_TOL = 1e-9  # accepted violation of a barrier row on the footstep map (relative)
-
 
 Path = FunctionPath | PolylinePath
 
@@ -281,135 +255,20 @@ class NavigationPlanner:
             )
         now = bar.values(centre if bar.point == "centre" else step.position, time)
         problem = self.build_problem(step, time, centre=centre, now=now)
+        paper = PaperStep(
+            config=self.config,
+            fmap=fmap,
+            barrier=bar,
+            footsteps=self._footsteps,
+            clf=self._clf,
+            tracker=self._tracker,
+            obstacles=self.obstacles,
+            solver=self._solver,
+            decision=self._decision,
+        )
         if self.config.barrier == "distance" and self.config.solver == "exact":
-            return self._decide_on_map(step, time, problem, common)
-        later = time + fmap.step_time
-        solve_time, iterations = 0.0, 0
-        for _ in range(self.config.relinearize + 1):
-            sol = self._solver(problem)
-            solve_time += sol.solve_time
-            iterations += 1
-            if sol.status != Status.OPTIMAL:
-                break
-            nxt = fmap.next(step, sol.dphi)
-            # true_margins, with this step's barrier values reused from the rows
-            margins = bar.values(bar.where(nxt, fmap), later) - problem.barrier.rhs
-            tol = _VERIFY_TOL * (1.0 + np.abs(problem.barrier.rhs).max()) if len(margins) else 0
-            if not len(margins) or margins.min() >= -tol:
-                return self._decision(
-                    nxt,
-                    time,
-                    dphi=sol.dphi,
-                    d=sol.d,
-                    active=sol.active,
-                    solve_time=solve_time,
-                    iterations=iterations,
-                    **common,
-                )
-            # the affine footstep (eq. 26) erred: linearize about this solution and re-solve
-            problem = replace(problem, barrier=bar.rows(step, fmap, time, sol.dphi, now=now))
-        status = Status.INFEASIBLE if sol.status == Status.OPTIMAL else sol.status
-        return self._fallback(step, time, problem, status, solve_time, iterations, common)
-
-    def _decide_on_map(
-        self, step: Footstep, time: float, problem: NavProblem, common: dict
-    ) -> Decision:
-        """Eq. 30 solved globally on the footstep map (:mod:`controllers.navigation.
-        map_program`): the barrier rows' exact forbidden intervals on the map's arc of next
-        footsteps, the CLF on the map's next footstep; ``problem`` (the linearized program)
-        gives the rows' right-hand sides and the fallbacks' reference."""
-        fmap, bar = self.footstep_map, self._barrier
-        rows = ArcRows(bar, step, fmap, time, problem.barrier.rhs)
-        objective = MapObjective(self._clf, fmap, step, self._tracker, common["V"], self.config.p)
-        sol, _ = solve_on_map(objective, rows, self.config.dphi_max)
-        if sol.status == Status.OPTIMAL:  # its rows are checked on the map by the solve
-            return self._decision(
-                fmap.next(step, sol.dphi),
-                time,
-                dphi=sol.dphi,
-                d=sol.d,
-                active=sol.active,
-                solve_time=sol.solve_time,
-                iterations=1,
-                **common,
-            )
-        return self._fallback(
-            step, time, problem, sol.status, sol.solve_time, 1, common, slack=objective.slack
-        )
-
-    def _fallback(
-        self,
-        step: Footstep,
-        time: float,
-        problem: NavProblem,
-        status: Status,
-        solve_time: float,
-        iterations: int,
-        common: dict,
-        *,
-        slack: Callable[[float], float] | None = None,
-    ) -> Decision:
-        """The configured fallback (:mod:`controllers.navigation.fallback`), named in the
-        decision. ``slack`` (the CLF slack on the map) is given when the program was solved on
-        the map (:meth:`_decide_on_map`): its ``infeasible`` is exact, so no grid heading can
-        pass and ``"grid_heading"`` is not tried."""
-        fmap, bar = self.footstep_map, self._barrier
-        report = {"status": status, "solve_time": solve_time, "iterations": iterations, **common}
-        stay = fmap.next(step, 0.0, stop=True)
-        if not len(bar):  # a solver failure without obstacles: nothing to turn away from
-            return self._decision(stay, time, stop=True, fallback=Fallback.STOP, **report)
-        later = time + fmap.step_time
-        stay_ok = (bar.values(bar.where(stay, fmap), later) - row_rhs(bar, fmap, step, time)).min()
-        if slack is None:
-            slack = lambda x: max(float(problem.clf_value(x)), 0.0)  # noqa: E731
-            dphi = grid_heading(
-                bar, fmap, step, time, objective=problem.objective, dphi_max=self.config.dphi_max
-            )
-            if dphi is not None:
-                return self._decision(
-                    fmap.next(step, dphi),
-                    time,
-                    dphi=dphi,
-                    d=slack(dphi),
-                    fallback=Fallback.GRID_HEADING,
-                    **report,
-                )
-        turning = self.config.fallback == Fallback.TURN_IN_PLACE
-        moving = np.array([o.moving for o in self.obstacles])
-        dmax = self.config.dphi_max
-        if stay_ok >= 0.0 and (
-            not turning or blocked_by_moving(bar, fmap, step, time, moving=moving, dphi_max=dmax)
-        ):
-            return self._decision(stay, time, stop=True, fallback=Fallback.STOP, **report)
-        if turning:
-            turn = self.turn_in_place(step, time)
-            if turn is not None:
-                nxt = fmap.turn_in_place(step, turn)
-                return self._decision(
-                    nxt, time, dphi=turn, stop=True, fallback=Fallback.TURN_IN_PLACE, **report
-                )
-        # ranked by the real foot's barrier (the footprint disc about the foot, not the
-        # centre point's grown one): the step that keeps the foot farthest out
-        dphi, in_place = max_min_barrier(
-            self._footsteps, fmap, step, time, dphi_max=dmax, turning=turning
-        )
-        if in_place:
-            return self._decision(
-                fmap.turn_in_place(step, dphi),
-                time,
-                dphi=dphi,
-                stop=True,
-                fallback=Fallback.MAX_MIN_BARRIER,
-                **report,
-            )
-        return self._decision(
-            fmap.next(step, dphi),
-            time,
-            dphi=dphi,
-            d=slack(dphi),
-            fallback=Fallback.MAX_MIN_BARRIER,
-            **report,
-        )
+            return paper.on_map(step, time, problem, common)
+        return paper.linearized(step, time, problem, now, common)
 
     def turn_in_place(self, step: Footstep, time: float) -> float | None:
         """The ``"turn_in_place"`` fallback's heading change at stance ``step``, time ``time``
