@@ -39,18 +39,18 @@ from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
+from controllers.navigation.horizon_choice import choose
+from controllers.navigation.horizon_growth import growth, near_obstacles
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.lattice import COARSE, FINE, STOP, Lattice, build_lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.route import RouteField
+from controllers.navigation.route import ROUTE_AHEAD, RouteCache
 from controllers.navigation.search import Result, beam_search, evaluate
 from controllers.navigation.search_data import (
-    HELD_UNSAFE,
     SAFE,
-    UNSAFE,
     Problem,
     Stances,
     Weights,
@@ -59,10 +59,6 @@ from controllers.navigation.search_data import (
 from controllers.results import Fallback, PlannerState, Status
 
 _OTHER_FOOT_RANGE = 1.0  # [m] a remembered previous footstep farther than this is stale
-_HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
-_ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
-_ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
-_ROUTE_MOVE = 0.3  # [m] the route field is rebuilt when its goal lags by this much
 
 
 class HorizonPlanner:
@@ -93,7 +89,7 @@ class HorizonPlanner:
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)
         self.path = path
-        self._route_cache: RouteField | None = None
+        self._routes = RouteCache()  # the detour field (route), kept between decisions
         self.set_config(config)
         self.reset()
 
@@ -133,38 +129,21 @@ class HorizonPlanner:
             length_change=config.length_change_weight,
             detour=config.detour_weight,
         )
-        self._route_cache = None
+        self._routes.clear()
         self._edited = True
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
-        self._route_cache = None
+        self._routes.clear()
         self._edited = True
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
         self.path = path
         self._plan = None
-        self._route_cache = None
+        self._routes.clear()
         self._edited = True
 
     # --- the barrier --------------------------------------------------------------------------
-    def _grow(self, depth: int, frozen: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(depth + 2, K) what the sole and swing barriers subtract at each depth [m]; the
-        velocity uncertainty stops growing after depth ``frozen`` (the held steps past the
-        horizon only shape the plan: there the prediction is what it was at the horizon)."""
-        fmap, cfg = self.footstep_map, self.config
-        t = fmap.step_time
-        speed = np.array([obstacle_speed(o) for o in self.obstacles])
-        moving = np.array([o.moving for o in self.obstacles], bool)
-        unc = np.where(moving, cfg.speed_uncertainty, 0.0)
-        j = np.arange(depth + 2)[:, None]
-        if frozen is not None:
-            j = np.minimum(j, frozen)
-        base = fmap.error_bound + cfg.margin
-        sole = base + speed[None, :] * t + unc[None, :] * (j + 1) * t
-        swing = base + 0.5 * speed[None, :] * t + unc[None, :] * np.maximum(j, 0) * t
-        return sole.reshape(depth + 2, -1), swing.reshape(depth + 2, -1)
-
     @property
     def inflation(self) -> Inflation:
         """The inflation's parts [m]: the sole cover's disc radius (each disc about a point
@@ -180,7 +159,8 @@ class HorizonPlanner:
         """(K,) the sole barrier [m] of ``step`` at time ``time`` [s] (as a step placed then
         is checked: disc cover, map error, margin, the obstacle's motion over a step)."""
         table = ObstacleTable.of(self.obstacles, time, self.footstep_map.step_time, 0)
-        grow = self._grow(0)[0][0]
+        fmap, cfg = self.footstep_map, self.config
+        grow = growth(self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, 0)[0][0]
         b = sole_values(
             np.array([step.x]),
             np.array([step.y]),
@@ -224,59 +204,22 @@ class HorizonPlanner:
         assert known is not None
         post, post_names = self._refinements(result.commands(), n)
         checked = evaluate(problem, start, step.side, post)
-        # every candidate: (result, index in its last batch), ranked as the beam ranks
-        cands = [(result, result.best)]
-        cands += [(known, i) for i in range(len(known.final))]
-        cands += [(checked, i) for i in range(len(checked.final))]
-        if all(int(r.final.tier[i]) >= UNSAFE for r, i in cands):
-            # the beam found no safe plan: try every first step followed by steps in place
-            # (stop, back off, step aside) before saying unavoidable
-            fine = self._lattices[0]
-            rows = [fine] + [STOP.take(np.zeros(len(fine), int))] * n
-            backups = evaluate(problem, start, step.side, rows)
-            cands += [(backups, i) for i in range(len(fine))]
-        scores = {id(r): r.final.score(problem.progress0) for r, _ in cands}
-        keys = [np.array([float(scores[id(r)][j][i]) for r, i in cands]) for j in range(3)]
-        tiers, costs = keys[2].astype(int), keys[1]
-        pick = int(np.lexsort(keys)[0])
-        if "warm" in names:
-            w = 1 + names["warm"]
-            if tiers[w] <= min(tiers[pick], SAFE) and costs[w] <= costs[pick] + _HYSTERESIS:
-                pick = w  # keep the previous plan unless clearly beaten (no dithering)
-        chosen, index = cands[pick]
-        tier = int(tiers[pick])
-        gain = float(chosen.final.progress[index] - problem.progress0)
-        status, state, fallback = Status.OPTIMAL, PlannerState.TRACKING, Fallback.NONE
-        if result.constrained or tier >= SAFE:
-            state = PlannerState.EVADING
-        if tier in (SAFE, HELD_UNSAFE):
-            fallback = Fallback.DECAY_RELAXED  # (a held-unsafe plan may decay or not)
-        if tier >= UNSAFE:
-            status, state = Status.UNAVOIDABLE, PlannerState.UNAVOIDABLE
-            fallback = Fallback.MAX_TIME_TO_COLLISION
-        elif tier <= SAFE and gain <= cfg.progress_epsilon and result.constrained:
-            # (unconstrained, little progress is the walker turning round a sharp corner)
-            # no decaying plan progresses: blocked only if no safe one does either (the decay
-            # B' >= (1 - gamma) B forbids entering a channel a few mm wider than the robot at
-            # any useful speed); search again with the decay off (gamma = 1: B' >= 0)
-            relaxed, _ = beam_search(
-                replace(problem, gamma=1.0), start, step.side, self._lattices, cfg.beam
-            )
-            rf = relaxed.final
-            r_gain = float(rf.progress[relaxed.best] - problem.progress0)
-            if int(rf.tier[relaxed.best]) <= SAFE and r_gain > cfg.progress_epsilon:
-                chosen, index = relaxed, relaxed.best
-                state, fallback = PlannerState.EVADING, Fallback.DECAY_RELAXED
-            else:
-                status, state = Status.BLOCKED, PlannerState.BLOCKED
-                hold = 1 + names["hold"]
-                if tiers[hold] <= tier:
-                    chosen, index = cands[hold]
-                    fallback = Fallback.HOLD
-        cmds = chosen.commands(index)
+        pick = choose(
+            problem,
+            start,
+            step.side,
+            self._lattices,
+            beam=cfg.beam,
+            progress_epsilon=cfg.progress_epsilon,
+            result=result,
+            known=known,
+            checked=checked,
+            names=names,
+        )
+        cmds = pick.result.commands(pick.index)
         b = 1 + len(known.final) + post_names["backup"]
         backup = ()
-        if tiers[b] <= SAFE:
+        if pick.tiers[b] <= SAFE:
             backup = self._footsteps(step, checked.commands(post_names["backup"]))
         out = self._commit(
             step,
@@ -284,9 +227,9 @@ class HorizonPlanner:
             cmds,
             plan=self._footsteps(step, cmds),
             backup=backup,
-            status=status,
-            state=state,
-            fallback=fallback,
+            status=pick.status,
+            state=pick.state,
+            fallback=pick.fallback,
             common=common,
         )
         return self._finish(out, t0)
@@ -299,19 +242,33 @@ class HorizonPlanner:
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
         n = cfg.horizon
         table = ObstacleTable.of(self.obstacles, time, fmap.step_time, n + 1 + cfg.hold_steps)
-        sole, swing = self._grow(n + cfg.hold_steps, frozen=n + 1)
-        if len(table):  # broad phase: drop what stays a cap away from every reachable point
-            hop = math.hypot(max(lim.max_length, -lim.min_length), fmap.step_width + lim.max_side)
-            reach = (n + 1) * hop + 2.0 * self.cover.reach + lim.max_length  # every foot
-            d = np.hypot(*(table.centres - step.position[None, None, :]).transpose(2, 0, 1))
-            slack = d - 0.5 * table.speed[None, :] * fmap.step_time - table.reach[None, :]
-            near = (slack - sole.max(axis=0)[None, :]).min(axis=0) - reach < cfg.barrier_cap
-            table = table.subset(near)
-            sole, swing = sole[:, near], swing[:, near]
-        ahead = (n + 1) * lim.max_length + _ROUTE_AHEAD + 1.0
+        sole, swing = growth(
+            self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, n + cfg.hold_steps, n + 1
+        )
+        table, sole, swing = near_obstacles(
+            table,
+            sole,
+            swing,
+            step,
+            fmap=fmap,
+            limits=lim,
+            cover=self.cover,
+            horizon=n,
+            cap=cfg.barrier_cap,
+        )
+        ahead = (n + 1) * lim.max_length + ROUTE_AHEAD + 1.0
         local = LocalPath.around(self.path, progress, behind=0.5, ahead=ahead, spacing=0.1)
         s0 = float(local.project(fmap.centre(step)[None, :])[0][0])
-        route = self._route(local, s0, fmap.centre(step), n) if cfg.detour_weight > 0 else None
+        route = None
+        if cfg.detour_weight > 0:  # the detour field (route), around the static obstacles
+            route = self._routes.field(
+                self.obstacles,
+                local,
+                s0,
+                fmap.centre(step),
+                (n + 1) * lim.max_length,
+                self._half_width(),
+            )
         return Problem(
             fmap=fmap,
             limits=lim,
@@ -336,28 +293,6 @@ class HorizonPlanner:
         sole, the map error and the margin."""
         fmap = self.footstep_map
         return 0.5 * fmap.step_width + self.cover.half_width + fmap.error_bound + self.config.margin
-
-    def _route(self, local: LocalPath, s0: float, centre: np.ndarray, n: int) -> RouteField | None:
-        """The detour field to a path point beyond the horizon (:mod:`~controllers.navigation.
-        route`), around the static obstacles; kept while its goal and box still fit."""
-        static = tuple(o for o in self.obstacles if not o.moving)
-        if not static:
-            return None
-        reach = (n + 1) * self.limits.max_length
-        target = s0 + reach + _ROUTE_AHEAD
-        field = self._route_cache
-        if field is not None:
-            goal = field.origin + field.spacing * field.goal_cell[::-1]
-            inside = np.all(centre - field.origin > reach) and np.all(
-                field.origin + field.spacing * (np.array(field.shape[::-1]) - 1) - centre > reach
-            )
-            if inside and np.hypot(*(goal - local.point_at([target])[0])) < _ROUTE_MOVE:
-                return field
-        goals = local.point_at(target + 0.1 * np.arange(20))
-        lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
-        hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
-        self._route_cache = RouteField(static, goals, lo, hi, self._half_width())
-        return self._route_cache
 
     def start(self, problem: Problem, step: Footstep) -> Stances:
         """The search's root: the stance ``step``, the other foot (:meth:`other_foot`) and the

@@ -14,6 +14,9 @@ A cell is blocked only if the walking centre cannot be anywhere in it: the robot
 distance of its centre plus the cell's half diagonal. The grid is therefore optimistic: a gap
 the footsteps can pass stays open, and an unreachable goal is truly unreachable for a robot of
 that width. The field shapes the cost only; safety is the footstep barriers' business.
+
+:class:`RouteCache` keeps the horizon planner's field between decisions while its goal and box
+still fit.
 """
 
 from __future__ import annotations
@@ -26,9 +29,13 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from controllers.navigation.distance import signed_distance
+from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 
 UNREACHABLE = 100.0  # [m] the detour reported where the goal cannot be reached
+ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
+_ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
+_ROUTE_MOVE = 0.3  # [m] the route field is rebuilt when its goal lags by this much
 _SQRT2 = math.sqrt(2.0)
 
 
@@ -143,3 +150,46 @@ class RouteField:
         fill = np.where(np.isfinite(fill), fill, UNREACHABLE)
         vals = np.where(finite, vals, fill[:, None])
         return np.minimum((vals * wts).sum(axis=1), UNREACHABLE)
+
+
+class RouteCache:
+    """The horizon planner's detour field (a :class:`RouteField`), kept between decisions."""
+
+    def __init__(self) -> None:
+        self._field: RouteField | None = None
+
+    def clear(self) -> None:
+        """Forget the field (the obstacles, path or parameters changed)."""
+        self._field = None
+
+    def field(
+        self,
+        obstacles: Sequence[Obstacle],
+        local: LocalPath,
+        s0: float,
+        centre: np.ndarray,
+        reach: float,
+        half_width: float,
+    ) -> RouteField | None:
+        """The detour field to a path point beyond the horizon, around the static of
+        ``obstacles`` (None if there are none); kept while its goal and box still fit.
+        ``local`` is the path about the robot, ``s0`` [m] the walking centre's ``centre``
+        ((2,) [m]) progress on it, ``reach`` [m] how far the horizon's steps can go and
+        ``half_width`` [m] the robot's half width about its walking centre."""
+        static = tuple(o for o in obstacles if not o.moving)
+        if not static:
+            return None
+        target = s0 + reach + ROUTE_AHEAD
+        field = self._field
+        if field is not None:
+            goal = field.origin + field.spacing * field.goal_cell[::-1]
+            inside = np.all(centre - field.origin > reach) and np.all(
+                field.origin + field.spacing * (np.array(field.shape[::-1]) - 1) - centre > reach
+            )
+            if inside and np.hypot(*(goal - local.point_at([target])[0])) < _ROUTE_MOVE:
+                return field
+        goals = local.point_at(target + 0.1 * np.arange(20))
+        lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
+        hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
+        self._field = RouteField(static, goals, lo, hi, half_width)
+        return self._field
