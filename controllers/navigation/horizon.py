@@ -20,7 +20,10 @@ lattice optimum, the rest of the plan fixed, re-verified on the map); a plan tha
 progress (``progress_epsilon``) is reported ``blocked`` and the robot steps in place at its
 heading if that is as safe; with no safe plan at all (a faster obstacle aimed at the robot) the
 step that puts the first violation latest, then the least violation, is taken and reported
-``unavoidable``; a plan safe but not decaying is ``Fallback.DECAY_RELAXED``.
+``unavoidable``; a plan safe but not decaying is ``Fallback.DECAY_RELAXED``. The choice among
+the candidates and these fallback searches are :mod:`~controllers.navigation.horizon_choice`'s;
+the barriers' growth along a plan and the broad phase :mod:`~controllers.navigation.
+horizon_growth`'s; the detour field's cache :class:`~controllers.navigation.route.RouteCache`.
 """
 
 from __future__ import annotations
