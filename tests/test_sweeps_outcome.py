@@ -266,19 +266,9 @@ def test_mode_paper_is_todays_planner_and_pincers_come_in_pairs():
         assert np.allclose(ca + a * t, mid, atol=2e-3) and np.allclose(cb + b * t, mid, atol=2e-3)
 
 
-def test_shipped_sweeps_compare_both_modes_once_the_planner_has_them():
-    # Today every shipped sweep runs the paper mode and carries the horizon line commented
-    # out; once scenes have [planner] mode, the swap is due (this test says so).
-    from importlib import resources
-
+def test_shipped_sweeps_compare_both_modes():
     from app.sweeps.family import load_sweep, shipped_sweeps
-    from app.sweeps.format import HAS_MODE
 
-    both = 'planners = [{ name = "paper", mode = "paper" }, { name = "horizon", mode = "horizon" }]'
     for name in shipped_sweeps():
-        text = resources.files("static_scenes.sweeps").joinpath(f"{name}.toml").read_text()
         modes = [p.overrides.get("mode") for p in load_sweep(name).planners]
-        if HAS_MODE:
-            assert modes == ["paper", "horizon"], f"{name}.toml: swap in the horizon line"
-        else:
-            assert modes == ["paper"] and f"# {both}\n" in text, name
+        assert modes == ["paper", "horizon"], name

@@ -30,8 +30,6 @@ from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.results import PlannerState, Status
 
-HAS_MODE = "mode" in {f.name for f in dataclasses.fields(PlannerConfig)}
-
 WALL = """
 name = "wall"
 model = "mujoco"
@@ -148,7 +146,6 @@ def test_the_banner_shows_what_the_planner_reports_at_each_touchdown(served):
     assert live.trace.rows[-1].status == "unavoidable"
 
 
-@pytest.mark.skipif(not HAS_MODE, reason="needs the horizon planner (branch horizon)")
 def test_a_path_through_a_wall_is_reported_blocked(served):
     live, app, tab = served
     # the step model: a wall 6 m wide across the path blocks it within the horizon's reach (on

@@ -28,7 +28,7 @@ from app.scenes.format import Planner
 from app.scenes.scene import Scene, dump_scene, loads_scene
 from app.scenes.schema import SceneError, format_value, validate
 from app.sweeps.draw import Arc, Draw, draw_obstacles, draw_path, near_start, start_footstep
-from app.sweeps.format import HAS_MODE, SWEEP
+from app.sweeps.format import SWEEP
 from controllers.errors import StepsafeError
 from controllers.navigation.footstep_map import FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
@@ -119,13 +119,7 @@ def sweep_from_document(doc: dict[str, Any], *, source: str) -> Sweep:
             raise SceneError(f"{source}: {where}.name = {format_value(name)}: used twice")
         names.add(name)
         overrides = {k: v for k, v in p.items() if k != "name"}
-        scene_keys = dict(overrides)
-        if not HAS_MODE and scene_keys.pop("mode", None) == "horizon":
-            raise SceneError(
-                f'{source}: {where}.mode = "horizon": this planner has no horizon mode yet '
-                '(PlannerConfig.mode); today\'s planner is mode = "paper"'
-            )
-        full = validate(scene_keys, Planner, source=f"{source}: {where}")
+        full = validate(dict(overrides), Planner, source=f"{source}: {where}")
         try:
             config = PlannerConfig(**full)
         except StepsafeError as exc:

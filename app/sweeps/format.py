@@ -69,30 +69,6 @@ def _optional(field: Any) -> Any:
     return (kind | None, Field(None, description=field.description))
 
 
-MODES = ("paper", "horizon")
-"""Planner modes a sweep may name (issue 14): ``paper`` (eq. 30, one step, heading only) and
-``horizon`` (the receding-horizon planner)."""
-
-HAS_MODE = "mode" in Planner.model_fields
-"""Whether scenes have a ``[planner] mode`` key yet. Until they do, a sweep's ``mode`` is
-checked here: ``"paper"`` is today's planner (scene defaults) and ``"horizon"`` is refused
-with a one-line error (:func:`app.sweeps.family.sweep_from_document`)."""
-
-_MODE_FIELD: dict[str, Any] = (
-    {}
-    if HAS_MODE
-    else {
-        "mode": (
-            Literal["paper", "horizon"] | None,
-            Field(
-                None,
-                description='planner mode: "paper" (eq. 30, one step) or "horizon" (receding '
-                "horizon; refused until the planner has it)",
-            ),
-        )
-    }
-)
-
 # Every key of a scene's [planner], optional here (unset keys keep the scene defaults).
 PlannerSetting = create_model(
     "PlannerSetting",
@@ -103,7 +79,6 @@ PlannerSetting = create_model(
         Field(max_length=40, description="label in rows and the report (letters, digits, - _ .)"),
     ),
     **{k: _optional(f) for k, f in Planner.model_fields.items()},
-    **_MODE_FIELD,
 )
 
 
