@@ -19,25 +19,25 @@ PINS = [
         "step",
         "crowd",
         "8d368f4c526ae9c50836030b89cb21c993a9003be2ef3fc06139e7e291333fef",
-        "4f544cc13cadb9716ad0d07aea8ca26a027027a8b3c9855d3d7174b5ecae5d30",
+        "5ca8b4df4ee662befb2cd5e71a39b366d64a7534eabe9a869b0690a1a50299da",
     ),
     (
         "step",
         "fig8",
         "7735552aca2f88c84ab701f59603c7ec68ef52a470641e97e1fe8338f077fc68",
-        "a64550553791431db2473d7c5deea0f1e1e111912b5e817a06b073342f66d1a3",
+        "7bd24bdd6f5ab76b02c8c47ae36461b12cbe0fcf73b89b8577bf20929e1bebc3",
     ),
     (
         "step",
         "narrow_passage",
         "4d7230bcbd47e45d7e30cb3fed59811bdda3b37ae37b7037992c7aea09703892",
-        "4e5dd30723d633e4ba881e2ca580ff184e4d058515594d0ffc594ada532c8c4d",
+        "9ff43a97752e8efcf5fc1fff653aece9a37d275830c286af25eed186dac531c6",
     ),
     (
         "mujoco",
         "fig8",
         "8ae6e25abc143ebbdc80cbb2d7d3a527d513fec57d2fd6861ec4775acd8babd4",
-        "1d2212a7c2a7474e18fe36aff7d146a3757973102d1288b605d557b94d653f51",
+        "21bf5e5491450425220dd875aca1cf2b42bc0b012e7883bee0e3f1fc94af650c",
     ),
 ]
 

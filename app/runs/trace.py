@@ -55,7 +55,8 @@ class TraceRow:
     barriers: tuple[float, ...]
     """B_i(p_k) per obstacle, at its pose at time t_k, inflated [-] (JSON only)"""
     status: str
-    """solver status: optimal, infeasible, solver_failure (empty when not decided)"""
+    """decision status: optimal, infeasible, solver_failure, or the horizon planner's blocked,
+    unavoidable (empty when not decided)"""
     fallback: str
     """fallback applied (none when the program's solution was used)"""
     stop: bool
@@ -216,7 +217,10 @@ class Trace:
                 min((r.min_barrier for r in rows if r.min_barrier is not None), default=math.inf)
             ),
             "path_rms_m": _num(float(np.sqrt(np.mean(e**2)))) if len(e) else None,
-            "infeasible_steps": sum(r.status not in ("", "optimal") for r in rows),
+            # blocked and unavoidable are the horizon planner's answers, not failed programs
+            "infeasible_steps": sum(r.status in ("infeasible", "solver_failure") for r in rows),
+            "blocked_steps": sum(r.status == "blocked" for r in rows),
+            "unavoidable_steps": sum(r.status == "unavoidable" for r in rows),
             "fallback_steps": sum(r.fallback not in ("", "none") for r in rows),
             "stop_steps": sum(r.stop for r in rows),
             "max_motion_between_checks_m": (
