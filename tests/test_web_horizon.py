@@ -15,7 +15,7 @@ import viser
 from viser._gui_handles import GuiEvent
 
 from app.scenes.scene import loads_scene
-from app.web import bounds, edits
+from app.web import edits
 from app.web.frame import Frame
 from app.web.gui import WebApp
 from app.web.inputs import default_scene
@@ -279,12 +279,10 @@ STEP_REFUSED = (
 @pytest.mark.parametrize("length", [0.3, 0.1301])
 def test_a_fixed_step_length_outside_the_walkers_range_is_refused(length):
     with pytest.raises(ParameterError) as err:
-        bounds.check_walker(
-            PlannerConfig(mode="paper", step_length=length, dphi_max=0.1), StepLimits()
-        )
+        StepLimits().admit(PlannerConfig(mode="paper", step_length=length, dphi_max=0.1))
     assert str(err.value) == STEP_REFUSED.format(length)
     for ok in (None, 0.13, 0.05):
-        bounds.check_walker(PlannerConfig(mode="paper", step_length=ok, dphi_max=0.1), StepLimits())
+        StepLimits().admit(PlannerConfig(mode="paper", step_length=ok, dphi_max=0.1))
 
 
 @pytest.mark.parametrize("length", [0.0, -0.05])

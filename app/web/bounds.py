@@ -23,7 +23,7 @@ may hold larger ones:
 
 The planner's parameters are held to their declared ranges
 (:data:`controllers.navigation.config.PLANNER_RANGES`) and to the walker's limits
-(:func:`check_walker`: the turn bound, a fixed step length).
+(:meth:`StepLimits.admit`: the turn bound, a fixed step length).
 """
 
 from __future__ import annotations
@@ -125,15 +125,9 @@ def check_path(path: FunctionPath | PolylinePath, *, drawn: bool = True) -> None
 
 def check_config(config: PlannerConfig, limits: StepLimits | None = None) -> None:
     """Refuse planner parameters a scene file could not hold, and (given the walker's
-    ``limits``) ones the walker cannot follow (:func:`check_walker`)."""
+    ``limits``) ones the walker cannot follow (its own :meth:`StepLimits.admit`, so the web
+    and a scene file give the same message)."""
     doc = scene_to_document(_TEMPLATE.with_(planner=config))["planner"]
     validate(doc, scene_format.Planner, source="planner")
     if limits is not None:
-        check_walker(config, limits)
-
-
-def check_walker(config: PlannerConfig, limits: StepLimits) -> None:
-    """Refuse planner parameters that plan steps the walker will not take: the walker's own
-    check (:meth:`StepLimits.admit`: ``dphi_max`` beyond its turn, a fixed ``step_length``
-    outside its range), so the web and a scene file give the same message."""
-    limits.admit(config)
+        limits.admit(config)

@@ -265,7 +265,7 @@ class SetParameters:
 
     def config(self, config: PlannerConfig, limits: StepLimits | None = None) -> PlannerConfig:
         """``config`` with these parameters, validated by :class:`PlannerConfig` and against
-        the walker's ``limits`` (:func:`app.web.bounds.check_walker`)."""
+        the walker's ``limits`` (``StepLimits.admit``)."""
         known = {f.name: f for f in planner_fields(type(config))}
         for k, v in self.changes:
             if k not in known:
@@ -276,7 +276,7 @@ class SetParameters:
         try:
             new = replace(config, **dict(self.changes))
             if limits is not None:
-                bounds.check_walker(new, limits)
+                limits.admit(new)
             return new
         except ParameterError as exc:
             raise EditError(str(exc)) from None
