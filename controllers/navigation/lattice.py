@@ -212,10 +212,7 @@ def static_ok(lattice: Lattice, limits: StepLimits, *, first: bool = False) -> n
     step (length range, turn limit, side limits; ``first``: no side step, before the walker's
     ``first_side_step``)."""
     length, side = lattice.length, lattice.side
-    full = limits.full_turn_length
-    frac = np.minimum(1.0, (length - full) / (limits.max_length - full))
-    fast = limits.max_turn + frac * (limits.fast_turn - limits.max_turn)
-    turn = np.where(length <= full, limits.max_turn, fast)
+    turn = limits.turn_limits(length)
     ok = (limits.min_length - _TOL <= length) & (length <= limits.max_length + _TOL)
     ok &= np.abs(lattice.dphi) <= turn + _TOL
     ok &= (side >= -_TOL) & (side <= limits.max_side + _TOL)

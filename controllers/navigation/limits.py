@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from controllers.errors import check
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.footstep_map import Side
@@ -140,10 +142,14 @@ class StepLimits:
 
     def turn_limit(self, length: float) -> float:
         """Largest ``|dphi|`` [rad] accepted with step length ``length`` [m]."""
-        if length <= self.full_turn_length:
-            return self.max_turn
-        frac = (length - self.full_turn_length) / (self.max_length - self.full_turn_length)
-        return self.max_turn + min(1.0, frac) * (self.fast_turn - self.max_turn)
+        return float(self.turn_limits(np.asarray(length, dtype=float)))
+
+    def turn_limits(self, length: np.ndarray) -> np.ndarray:
+        """:meth:`turn_limit` of every step length in ``length`` (any shape) [m] -> [rad]."""
+        full = self.full_turn_length
+        frac = np.minimum(1.0, (length - full) / (self.max_length - full))
+        fast = self.max_turn + frac * (self.fast_turn - self.max_turn)
+        return np.where(length <= full, self.max_turn, fast)
 
     def check(
         self,
