@@ -68,32 +68,55 @@ class LocalPath:
         (a footstep's parent's progress: a step moves the centre less than ``window``
         segments), else every segment.
         """
-        verts, s = self.vertices, self.s
-        nseg = len(verts) - 1
+        return self.project_xy(points[:, 0], points[:, 1], near, window)
+
+    def project_xy(
+        self, x: np.ndarray, y: np.ndarray, near: np.ndarray | None = None, window: int = 3
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`project` of the points ``(x, y)`` ((M,) each) [m]."""
+        seg_a, seg_d, seg2, seg_s, seg_ds, seg_h = self._segments()
+        nseg = len(seg2)
         if near is None:
-            seg = np.broadcast_to(np.arange(nseg), (len(points), nseg))
+            seg = np.broadcast_to(np.arange(nseg), (len(x), nseg))
         else:
+            s = self.s
             spacing = (s[-1] - s[0]) / nseg
             j0 = np.floor((np.asarray(near) - s[0]) / spacing).astype(int)
             seg = np.clip(j0[:, None] + np.arange(-window, window + 1)[None, :], 0, nseg - 1)
-        a = verts[seg]  # (M, W, 2)
-        d = verts[seg + 1] - a
-        seg2 = np.maximum(d[..., 0] ** 2 + d[..., 1] ** 2, 1e-18)
-        rx = points[:, 0, None] - a[..., 0]
-        ry = points[:, 1, None] - a[..., 1]
-        t = np.clip((rx * d[..., 0] + ry * d[..., 1]) / seg2, 0.0, 1.0)
-        ex, ey = rx - t * d[..., 0], ry - t * d[..., 1]
+        dx, dy = seg_d[0][seg], seg_d[1][seg]  # (M, W) each
+        rx = x[:, None] - seg_a[0][seg]
+        ry = y[:, None] - seg_a[1][seg]
+        t = np.clip((rx * dx + ry * dy) / seg2[seg], 0.0, 1.0)
+        ex, ey = rx - t * dx, ry - t * dy
         dist2 = ex * ex + ey * ey
         k = np.argmin(dist2, axis=1)
-        rows = np.arange(len(points))
+        rows = np.arange(len(x))
         j = seg[rows, k]
-        tj = t[rows, k]
-        progress = s[j] + tj * (s[j + 1] - s[j])
-        dx, dy = d[rows, k, 0], d[rows, k, 1]
-        cross = dx * ey[rows, k] - dy * ex[rows, k]
+        progress = seg_s[j] + t[rows, k] * seg_ds[j]
+        cross = dx[rows, k] * ey[rows, k] - dy[rows, k] * ex[rows, k]
         error = np.copysign(np.sqrt(dist2[rows, k]), cross)
-        heading = np.arctan2(dy, dx)
-        return progress, error, heading
+        return progress, error, seg_h[j]
+
+    def _segments(self) -> tuple:
+        """Per segment (S,): its start ``(x, y)``, direction ``(dx, dy)``, squared length
+        (floored), start arc length, arc length span and heading [rad]; computed once (the
+        path is fixed for a decision and projected at every step of the search)."""
+        out = self.__dict__.get("_seg")
+        if out is None:
+            verts, s = self.vertices, self.s
+            a = verts[:-1]
+            d = verts[1:] - a
+            seg2 = np.maximum(d[:, 0] ** 2 + d[:, 1] ** 2, 1e-18)
+            out = (
+                (a[:, 0].copy(), a[:, 1].copy()),
+                (d[:, 0].copy(), d[:, 1].copy()),
+                seg2,
+                s[:-1],
+                s[1:] - s[:-1],
+                np.arctan2(d[:, 1], d[:, 0]),
+            )
+            object.__setattr__(self, "_seg", out)
+        return out
 
 
 def _points(path: FunctionPath | PolylinePath, s: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ followed by a step in place (the terminal condition: the plan ends in a stance i
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -44,8 +44,6 @@ from controllers.navigation.search_data import (
     Stances,
     Weights,
     beyond,
-    centre_of,
-    concat_stances,
     hold_check,
     root,
 )
@@ -53,76 +51,121 @@ from controllers.navigation.search_data import (
 _BIN = (0.03, 0.03, 0.05, 0.04)  # state bins: centre x, y [m], heading [rad], length [m]
 
 
+@dataclass(frozen=True)
+class Moves:
+    """The terms of a step with each command of a lattice that do not depend on the stance
+    (computed once per lattice and map: the search gathers them by command instead of
+    recomputing them for every stance). ``terms`` (8, L): forward advance [m], heading change
+    (gain x dphi) [rad], heading bias [rad], lateral offset from a left / right stance [m],
+    step length [m], turn cost and side cost [m] (:class:`Weights`)."""
+
+    terms: np.ndarray
+
+    @staticmethod
+    def of(cmds: Lattice, fmap: FootstepMap, w: Weights) -> Moves:
+        """The terms of ``cmds`` on ``fmap`` with the weights ``w`` (kept on the lattice)."""
+        cache = cmds.__dict__.setdefault("_moves", {})
+        out = cache.get((fmap, w))
+        if out is None:
+            out = cache[(fmap, w)] = Moves._build(cmds, fmap, w)
+        return out
+
+    @staticmethod
+    def _build(cmds: Lattice, fmap: FootstepMap, w: Weights) -> Moves:
+        place = cmds.in_place
+        fwd = fmap.step_length + fmap.length_gain * (cmds.length - fmap.nominal_length)
+        rows = [
+            np.where(place, 0.0, fwd),
+            fmap.heading_gain * cmds.dphi,
+            np.where(place, 0.0, fmap.heading_bias),
+        ]
+        for stance in ("left", "right"):  # the swing foot is the other one
+            base = -fmap.step_width if stance == "left" else fmap.step_width
+            lateral = cmds.signed_side(other_side(stance))
+            rows.append(base + fmap.side_gain * np.where(place, 0.0, lateral))
+        rows.append(np.where(place, 0.0, cmds.length))
+        rows.append(w.turn * np.abs(cmds.dphi))
+        rows.append(w.side * cmds.side**2)  # (the sign of the offset squares away)
+        return Moves(np.array(rows, float).reshape(8, len(cmds)))
+
+
 def advance(
     problem: Problem,
     parents: Stances,
     side: Side,
     pidx: np.ndarray,
-    cmds: Lattice,
+    moves: np.ndarray,
     depth: int,
+    command: np.ndarray,
     ok: np.ndarray | None = None,
-) -> Stances:
-    """Each ``parents[pidx[c]]`` (stance foot ``side``) a step further with command ``c`` of
-    ``cmds`` (C,) at depth ``depth`` (1 = the first step); ``ok`` (C,) bool marks the commands
-    the walker takes (False: :data:`REFUSED`)."""
+) -> tuple[Stances, np.ndarray, np.ndarray]:
+    """Each ``parents[pidx[c]]`` (stance foot ``side``) a step further with the command whose
+    :class:`Moves` terms are ``moves[:, c]`` ((8, C)) at depth ``depth`` (1 = the first step);
+    ``command`` (C,) the commands' indices in their lattice, ``ok`` (C,) bool marks the commands
+    the walker takes (False: :data:`REFUSED`). Returns the new stances and their walking
+    centres' ``x``, ``y`` (C,) [m]."""
     fmap, w, t = problem.fmap, problem.weights, problem.table
-    p = parents.take(pidx)
-    swing = other_side(side)
-    base = -fmap.step_width if side == "left" else fmap.step_width
-    lateral = cmds.signed_side(swing)
-    fwd = fmap.step_length + fmap.length_gain * (cmds.length - fmap.nominal_length)
-    fwd = np.where(cmds.in_place, 0.0, fwd)
-    phi = p.h + fmap.heading_gain * cmds.dphi + np.where(cmds.in_place, 0.0, fmap.heading_bias)
-    oy_ = base + fmap.side_gain * np.where(cmds.in_place, 0.0, lateral)
+    fwd, turn, bias = moves[0], moves[1], moves[2]
+    oy_ = moves[3] if side == "left" else moves[4]
+    length, turn_cost, side_cost = moves[5], moves[6], moves[7]
+    px, py, ph = parents.x[pidx], parents.y[pidx], parents.h[pidx]
+    phi = ph + turn + bias
     c, s = np.cos(phi), np.sin(phi)
-    x = p.x + c * fwd - s * oy_
-    y = p.y + s * fwd + c * oy_
-    centre = centre_of(fmap, x, y, phi, swing)
-    prog, err, path_heading = problem.path.project(centre, near=p.progress)
+    x = px + c * fwd - s * oy_
+    y = py + s * fwd + c * oy_
+    half = (0.5 if side == "left" else -0.5) * fmap.step_width  # (centre_of, swing foot)
+    cx, cy = x - half * s, y + half * c
+    prog, err, path_heading = problem.path.project_xy(cx, cy, near=parents.progress[pidx])
     psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
-    length = np.where(cmds.in_place, 0.0, cmds.length)
+    p_length = parents.length[pidx]
     stage = (
         w.track * (err * err + w.heading * psi * psi)
-        + w.turn * np.abs(cmds.dphi)
-        + w.side * lateral**2
-        + w.length_change * (length - p.length) ** 2
+        + turn_cost
+        + side_cost
+        + w.length_change * (length - p_length) ** 2
     )
     if depth == problem.depth + 1 and w.detour > 0.0:
-        stage = stage + w.detour * beyond(problem, centre, depth)
+        stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
     bar = sole_values(
         x, y, phi, t, t.centres[depth], problem.grow_sole[depth], problem.cover, problem.cap
     )
     clear = swing_values(
-        (p.ox, p.oy, p.oh), (x, y, phi), t, t.mids[depth], problem.grow_swing[depth], problem.cover
+        (parents.ox[pidx], parents.oy[pidx], parents.oh[pidx]),
+        (x, y, phi),
+        t,
+        t.mids[depth],
+        problem.grow_swing[depth],
+        problem.cover,
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
-    decays = np.all(bar >= (1.0 - problem.gamma) * p.other_bar, axis=1)
-    tier = p.tier.copy()
+    p_viol, p_tier = parents.viol[pidx], parents.tier[pidx]
+    decays = np.all(bar >= (1.0 - problem.gamma) * parents.other_bar[pidx], axis=1)
     unsafe = safety < 0.0
-    viol = np.where(unsafe & (p.viol == NO_VIOLATION), depth, p.viol)
+    viol = np.where(unsafe & (p_viol == NO_VIOLATION), depth, p_viol)
     tier = np.where(
-        unsafe, np.maximum(tier, UNSAFE), np.where(decays, tier, np.maximum(tier, SAFE))
+        unsafe, np.maximum(p_tier, UNSAFE), np.where(decays, p_tier, np.maximum(p_tier, SAFE))
     )
     if ok is not None:
         tier = np.where(ok, tier, REFUSED)
-    return Stances(
+    out = Stances(
         x=x,
         y=y,
         h=phi,
-        ox=p.x,
-        oy=p.y,
-        oh=p.h,
+        ox=px,
+        oy=py,
+        oh=ph,
         length=length,
         bar=bar,
-        other_bar=p.bar,
-        cost=p.cost + stage,
+        other_bar=parents.bar[pidx],
+        cost=parents.cost[pidx] + stage,
         progress=prog,
         tier=tier,
         viol=viol,
-        worst=np.minimum(p.worst, safety),
+        worst=np.minimum(parents.worst[pidx], safety),
         parent=pidx,
-        command=np.arange(len(pidx)),
+        command=command,
     )
+    return out, cx, cy
 
 
 @dataclass(frozen=True)
@@ -170,21 +213,21 @@ def _order(st: Stances, progress0: float) -> np.ndarray:
     return np.lexsort(st.score(progress0))
 
 
-def _prune(st: Stances, fmap: FootstepMap, side: Side, beam: int, progress0: float) -> Stances:
-    """The best ``beam`` of ``st`` (all of them if no more), one per state bin."""
+def _prune(st: Stances, cx: np.ndarray, cy: np.ndarray, beam: int, progress0: float) -> Stances:
+    """The best ``beam`` of ``st`` (all of them if no more), one per state bin (``cx``, ``cy``
+    (M,) the walking centres [m])."""
     order = _order(st, progress0)
     if len(st) <= beam:
         return st.take(order)
-    centre = centre_of(fmap, st.x, st.y, st.h, side)
-    q = np.column_stack(
-        (centre[:, 0] / _BIN[0], centre[:, 1] / _BIN[1], st.h / _BIN[2], st.length / _BIN[3])
-    )
-    key = np.floor(q[order]).astype(np.int64)
+    key = [
+        np.floor((v / b)[order]).astype(np.int64)
+        for v, b in zip((cx, cy, st.h, st.length), _BIN, strict=True)
+    ]
     packed = (
-        (key[:, 0] & 0xFFFF)
-        | ((key[:, 1] & 0xFFFF) << 16)
-        | ((key[:, 2] & 0xFFF) << 32)
-        | ((key[:, 3] & 0xFF) << 44)
+        (key[0] & 0xFFFF)
+        | ((key[1] & 0xFFFF) << 16)
+        | ((key[2] & 0xFFF) << 32)
+        | ((key[3] & 0xFF) << 44)
     )
     _, first = np.unique(packed, return_index=True)
     keep = order[np.sort(first)][:beam]
@@ -202,72 +245,68 @@ def beam_search(
     """The best sequence of ``problem.depth`` commands from ``start`` (stance foot ``side``):
     the first step from ``lattices[0]``, the others from ``lattices[1]``, then a stop.
 
-    ``extra``: explicit sequences evaluated alongside in the same batches (``extra[j]`` (S,)
-    the commands of step ``j + 1``, ``depth + 1`` of them, the terminal stop last); an
-    inadmissible command makes its sequence :data:`REFUSED`. Returns the beam's result and theirs.
+    ``extra``: explicit sequences evaluated too (:func:`evaluate`: ``extra[j]`` (S,) the
+    commands of step ``j + 1``, ``depth + 1`` of them, the terminal stop last); an inadmissible
+    command makes its sequence :data:`REFUSED`. Returns the beam's result and theirs (None
+    without any).
     """
+    fmap, w, lim = problem.fmap, problem.weights, problem.limits
     layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
-    parents, constrained = start, False
-    n_extra = len(extra[0]) if extra else 0
-    ride = start.take(np.zeros(n_extra, int))
-    ride_layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
-    bad = np.zeros(n_extra, bool)
+    parents, constrained, stance = start, False, side
     for depth in range(1, problem.depth + 2):
         last = depth == problem.depth + 1
         # no side step before the walker's first_side_step from standing
-        first = problem.step_index + depth - 1 < problem.limits.first_side_step
+        first = problem.step_index + depth - 1 < lim.first_side_step
         if last:  # terminal: a step in place from every last stance (a stance it holds)
             lat = STOP
-            ok_beam = admissible(STOP, parents.length, problem.limits)[:, 0]
+            ok = admissible(STOP, parents.length, lim)[:, 0]
             pidx, cidx = np.arange(len(parents)), np.zeros(len(parents), int)
         else:
             lat = lattices[0] if depth == 1 else lattices[1]
-            mask = admissible(lat, parents.length, problem.limits, first=first)
-            pidx, cidx = np.nonzero(mask)
-            ok_beam = None
-        cmds = lat.take(cidx)
-        if n_extra:
-            more = extra[depth - 1]  # type: ignore[index]
-            bad |= ~admissible_pairs(more, ride.length, problem.limits, first=first)
-            both = concat_stances(parents, ride)
-            ok = np.concatenate((np.ones(len(cidx), bool) if ok_beam is None else ok_beam, ~bad))
-            pidx_all = np.concatenate((pidx, len(parents) + np.arange(n_extra)))
-            out = advance(problem, both, side, pidx_all, Lattice.concat(cmds, more), depth, ok=ok)
-            kids = out.take(np.arange(len(cidx)))
-            ride = out.take(len(cidx) + np.arange(n_extra))
-            ride = replace(ride, parent=np.arange(n_extra) if depth > 1 else np.zeros(n_extra, int))
-            ride_layers.append((replace(ride, command=np.arange(n_extra)), more))
-        else:
-            kids = advance(problem, parents, side, pidx, cmds, depth, ok=ok_beam)
-        kids = replace(kids, command=cidx)
+            pidx, cidx = np.nonzero(admissible(lat, parents.length, lim, first=first))
+            ok = None
+        moves = Moves.of(lat, fmap, w).terms[:, cidx]
+        kids, cx, cy = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
         if last:
             kids = hold_check(problem, kids, depth)
-            if n_extra:
-                ride = hold_check(problem, ride, depth)
-                ride_layers[-1] = (replace(ride, command=np.arange(n_extra)), ride_layers[-1][1])
-        if len(kids) and not last:
+        elif not constrained and len(kids):
             total = kids.cost - (kids.progress - problem.progress0)
             free = kids.tier == DECAYING
             if free.any() and total.min() < total[free].min() - 1e-9:
                 constrained = True
         side = other_side(side)
         if depth < problem.depth:
-            kids = _prune(kids, problem.fmap, side, beam, problem.progress0)
+            kids = _prune(kids, cx, cy, beam, problem.progress0)
         layers.append((kids, lat))
         parents = kids
     best = int(_order(parents, problem.progress0)[0]) if len(parents) else -1
     result = Result(tuple(layers), best, constrained)
-    if not n_extra:
+    if not extra or not len(extra[0]):
         return result, None
-    ride_best = int(_order(ride, problem.progress0)[0])
-    return result, Result(tuple(ride_layers), ride_best, False)
+    return result, evaluate(problem, start, stance, extra)
 
 
 def evaluate(problem: Problem, start: Stances, side: Side, sequences: list[Lattice]) -> Result:
-    """Explicit sequences only (see :func:`beam_search`'s ``extra``)."""
-    _, out = beam_search(problem, start, side, (STOP, STOP), 0, extra=sequences)
-    assert out is not None
-    return out
+    """The explicit ``sequences`` (``sequences[j]`` (S,) the commands of step ``j + 1``,
+    ``depth + 1`` of them, the terminal stop last) from ``start`` (stance foot ``side``), each
+    step checked as the beam's; an inadmissible command makes its sequence :data:`REFUSED`.
+    ``best`` is the best of them."""
+    fmap, w, lim = problem.fmap, problem.weights, problem.limits
+    n = len(sequences[0])
+    layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
+    parents, pidx, rows = start, np.zeros(n, int), np.arange(n)
+    bad = np.zeros(n, bool)
+    for depth in range(1, problem.depth + 2):
+        first = problem.step_index + depth - 1 < lim.first_side_step
+        more = sequences[depth - 1]
+        bad |= ~admissible_pairs(more, parents.length[pidx], lim, first=first)
+        moves = Moves.of(more, fmap, w).terms
+        kids, _, _ = advance(problem, parents, side, pidx, moves, depth, rows, ok=~bad)
+        if depth == problem.depth + 1:
+            kids = hold_check(problem, kids, depth)
+        layers.append((kids, more))
+        parents, pidx, side = kids, rows, other_side(side)
+    return Result(tuple(layers), int(_order(parents, problem.progress0)[0]), False)
 
 
 def total_cost(st: Stances, progress0: float) -> np.ndarray:
