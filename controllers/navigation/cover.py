@@ -193,7 +193,8 @@ def swing_values(
 ) -> np.ndarray:
     """(M,) the smallest clearance [m] over the obstacles of a sole swinging from ``start`` to
     ``end`` (``(x, y, heading)`` (M,) each), exact where below ``cap`` [m] (elsewhere a lower
-    bound ``>= cap``); ``centres`` (K, 2) at the swing's middle, ``grow`` (K,) [m].
+    bound ``>= cap``); ``centres`` (K, 2) at the swing's middle (or per swing (M, K, 2)),
+    ``grow`` (K,) or (M, K) [m].
 
     The swept box (:func:`controllers.navigation.footprint.swing_distance`): along the line
     between the footholds, ``|line| + 2 (l cos delta + w sin delta)`` long and ``2 (w cos delta
@@ -221,12 +222,14 @@ def swing_values(
     n = np.maximum(1, np.ceil(box / cover.spacing - 1e-9)).astype(int)
     radius = np.hypot(half_w, 0.5 * box / n)
     # broad phase: the box lies within hypot(ext, half_w) of the segment
-    cx = centres[None, :, 0] - x0[:, None]
-    cy = centres[None, :, 1] - y0[:, None]
+    per_row = centres.ndim == 3
+    cx = (centres[..., 0] if per_row else centres[None, :, 0]) - x0[:, None]
+    cy = (centres[..., 1] if per_row else centres[None, :, 1]) - y0[:, None]
     n2 = np.maximum(span * span, 1e-18)[:, None]
     u = np.clip((cx * sx[:, None] + cy * sy[:, None]) / n2, 0.0, 1.0)
     gap = np.hypot(cx - u * sx[:, None], cy - u * sy[:, None])
-    lower = gap - table.reach[None, :] - (ext + radius)[:, None] - grow[None, :]
+    grow2 = grow if grow.ndim == 2 else grow[None, :]
+    lower = gap - table.reach[None, :] - (ext + radius)[:, None] - grow2
     best = lower.min(axis=1)
     mi, ki = np.nonzero(lower < cap)
     if not len(mi):
@@ -240,9 +243,10 @@ def swing_values(
     off = frac * box[mi][:, None]
     px = (mx[mi][:, None] + ca[:, None] * off).ravel()
     py = (my[mi][:, None] + sa[:, None] * off).ravel()
-    ctr = np.repeat(centres[ki], nmax, axis=0)
+    ctr = np.repeat(centres[mi, ki] if per_row else centres[ki], nmax, axis=0)
     d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, nmax), table)
-    val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - grow[ki]
+    g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
+    val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
     far = np.where(lower < cap, np.inf, np.maximum(lower, cap))

@@ -32,61 +32,25 @@ import numpy as np
 
 from controllers.angles import wrap
 from controllers.navigation.cover import sole_values, swing_values
-from controllers.navigation.footstep_map import FootstepMap, Side, other_side
-from controllers.navigation.lattice import STOP, Lattice, admissible, admissible_pairs
+from controllers.navigation.footstep_map import Side, other_side
+from controllers.navigation.lattice import STOP, Lattice, admissible
 from controllers.navigation.search_data import (
     DECAYING,
     NO_VIOLATION,
     REFUSED,
-    SAFE,
-    UNSAFE,
+    Moves,
     Problem,
     Stances,
     Weights,
     beyond,
     hold_check,
     root,
+    stage_cost,
+    step_tier,
 )
+from controllers.navigation.search_sequences import evaluate_layers
 
 _BIN = (0.03, 0.03, 0.05, 0.04)  # state bins: centre x, y [m], heading [rad], length [m]
-
-
-@dataclass(frozen=True)
-class Moves:
-    """The terms of a step with each command of a lattice that do not depend on the stance
-    (computed once per lattice and map: the search gathers them by command instead of
-    recomputing them for every stance). ``terms`` (8, L): forward advance [m], heading change
-    (gain x dphi) [rad], heading bias [rad], lateral offset from a left / right stance [m],
-    step length [m], turn cost and side cost [m] (:class:`Weights`)."""
-
-    terms: np.ndarray
-
-    @staticmethod
-    def of(cmds: Lattice, fmap: FootstepMap, w: Weights) -> Moves:
-        """The terms of ``cmds`` on ``fmap`` with the weights ``w`` (kept on the lattice)."""
-        cache = cmds.__dict__.setdefault("_moves", {})
-        out = cache.get((fmap, w))
-        if out is None:
-            out = cache[(fmap, w)] = Moves._build(cmds, fmap, w)
-        return out
-
-    @staticmethod
-    def _build(cmds: Lattice, fmap: FootstepMap, w: Weights) -> Moves:
-        place = cmds.in_place
-        fwd = fmap.step_length + fmap.length_gain * (cmds.length - fmap.nominal_length)
-        rows = [
-            np.where(place, 0.0, fwd),
-            fmap.heading_gain * cmds.dphi,
-            np.where(place, 0.0, fmap.heading_bias),
-        ]
-        for stance in ("left", "right"):  # the swing foot is the other one
-            base = -fmap.step_width if stance == "left" else fmap.step_width
-            lateral = cmds.signed_side(other_side(stance))
-            rows.append(base + fmap.side_gain * np.where(place, 0.0, lateral))
-        rows.append(np.where(place, 0.0, cmds.length))
-        rows.append(w.turn * np.abs(cmds.dphi))
-        rows.append(w.side * cmds.side**2)  # (the sign of the offset squares away)
-        return Moves(np.array(rows, float).reshape(8, len(cmds)))
 
 
 def advance(
@@ -118,12 +82,7 @@ def advance(
     prog, err, path_heading = problem.path.project_xy(cx, cy, near=parents.progress[pidx])
     psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
     p_length = parents.length[pidx]
-    stage = (
-        w.track * (err * err + w.heading * psi * psi)
-        + turn_cost
-        + side_cost
-        + w.length_change * (length - p_length) ** 2
-    )
+    stage = stage_cost(w, err, psi, turn_cost, side_cost, length - p_length)
     if depth == problem.depth + 1 and w.detour > 0.0:
         stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
     bar = sole_values(
@@ -142,9 +101,7 @@ def advance(
     decays = np.all(bar >= (1.0 - problem.gamma) * parents.other_bar[pidx], axis=1)
     unsafe = safety < 0.0
     viol = np.where(unsafe & (p_viol == NO_VIOLATION), depth, p_viol)
-    tier = np.where(
-        unsafe, np.maximum(p_tier, UNSAFE), np.where(decays, p_tier, np.maximum(p_tier, SAFE))
-    )
+    tier = np.maximum(p_tier, step_tier(unsafe, decays))
     if ok is not None:
         tier = np.where(ok, tier, REFUSED)
     out = Stances(
@@ -287,26 +244,11 @@ def beam_search(
 
 
 def evaluate(problem: Problem, start: Stances, side: Side, sequences: list[Lattice]) -> Result:
-    """The explicit ``sequences`` (``sequences[j]`` (S,) the commands of step ``j + 1``,
-    ``depth + 1`` of them, the terminal stop last) from ``start`` (stance foot ``side``), each
-    step checked as the beam's; an inadmissible command makes its sequence :data:`REFUSED`.
-    ``best`` is the best of them."""
-    fmap, w, lim = problem.fmap, problem.weights, problem.limits
-    n = len(sequences[0])
-    layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
-    parents, pidx, rows = start, np.zeros(n, int), np.arange(n)
-    bad = np.zeros(n, bool)
-    for depth in range(1, problem.depth + 2):
-        first = problem.step_index + depth - 1 < lim.first_side_step
-        more = sequences[depth - 1]
-        bad |= ~admissible_pairs(more, parents.length[pidx], lim, first=first)
-        moves = Moves.of(more, fmap, w).terms
-        kids, _, _ = advance(problem, parents, side, pidx, moves, depth, rows, ok=~bad)
-        if depth == problem.depth + 1:
-            kids = hold_check(problem, kids, depth)
-        layers.append((kids, more))
-        parents, pidx, side = kids, rows, other_side(side)
-    return Result(tuple(layers), int(_order(parents, problem.progress0)[0]), False)
+    """Explicit sequences only (see :func:`beam_search`'s ``extra``;
+    :func:`~controllers.navigation.search_sequences.evaluate_layers`): ``best`` is the best
+    of them."""
+    layers, best = evaluate_layers(problem, start, side, sequences)
+    return Result(tuple(layers), best, False)
 
 
 def total_cost(st: Stances, progress0: float) -> np.ndarray:

@@ -14,7 +14,8 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
-from controllers.navigation.footstep_map import FootstepMap, Side
+from controllers.navigation.footstep_map import FootstepMap, Side, other_side
+from controllers.navigation.lattice import Lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.route import RouteField
@@ -111,6 +112,70 @@ class Stances:
 
 
 _STANCE_FIELDS = tuple(f.name for f in fields(Stances))
+
+
+def stage_cost(
+    w: Weights,
+    err: np.ndarray,
+    psi: np.ndarray,
+    turn_cost: np.ndarray,
+    side_cost: np.ndarray,
+    length_change: np.ndarray,
+) -> np.ndarray:
+    """A step's stage cost [m] (:class:`Weights`), any shape: cross-track ``err`` [m] and
+    heading error ``psi`` [rad] at its walking centre, the command's turn and side costs
+    (:class:`Moves`) and its length change [m]."""
+    return (
+        w.track * (err * err + w.heading * psi * psi)
+        + turn_cost
+        + side_cost
+        + w.length_change * length_change**2
+    )
+
+
+def step_tier(unsafe: np.ndarray, decays: np.ndarray) -> np.ndarray:
+    """The tier a step alone gives its sequence (a sequence's tier is the worst of its
+    steps'): :data:`UNSAFE` if not safe, else :data:`SAFE` if its barriers do not decay, else
+    :data:`DECAYING`."""
+    return np.where(unsafe, UNSAFE, np.where(decays, DECAYING, SAFE))
+
+
+@dataclass(frozen=True)
+class Moves:
+    """The terms of a step with each command of a lattice that do not depend on the stance
+    (computed once per lattice and map: the search gathers them by command instead of
+    recomputing them for every stance). ``terms`` (8, L): forward advance [m], heading change
+    (gain x dphi) [rad], heading bias [rad], lateral offset from a left / right stance [m],
+    step length [m], turn cost and side cost [m] (:class:`Weights`)."""
+
+    terms: np.ndarray
+
+    @staticmethod
+    def of(cmds: Lattice, fmap: FootstepMap, w: Weights) -> Moves:
+        """The terms of ``cmds`` on ``fmap`` with the weights ``w`` (kept on the lattice)."""
+        cache = cmds.__dict__.setdefault("_moves", {})
+        out = cache.get((fmap, w))
+        if out is None:
+            out = cache[(fmap, w)] = Moves._build(cmds, fmap, w)
+        return out
+
+    @staticmethod
+    def _build(cmds: Lattice, fmap: FootstepMap, w: Weights) -> Moves:
+        place = cmds.in_place
+        fwd = fmap.step_length + fmap.length_gain * (cmds.length - fmap.nominal_length)
+        rows = [
+            np.where(place, 0.0, fwd),
+            fmap.heading_gain * cmds.dphi,
+            np.where(place, 0.0, fmap.heading_bias),
+        ]
+        for stance in ("left", "right"):  # the swing foot is the other one
+            base = -fmap.step_width if stance == "left" else fmap.step_width
+            lateral = cmds.signed_side(other_side(stance))
+            rows.append(base + fmap.side_gain * np.where(place, 0.0, lateral))
+        rows.append(np.where(place, 0.0, cmds.length))
+        rows.append(w.turn * np.abs(cmds.dphi))
+        rows.append(w.side * cmds.side**2)  # (the sign of the offset squares away)
+        return Moves(np.array(rows, float).reshape(8, len(cmds)))
 
 
 def root(

@@ -1,0 +1,141 @@
+"""Explicit sequences checked as the beam checks its own (:mod:`controllers.navigation.search`),
+all their steps at once.
+
+The horizon planner checks a few given plans besides its beam (the previous plan shifted, a
+stop, the refinements of the beam's best, the unavoidable backups). Their commands are known
+in advance, so only what chains from step to step is computed step by step: the footholds
+(each from the last) and their progress on the path (the projection searches about the
+parent's progress). Everything else, the barriers of every sole and swing at every depth, the
+costs, tiers, first violations and worst values, is computed once over all depths
+((depth + 1) x S rows), with the same formulas as :func:`~controllers.navigation.search.
+advance` (:func:`~controllers.navigation.search_data.stage_cost`, :func:`~controllers.
+navigation.search_data.step_tier`), so a sequence gets the same floats either way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.angles import wrap
+from controllers.navigation.cover import sole_values, swing_values
+from controllers.navigation.footstep_map import Side, other_side
+from controllers.navigation.lattice import STOP, Lattice, length_change_ok, static_ok
+from controllers.navigation.search_data import (
+    NO_VIOLATION,
+    REFUSED,
+    Moves,
+    Problem,
+    Stances,
+    beyond,
+    hold_check,
+    stage_cost,
+    step_tier,
+)
+
+__all__ = ["evaluate_layers"]
+
+
+def evaluate_layers(
+    problem: Problem, start: Stances, side: Side, sequences: list[Lattice]
+) -> tuple[list[tuple[Stances, Lattice]], int]:
+    """The layers (root first) of the explicit ``sequences`` (``sequences[j]`` (S,) the
+    commands of step ``j + 1``, ``problem.depth + 1`` of them, the terminal stop last) from the
+    one-stance ``start`` (stance foot ``side``), and the index of the best sequence (ranked as
+    the beam ranks). A command the walker refuses makes its sequence :data:`REFUSED`."""
+    fmap, w, lim, t = problem.fmap, problem.weights, problem.limits, problem.table
+    n, depths = len(sequences[0]), len(sequences)
+    allc = Lattice.concat(*sequences)  # (J n,), depth-major
+    terms = Moves.of(allc, fmap, w).terms.reshape(8, depths, n)
+    length = terms[5]
+    # admissible: the walker's static rules, then the length change from the previous step
+    first = problem.step_index + np.arange(depths) < lim.first_side_step
+    ok = static_ok(allc, lim).reshape(depths, n)
+    if first.any():
+        ok = np.where(first[:, None], static_ok(allc, lim, first=True).reshape(depths, n), ok)
+    root0 = np.zeros(n, int)
+    prev = np.vstack((start.length[root0][None, :], length[:-1]))
+    ok &= length_change_ok(allc.length.reshape(depths, n), prev, lim)
+    bad = np.logical_or.accumulate(~ok, axis=0)
+    # the footholds and their walking centres' progress, step by step
+    x, y, h = (np.empty((depths + 2, n)) for _ in range(3))  # rows: other foot, root, steps
+    x[0], y[0], h[0] = start.ox[root0], start.oy[root0], start.oh[root0]
+    x[1], y[1], h[1] = start.x[root0], start.y[root0], start.h[root0]
+    cx, cy, prog, err, head = (np.empty((depths, n)) for _ in range(5))
+    near, stance = start.progress[root0], side
+    for j in range(depths):
+        phi = h[j + 1] + terms[1, j] + terms[2, j]
+        c, s = np.cos(phi), np.sin(phi)
+        oy_ = terms[3, j] if stance == "left" else terms[4, j]
+        x[j + 2] = x[j + 1] + c * terms[0, j] - s * oy_
+        y[j + 2] = y[j + 1] + s * terms[0, j] + c * oy_
+        h[j + 2] = phi
+        half = (0.5 if stance == "left" else -0.5) * fmap.step_width  # (centre_of)
+        cx[j], cy[j] = x[j + 2] - half * s, y[j + 2] + half * c
+        prog[j], err[j], head[j] = problem.path.project_xy(cx[j], cy[j], near=near)
+        near, stance = prog[j], other_side(stance)
+    # everything else over all depths at once
+    phi = h[2:]
+    psi = wrap(phi - (head - np.arctan2(err, w.lookahead)))
+    stage = stage_cost(w, err, psi, terms[6], terms[7], length - prev)
+    if depths == problem.depth + 1 and w.detour > 0.0:  # the cost beyond the horizon
+        centre = np.column_stack((cx[-1], cy[-1]))
+        stage[-1] = stage[-1] + w.detour * beyond(problem, centre, depths)
+    cost = np.add.accumulate(np.vstack((start.cost[root0][None, :], stage)), axis=0)[1:]
+    ks = np.arange(1, depths + 1)
+    xs, ys, hs = x[2:].ravel(), y[2:].ravel(), phi.ravel()  # depth-major, as ``allc``
+    bar = sole_values(
+        xs,
+        ys,
+        hs,
+        t,
+        np.repeat(t.centres[ks], n, axis=0),
+        np.repeat(problem.grow_sole[ks], n, axis=0),
+        problem.cover,
+        problem.cap,
+    )
+    clear = swing_values(
+        (x[:-2].ravel(), y[:-2].ravel(), h[:-2].ravel()),
+        (xs, ys, hs),
+        t,
+        np.repeat(t.mids[ks], n, axis=0),
+        np.repeat(problem.grow_swing[ks], n, axis=0),
+        problem.cover,
+    )
+    bars = np.vstack(
+        (start.other_bar[root0][None], start.bar[root0][None], bar.reshape(depths, n, -1))
+    )  # (J + 2, S, K): the other foot's, the stance's, then each step's
+    safety = np.minimum(bar.min(axis=1, initial=np.inf), clear).reshape(depths, n)
+    decays = np.all(bars[2:] >= (1.0 - problem.gamma) * bars[:-2], axis=2)
+    unsafe = safety < 0.0
+    tier = np.maximum.accumulate(
+        np.vstack((start.tier[root0][None, :], step_tier(unsafe, decays))), axis=0
+    )[1:]
+    tier = np.where(bad, REFUSED, tier)
+    worst = np.minimum.accumulate(np.vstack((start.worst[root0][None, :], safety)), axis=0)[1:]
+    layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
+    viol, rows = start.viol[root0], np.arange(n)
+    for j in range(depths):
+        viol = np.where(unsafe[j] & (viol == NO_VIOLATION), j + 1, viol)
+        st = Stances(
+            x=x[j + 2],
+            y=y[j + 2],
+            h=h[j + 2],
+            ox=x[j + 1],
+            oy=y[j + 1],
+            oh=h[j + 1],
+            length=length[j],
+            bar=bars[j + 2],
+            other_bar=bars[j + 1],
+            cost=cost[j],
+            progress=prog[j],
+            tier=tier[j],
+            viol=viol,
+            worst=worst[j],
+            parent=root0 if j == 0 else rows,
+            command=rows,
+        )
+        if j == depths - 1:
+            st = hold_check(problem, st, depths)
+        layers.append((st, sequences[j]))
+    final = layers[-1][0]
+    return layers, int(np.lexsort(final.score(problem.progress0))[0])
