@@ -33,7 +33,7 @@ from controllers.angles import wrap
 from controllers.navigation.distance import signed_distance
 from controllers.navigation.foot import FootGeometry
 from controllers.navigation.footprint import obstacle_speed
-from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.obstacles import ConstantVelocity, Obstacle
 
 _ZERO_SWING = 1e-6  # [m] a swing shorter than this keeps the sole's own yaw (an in-place pair)
 
@@ -62,6 +62,48 @@ class SoleCover:
 
 
 @dataclass(frozen=True)
+class ObstacleArrays:
+    """What :class:`ObstacleTable` needs of K obstacles that does not change with time (kept
+    by the planner between decisions: the obstacles change only when they are set).
+
+    Attributes:
+        centres: (K, 2) centres at time 0 [m]; axes (K, 2) semi-axes [m]; yaw (K,) [rad].
+        circle, moving (K,) bool; reach (K,) the larger semi-axis [m]; speed (K,) [m/s].
+        linear: (K,) bool, moving at a constant ``velocity`` (K, 2) [m/s] (0 elsewhere).
+    """
+
+    centres: np.ndarray
+    axes: np.ndarray
+    yaw: np.ndarray
+    circle: np.ndarray
+    reach: np.ndarray
+    speed: np.ndarray
+    moving: np.ndarray
+    linear: np.ndarray
+    velocity: np.ndarray
+
+    @staticmethod
+    def of(obstacles: Sequence[Obstacle]) -> ObstacleArrays:
+        k = len(obstacles)
+        axes = np.array([o.ellipse.semi_axes for o in obstacles], float).reshape(k, 2)
+        linear = np.array([isinstance(o.motion, ConstantVelocity) for o in obstacles], bool)
+        velocity = np.zeros((k, 2))
+        for i in np.flatnonzero(linear):
+            velocity[i] = np.asarray(obstacles[i].motion.velocity, dtype=float)
+        return ObstacleArrays(
+            centres=np.array([o.ellipse.center for o in obstacles], float).reshape(k, 2),
+            axes=axes,
+            yaw=np.array([o.ellipse.yaw for o in obstacles], float),
+            circle=axes[:, 0] == axes[:, 1],
+            reach=axes.max(axis=1) if k else np.zeros(0),
+            speed=np.array([obstacle_speed(o) for o in obstacles], float),
+            moving=np.array([o.moving for o in obstacles], bool),
+            linear=linear,
+            velocity=velocity,
+        )
+
+
+@dataclass(frozen=True)
 class ObstacleTable:
     """The obstacles of one decision as arrays (K obstacles), and their predicted centres.
 
@@ -86,29 +128,37 @@ class ObstacleTable:
 
     @staticmethod
     def of(
-        obstacles: Sequence[Obstacle], now: float, step_time: float, depth: int
+        obstacles: Sequence[Obstacle],
+        now: float,
+        step_time: float,
+        depth: int,
+        arrays: ObstacleArrays | None = None,
     ) -> ObstacleTable:
-        """The table for touchdowns ``j = 0..depth`` after ``now`` [s]."""
+        """The table for touchdowns ``j = 0..depth`` after ``now`` [s]; ``arrays``: the
+        obstacles' fixed arrays if kept (:meth:`ObstacleArrays.of` of ``obstacles``)."""
+        fixed = ObstacleArrays.of(obstacles) if arrays is None else arrays
         k = len(obstacles)
         times = now + step_time * np.arange(depth + 1)
-        centres = np.zeros((depth + 1, k, 2))
-        mids = np.zeros((depth + 1, k, 2))
-        for i, o in enumerate(obstacles):
-            if o.moving:
-                centres[:, i] = [o.center_at(float(t)) for t in times]
-                mids[:, i] = [o.center_at(float(t) - 0.5 * step_time) for t in times]
-            else:
-                centres[:, i] = mids[:, i] = o.ellipse.center
-        axes = np.array([o.ellipse.semi_axes for o in obstacles], float).reshape(k, 2)
+        centres = np.broadcast_to(fixed.centres, (depth + 1, k, 2)).copy()
+        mids = centres.copy()
+        if fixed.linear.any():  # constant velocity: the centre plus velocity x time
+            i = np.flatnonzero(fixed.linear)
+            v = fixed.velocity[None, i, :]
+            centres[:, i] = fixed.centres[None, i] + v * times[:, None, None]
+            mids[:, i] = fixed.centres[None, i] + v * (times - 0.5 * step_time)[:, None, None]
+        for i in np.flatnonzero(fixed.moving & ~fixed.linear):
+            o = obstacles[i]
+            centres[:, i] = [o.center_at(float(t)) for t in times]
+            mids[:, i] = [o.center_at(float(t) - 0.5 * step_time) for t in times]
         return ObstacleTable(
             centres=centres,
             mids=mids,
-            axes=axes,
-            yaw=np.array([o.ellipse.yaw for o in obstacles], float),
-            circle=axes[:, 0] == axes[:, 1],
-            reach=axes.max(axis=1) if k else np.zeros(0),
-            speed=np.array([obstacle_speed(o) for o in obstacles], float),
-            moving=np.array([o.moving for o in obstacles], bool),
+            axes=fixed.axes,
+            yaw=fixed.yaw,
+            circle=fixed.circle,
+            reach=fixed.reach,
+            speed=fixed.speed,
+            moving=fixed.moving,
             index=np.arange(k),
         )
 

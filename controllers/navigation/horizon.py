@@ -38,7 +38,7 @@ import numpy as np
 from controllers.navigation.candidates import known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
-from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
+from controllers.navigation.cover import ObstacleArrays, ObstacleTable, SoleCover, sole_values
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
@@ -91,6 +91,7 @@ class HorizonPlanner:
         self.limits = limits if limits is not None else StepLimits()
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)
+        self._arrays = ObstacleArrays.of(self.obstacles)  # their fixed arrays, kept
         self.path = path
         self._routes = RouteCache()  # the detour field (route), kept between decisions
         self.set_config(config)
@@ -137,6 +138,7 @@ class HorizonPlanner:
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
+        self._arrays = ObstacleArrays.of(self.obstacles)
         self._routes.clear()
         self._edited = True
 
@@ -161,7 +163,7 @@ class HorizonPlanner:
     def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
         """(K,) the sole barrier [m] of ``step`` at time ``time`` [s] (as a step placed then
         is checked: disc cover, map error, margin, the obstacle's motion over a step)."""
-        table = ObstacleTable.of(self.obstacles, time, self.footstep_map.step_time, 0)
+        table = ObstacleTable.of(self.obstacles, time, self.footstep_map.step_time, 0, self._arrays)
         fmap, cfg = self.footstep_map, self.config
         grow = growth(self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, 0)[0][0]
         b = sole_values(
@@ -244,7 +246,8 @@ class HorizonPlanner:
         path."""
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
         n = cfg.horizon
-        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, n + 1 + cfg.hold_steps)
+        depth = n + 1 + cfg.hold_steps
+        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, depth, self._arrays)
         sole, swing = growth(
             self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, n + cfg.hold_steps, n + 1
         )

@@ -72,13 +72,14 @@ class RouteField:
         cells = np.column_stack((cx.ravel(), cy.ravel()))
         free = np.ones(len(cells), bool)
         need = radius - 0.5 * _SQRT2 * h  # blocked: no point of the cell is far enough out
-        for o in obstacles:
-            e = o.ellipse
-            near = np.hypot(*(cells - np.asarray(e.center)).T) - max(e.semi_axes) < need
-            if near.any():
-                d = signed_distance(cells[near], e.center, e.semi_axes, e.yaw)
-                idx = np.flatnonzero(near)
-                free[idx[d < need]] = False
+        if obstacles:  # every (obstacle, cell) pair at once, the exact distance where near
+            ctr = np.array([o.ellipse.center for o in obstacles], float)
+            axes = np.array([o.ellipse.semi_axes for o in obstacles], float)
+            yaw = np.array([o.ellipse.yaw for o in obstacles], float)
+            gap = np.hypot(cells[None, :, 0] - ctr[:, 0, None], cells[None, :, 1] - ctr[:, 1, None])
+            ki, ci = np.nonzero(gap - axes.max(axis=1)[:, None] < need)
+            d = signed_distance(cells[ci], ctr[ki], axes[ki], yaw[ki])
+            free[ci[d < need]] = False
         self.free = free.reshape(ny, nx)
         goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
         ok = self.free[goals[:, 0], goals[:, 1]]
