@@ -91,7 +91,7 @@ class HorizonPlanner:
         self.limits = limits if limits is not None else StepLimits()
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)
-        self._arrays = ObstacleArrays.of(self.obstacles)  # their fixed arrays, kept
+        self._kept: tuple[tuple[Obstacle, ...], ObstacleArrays] | None = None
         self.path = path
         self._routes = RouteCache()  # the detour field (route), kept between decisions
         self.set_config(config)
@@ -138,7 +138,6 @@ class HorizonPlanner:
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
-        self._arrays = ObstacleArrays.of(self.obstacles)
         self._routes.clear()
         self._edited = True
 
@@ -147,6 +146,12 @@ class HorizonPlanner:
         self._plan = None
         self._routes.clear()
         self._edited = True
+
+    def _arrays(self) -> ObstacleArrays:
+        """The obstacles' fixed arrays, kept while ``self.obstacles`` is the same tuple."""
+        if self._kept is None or self._kept[0] is not self.obstacles:
+            self._kept = (self.obstacles, ObstacleArrays.of(self.obstacles))
+        return self._kept[1]
 
     # --- the barrier --------------------------------------------------------------------------
     @property
@@ -163,7 +168,9 @@ class HorizonPlanner:
     def barrier_values(self, step: Footstep, time: float) -> np.ndarray:
         """(K,) the sole barrier [m] of ``step`` at time ``time`` [s] (as a step placed then
         is checked: disc cover, map error, margin, the obstacle's motion over a step)."""
-        table = ObstacleTable.of(self.obstacles, time, self.footstep_map.step_time, 0, self._arrays)
+        table = ObstacleTable.of(
+            self.obstacles, time, self.footstep_map.step_time, 0, self._arrays()
+        )
         fmap, cfg = self.footstep_map, self.config
         grow = growth(self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, 0)[0][0]
         b = sole_values(
@@ -247,7 +254,7 @@ class HorizonPlanner:
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
         n = cfg.horizon
         depth = n + 1 + cfg.hold_steps
-        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, depth, self._arrays)
+        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, depth, self._arrays())
         sole, swing = growth(
             self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, n + cfg.hold_steps, n + 1
         )

@@ -26,7 +26,7 @@ followed by a step in place (the terminal condition: the plan ends in a stance i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -38,6 +38,7 @@ from controllers.navigation.search_data import (
     DECAYING,
     NO_VIOLATION,
     REFUSED,
+    SAFE,
     Moves,
     Problem,
     Stances,
@@ -191,6 +192,28 @@ def _prune(st: Stances, cx: np.ndarray, cy: np.ndarray, beam: int, progress0: fl
     return st.take(keep)
 
 
+def _hold_best(problem: Problem, st: Stances, depth: int, first: int = 16) -> Stances:
+    """``st`` (the last layer) with its held stances checked (:func:`hold_check`) in rank
+    order, until a plan safe when held is found: the hold only lowers a safe plan's tier, so
+    that plan is the best of all and the rows after it, left unchecked, cannot rank first.
+    Once the safe plans run out, all the rest is checked."""
+    if problem.hold <= 0 or not problem.table.moving.any() or not len(st):
+        return st
+    order = _order(st, problem.progress0)
+    tier, viol, worst = st.tier.copy(), st.viol.copy(), st.worst.copy()
+    done, n = 0, first
+    while done < len(order):
+        idx = order[done : done + n]
+        if st.tier[idx[0]] > SAFE:  # no safe plan left: every key may change
+            idx = order[done:]
+        held = hold_check(problem, st.take(idx), depth)
+        tier[idx], viol[idx], worst[idx] = held.tier, held.viol, held.worst
+        if np.any(held.tier <= SAFE):
+            break
+        done, n = done + len(idx), 4 * n
+    return replace(st, tier=tier, viol=viol, worst=worst)
+
+
 def beam_search(
     problem: Problem,
     start: Stances,
@@ -225,7 +248,7 @@ def beam_search(
         moves = Moves.of(lat, fmap, w).terms[:, cidx]
         kids, cx, cy = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
         if last:
-            kids = hold_check(problem, kids, depth)
+            kids = _hold_best(problem, kids, depth)
         elif not constrained and len(kids):
             total = kids.cost - (kids.progress - problem.progress0)
             free = kids.tier == DECAYING
