@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.angles import wrap
-from controllers.navigation.distance import signed_distance
+from controllers.navigation.distance import BROAD_SLACK, broad_gap, signed_distance
 from controllers.navigation.foot import FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle
@@ -217,8 +217,8 @@ def sole_values(
     grow2 = grow if grow.ndim == 2 else grow[None, :]
     cx = centres[..., 0] if per_row else centres[None, :, 0]
     cy = centres[..., 1] if per_row else centres[None, :, 1]
-    lower = np.hypot(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
-    mi, ki = np.nonzero(lower < cap)
+    lower = broad_gap(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
+    mi, ki = np.nonzero(lower < cap + BROAD_SLACK)
     if not len(mi):
         return out
     n = len(cover.offsets)
@@ -240,11 +240,14 @@ def swing_values(
     grow: np.ndarray,
     cover: SoleCover,
     cap: float = 0.0,
+    skip_above: float = math.inf,
 ) -> np.ndarray:
     """(M,) the smallest clearance [m] over the obstacles of a sole swinging from ``start`` to
     ``end`` (``(x, y, heading)`` (M,) each), exact where below ``cap`` [m] (elsewhere a lower
     bound ``>= cap``); ``centres`` (K, 2) at the swing's middle (or per swing (M, K, 2)),
-    ``grow`` (K,) or (M, K) [m].
+    ``grow`` (K,) or (M, K) [m]. ``skip_above`` [m]: a swing whose clearance is certainly at
+    least this (:func:`_swing_bound`) is not computed and reads ``inf`` (for a caller that
+    takes the least of it and values below ``skip_above``).
 
     The swept box (:func:`controllers.navigation.footprint.swing_distance`): along the line
     between the footholds, ``|line| + 2 (l cos delta + w sin delta)`` long and ``2 (w cos delta
@@ -258,6 +261,22 @@ def swing_values(
     out = np.full(m, np.inf)
     if not (m and k):
         return out
+    if skip_above < math.inf:
+        keep = _swing_bound(start, end, table, centres, grow, cover) < skip_above
+        if not keep.all():
+            if keep.any():  # (each swing's value is computed on its own: the same floats)
+                rows = centres[keep] if centres.ndim == 3 else centres
+                more = grow[keep] if grow.ndim == 2 else grow
+                out[keep] = swing_values(
+                    tuple(a[keep] for a in start),
+                    tuple(a[keep] for a in end),
+                    table,
+                    rows,
+                    more,
+                    cover,
+                    cap,
+                )
+            return out
     sx, sy = x1 - x0, y1 - y0
     span = np.hypot(sx, sy)
     still = span < _ZERO_SWING
@@ -277,11 +296,12 @@ def swing_values(
     cy = (centres[..., 1] if per_row else centres[None, :, 1]) - y0[:, None]
     n2 = np.maximum(span * span, 1e-18)[:, None]
     u = np.clip((cx * sx[:, None] + cy * sy[:, None]) / n2, 0.0, 1.0)
-    gap = np.hypot(cx - u * sx[:, None], cy - u * sy[:, None])
+    gap = broad_gap(cx - u * sx[:, None], cy - u * sy[:, None])
     grow2 = grow if grow.ndim == 2 else grow[None, :]
     lower = gap - table.reach[None, :] - (ext + radius)[:, None] - grow2
     best = lower.min(axis=1)
-    mi, ki = np.nonzero(lower < cap)
+    near = lower < cap + BROAD_SLACK
+    mi, ki = np.nonzero(near)
     if not len(mi):
         return np.maximum(best, cap)
     nmax = int(n[mi].max())
@@ -299,5 +319,31 @@ def swing_values(
     val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
-    far = np.where(lower < cap, np.inf, np.maximum(lower, cap))
+    far = np.where(near, np.inf, np.maximum(lower, cap))
     return np.minimum(exact, far).min(axis=1)
+
+
+def _swing_bound(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray],
+    end: tuple[np.ndarray, np.ndarray, np.ndarray],
+    table: ObstacleTable,
+    centres: np.ndarray,
+    grow: np.ndarray,
+    cover: SoleCover,
+) -> np.ndarray:
+    """(M,) a cheap lower bound [m] of :func:`swing_values` (below it by a little more than
+    :data:`~controllers.navigation.distance.BROAD_SLACK`): every point of the swept box lies
+    within ``|line| / 2 + E + hypot(E, spacing / 2)`` of the footholds' midpoint, ``E =
+    hypot(l, w)`` bounding both the box's reach beyond a foothold and its half width."""
+    x0, y0, _ = start
+    x1, y1, _ = end
+    e = math.hypot(cover.half_length, cover.half_width)
+    reach = e + math.hypot(e, 0.5 * cover.spacing) * (1.0 + 1e-6)
+    half = 0.5 * broad_gap(x1 - x0, y1 - y0)
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    per_row = centres.ndim == 3
+    cx = (centres[..., 0] if per_row else centres[None, :, 0]) - mx[:, None]
+    cy = (centres[..., 1] if per_row else centres[None, :, 1]) - my[:, None]
+    grow2 = grow if grow.ndim == 2 else grow[None, :]
+    gap = broad_gap(cx, cy) - table.reach[None, :] - grow2
+    return gap.min(axis=1) - half - reach - BROAD_SLACK

@@ -33,6 +33,18 @@ _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 _SMALL = 512  # up to this many points _root steps all at once (no index sets)
 
 
+BROAD_SLACK = 1e-9  # [m] a broad phase keeps pairs up to this much beyond its threshold
+
+
+def broad_gap(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """``sqrt(dx^2 + dy^2)`` [m] (any shape), for broad phases only: within an ulp or two of
+    ``np.hypot`` and several times cheaper per element on large arrays (measured 22 vs 136 us
+    on 5,280 elements), so a broad phase comparing it against its threshold plus
+    :data:`BROAD_SLACK` keeps every pair the exact test keeps (the few more it keeps get their
+    exact distance, at or beyond the threshold)."""
+    return np.sqrt(dx * dx + dy * dy)
+
+
 def _frame(points, centers, semi_axes, yaw):
     """Broadcast and flatten: ``(u, v, a, b, c, s, shape)``, |coordinates| in each ellipse's
     frame (``c, s``: cos and sin of the yaw, ``(u, v)`` unfolded by ``sign``)."""

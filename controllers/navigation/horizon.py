@@ -51,7 +51,7 @@ from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.route import ROUTE_AHEAD, RouteCache
-from controllers.navigation.search import Result, beam_search, evaluate
+from controllers.navigation.search import Result, beam_search, evaluate_groups
 from controllers.navigation.search_data import (
     SAFE,
     Problem,
@@ -212,10 +212,9 @@ class HorizonPlanner:
         problem = self.build_problem(step, time, here.progress)
         start = self.start(problem, step)
         ride, names = self._known_candidates(n)
-        result, known = beam_search(problem, start, step.side, self._lattices, cfg.beam, ride)
-        assert known is not None
+        result, _ = beam_search(problem, start, step.side, self._lattices, cfg.beam)
         post, post_names = self._refinements(result.commands(), n)
-        checked = evaluate(problem, start, step.side, post)
+        known, checked = evaluate_groups(problem, start, step.side, [ride, post])
         pick = choose(
             problem,
             start,

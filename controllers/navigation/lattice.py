@@ -50,6 +50,10 @@ class Lattice:
         """(L,) side offset [m] towards the ``swing`` foot (left positive)."""
         return self.side if swing == "left" else -self.side
 
+    def rows(self, lo: int, hi: int) -> Lattice:
+        """The commands ``lo:hi`` (views)."""
+        return Lattice(self.dphi[lo:hi], self.length[lo:hi], self.side[lo:hi], self.in_place[lo:hi])
+
     def take(self, index: np.ndarray) -> Lattice:
         """The commands at ``index`` (any integer array)."""
         return Lattice(self.dphi[index], self.length[index], self.side[index], self.in_place[index])

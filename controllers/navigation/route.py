@@ -28,7 +28,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from controllers.navigation.distance import signed_distance
+from controllers.navigation.distance import BROAD_SLACK, broad_gap, signed_distance
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 
@@ -76,8 +76,10 @@ class RouteField:
             ctr = np.array([o.ellipse.center for o in obstacles], float)
             axes = np.array([o.ellipse.semi_axes for o in obstacles], float)
             yaw = np.array([o.ellipse.yaw for o in obstacles], float)
-            gap = np.hypot(cells[None, :, 0] - ctr[:, 0, None], cells[None, :, 1] - ctr[:, 1, None])
-            ki, ci = np.nonzero(gap - axes.max(axis=1)[:, None] < need)
+            gap = broad_gap(
+                cells[None, :, 0] - ctr[:, 0, None], cells[None, :, 1] - ctr[:, 1, None]
+            )
+            ki, ci = np.nonzero(gap - axes.max(axis=1)[:, None] < need + BROAD_SLACK)
             d = signed_distance(cells[ci], ctr[ki], axes[ki], yaw[ki])
             free[ci[d < need]] = False
         self.free = free.reshape(ny, nx)

@@ -96,6 +96,7 @@ def advance(
         t.mids[depth],
         problem.grow_swing[depth],
         problem.cover,
+        skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
     p_viol, p_tier = parents.viol[pidx], parents.tier[pidx]
@@ -274,6 +275,26 @@ def evaluate(problem: Problem, start: Stances, side: Side, sequences: list[Latti
     return Result(tuple(layers), best, False)
 
 
+def evaluate_groups(
+    problem: Problem, start: Stances, side: Side, groups: list[list[Lattice]]
+) -> list[Result]:
+    """:func:`evaluate` of each group of sequences (each by depth, as ``sequences``), all in
+    one pass (the same floats as one pass per group: every row is computed on its own)."""
+    sizes = [len(g[0]) for g in groups]
+    joined = [Lattice.concat(*(g[j] for g in groups)) for j in range(len(groups[0]))]
+    layers, _ = evaluate_layers(problem, start, side, joined)
+    out, lo = [], 0
+    for n in sizes:
+        part = [layers[0]] + [
+            (st.rows(lo, lo + n, parent=j > 0), lat.rows(lo, lo + n))
+            for j, (st, lat) in enumerate(layers[1:])
+        ]
+        final = part[-1][0]
+        out.append(Result(tuple(part), int(_order(final, problem.progress0)[0]), False))
+        lo += n
+    return out
+
+
 def total_cost(st: Stances, progress0: float) -> np.ndarray:
     """(M,) the cost of finished sequences: stage costs less the progress made [m]."""
     return st.cost - (st.progress - progress0)
@@ -288,6 +309,7 @@ __all__ = [
     "advance",
     "beam_search",
     "evaluate",
+    "evaluate_groups",
     "root",
     "total_cost",
 ]

@@ -97,6 +97,15 @@ class Stances:
     def take(self, index: np.ndarray) -> Stances:
         return Stances(*[getattr(self, f)[index] for f in _STANCE_FIELDS])
 
+    def rows(self, lo: int, hi: int, *, parent: bool) -> Stances:
+        """Rows ``lo:hi`` of explicit sequences (views): ``command`` renumbered from 0, and
+        ``parent`` too if ``parent`` (the previous layer is cut the same way), else kept."""
+        out = {f: getattr(self, f)[lo:hi] for f in _STANCE_FIELDS}
+        out["command"] = np.arange(hi - lo)
+        if parent:
+            out["parent"] = np.arange(hi - lo)
+        return Stances(**out)
+
     def score(self, progress0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sort keys, best first under ``np.lexsort((k2, k1, tier))``: safe ones by cost less
         progress; those unsafe when held by the least overlap (to :data:`_OVERLAP_STEP`: out

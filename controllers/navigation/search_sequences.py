@@ -100,6 +100,7 @@ def evaluate_layers(
         np.repeat(t.mids[ks], n, axis=0),
         np.repeat(problem.grow_swing[ks], n, axis=0),
         problem.cover,
+        skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
     )
     bars = np.vstack(
         (start.other_bar[root0][None], start.bar[root0][None], bar.reshape(depths, n, -1))
