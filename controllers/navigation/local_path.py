@@ -74,8 +74,8 @@ class LocalPath:
         self, x: np.ndarray, y: np.ndarray, near: np.ndarray | None = None, window: int = 3
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`project` of the points ``(x, y)`` ((M,) each) [m]."""
-        seg_a, seg_d, seg2, seg_s, seg_ds, seg_h = self._segments()
-        nseg = len(seg2)
+        table, seg_s, seg_ds, seg_h = self._segments()
+        nseg = len(seg_s)
         if near is None:
             seg = np.broadcast_to(np.arange(nseg), (len(x), nseg))
         else:
@@ -83,24 +83,24 @@ class LocalPath:
             spacing = (s[-1] - s[0]) / nseg
             j0 = np.floor((np.asarray(near) - s[0]) / spacing).astype(int)
             seg = np.clip(j0[:, None] + np.arange(-window, window + 1)[None, :], 0, nseg - 1)
-        dx, dy = seg_d[0][seg], seg_d[1][seg]  # (M, W) each
-        rx = x[:, None] - seg_a[0][seg]
-        ry = y[:, None] - seg_a[1][seg]
+        ax, ay, sdx, sdy, seg2 = table  # per segment (S,) each
+        dx, dy = sdx[seg], sdy[seg]  # (M, W) each
+        rx = x[:, None] - ax[seg]
+        ry = y[:, None] - ay[seg]
         t = np.clip((rx * dx + ry * dy) / seg2[seg], 0.0, 1.0)
         ex, ey = rx - t * dx, ry - t * dy
         dist2 = ex * ex + ey * ey
-        k = np.argmin(dist2, axis=1)
-        rows = np.arange(len(x))
-        j = seg[rows, k]
-        progress = seg_s[j] + t[rows, k] * seg_ds[j]
-        cross = dx[rows, k] * ey[rows, k] - dy[rows, k] * ex[rows, k]
-        error = np.copysign(np.sqrt(dist2[rows, k]), cross)
+        flat = np.arange(len(x)) * seg.shape[1] + np.argmin(dist2, axis=1)  # the closest
+        j = seg.ravel()[flat]
+        progress = seg_s[j] + t.ravel()[flat] * seg_ds[j]
+        cross = sdx[j] * ey.ravel()[flat] - sdy[j] * ex.ravel()[flat]
+        error = np.copysign(np.sqrt(dist2.ravel()[flat]), cross)
         return progress, error, seg_h[j]
 
     def _segments(self) -> tuple:
-        """Per segment (S,): its start ``(x, y)``, direction ``(dx, dy)``, squared length
-        (floored), start arc length, arc length span and heading [rad]; computed once (the
-        path is fixed for a decision and projected at every step of the search)."""
+        """Per segment: (5, S) its start ``(x, y)``, direction ``(dx, dy)`` and squared length
+        (floored); (S,) its start arc length, arc length span and heading [rad]; computed once
+        (the path is fixed for a decision and projected at every step of the search)."""
         out = self.__dict__.get("_seg")
         if out is None:
             verts, s = self.vertices, self.s
@@ -108,9 +108,7 @@ class LocalPath:
             d = verts[1:] - a
             seg2 = np.maximum(d[:, 0] ** 2 + d[:, 1] ** 2, 1e-18)
             out = (
-                (a[:, 0].copy(), a[:, 1].copy()),
-                (d[:, 0].copy(), d[:, 1].copy()),
-                seg2,
+                np.array((a[:, 0], a[:, 1], d[:, 0], d[:, 1], seg2)),
                 s[:-1],
                 s[1:] - s[:-1],
                 np.arctan2(d[:, 1], d[:, 0]),
