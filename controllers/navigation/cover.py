@@ -195,6 +195,37 @@ def _pair_distance(points, ctr, k_index, table: ObstacleTable) -> np.ndarray:
     return out
 
 
+def _least_distance(
+    px: np.ndarray,
+    py: np.ndarray,
+    ctr: np.ndarray,
+    k_index: np.ndarray,
+    table: ObstacleTable,
+    limit: np.ndarray | None = None,
+) -> np.ndarray:
+    """(P,) the least exact signed distance [m] of each row of (P, n) disc centres ``px``,
+    ``py`` to obstacle ``k_index`` (P,) centred at ``ctr`` (P, 2); with ``limit`` (P,) [m], a
+    row whose discs are all at least that far reads ``inf``.
+
+    A disc is computed only if it can be the least: its lower bound (centre distance less the
+    larger semi-axis) is at most the row's least upper bound (centre distance less the smaller
+    one: the ellipse holds that disc), both widened by ``BROAD_SLACK``; the least of the
+    computed ones is then the least of all, the same float."""
+    dx = px - ctr[:, 0, None]
+    dy = py - ctr[:, 1, None]
+    gap = broad_gap(dx, dy)
+    lo = gap - (table.reach[k_index] + BROAD_SLACK)[:, None]
+    hi = gap - (table.axes[k_index].min(axis=1) - BROAD_SLACK)[:, None]
+    need = lo <= hi.min(axis=1, keepdims=True)
+    if limit is not None:
+        need &= lo < limit[:, None]
+    pi, di = np.nonzero(need)
+    out = np.full(px.shape, np.inf)
+    points = np.column_stack((px[pi, di], py[pi, di]))
+    out[pi, di] = _pair_distance(points, ctr[pi], k_index[pi], table)
+    return out.min(axis=1)
+
+
 def sole_values(
     x: np.ndarray,
     y: np.ndarray,
@@ -221,14 +252,13 @@ def sole_values(
     mi, ki = np.nonzero(lower < cap + BROAD_SLACK)
     if not len(mi):
         return out
-    n = len(cover.offsets)
     c, s = np.cos(heading[mi]), np.sin(heading[mi])
-    px = (x[mi, None] + c[:, None] * cover.offsets[None, :]).ravel()
-    py = (y[mi, None] + s[:, None] * cover.offsets[None, :]).ravel()
-    ctr = np.repeat(centres[mi, ki] if per_row else centres[ki], n, axis=0)
-    d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, n), table).reshape(-1, n)
+    px = x[mi, None] + c[:, None] * cover.offsets[None, :]
+    py = y[mi, None] + s[:, None] * cover.offsets[None, :]
+    ctr = centres[mi, ki] if per_row else centres[ki]
     g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
-    out[mi, ki] = np.minimum(d.min(axis=1) - cover.radius - g, cap)
+    d = _least_distance(px, py, ctr, ki, table, cap + cover.radius + g + BROAD_SLACK)
+    out[mi, ki] = np.minimum(d - cover.radius - g, cap)
     return out
 
 
@@ -311,12 +341,11 @@ def swing_values(
     mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     ca, sa = np.cos(along[mi]), np.sin(along[mi])
     off = frac * box[mi][:, None]
-    px = (mx[mi][:, None] + ca[:, None] * off).ravel()
-    py = (my[mi][:, None] + sa[:, None] * off).ravel()
-    ctr = np.repeat(centres[mi, ki] if per_row else centres[ki], nmax, axis=0)
-    d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, nmax), table)
+    px = mx[mi][:, None] + ca[:, None] * off
+    py = my[mi][:, None] + sa[:, None] * off
+    ctr = centres[mi, ki] if per_row else centres[ki]
     g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
-    val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - g
+    val = _least_distance(px, py, ctr, ki, table) - radius[mi] - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
     far = np.where(near, np.inf, np.maximum(lower, cap))

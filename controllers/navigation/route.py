@@ -68,19 +68,10 @@ class RouteField:
         )
         xs = self.origin[0] + h * np.arange(nx)
         ys = self.origin[1] + h * np.arange(ny)
-        cx, cy = np.meshgrid(xs, ys)
-        cells = np.column_stack((cx.ravel(), cy.ravel()))
-        free = np.ones(len(cells), bool)
         need = radius - 0.5 * _SQRT2 * h  # blocked: no point of the cell is far enough out
-        if obstacles:  # every (obstacle, cell) pair at once, the exact distance where near
-            ctr = np.array([o.ellipse.center for o in obstacles], float)
-            axes = np.array([o.ellipse.semi_axes for o in obstacles], float)
-            yaw = np.array([o.ellipse.yaw for o in obstacles], float)
-            gap = broad_gap(
-                cells[None, :, 0] - ctr[:, 0, None], cells[None, :, 1] - ctr[:, 1, None]
-            )
-            ki, ci = np.nonzero(gap - axes.max(axis=1)[:, None] < need + BROAD_SLACK)
-            d = signed_distance(cells[ci], ctr[ki], axes[ki], yaw[ki])
+        free = np.ones(ny * nx, bool)
+        if obstacles:
+            ci, d = _near_cells(obstacles, xs, ys, need)
             free[ci[d < need]] = False
         self.free = free.reshape(ny, nx)
         goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
@@ -101,30 +92,11 @@ class RouteField:
 
     def _dijkstra(self) -> np.ndarray:
         ny, nx = self.shape
-        free = self.free
         gi, gj = self.goal_cell
-        if not free[gi, gj]:
+        if not self.free[gi, gj]:
             return np.full((ny, nx), np.inf)
-        node = np.arange(ny * nx).reshape(ny, nx)
-        rows, cols, w = [], [], []
-        h = self.spacing
-
-        def link(a, b, ok, cost):
-            rows.append(a[ok])
-            cols.append(b[ok])
-            w.append(np.full(int(ok.sum()), cost))
-
-        link(node[:, :-1], node[:, 1:], free[:, :-1] & free[:, 1:], h)
-        link(node[:-1, :], node[1:, :], free[:-1, :] & free[1:, :], h)
-        # diagonals only where both cells beside them are free (no cutting a corner)
-        side = free[:-1, :-1] & free[1:, 1:] & free[:-1, 1:] & free[1:, :-1]
-        link(node[:-1, :-1], node[1:, 1:], side, _SQRT2 * h)
-        link(node[:-1, 1:], node[1:, :-1], side, _SQRT2 * h)
-        graph = csr_matrix(
-            (np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(ny * nx, ny * nx),
-        )
-        d = dijkstra(graph, directed=False, indices=int(node[gi, gj]))
+        graph = _grid_graph(self.free, self.spacing)
+        d = dijkstra(graph, directed=True, indices=int(gi * nx + gj))
         return np.asarray(d).reshape(ny, nx)
 
     @property
@@ -153,6 +125,72 @@ class RouteField:
         fill = np.where(np.isfinite(fill), fill, UNREACHABLE)
         vals = np.where(finite, vals, fill[:, None])
         return np.minimum((vals * wts).sum(axis=1), UNREACHABLE)
+
+
+def _grid_graph(free: np.ndarray, h: float) -> csr_matrix:
+    """The 8-connected graph of the free cells of ``free`` (ny, nx) (cell ``i nx + j``), edges
+    ``h`` [m] straight and ``sqrt(2) h`` diagonal, a diagonal only where both cells beside it
+    are free too (no cutting a corner); both directions of every edge, built row by row in
+    CSR order (no sparse format conversions: they cost as much as the search)."""
+    ny, nx = free.shape
+    pad = np.zeros((ny + 2, nx + 2), bool)
+    pad[1:-1, 1:-1] = free
+
+    def at(di: int, dj: int) -> np.ndarray:
+        return pad[1 + di : ny + 1 + di, 1 + dj : nx + 1 + dj]
+
+    rows, steps = [], []
+    for di in (-1, 0, 1):  # neighbours in increasing index order
+        for dj in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            ok = free & at(di, dj)
+            if di and dj:
+                ok = ok & at(di, 0) & at(0, dj)
+            rows.append(ok.ravel())
+            steps.append((di * nx + dj, _SQRT2 * h if di and dj else h))
+    ok = np.column_stack(rows)  # (N, 8)
+    node = np.arange(ny * nx)[:, None]
+    cols = (node + np.array([d for d, _ in steps])[None, :])[ok]
+    w = np.broadcast_to(np.array([c for _, c in steps]), ok.shape)[ok]
+    indptr = np.concatenate(([0], np.cumsum(ok.sum(axis=1))))
+    return csr_matrix((w, cols, indptr), shape=(ny * nx, ny * nx))
+
+
+def _near_cells(
+    obstacles: Sequence[Obstacle], xs: np.ndarray, ys: np.ndarray, need: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The cells of the (obstacle, cell) pairs of the grid ``xs`` (nx,) x ``ys`` (ny,) [m]
+    (cell ``i nx + j`` at ``(xs[j], ys[i])``) whose centre distance less the larger semi-axis
+    is below ``need`` [m] (+ ``BROAD_SLACK``), and their exact signed distances [m]. Only each
+    obstacle's window of cells within reach is looked at (the grid is regular)."""
+    h = xs[1] - xs[0] if len(xs) > 1 else 1.0
+    ctr = np.array([o.ellipse.center for o in obstacles], float)
+    axes = np.array([o.ellipse.semi_axes for o in obstacles], float)
+    yaw = np.array([o.ellipse.yaw for o in obstacles], float)
+    big = axes.max(axis=1)
+    reach = max(float(big.max()) + need, 0.0) + BROAD_SLACK
+    w = math.ceil(2.0 * reach / h) + 4  # cells a window spans, with a cell of slack each side
+    ny, nx = len(ys), len(xs)
+    if w >= max(nx, ny):  # windows as large as the grid: every cell
+        jj, ii = (
+            np.broadcast_to(np.arange(nx), (len(ctr), nx)),
+            np.broadcast_to(np.arange(ny), (len(ctr), ny)),
+        )
+    else:
+        j0 = np.floor((ctr[:, 0] - reach - xs[0]) / h).astype(int) - 1
+        i0 = np.floor((ctr[:, 1] - reach - ys[0]) / h).astype(int) - 1
+        jj, ii = j0[:, None] + np.arange(w), i0[:, None] + np.arange(w)
+    inside = ((jj >= 0) & (jj < nx))[:, None, :] & ((ii >= 0) & (ii < ny))[:, :, None]
+    jc, ic = np.clip(jj, 0, nx - 1), np.clip(ii, 0, ny - 1)
+    dx = xs[jc] - ctr[:, 0, None]  # (K, wx)
+    dy = ys[ic] - ctr[:, 1, None]  # (K, wy)
+    gap = broad_gap(dx[:, None, :], dy[:, :, None])  # (K, wy, wx)
+    near = inside & (gap - big[:, None, None] < need + BROAD_SLACK)
+    ki, a, b = np.nonzero(near)
+    ci = ic[ki, a] * nx + jc[ki, b]
+    cells = np.column_stack((xs[jc[ki, b]], ys[ic[ki, a]]))
+    return ci, signed_distance(cells, ctr[ki], axes[ki], yaw[ki])
 
 
 class RouteCache:
