@@ -38,14 +38,15 @@ import numpy as np
 from controllers.navigation.candidates import known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
-from controllers.navigation.cover import ObstacleArrays, ObstacleTable, SoleCover, sole_values
+from controllers.navigation.cover import ObstacleArrays, ObstacleTable, SoleCover
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.horizon_choice import choose
-from controllers.navigation.horizon_growth import growth, near_obstacles
+from controllers.navigation.horizon_growth import growth, near_obstacles, step_barrier
+from controllers.navigation.horizon_steps import next_footstep, plan_footsteps, stop_command
 from controllers.navigation.inflation import Inflation
-from controllers.navigation.lattice import COARSE, FINE, STOP, Lattice, build_lattice
+from controllers.navigation.lattice import COARSE, FINE, Lattice, build_lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
@@ -124,15 +125,7 @@ class HorizonPlanner:
         self._clf = PathClf(
             config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
         )
-        self._weights = Weights(
-            track=config.track_weight,
-            heading=config.heading_weight,
-            lookahead=config.lookahead,
-            turn=config.turn_weight,
-            side=config.side_weight,
-            length_change=config.length_change_weight,
-            detour=config.detour_weight,
-        )
+        self._weights = Weights.of(config)
         self._routes.clear()
         self._edited = True
 
@@ -171,19 +164,7 @@ class HorizonPlanner:
         table = ObstacleTable.of(
             self.obstacles, time, self.footstep_map.step_time, 0, self._arrays()
         )
-        fmap, cfg = self.footstep_map, self.config
-        grow = growth(self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, 0)[0][0]
-        b = sole_values(
-            np.array([step.x]),
-            np.array([step.y]),
-            np.array([step.heading]),
-            table,
-            table.centres[0],
-            grow,
-            self.cover,
-            math.inf,
-        )
-        return b[0]
+        return step_barrier(table, self.obstacles, self.footstep_map, self.config, self.cover, step)
 
     # --- deciding -----------------------------------------------------------------------------
     def decide(self, step: Footstep, time: float, tracker) -> Decision:
@@ -199,21 +180,17 @@ class HorizonPlanner:
             "progress": here.progress,
         }
         if tracker.reached_end:  # stop (or slow down towards a stop the walker accepts)
-            lim = self.limits
-            cmd = STOP
-            if abs(self._length) > lim.restart_change:
-                slower = math.copysign(
-                    abs(self._length) - 0.95 * lim.max_length_change, self._length
-                )
-                cmd = Lattice.of([(0.0, slower, 0.0, False)])
+            cmd = stop_command(self.limits, self._length)
             out = self._commit(step, time, cmd, plan=(), common=common, reached_end=True)
             return self._finish(out, t0)
         n = cfg.horizon
         problem = self.build_problem(step, time, here.progress)
         start = self.start(problem, step)
-        ride, names = self._known_candidates(n)
+        ride, names = known_candidates(self._plan, n)
         result, _ = beam_search(problem, start, step.side, self._lattices, cfg.beam)
-        post, post_names = self._refinements(result.commands(), n)
+        post, post_names = refinements(
+            result.commands(), n, self._lattices[0], self.limits, cfg.dphi_max
+        )
         known, checked = evaluate_groups(problem, start, step.side, [ride, post])
         pick = choose(
             problem,
@@ -231,12 +208,12 @@ class HorizonPlanner:
         b = 1 + len(known.final) + post_names["backup"]
         backup = ()
         if pick.tiers[b] <= SAFE:
-            backup = self._footsteps(step, checked.commands(post_names["backup"]))
+            backup = plan_footsteps(fmap, step, checked.commands(post_names["backup"]))
         out = self._commit(
             step,
             time,
             cmds,
-            plan=self._footsteps(step, cmds),
+            plan=plan_footsteps(fmap, step, cmds),
             backup=backup,
             status=pick.status,
             state=pick.state,
@@ -324,28 +301,6 @@ class HorizonPlanner:
             return p
         return self.footstep_map.next(step, 0.0, stop=True)
 
-    def _known_candidates(self, n: int) -> tuple[list[Lattice], dict[str, int]]:
-        return known_candidates(self._plan, n)
-
-    def _refinements(self, best: Lattice, n: int) -> tuple[list[Lattice], dict[str, int]]:
-        return refinements(best, n, self._lattices[0], self.limits, self.config.dphi_max)
-
-    def _footsteps(self, step: Footstep, cmds: Lattice) -> tuple[Footstep, ...]:
-        """The footsteps the map predicts for ``cmds`` from ``step``."""
-        out = []
-        for c in range(len(cmds)):
-            step = self._next(step, cmds, c)
-            out.append(step)
-        return tuple(out)
-
-    def _next(self, step: Footstep, cmds: Lattice, c: int) -> Footstep:
-        fmap = self.footstep_map
-        dphi = float(cmds.dphi[c])
-        if cmds.in_place[c]:
-            return fmap.turn_in_place(step, dphi)
-        side = float(cmds.signed_side(other_side(step.side))[c])
-        return fmap.next(step, dphi, length=float(cmds.length[c]), side=side)
-
     def _commit(
         self,
         step: Footstep,
@@ -368,7 +323,7 @@ class HorizonPlanner:
         self.limits.check(
             dphi, length, side, other_side(step.side), self._length, step=self._decisions
         )
-        nxt = self._next(step, cmds, 0)
+        nxt = next_footstep(self.footstep_map, step, cmds, 0)
         barriers = self.barrier_values(nxt, time + self.footstep_map.step_time)
         self._previous, self._length = step, length
         self._stance = step

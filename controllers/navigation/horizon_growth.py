@@ -15,13 +15,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.navigation.cover import ObstacleTable, SoleCover
+from controllers.navigation.config import PlannerConfig
+from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 
-__all__ = ["growth", "near_obstacles"]
+__all__ = ["growth", "near_obstacles", "step_barrier"]
 
 
 def growth(
@@ -73,3 +74,19 @@ def near_obstacles(
     slack = d - 0.5 * table.speed[None, :] * fmap.step_time - table.reach[None, :]
     near = (slack - sole.max(axis=0)[None, :]).min(axis=0) - reach < cap
     return table.subset(near), sole[:, near], swing[:, near]
+
+
+def step_barrier(
+    table: ObstacleTable,
+    obstacles: Sequence[Obstacle],
+    fmap: FootstepMap,
+    config: PlannerConfig,
+    cover: SoleCover,
+    step: Footstep,
+) -> np.ndarray:
+    """(K,) the sole barrier [m] of ``step`` placed at the time of ``table`` (a table of one
+    time, every obstacle): the disc cover's exact clearance less the map error, the margin
+    and the obstacle's motion over a step (:func:`growth` at depth 0), uncapped."""
+    grow = growth(obstacles, fmap, config.margin, config.speed_uncertainty, 0)[0][0]
+    xs, ys, hs = (np.array([v]) for v in (step.x, step.y, step.heading))
+    return sole_values(xs, ys, hs, table, table.centres[0], grow, cover, math.inf)[0]

@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
 from controllers.navigation.lattice import Lattice
@@ -42,6 +43,19 @@ class Weights:
     side: float  # [1/m]
     length_change: float  # [1/m]
     detour: float = 0.0  # [-] weight of the route field's detour at the plan's end
+
+    @staticmethod
+    def of(config: PlannerConfig) -> Weights:
+        """The weights of ``config`` (its ``*_weight`` fields and ``lookahead``)."""
+        return Weights(
+            track=config.track_weight,
+            heading=config.heading_weight,
+            lookahead=config.lookahead,
+            turn=config.turn_weight,
+            side=config.side_weight,
+            length_change=config.length_change_weight,
+            detour=config.detour_weight,
+        )
 
 
 @dataclass(frozen=True)
