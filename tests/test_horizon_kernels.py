@@ -1,0 +1,222 @@
+"""The horizon search's fast paths against plain references, float for float: the disc cover's
+barrier against every disc of every pair by ``signed_distance``, the swing's skipped rows, the
+obstacle table against ``Obstacle.center_at``, the explicit sequences' all-depths evaluation
+against the beam's own stances, the lazily held last layer against holding every stance, and
+the route field against a per-obstacle, per-cell reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from controllers.navigation import search
+from controllers.navigation.candidates import by_depth
+from controllers.navigation.config import PlannerConfig
+from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values, swing_values
+from controllers.navigation.distance import signed_distance
+from controllers.navigation.foot import BIPED_FOOT
+from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.horizon import HorizonPlanner
+from controllers.navigation.lattice import STOP
+from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
+from controllers.navigation.paths import FunctionPath
+from controllers.navigation.route import RouteField
+from controllers.navigation.search import beam_search, evaluate, evaluate_groups
+from controllers.navigation.search_data import hold_check
+
+FMAP = FootstepMap(error_bound=0.01)
+COVER = SoleCover.of(BIPED_FOOT)
+PATH = FunctionPath("sine", amplitude=0.5, x_start=-1.0, x_end=30.0)
+
+
+def _same(a, b) -> bool:
+    """Whether two lattices hold the same commands."""
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f)) for f in ("dphi", "length", "side", "in_place")
+    )
+
+
+def _obstacles(rng, k, moving=0.5):
+    out = []
+    for _ in range(k):
+        c = (float(rng.uniform(-0.5, 2.0)), float(rng.uniform(-1.0, 1.0)))
+        a = float(rng.uniform(0.05, 0.4))
+        b = a if rng.random() < 0.3 else float(rng.uniform(0.05, 0.4))
+        e = Ellipse(c, (a, b), float(rng.uniform(-3, 3)))
+        r = rng.random()
+        if r < moving / 2:
+            out.append(Obstacle(e, ConstantVelocity(tuple(rng.uniform(-0.4, 0.4, 2)))))
+        elif r < moving:
+            pts = (c, (c[0] + 0.5, c[1] - 0.3), (c[0] - 0.2, c[1] + 0.4))
+            out.append(Obstacle(e, Waypoints(pts, speed=0.3, loop=True)))
+        else:
+            out.append(Obstacle(e))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_obstacle_table_predicts_every_centre_as_center_at(seed):
+    rng = np.random.default_rng(seed)
+    obstacles = _obstacles(rng, 12)
+    now, dt = float(rng.uniform(0, 3)), 0.45
+    table = ObstacleTable.of(obstacles, now, dt, 6)
+    for i, o in enumerate(obstacles):
+        for j in range(7):
+            t = now + dt * j
+            assert np.array_equal(table.centres[j, i], o.center_at(t))
+            assert np.array_equal(table.mids[j, i], o.center_at(t - 0.5 * dt))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_sole_values_equal_every_disc_of_every_pair(seed):
+    rng = np.random.default_rng(10 + seed)
+    obstacles = _obstacles(rng, 8, moving=0.0)
+    table = ObstacleTable.of(obstacles, 0.0, 0.45, 0)
+    m = 300
+    x, y = rng.uniform(-0.5, 2.0, m), rng.uniform(-1.0, 1.0, m)
+    h = rng.uniform(-3, 3, m)
+    grow = rng.uniform(0.0, 0.05, len(obstacles))
+    cap = 0.3
+    got = sole_values(x, y, h, table, table.centres[0], grow, COVER, cap)
+    want = np.empty_like(got)
+    c, s = np.cos(h), np.sin(h)
+    for i in range(m):
+        discs = np.column_stack((x[i] + c[i] * COVER.offsets, y[i] + s[i] * COVER.offsets))
+        for k, o in enumerate(obstacles):
+            e = o.ellipse
+            if e.semi_axes[0] == e.semi_axes[1]:  # a circle: in closed form, as the cover
+                d = (np.hypot(*(discs - e.center).T) - e.semi_axes[0]).min()
+            else:
+                d = signed_distance(discs, e.center, e.semi_axes, e.yaw).min()
+            want[i, k] = min(d - COVER.radius - grow[k], cap)
+    assert np.array_equal(got, want)
+    assert (got < cap).any() and (got == cap).any()  # both kinds of pairs were met
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_swing_values_skip_only_rows_at_least_the_threshold(seed):
+    rng = np.random.default_rng(20 + seed)
+    obstacles = _obstacles(rng, 6, moving=0.0)
+    table = ObstacleTable.of(obstacles, 0.0, 0.45, 0)
+    m = 400
+    start = (rng.uniform(-2, 4, m), rng.uniform(-3, 3, m), rng.uniform(-3, 3, m))
+    end = tuple(a + rng.uniform(-0.3, 0.3, m) for a in start)
+    grow = np.full(len(obstacles), 0.02)
+    full = swing_values(start, end, table, table.mids[0], grow, COVER)
+    fast = swing_values(start, end, table, table.mids[0], grow, COVER, skip_above=0.4)
+    kept = np.isfinite(fast)
+    assert np.array_equal(fast[kept], full[kept])
+    assert np.all(full[~kept] >= 0.4)
+    assert (~kept).any() and kept.any()
+
+
+def _decision(seed, moving):
+    rng = np.random.default_rng(30 + seed)
+    obstacles = [
+        Obstacle(o.ellipse, ConstantVelocity((-0.3, 0.0))) if moving else Obstacle(o.ellipse)
+        for o in _obstacles(rng, 5, moving=0.0)
+    ]
+    planner = HorizonPlanner(
+        PlannerConfig(), footstep_map=FMAP, limits=StepLimits(), obstacles=obstacles, path=PATH
+    )
+    step = Footstep(0.0, float(rng.uniform(-0.1, 0.1)), 0.0, "left")
+    planner.prime(previous=FMAP.next(step, 0.0, stop=True), length=0.1, first=False)
+    problem = planner.build_problem(step, 0.0, float(FMAP.centre(step)[0] + 1.0))
+    return planner, problem, planner.start(problem, step), step
+
+
+@pytest.mark.parametrize("moving", [False, True])
+@pytest.mark.parametrize("seed", range(3))
+def test_explicit_sequences_get_the_beams_own_floats(seed, moving):
+    planner, problem, start, _ = _decision(seed, moving)
+    result, _ = beam_search(problem, start, "left", planner.lattices(), 16)
+    n = problem.depth
+    best = result.commands()
+    # the beam's best and a few of its other finals, evaluated as explicit sequences
+    picks = [result.best, *range(0, len(result.final), max(1, len(result.final) // 5))]
+    rows = [result.commands(i) for i in picks]
+    out = evaluate(problem, start, "left", by_depth(rows, n))
+    fin = result.final
+    for j, i in enumerate(picks):
+        for f in ("x", "y", "h", "cost", "progress", "bar", "other_bar"):
+            assert np.array_equal(getattr(out.final, f)[j], getattr(fin, f)[i]), f
+        if i == result.best:  # (the lazily held layer: the best is always held-checked)
+            for f in ("tier", "viol", "worst"):
+                assert getattr(out.final, f)[j] == getattr(fin, f)[i], f
+    assert len(best) == n + 1
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_groups_evaluated_together_equal_each_alone(seed):
+    planner, problem, start, _ = _decision(seed, True)
+    result, _ = beam_search(problem, start, "left", planner.lattices(), 16)
+    n = problem.depth
+    a = by_depth([result.commands(i) for i in range(5)], n)
+    b = by_depth([STOP.take(np.zeros(n + 1, int)), result.commands(7)], n)
+    ga, gb = evaluate_groups(problem, start, "left", [a, b])
+    for got, rows in ((ga, a), (gb, b)):
+        want = evaluate(problem, start, "left", rows)
+        assert got.best == want.best
+        for (s1, l1), (s2, l2) in zip(got.layers, want.layers, strict=True):
+            for f in ("x", "cost", "tier", "viol", "worst", "parent", "command", "bar"):
+                assert np.array_equal(getattr(s1, f), getattr(s2, f)), f
+            assert np.array_equal(l1.dphi, l2.dphi)
+        assert _same(got.commands(got.best), want.commands(want.best))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lazily_held_last_layer_picks_what_holding_every_stance_picks(seed, monkeypatch):
+    planner, problem, start, _ = _decision(seed, True)
+    lazy, _ = beam_search(problem, start, "left", planner.lattices(), 16)
+    monkeypatch.setattr(search, "_hold_best", hold_check)
+    full, _ = beam_search(problem, start, "left", planner.lattices(), 16)
+    assert lazy.best == full.best
+    assert _same(lazy.commands(), full.commands())
+    for f in ("tier", "viol", "worst", "cost"):
+        assert getattr(lazy.final, f)[lazy.best] == getattr(full.final, f)[full.best]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_route_field_matches_a_per_obstacle_reference(seed):
+    rng = np.random.default_rng(40 + seed)
+    obstacles = _obstacles(rng, 15, moving=0.0)
+    obstacles.append(Obstacle(Ellipse((1.0, 0.5), (1.5, 0.1), 0.4)))  # a long wall
+    goal, lo, hi, radius = np.array([[3.0, 0.2]]), np.array([-2.0, -2.0]), np.array([4.0, 2.5]), 0.2
+    field = RouteField(obstacles, goal, lo, hi, radius)
+    ny, nx = field.shape
+    xs, ys = lo[0] + 0.1 * np.arange(nx), lo[1] + 0.1 * np.arange(ny)
+    cells = np.column_stack([a.ravel() for a in np.meshgrid(xs, ys)])
+    need = radius - 0.5 * math.sqrt(2.0) * 0.1
+    free = np.ones(len(cells), bool)
+    for o in obstacles:
+        e = o.ellipse
+        free &= signed_distance(cells, e.center, e.semi_axes, e.yaw) >= need
+    assert np.array_equal(field.free.ravel(), free)
+    # the distances: the same graph built edge by edge, searched undirected
+    node = np.arange(ny * nx).reshape(ny, nx)
+    f = field.free
+    edges = []
+    for (di, dj), w in (((0, 1), 0.1), ((1, 0), 0.1), ((1, 1), math.sqrt(2) * 0.1)):
+        for i in range(ny - di):
+            for j in range(nx - dj):
+                if (
+                    f[i, j]
+                    and f[i + di, j + dj]
+                    and (not (di and dj) or (f[i, j + 1] and f[i + 1, j]))
+                ):
+                    edges.append((node[i, j], node[i + di, j + dj], w))
+        if di and dj:  # the other diagonal
+            for i in range(ny - 1):
+                for j in range(nx - 1):
+                    if f[i, j + 1] and f[i + 1, j] and f[i, j] and f[i + 1, j + 1]:
+                        edges.append((node[i, j + 1], node[i + 1, j], w))
+    r, c, w = (np.array(v) for v in zip(*edges, strict=True))
+    graph = csr_matrix((w, (r, c)), shape=(ny * nx, ny * nx))
+    gi, gj = field.goal_cell
+    want = dijkstra(graph, directed=False, indices=int(node[gi, gj])).reshape(ny, nx)
+    assert np.array_equal(field.dist, want)
