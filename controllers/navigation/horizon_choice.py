@@ -107,7 +107,9 @@ def choose(
         # no decaying plan progresses: blocked only if no safe one does either (the decay
         # B' >= (1 - gamma) B forbids entering a channel a few mm wider than the robot at
         # any useful speed); search again with the decay off (gamma = 1: B' >= 0)
-        relaxed, _ = beam_search(replace(problem, gamma=1.0), start, side, lattices, beam)
+        relaxed = result  # (the same search if the decay demoted no step)
+        if result.demoted:
+            relaxed, _ = beam_search(replace(problem, gamma=1.0), start, side, lattices, beam)
         rf = relaxed.final
         r_gain = float(rf.progress[relaxed.best] - problem.progress0)
         if int(rf.tier[relaxed.best]) <= SAFE and r_gain > progress_epsilon:

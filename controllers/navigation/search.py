@@ -131,11 +131,14 @@ def advance(
 class Result:
     """The best sequence found: ``commands`` (one per step, the terminal stop last),
     ``stances`` (the batch at each depth, the root first) and ``best`` (the index of the
-    sequence in the last batch), plus whether a barrier pruned a cheaper partial sequence."""
+    sequence in the last batch), plus whether a barrier pruned a cheaper partial sequence and
+    whether the decay demoted a safe step anywhere in the search (a stance of tier
+    :data:`SAFE`): if not, the search with the decay off (``gamma = 1``) is this one."""
 
     layers: tuple[tuple[Stances, Lattice], ...]
     best: int
     constrained: bool
+    demoted: bool = True
 
     @property
     def final(self) -> Stances:
@@ -233,7 +236,7 @@ def beam_search(
     """
     fmap, w, lim = problem.fmap, problem.weights, problem.limits
     layers: list[tuple[Stances, Lattice]] = [(start, STOP)]
-    parents, constrained, stance = start, False, side
+    parents, constrained, demoted, stance = start, False, False, side
     for depth in range(1, problem.depth + 2):
         last = depth == problem.depth + 1
         # no side step before the walker's first_side_step from standing
@@ -248,6 +251,7 @@ def beam_search(
             ok = None
         moves = Moves.of(lat, fmap, w).terms[:, cidx]
         kids, cx, cy = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
+        demoted = demoted or bool(np.any(kids.tier == SAFE))
         if last:
             kids = _hold_best(problem, kids, depth)
         elif not constrained and len(kids):
@@ -261,7 +265,7 @@ def beam_search(
         layers.append((kids, lat))
         parents = kids
     best = int(_order(parents, problem.progress0)[0]) if len(parents) else -1
-    result = Result(tuple(layers), best, constrained)
+    result = Result(tuple(layers), best, constrained, demoted)
     if not extra or not len(extra[0]):
         return result, None
     return result, evaluate(problem, start, stance, extra)
