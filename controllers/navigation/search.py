@@ -285,12 +285,20 @@ def evaluate_groups(
     """:func:`evaluate` of each group of sequences (each by depth, as ``sequences``), all in
     one pass (the same floats as one pass per group: every row is computed on its own)."""
     sizes = [len(g[0]) for g in groups]
-    joined = [Lattice.concat(*(g[j] for g in groups)) for j in range(len(groups[0]))]
+    total, depths = sum(sizes), len(groups[0])
+    allc = Lattice(  # depth-major, the groups side by side at each depth
+        *(
+            np.concatenate([getattr(g[j], f) for j in range(depths) for g in groups])
+            for f in ("dphi", "length", "side", "in_place")
+        )
+    )
+    joined = [allc.rows(j * total, (j + 1) * total) for j in range(depths)]
     layers, _ = evaluate_layers(problem, start, side, joined)
     out, lo = [], 0
     for n in sizes:
+        index = np.arange(n)  # (shared by the part's layers: read only)
         part = [layers[0]] + [
-            (st.rows(lo, lo + n, parent=j > 0), lat.rows(lo, lo + n))
+            (st.rows(lo, lo + n, index, parent=j > 0), lat.rows(lo, lo + n))
             for j, (st, lat) in enumerate(layers[1:])
         ]
         final = part[-1][0]

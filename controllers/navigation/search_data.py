@@ -111,13 +111,14 @@ class Stances:
     def take(self, index: np.ndarray) -> Stances:
         return Stances(*[getattr(self, f)[index] for f in _STANCE_FIELDS])
 
-    def rows(self, lo: int, hi: int, *, parent: bool) -> Stances:
-        """Rows ``lo:hi`` of explicit sequences (views): ``command`` renumbered from 0, and
-        ``parent`` too if ``parent`` (the previous layer is cut the same way), else kept."""
+    def rows(self, lo: int, hi: int, index: np.ndarray, *, parent: bool) -> Stances:
+        """Rows ``lo:hi`` of explicit sequences (views): ``command`` renumbered ``index``
+        (``arange(hi - lo)``), and ``parent`` too if ``parent`` (the previous layer is cut the
+        same way), else kept."""
         out = {f: getattr(self, f)[lo:hi] for f in _STANCE_FIELDS}
-        out["command"] = np.arange(hi - lo)
+        out["command"] = index
         if parent:
-            out["parent"] = np.arange(hi - lo)
+            out["parent"] = index
         return Stances(**out)
 
     def score(self, progress0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
