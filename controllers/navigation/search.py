@@ -198,22 +198,28 @@ def _prune(st: Stances, cx: np.ndarray, cy: np.ndarray, beam: int, progress0: fl
 
 def _hold_best(problem: Problem, st: Stances, depth: int, first: int = 16) -> Stances:
     """``st`` (the last layer) with its held stances checked (:func:`hold_check`) in rank
-    order, until a plan safe when held is found: the hold only lowers a safe plan's tier, so
-    that plan is the best of all and the rows after it, left unchecked, cannot rank first.
-    Once the safe plans run out, all the rest is checked."""
+    order, best first, only as far as a row could still rank first: the hold only worsens a
+    row's sort keys (a safe plan becomes :data:`~controllers.navigation.search_data.
+    HELD_UNSAFE`; an unsafe one's violation comes no later and its worst value is no larger),
+    so once the next row's keys before the check rank after the best checked row's keys
+    after it, no row after it can rank first; those are left unchecked."""
     if problem.hold <= 0 or not problem.table.moving.any() or not len(st):
         return st
-    order = _order(st, problem.progress0)
+    k2, k1, tr = st.score(problem.progress0)
+    order = np.lexsort((k2, k1, tr))
     tier, viol, worst = st.tier.copy(), st.viol.copy(), st.worst.copy()
-    done, n = 0, first
+    done, n, best = 0, first, None
     while done < len(order):
+        i = order[done]
+        if best is not None and (tr[i], k1[i], k2[i]) > best:
+            break
         idx = order[done : done + n]
-        if st.tier[idx[0]] > SAFE:  # no safe plan left: every key may change
-            idx = order[done:]
         held = hold_check(problem, st.take(idx), depth)
         tier[idx], viol[idx], worst[idx] = held.tier, held.viol, held.worst
-        if np.any(held.tier <= SAFE):
-            break
+        h2, h1, ht = held.score(problem.progress0)
+        j = int(np.lexsort((h2, h1, ht))[0])
+        top = (ht[j], h1[j], h2[j])
+        best = top if best is None else min(best, top)
         done, n = done + len(idx), 4 * n
     return replace(st, tier=tier, viol=viol, worst=worst)
 
