@@ -16,7 +16,13 @@ from scipy.sparse.csgraph import dijkstra
 from controllers.navigation import search
 from controllers.navigation.candidates import by_depth
 from controllers.navigation.config import PlannerConfig
-from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values, swing_values
+from controllers.navigation.cover import (
+    ObstacleTable,
+    SoleCover,
+    disc_clearance,
+    sole_values,
+    swing_values,
+)
 from controllers.navigation.distance import signed_distance
 from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep, FootstepMap
@@ -96,6 +102,32 @@ def test_sole_values_equal_every_disc_of_every_pair(seed):
             want[i, k] = min(d - COVER.radius - grow[k], cap)
     assert np.array_equal(got, want)
     assert (got < cap).any() and (got == cap).any()  # both kinds of pairs were met
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_disc_clearance_of_any_disc_set_is_its_least_disc(seed):
+    rng = np.random.default_rng(50 + seed)
+    obstacles = [
+        o
+        for o in _obstacles(rng, 6, moving=0.0)
+        if o.ellipse.semi_axes[0] != o.ellipse.semi_axes[1]
+    ]
+    table = ObstacleTable.of(obstacles, 0.0, 0.45, 0)
+    p, n = 200, 5
+    px, py = rng.uniform(-1, 2.5, (p, n)), rng.uniform(-1.5, 1.5, (p, n))
+    radii = rng.uniform(0.02, 0.2, (p, n))  # a different radius for every disc
+    ki = rng.integers(0, len(obstacles), p)
+    ctr = table.centres[0][ki]
+    limit = rng.uniform(-0.1, 0.4, p)
+    got = disc_clearance(px, py, radii, ctr, ki, table, limit)
+    for i in range(p):
+        e = obstacles[ki[i]].ellipse
+        pts = np.column_stack((px[i], py[i]))
+        want = (signed_distance(pts, e.center, e.semi_axes, e.yaw) - radii[i]).min()
+        if want < limit[i]:
+            assert got[i] == want
+        else:
+            assert got[i] >= limit[i] or got[i] == want
 
 
 @pytest.mark.parametrize("seed", range(4))

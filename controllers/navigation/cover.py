@@ -195,17 +195,20 @@ def _pair_distance(points, ctr, k_index, table: ObstacleTable) -> np.ndarray:
     return out
 
 
-def _least_distance(
+def disc_clearance(
     px: np.ndarray,
     py: np.ndarray,
+    radii: np.ndarray | float,
     ctr: np.ndarray,
     k_index: np.ndarray,
     table: ObstacleTable,
     limit: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(P,) the least exact signed distance [m] of each row of (P, n) disc centres ``px``,
-    ``py`` to obstacle ``k_index`` (P,) centred at ``ctr`` (P, 2); with ``limit`` (P,) [m], a
-    row whose discs are all at least that far reads ``inf``.
+    """(P,) the least exact clearance [m] ``signed_distance - radius`` of each row of (P, n)
+    discs (centres ``px``, ``py``; ``radii`` a scalar, (n,) or (P, n) [m]) to obstacle
+    ``k_index`` (P,) centred at ``ctr`` (P, 2); with ``limit`` (P,) [m], a row whose discs
+    are all at least that clear reads ``inf``. The one kernel of every disc cover (the sole's,
+    the swing's box; any set of discs with centres and radii).
 
     A disc is computed only if it can be the least: its lower bound (centre distance less the
     larger semi-axis) is at most the row's least upper bound (centre distance less the smaller
@@ -213,7 +216,7 @@ def _least_distance(
     computed ones is then the least of all, the same float."""
     dx = px - ctr[:, 0, None]
     dy = py - ctr[:, 1, None]
-    gap = broad_gap(dx, dy)
+    gap = broad_gap(dx, dy) - radii
     lo = gap - (table.reach[k_index] + BROAD_SLACK)[:, None]
     hi = gap - (table.axes[k_index].min(axis=1) - BROAD_SLACK)[:, None]
     need = lo <= hi.min(axis=1, keepdims=True)
@@ -222,7 +225,8 @@ def _least_distance(
     pi, di = np.nonzero(need)
     out = np.full(px.shape, np.inf)
     points = np.column_stack((px[pi, di], py[pi, di]))
-    out[pi, di] = _pair_distance(points, ctr[pi], k_index[pi], table)
+    r = np.broadcast_to(radii, px.shape)[pi, di]
+    out[pi, di] = _pair_distance(points, ctr[pi], k_index[pi], table) - r
     return out.min(axis=1)
 
 
@@ -257,8 +261,8 @@ def sole_values(
     py = y[mi, None] + s[:, None] * cover.offsets[None, :]
     ctr = centres[mi, ki] if per_row else centres[ki]
     g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
-    d = _least_distance(px, py, ctr, ki, table, cap + cover.radius + g + BROAD_SLACK)
-    out[mi, ki] = np.minimum(d - cover.radius - g, cap)
+    d = disc_clearance(px, py, cover.radius, ctr, ki, table, cap + g + BROAD_SLACK)
+    out[mi, ki] = np.minimum(d - g, cap)
     return out
 
 
@@ -345,7 +349,7 @@ def swing_values(
     py = my[mi][:, None] + sa[:, None] * off
     ctr = centres[mi, ki] if per_row else centres[ki]
     g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
-    val = _least_distance(px, py, ctr, ki, table) - radius[mi] - g
+    val = disc_clearance(px, py, radius[mi][:, None], ctr, ki, table) - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
     far = np.where(near, np.inf, np.maximum(lower, cap))

@@ -22,6 +22,14 @@ the walker refuses.
 and keeps the best ``beam`` (by tier, then partial cost, then, among unsafe ones, the latest
 violation; one per bin of centre, heading and length when it has to prune); the last stance is
 followed by a step in place (the terminal condition: the plan ends in a stance it can hold).
+
+Cost: a search is NumPy calls on arrays of a few hundred stances, so what it costs is the
+number of calls per layer. A command's stance-free terms are computed once per lattice
+(:class:`~controllers.navigation.search_data.Moves`) and gathered; explicit sequences skip the
+beam and are evaluated over all depths at once (:mod:`~controllers.navigation.
+search_sequences`); the last layer's held stances are checked only as far as a row can still
+rank first (:func:`_hold_best`). Every shortcut gives the same floats as the plain
+computation (``tests/test_horizon_kernels.py``).
 """
 
 from __future__ import annotations
