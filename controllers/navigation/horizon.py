@@ -164,7 +164,7 @@ class HorizonPlanner:
         table = ObstacleTable.of(
             self.obstacles, time, self.footstep_map.step_time, 0, self._arrays()
         )
-        return step_barrier(table, self.obstacles, self.footstep_map, self.config, self.cover, step)
+        return step_barrier(table, self.footstep_map, self.config, self.cover, step)
 
     # --- deciding -----------------------------------------------------------------------------
     def decide(self, step: Footstep, time: float, tracker) -> Decision:
@@ -232,7 +232,7 @@ class HorizonPlanner:
         depth = n + 1 + cfg.hold_steps
         table = ObstacleTable.of(self.obstacles, time, fmap.step_time, depth, self._arrays())
         sole, swing = growth(
-            self.obstacles, fmap, cfg.margin, cfg.speed_uncertainty, n + cfg.hold_steps, n + 1
+            table, fmap, cfg.margin, cfg.speed_uncertainty, n + cfg.hold_steps, n + 1
         )
         table, sole, swing = near_obstacles(
             table,

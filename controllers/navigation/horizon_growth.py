@@ -11,22 +11,19 @@ of the horizon's reach, so the search only carries them.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
-from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.obstacles import Obstacle
 
 __all__ = ["growth", "near_obstacles", "step_barrier"]
 
 
 def growth(
-    obstacles: Sequence[Obstacle],
+    table: ObstacleTable,
     fmap: FootstepMap,
     margin: float,
     speed_uncertainty: float,
@@ -36,11 +33,11 @@ def growth(
     """(depth + 2, K) what the sole and swing barriers subtract at each depth [m]; the
     velocity uncertainty stops growing after depth ``frozen`` (the held steps past the
     horizon only shape the plan: there the prediction is what it was at the horizon).
-    ``margin`` [m] is the planner's clearance, ``speed_uncertainty`` [m/s] a moving obstacle's."""
+    ``margin`` [m] is the planner's clearance, ``speed_uncertainty`` [m/s] a moving obstacle's;
+    ``table``'s obstacles' speed bounds and motion."""
     t = fmap.step_time
-    speed = np.array([obstacle_speed(o) for o in obstacles])
-    moving = np.array([o.moving for o in obstacles], bool)
-    unc = np.where(moving, speed_uncertainty, 0.0)
+    speed = table.speed
+    unc = np.where(table.moving, speed_uncertainty, 0.0)
     j = np.arange(depth + 2)[:, None]
     if frozen is not None:
         j = np.minimum(j, frozen)
@@ -78,7 +75,6 @@ def near_obstacles(
 
 def step_barrier(
     table: ObstacleTable,
-    obstacles: Sequence[Obstacle],
     fmap: FootstepMap,
     config: PlannerConfig,
     cover: SoleCover,
@@ -87,6 +83,6 @@ def step_barrier(
     """(K,) the sole barrier [m] of ``step`` placed at the time of ``table`` (a table of one
     time, every obstacle): the disc cover's exact clearance less the map error, the margin
     and the obstacle's motion over a step (:func:`growth` at depth 0), uncapped."""
-    grow = growth(obstacles, fmap, config.margin, config.speed_uncertainty, 0)[0][0]
+    grow = growth(table, fmap, config.margin, config.speed_uncertainty, 0)[0][0]
     xs, ys, hs = (np.array([v]) for v in (step.x, step.y, step.heading))
     return sole_values(xs, ys, hs, table, table.centres[0], grow, cover, math.inf)[0]
