@@ -32,7 +32,7 @@ from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import Obstacle
 from robot import balance
 from robot.biped_state import BipedState
-from robot.clearance import WholeBodyClearance
+from robot.clearance import WholeBodyClearance, step_observed
 from robot.gait import Gait, GaitConfig
 from robot.identified import load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
@@ -377,16 +377,11 @@ class Biped(BipedState):
         )
 
     def _step_measured(self) -> None:
-        """``n_sub`` physics steps, the whole-body clearance measured after each (the same
-        physics as one ``mj_step(nstep=n_sub)``, bit for bit)."""
-        m, d, c = self.model, self.data, self.clearance
-        for _ in range(self._n_sub):
-            start = time.perf_counter()
-            mujoco.mj_step(m, d)
-            mid = time.perf_counter()
-            c.observe(d.qpos, float(d.time))
-            self.physics_wall += mid - start
-            self.clearance_wall += time.perf_counter() - mid
+        """``n_sub`` physics steps with the whole-body clearance (robot.clearance.step_observed:
+        the same physics as one ``mj_step(nstep=n_sub)``, bit for bit)."""
+        physics, clearance = step_observed(self.model, self.data, self.clearance, self._n_sub)
+        self.physics_wall += physics
+        self.clearance_wall += clearance
 
     def collision_points(self) -> np.ndarray:
         """(9, 2) xy [m] of the 4 sole corners of each foot and of the pelvis, now."""

@@ -21,8 +21,9 @@ import numpy as np
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.obstacles import Obstacle
 from robot.biped import Biped
-from robot.clearance import PRISM_SIDES, WholeBodyClearance
+from robot.clearance import WholeBodyClearance
 from robot.clearance_bounds import ellipse_lower_bound, footprint_radius, geom_extents, prism_growth
+from robot.clearance_model import PRISM_SIDES
 from robot.mjcf import model_path
 
 

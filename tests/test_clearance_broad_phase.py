@@ -17,25 +17,30 @@ from robot.mjcf import model_path
 
 
 def _walk(obstacles, steps, dphi=0.0):
-    """Walk ``steps`` swings; ``(qpos, t, swing)`` of every physics tick the clearance saw,
-    and the live broad phase's ``(clearance, part, obstacle)`` of each swing."""
+    """Walk ``steps`` swings; ``(qpos, t, swing)`` of every physics tick (the live walk
+    observes only the ticks a pair is due: ``mj_step`` is wrapped to see each one), and the
+    live broad phase's ``(clearance, part, obstacle)`` of each swing."""
     biped = Biped(obstacles=obstacles)
     biped.reset()
     body = biped.clearance
     ticks, swings = [], []
-    seen = body.observe
+    step = mujoco.mj_step
 
-    def record(qpos, t):
-        ticks.append((qpos.copy(), t, len(swings)))
-        seen(qpos, t)
+    def each_tick(m, d, nstep=1):
+        for _ in range(nstep):
+            step(m, d)
+            if m is biped.model:
+                ticks.append((d.qpos.copy(), d.time, len(swings)))
 
-    body.observe = record
-    for _ in range(steps):
-        body.start_swing()
-        biped.command(dphi)
-        while biped.tick() is None and not biped.fallen:
-            pass
-        swings.append((body.clearance, body.part, body.obstacle))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mujoco, "mj_step", each_tick)
+        for _ in range(steps):
+            body.start_swing()
+            biped.command(dphi)
+            while biped.tick() is None and not biped.fallen:
+                pass
+            swings.append((body.clearance, body.part, body.obstacle))
+    assert body.speed_violations == 0
     return ticks, swings
 
 
@@ -88,7 +93,7 @@ def test_exact_below_the_cutoff_and_a_lower_bound_above(walk):
             assert got == pytest.approx(ref, abs=1e-9)
             assert (part, o) == (ref_part, ref_o)
         else:
-            assert CUTOFF - 1e-12 <= got <= ref + 1e-12
+            assert got == CUTOFF  # "at least the cutoff"
     if name == "through":
         assert min(b[0] for b in brute) < -0.02  # the test does meet a collision
 

@@ -10,7 +10,8 @@ import pytest
 from app.commands.benches.robot_clearance import corridor
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from robot.biped import Biped
-from robot.clearance import CUTOFF, PRISM_SIDES, ROBOT_SPEED, prism_vertices
+from robot.clearance import BODY_SPEED, CUTOFF, ROBOT_SPEED
+from robot.clearance_model import PRISM_SIDES, prism_vertices
 
 
 def test_prism_contains_the_ellipse_and_overstates_it_by_at_most_the_polygon_error():
@@ -74,16 +75,22 @@ def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
         assert body.clearance > 0.0
 
 
-def test_robot_points_stay_below_the_speed_bound():
+def test_robot_points_stay_below_the_speed_bounds():
+    """Every geom's points move at most half as fast as the broad phase assumes (its body's
+    BODY_SPEED, else ROBOT_SPEED), walking random commands within the published limits: turns,
+    both ends of the length range, reversals, side and in-place steps."""
+    from robot.step_map import random_step_commands
+
     biped = Biped()
     biped.reset()
     m, d = biped.model, biped.data
     geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0]
+    bodies = [m.body(int(m.geom_bodyid[g])).name for g in geoms]
+    allowed = np.array([BODY_SPEED.get(b, ROBOT_SPEED) for b in bodies])
     rb = m.geom_rbound[geoms]
-    rng = np.random.default_rng(0)
-    last, fastest = None, 0.0
-    for k in range(24):
-        biped.command(float(rng.uniform(-0.3, 0.3)), in_place=k % 7 == 3)
+    last, fastest = None, np.zeros(len(geoms))
+    for dphi, length, side in random_step_commands(40, 5, biped.limits):
+        biped.command(float(dphi), length=float(length), side=float(side))
         while True:
             td = biped.tick()
             p, r = d.geom_xpos[geoms].copy(), d.geom_xmat[geoms].reshape(-1, 3, 3).copy()
@@ -91,11 +98,15 @@ def test_robot_points_stay_below_the_speed_bound():
                 lp, lr, lt = last
                 turn = np.arccos(np.clip((np.einsum("nij,nij->n", r, lr) - 1.0) / 2.0, -1, 1))
                 speed = (np.linalg.norm(p - lp, axis=1) + rb * turn) / (biped.time - lt)
-                fastest = max(fastest, float(speed.max()))
+                fastest = np.maximum(fastest, speed)
             last = (p, r, biped.time)
             if td is not None:
                 break
-    assert 0.3 < fastest < ROBOT_SPEED / 1.5
+    assert not biped.fallen
+    assert fastest.max() > 0.3 and np.all(fastest < allowed / 1.5), list(
+        zip(bodies, fastest, strict=True)
+    )
+    assert max(BODY_SPEED.values()) <= ROBOT_SPEED  # motion_bound stays the largest
 
 
 def test_moving_obstacles_follow_their_motion():
