@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "8ae6e25abc143ebbdc80cbb2d7d3a527d513fec57d2fd6861ec4775acd8babd4",
-        "21bf5e5491450425220dd875aca1cf2b42bc0b012e7883bee0e3f1fc94af650c",
+        "144b016f829e5db12764400045ce7b9aea4161907f74446242ed13c21163d6a9",
+        "21961792da5248fee9686726b6e6629e86f80f9137aa276f7ec5bbf2243d7491",
     ),
 ]
 
