@@ -73,6 +73,9 @@ BODY_SPEED = {
 the hips, 1.54 m/s a thigh); every other body: ``ROBOT_SPEED``"""
 CUTOFF = 0.3
 """[m] the clearance is exact below this; a swing whose minimum is not below it reports it"""
+PREFETCH = 0.02
+"""[s] a refresh at least this long after the last also measures the pairs due within this,
+so sparse due times share one ``mj_kinematics``"""
 BULK = 40
 """due pairs from which one numpy bound pass is cheaper than their exact distances"""
 _CAP = 2.0  # [m] exact distances are asked up to this (farther: a bound)
@@ -167,6 +170,7 @@ class WholeBodyClearance:
         self._bound = [-math.inf] * n_pairs  # certified lower bound of each pair [m]
         self._bound_time = [0.0] * n_pairs  # when it was taken [s]
         self._last = -math.inf  # time of the last observed tick [s]
+        self._refreshed = -math.inf  # time of the last refresh [s]
         self._synced = math.nan
         self.start_swing()
 
@@ -289,7 +293,10 @@ class WholeBodyClearance:
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
         self._sync(qpos, t)
         pairs = []
-        while due and due[0][0] <= t:
+        # early is allowed: where refreshes are sparse, pull the next PREFETCH in (fewer syncs)
+        soon = t + PREFETCH if t - self._refreshed >= PREFETCH else t
+        self._refreshed = t
+        while due and due[0][0] <= soon:
             pairs.append(heapq.heappop(due)[1])
         low, low_pair, tol = self._min, self._min_pair, self.tolerance
         if len(pairs) >= BULK:
