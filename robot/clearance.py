@@ -232,15 +232,15 @@ class WholeBodyClearance:
 
     @property
     def part(self) -> str:
-        """The body part of the closest pair measured this swing ("" before any)."""
+        """The body part that set :attr:`clearance` ("" when it is not below ``CUTOFF``: which
+        pairs got measured above it depends on the schedule, not on the walk)."""
         p = self._min_pair
-        return self._measured_parts[p // self._n_obstacles] if p >= 0 else ""
+        return self._measured_parts[p // self._n_obstacles] if self._min < CUTOFF else ""
 
     @property
     def obstacle(self) -> int:
-        """The obstacle of the closest pair measured this swing (-1 before any)."""
-        p = self._min_pair
-        return p % self._n_obstacles if p >= 0 else -1
+        """The obstacle that set :attr:`clearance` (-1 when it is not below ``CUTOFF``)."""
+        return self._min_pair % self._n_obstacles if self._min < CUTOFF else -1
 
     def next_due(self) -> float:
         """The earliest time [s] at which some pair needs refreshing (inf: never)."""

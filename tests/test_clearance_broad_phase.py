@@ -93,7 +93,7 @@ def test_exact_below_the_cutoff_and_a_lower_bound_above(walk):
             assert got == pytest.approx(ref, abs=1e-9)
             assert (part, o) == (ref_part, ref_o)
         else:
-            assert got == CUTOFF  # "at least the cutoff"
+            assert (got, part, o) == (CUTOFF, "", -1)  # "at least the cutoff", no part
     if name == "through":
         assert min(b[0] for b in brute) < -0.02  # the test does meet a collision
 

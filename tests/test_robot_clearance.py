@@ -160,7 +160,7 @@ def test_obstacle_edits_reach_the_whole_body_clearance():
     session = Session(scene, walker=walker)
     assert walker.biped.clearance is None  # nothing to measure
     session.step()
-    post = Obstacle(Ellipse((1.5, 0.0), (0.1, 0.1)))
+    post = Obstacle(Ellipse((0.3, 0.35), (0.08, 0.08)))  # within CUTOFF of the body: a part
     session.set_obstacles([post])
     body = walker.biped.clearance
     assert body is not None and body.obstacles == (post,)
