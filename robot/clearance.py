@@ -123,6 +123,8 @@ class WholeBodyClearance:
         """mj_geomDistance calls so far (the broad phase's effect)"""
         self.bulk_passes = 0
         """numpy bound passes so far"""
+        self.refreshes = 0
+        """observed ticks that measured something (each one ``mj_kinematics``)"""
         self.speed_violations = 0
         """pairs whose distance fell faster than their speed bound allows (must stay 0)"""
         self.set_obstacles(obstacles)
@@ -292,6 +294,7 @@ class WholeBodyClearance:
         rest (the hot loop: kept flat)."""
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
         self._sync(qpos, t)
+        self.refreshes += 1
         pairs = []
         # early is allowed: where refreshes are sparse, pull the next PREFETCH in (fewer syncs)
         soon = t + PREFETCH if t - self._refreshed >= PREFETCH else t

@@ -332,22 +332,23 @@ def run(args: argparse.Namespace) -> int:
     if "clearance" in result:
         c = result["clearance"]
         print(
-            f"whole-body clearance at every physics tick (% of mj_step, mj_geomDistance calls a "
-            f"tick; walk real time factor; no obstacles: "
+            f"whole-body clearance at every physics tick (% of mj_step, mj_geomDistance calls and "
+            f"refreshes a tick; walk real time factor; no obstacles: "
             f"{c['no_obstacles']['realtime_factor']:.0f}x):"
         )
         for layout in ("corridor", "scattered"):
             lay = c[layout]
             cells = ", ".join(
-                f"{name} {100 * v['clearance_over_mj_step']:.0f} % ({v['calls_per_tick']:.2f}; "
-                f"{v['realtime_factor']:.0f}x)"
+                f"{name} {100 * v['clearance_over_mj_step']:.0f} % ({v['calls_per_tick']:.2f}, "
+                f"{v['refreshes_per_tick']:.2f}; {v['realtime_factor']:.0f}x)"
                 for name, v in lay.items()
                 if isinstance(v, dict)
             )
             print(
                 f"  {layout:>9} ({lay['obstacles']} obstacles, {lay['measured_geoms']} of "
                 f"{lay['robot_geoms']} geoms): {cells}; every pair every tick "
-                f"{100 * lay['all_pairs_over_mj_step']:.0f} %"
+                f"{100 * lay['all_pairs_over_mj_step']:.0f} %; speed-bound violations "
+                f"{lay['exact']['speed_violations']}"
             )
     if "push" in result:
         p = result["push"]

@@ -84,6 +84,8 @@ def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) 
         "simulated": biped.time,
         "brute": brute_wall * biped.physics_substeps,
         "calls": body.calls if body is not None else 0,
+        "refreshes": body.refreshes if body is not None else 0,
+        "speed_violations": body.speed_violations if body is not None else 0,
         "geoms": 0 if body is None else len(body.robot_geoms),
         "measured_geoms": 0 if body is None else len(body.measured_geoms),
         "fallen": biped.fallen,
@@ -115,6 +117,8 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
             per[name] = {
                 "clearance_over_mj_step": med(rows, lambda r: r["clearance"] / r["physics"]),
                 "calls_per_tick": med(rows, lambda r: r["calls"] / r["ticks"]),
+                "refreshes_per_tick": med(rows, lambda r: r["refreshes"] / r["ticks"]),
+                "speed_violations": max(r["speed_violations"] for r in rows),
                 "realtime_factor": med(rows, lambda r: r["simulated"] / r["walk"]),
                 "clearance_us_per_tick": med(rows, lambda r: 1e6 * r["clearance"] / r["ticks"]),
                 "mj_step_us": med(rows, lambda r: 1e6 * r["physics"] / r["ticks"]),
