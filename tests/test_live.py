@@ -289,7 +289,10 @@ def test_the_web_trace_is_the_play_trace_of_the_same_scene(live):
     # The live row of the last touchdown may lack its swing's later ticks; compare the rest.
     # Both measure the whole body (robot.clearance), so the clearances and parts are equal too.
     assert session.trace.rows[: len(web) - 1] == web[:-1]
-    assert all(r.clearance_part not in ("", "points") for r in web[1:-1])  # geom bodies
+    # not the sole-corner monitor's "points"; a swing that never came within the clearance's
+    # cutoff (all of them in these 6 s) names no part, a closer one a geom body
+    assert all(r.clearance_part != "points" for r in web[1:-1])
+    assert all((r.clearance_part == "") == (r.clearance >= 0.3) for r in web[1:-1])
 
 
 def test_a_batch_of_edits_plans_the_preview_once_and_as_from_scratch(live, monkeypatch):
