@@ -123,13 +123,37 @@ def test_moving_obstacles_follow_their_motion():
 
 @pytest.mark.parametrize("name", ["fig7a"])
 def test_shipped_scene_whole_body_never_inside(name):
-    from app.runs.session import run_scenario
+    """The trace's per-swing clearances against every pair (17 geoms) at every physics tick
+    of the same run (``mj_step`` wrapped to see each tick)."""
+    from app.runs.session import Session
     from app.scenes.scene import load_scene
+    from robot.clearance import WholeBodyClearance
+    from robot.mjcf import model_path
 
-    trace = run_scenario(load_scene(name), model="mujoco", steps=20)
-    rows = [r for r in trace.rows if r.clearance is not None]
-    assert rows and all(r.clearance > 0.0 and not r.collision for r in rows)
-    assert {r.clearance_part for r in rows} - {""}
+    scene = load_scene(name)
+    session = Session(scene, model="mujoco", steps=20)
+    biped, ticks, step = session.walker.biped, [], mujoco.mj_step
+
+    def each_tick(m, d, nstep=1):
+        for _ in range(nstep):
+            step(m, d)
+            if m is biped.model:
+                ticks.append((d.qpos.copy(), d.time, len(session.trace.rows)))
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mujoco, "mj_step", each_tick)
+        while not session.done:
+            session.step()
+    rows = session.trace.rows
+    ref = WholeBodyClearance(model_path(), scene.obstacles)
+    brute = {}
+    for qpos, t, k in ticks:  # the ticks of the swing into row k
+        brute[k] = min(brute.get(k, math.inf), ref.measure_all(qpos, t)[0])
+    assert len(brute) == len(rows) - 1 and min(brute.values()) > 0.0
+    for k, ref_min in brute.items():
+        assert rows[k].clearance == pytest.approx(min(ref_min, CUTOFF), abs=1e-12)
+        assert not rows[k].collision
+    assert any(r.clearance < CUTOFF for r in rows[1:])
 
 
 def test_a_start_with_the_body_inside_an_obstacle_is_refused():
