@@ -3,8 +3,10 @@
 The biped walks down a corridor of ``n`` obstacles (``corridor``: 10 lining the walk, every
 physics tick within 9-20 cm of one, the worst case; ``scattered``: 10 placed 0.6-1.6 m off the
 walk, as in most shipped scenes), the clearance measured at every physics tick
-(:class:`robot.clearance.WholeBodyClearance`); its wall time is timed against the ``mj_step``
-calls of the same walk (a ratio, so the machine's load cancels as far as it can). Reported
+(:class:`robot.clearance.WholeBodyClearance`); its cost is the walk's physics loop minus the
+``mj_step`` time of the same walk without obstacles run in lockstep with it (bit-identical
+physics), as a ratio to the latter, so the machine's load cancels as far as it can (with no
+obstacles the same difference is the measurement's noise floor). Reported
 for the exact clearance (the default), for a 2 cm tolerance and for collisions only
 (``tolerance = inf``), with the real-time factor of the whole walk and, for reference, every
 pair measured at every tick. Each figure is the median of ``repeats`` walks.
@@ -49,23 +51,34 @@ def scattered(n: int = 10) -> list[Obstacle]:
 
 
 def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) -> dict:
-    """One walk of ``steps`` straight steps; wall times [s] and counts."""
+    """One walk of ``steps`` straight steps, in lockstep (control tick by control tick, so both
+    see the same machine load) with the same biped without obstacles, whose physics is the same
+    bit for bit; wall times [s] and counts. The clearance's cost is the measured walk's physics
+    loop (``mj_step`` chunks, the schedule, the observations) minus the plain walk's
+    ``mj_step``: every overhead it adds is in it."""
+    import numpy as np
+
     from robot.biped import Biped
 
-    biped = Biped(obstacles=obstacles)
-    biped.reset()
+    biped, plain = Biped(obstacles=obstacles), Biped()
+    for b in (biped, plain):
+        b.reset()
+        b.physics_wall = b.clearance_wall = 0.0
     body = biped.clearance
     if body is not None:
         body.tolerance = tolerance
-    biped.physics_wall = biped.clearance_wall = 0.0
-    ticks, walk_wall, brute_wall, mins = 0, 0.0, 0.0, []
+    ticks, walk_wall, brute_wall, plain_wall, mins = 0, 0.0, 0.0, 0.0, []
     start = time.perf_counter()
     for _ in range(steps):
         if body is not None:
             body.start_swing()
         biped.command(0.0)
+        plain.command(0.0)
         while True:
             td = biped.tick()
+            t0 = time.perf_counter()
+            plain.tick()
+            plain_wall += time.perf_counter() - t0
             ticks += biped.physics_substeps
             if brute and body is not None:  # 1 tick in n_sub, kept out of the walk's time
                 t0 = time.perf_counter()
@@ -75,11 +88,11 @@ def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) 
                 break
         if biped.fallen:
             break
-    walk_wall = time.perf_counter() - start - brute_wall
+    walk_wall = time.perf_counter() - start - brute_wall - plain_wall
     return {
         "ticks": ticks,
-        "physics": biped.physics_wall,
-        "clearance": biped.clearance_wall,
+        "physics": plain.physics_wall,
+        "clearance": biped.physics_wall + biped.clearance_wall - plain.physics_wall,
         "walk": walk_wall,
         "simulated": biped.time,
         "brute": brute_wall * biped.physics_substeps,
@@ -89,6 +102,7 @@ def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) 
         "geoms": 0 if body is None else len(body.robot_geoms),
         "measured_geoms": 0 if body is None else len(body.measured_geoms),
         "fallen": biped.fallen,
+        "bit_identical": bool(np.array_equal(biped.data.qpos, plain.data.qpos)),
         "min": min(mins, default=math.inf),
     }
 
@@ -104,7 +118,7 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
 
     out: dict = {"steps": steps, "repeats": repeats, "mujoco": mujoco.__version__}
     none = [_walk([], steps, 0.0, False) for _ in range(repeats)]
-    out["no_obstacles"] = {  # Biped makes no clearance without obstacles: its cost is 0
+    out["no_obstacles"] = {  # two plain walks in lockstep: the difference is the noise floor
         "clearance_over_mj_step": med(none, lambda r: r["clearance"] / r["physics"]),
         "realtime_factor": med(none, lambda r: r["simulated"] / r["walk"]),
         "mj_step_us": med(none, lambda r: 1e6 * r["physics"] / r["ticks"]),
@@ -130,5 +144,6 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
                 per["measured_geoms"] = rows[0]["measured_geoms"]
                 per["physics_ticks"] = rows[0]["ticks"]
                 per["fallen"] = any(r["fallen"] for r in rows)
+                per["bit_identical"] = all(r["bit_identical"] for r in rows)
         out[layout] = {"obstacles": len(obstacles), **per}
     return out
