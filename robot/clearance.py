@@ -24,12 +24,15 @@ of each control tick). **The guarantee**: at every physics tick ``t`` and every 
 pair was measured at ``t`` or its bound proves its distance at least ``tau`` at ``t`` (the ticks
 skipped are the ones strictly before the earliest due time), so a negative distance at any tick
 is measured, and so is the swing's exact minimum while below ``CUTOFF`` -- as long as no point
-of a robot geom moves faster than its :data:`BODY_SPEED` (twice the fastest seen walking with
-random turns, side and in-place steps: ``tests/test_robot_clearance.py`` checks the factor).
+of a robot geom moves faster than its :data:`BODY_SPEED` (twice the fastest seen walking
+random step commands; ``tests/test_robot_clearance.py`` checks at least 1.5 times).
 A pair measured twice whose distance fell faster than its bound allows is counted in
 :attr:`WholeBodyClearance.speed_violations` (0 in every test and bench walk).
 
-Cost: ``stepsafe bench robot`` (README, Robot).
+Cost: ``stepsafe bench robot`` (README, Robot). Its floor for the exact minimum: a pair within
+``s dt`` (8 mm at 4 m/s and 2 ms) of the swing's minimum is due at every tick, whatever the
+schedule -- typically a stance foot standing still beside an obstacle; in the bench's corridor
+that is 27 % of the calls, 1.2 a tick.
 """
 
 from __future__ import annotations
@@ -62,7 +65,8 @@ from robot.clearance_model import (
 
 ROBOT_SPEED = 4.0
 """bound on the speed of any point of any robot geom [m/s]: twice the largest seen walking with
-random turns and in-place steps (2.0 m/s, a shank; centre speed + bounding radius x turn rate)"""
+random turns and in-place steps (2.0 m/s, a shank; centre speed + bounding radius x turn rate);
+``motion_bound`` and the bodies without a :data:`BODY_SPEED`"""
 BODY_SPEED = {
     **{b: 1.5 for b in ("pelvis", "waist_yaw_link", "waist_roll_link", "torso")},
     **{f"{s}_hip_{j}_link": 1.5 for s in ("left", "right") for j in ("yaw", "roll")},
