@@ -9,7 +9,8 @@ physics), as a ratio to the latter, so the machine's load cancels as far as it c
 obstacles the same difference is the measurement's noise floor). Reported
 for the exact clearance (the default), for a 2 cm tolerance and for collisions only
 (``tolerance = inf``), with the real-time factor of the whole walk and, for reference, every
-pair measured at every tick. Each figure is the median of ``repeats`` walks.
+pair measured at every tick. The cost takes each control tick's fastest of ``repeats`` walks
+(the walks are deterministic); the other figures are medians.
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) 
     if body is not None:
         body.tolerance = tolerance
     ticks, walk_wall, brute_wall, plain_wall, mins = 0, 0.0, 0.0, 0.0, []
+    loop, bare = [], []  # per control tick: the measured walk's physics loop, the plain mj_step
     start = time.perf_counter()
     for _ in range(steps):
         if body is not None:
@@ -75,10 +77,13 @@ def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) 
         biped.command(0.0)
         plain.command(0.0)
         while True:
+            before = biped.physics_wall + biped.clearance_wall
             td = biped.tick()
-            t0 = time.perf_counter()
+            loop.append(biped.physics_wall + biped.clearance_wall - before)
+            before, t0 = plain.physics_wall, time.perf_counter()
             plain.tick()
             plain_wall += time.perf_counter() - t0
+            bare.append(plain.physics_wall - before)
             ticks += biped.physics_substeps
             if brute and body is not None:  # 1 tick in n_sub, kept out of the walk's time
                 t0 = time.perf_counter()
@@ -103,14 +108,28 @@ def _walk(obstacles: list[Obstacle], steps: int, tolerance: float, brute: bool) 
         "measured_geoms": 0 if body is None else len(body.measured_geoms),
         "fallen": biped.fallen,
         "bit_identical": bool(np.array_equal(biped.data.qpos, plain.data.qpos)),
+        "loop": np.array(loop),
+        "bare": np.array(bare),
         "min": min(mins, default=math.inf),
     }
 
 
+def _cost(rows: list[dict]) -> float:
+    """The clearance's cost as a ratio to bare ``mj_step`` over walks that did the same work:
+    each control tick's smallest time over the walks (a load spike only ever adds time), the
+    measured loop's minus the plain one's, summed, over the plain one's sum."""
+    import numpy as np
+
+    n = min(len(r["loop"]) for r in rows)
+    loop = np.min([r["loop"][:n] for r in rows], axis=0).sum()
+    bare = np.min([r["bare"][:n] for r in rows], axis=0).sum()
+    return float((loop - bare) / bare)
+
+
 def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
-    """The clearance's cost over bare ``mj_step`` and the walk's real-time factor, for 0 and
-    10 obstacles (both layouts) and every :data:`VARIANTS` tolerance (medians of
-    ``repeats``)."""
+    """The clearance's cost over bare ``mj_step`` (:func:`_cost` of ``repeats`` walks) and the
+    walk's real-time factor, for 0 and 10 obstacles (both layouts) and every
+    :data:`VARIANTS` tolerance (the rest: medians of ``repeats``)."""
     import mujoco
 
     def med(rows: list[dict], f) -> float:
@@ -119,7 +138,7 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
     out: dict = {"steps": steps, "repeats": repeats, "mujoco": mujoco.__version__}
     none = [_walk([], steps, 0.0, False) for _ in range(repeats)]
     out["no_obstacles"] = {  # two plain walks in lockstep: the difference is the noise floor
-        "clearance_over_mj_step": med(none, lambda r: r["clearance"] / r["physics"]),
+        "clearance_over_mj_step": _cost(none),
         "realtime_factor": med(none, lambda r: r["simulated"] / r["walk"]),
         "mj_step_us": med(none, lambda r: 1e6 * r["physics"] / r["ticks"]),
     }
@@ -129,7 +148,7 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
         for name, tol in VARIANTS.items():
             rows = [_walk(obstacles, steps, tol, name == "exact") for _ in range(repeats)]
             per[name] = {
-                "clearance_over_mj_step": med(rows, lambda r: r["clearance"] / r["physics"]),
+                "clearance_over_mj_step": _cost(rows),
                 "calls_per_tick": med(rows, lambda r: r["calls"] / r["ticks"]),
                 "refreshes_per_tick": med(rows, lambda r: r["refreshes"] / r["ticks"]),
                 "speed_violations": max(r["speed_violations"] for r in rows),
