@@ -65,7 +65,7 @@ def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
         biped.command(0.05)
         brute = math.inf
         while True:
-            # one physics tick at a time, as Biped does with a clearance attached
+            # Biped observes only where a pair is due; the brute force sees each control tick
             td = biped.tick()
             brute = min(brute, body.measure_all(biped.data.qpos, biped.time)[0])
             if td is not None:
