@@ -10,7 +10,8 @@ import pytest
 from app.commands.benches.robot_clearance import corridor
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from robot.biped import Biped
-from robot.clearance import CUTOFF, PRISM_SIDES, ROBOT_SPEED, prism_vertices
+from robot.clearance import BODY_SPEED, CUTOFF, ROBOT_SPEED
+from robot.clearance_model import PRISM_SIDES, prism_vertices
 
 
 def test_prism_contains_the_ellipse_and_overstates_it_by_at_most_the_polygon_error():
@@ -64,7 +65,7 @@ def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
         biped.command(0.05)
         brute = math.inf
         while True:
-            # one physics tick at a time, as Biped does with a clearance attached
+            # Biped observes only where a pair is due; the brute force sees each control tick
             td = biped.tick()
             brute = min(brute, body.measure_all(biped.data.qpos, biped.time)[0])
             if td is not None:
@@ -74,16 +75,22 @@ def test_broad_phase_swing_minimum_equals_every_pair_every_tick():
         assert body.clearance > 0.0
 
 
-def test_robot_points_stay_below_the_speed_bound():
+def test_robot_points_stay_below_the_speed_bounds():
+    """Every geom's points move at most half as fast as the broad phase assumes (its body's
+    BODY_SPEED, else ROBOT_SPEED), walking random commands within the published limits: turns,
+    both ends of the length range, reversals, side and in-place steps."""
+    from robot.step_map import random_step_commands
+
     biped = Biped()
     biped.reset()
     m, d = biped.model, biped.data
     geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0]
+    bodies = [m.body(int(m.geom_bodyid[g])).name for g in geoms]
+    allowed = np.array([BODY_SPEED.get(b, ROBOT_SPEED) for b in bodies])
     rb = m.geom_rbound[geoms]
-    rng = np.random.default_rng(0)
-    last, fastest = None, 0.0
-    for k in range(24):
-        biped.command(float(rng.uniform(-0.3, 0.3)), in_place=k % 7 == 3)
+    last, fastest = None, np.zeros(len(geoms))
+    for dphi, length, side in random_step_commands(40, 5, biped.limits):
+        biped.command(float(dphi), length=float(length), side=float(side))
         while True:
             td = biped.tick()
             p, r = d.geom_xpos[geoms].copy(), d.geom_xmat[geoms].reshape(-1, 3, 3).copy()
@@ -91,11 +98,15 @@ def test_robot_points_stay_below_the_speed_bound():
                 lp, lr, lt = last
                 turn = np.arccos(np.clip((np.einsum("nij,nij->n", r, lr) - 1.0) / 2.0, -1, 1))
                 speed = (np.linalg.norm(p - lp, axis=1) + rb * turn) / (biped.time - lt)
-                fastest = max(fastest, float(speed.max()))
+                fastest = np.maximum(fastest, speed)
             last = (p, r, biped.time)
             if td is not None:
                 break
-    assert 0.3 < fastest < ROBOT_SPEED / 1.5
+    assert not biped.fallen
+    assert fastest.max() > 0.3 and np.all(fastest < allowed / 1.5), list(
+        zip(bodies, fastest, strict=True)
+    )
+    assert max(BODY_SPEED.values()) <= ROBOT_SPEED  # motion_bound stays the largest
 
 
 def test_moving_obstacles_follow_their_motion():
@@ -112,13 +123,37 @@ def test_moving_obstacles_follow_their_motion():
 
 @pytest.mark.parametrize("name", ["fig7a"])
 def test_shipped_scene_whole_body_never_inside(name):
-    from app.runs.session import run_scenario
+    """The trace's per-swing clearances against every pair (17 geoms) at every physics tick
+    of the same run (``mj_step`` wrapped to see each tick)."""
+    from app.runs.session import Session
     from app.scenes.scene import load_scene
+    from robot.clearance import WholeBodyClearance
+    from robot.mjcf import model_path
 
-    trace = run_scenario(load_scene(name), model="mujoco", steps=20)
-    rows = [r for r in trace.rows if r.clearance is not None]
-    assert rows and all(r.clearance > 0.0 and not r.collision for r in rows)
-    assert {r.clearance_part for r in rows} - {""}
+    scene = load_scene(name)
+    session = Session(scene, model="mujoco", steps=20)
+    biped, ticks, step = session.walker.biped, [], mujoco.mj_step
+
+    def each_tick(m, d, nstep=1):
+        for _ in range(nstep):
+            step(m, d)
+            if m is biped.model:
+                ticks.append((d.qpos.copy(), d.time, len(session.trace.rows)))
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mujoco, "mj_step", each_tick)
+        while not session.done:
+            session.step()
+    rows = session.trace.rows
+    ref = WholeBodyClearance(model_path(), scene.obstacles)
+    brute = {}
+    for qpos, t, k in ticks:  # the ticks of the swing into row k
+        brute[k] = min(brute.get(k, math.inf), ref.measure_all(qpos, t)[0])
+    assert len(brute) == len(rows) - 1 and min(brute.values()) > 0.0
+    for k, ref_min in brute.items():
+        assert rows[k].clearance == pytest.approx(min(ref_min, CUTOFF), abs=1e-12)
+        assert not rows[k].collision
+    assert any(r.clearance < CUTOFF for r in rows[1:])
 
 
 def test_a_start_with_the_body_inside_an_obstacle_is_refused():
@@ -149,7 +184,7 @@ def test_obstacle_edits_reach_the_whole_body_clearance():
     session = Session(scene, walker=walker)
     assert walker.biped.clearance is None  # nothing to measure
     session.step()
-    post = Obstacle(Ellipse((1.5, 0.0), (0.1, 0.1)))
+    post = Obstacle(Ellipse((0.3, 0.35), (0.08, 0.08)))  # within CUTOFF of the body: a part
     session.set_obstacles([post])
     body = walker.biped.clearance
     assert body is not None and body.obstacles == (post,)
