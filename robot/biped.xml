@@ -47,8 +47,13 @@
     <position kp="3000" kv="100" forcerange="-250 250"/>
     <default class="foot">
       <!-- Box feet: mesh feet give oscillating contact forces. contype 2 / conaffinity 0 means
-           feet collide with the floor (conaffinity 2) but never with each other. -->
-      <geom type="box" size="0.12 0.065 0.02" contype="2" conaffinity="0" rgba="0.2 0.2 0.25 1"/>
+           feet collide with the floor (conaffinity 2) but never with each other. condim 4
+           adds torsional friction (0.03 m: torque up to 0.03 N m per N of normal force at each
+           contact) for the sole's contact patch, which four corner points alone lack: without
+           it the stance foot yaw-slipped during fast long steps (0.145 m per 0.38 s: 45 mrad
+           s.d. a step, up to 73 mrad; with it 1.2 mrad s.d.). -->
+      <geom type="box" size="0.12 0.065 0.02" contype="2" conaffinity="0" condim="4"
+            friction="1.0 0.03 0.0001" rgba="0.2 0.2 0.25 1"/>
     </default>
     <default class="trunk">
       <geom contype="4" conaffinity="0"/>

@@ -35,14 +35,14 @@ class GaitConfig:
 
     step_length: float = 0.10
     step_width: float = 0.20
-    single_support: float = 0.35
-    double_support: float = 0.10
+    single_support: float = 0.30
+    double_support: float = 0.09
     start_time: float = 0.5
     pelvis_height: float = 0.80
     swing_height: float = 0.05
     control_dt: float = 0.01
     horizon: float = 1.6
-    max_turn: float = 0.4
+    max_turn: float = StepLimits.max_turn
     roll_feedback: float = 0.5
     pitch_feedback: float = 0.25
 

@@ -111,7 +111,7 @@ def test_moving_an_obstacle_while_dragging_moves_it_at_once_and_refreshes_previe
         (edits.SetParameters(gamma=1.5), "PlannerConfig.gamma = 1.5: must be in (0, 1]"),
         (
             edits.SetParameters(dphi_max=0.5),
-            "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.4",
+            "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.3",
         ),
         (edits.SetParameters(p=math.inf), "p = inf: must be a finite number"),
         (edits.DeleteObstacle(7), "obstacle 7: no such obstacle (have 2)"),

@@ -73,13 +73,13 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
     biped.reset()
     with pytest.raises(
         ParameterError,
-        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.13\] m$",
+        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.145\] m$",
     ):
         biped.command(0.0, length=0.2)
     with pytest.raises(
         ParameterError,
         match=r"^length = 0.12: must be within 0.1 m of the previous step's 0 m "
-        r"\(max_length_change = 0.08, restart_change = 0.1 from or to length 0\)$",
+        r"\(max_length_change = 0.06, restart_change = 0.1 from or to length 0\)$",
     ):
         biped.command(0.0, length=0.12)
     with pytest.raises(
@@ -88,13 +88,13 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
         r"first_side_step = 3 on, 0 the first\)$",
     ):
         biped.command(0.0, length=0.05, side=-0.05)
-    with pytest.raises(ParameterError, match=r"^dphi = 0.41: must be within the turn limit 0.4"):
-        biped.command(0.41)
+    with pytest.raises(ParameterError, match=r"^dphi = 0.31: must be within the turn limit 0.3"):
+        biped.command(0.31)
     with pytest.raises(ParameterError, match=r"^side = 0.09: must be within max_side = 0.08 m$"):
         biped.command(0.0, side=0.09)
     # refused commands change nothing; the limits themselves are accepted
     assert biped.gait.steps[-1].length == pytest.approx(0.1)
-    biped.command(0.4, length=0.08)
+    biped.command(0.3, length=0.08)
     biped.walk_step(0.0, length=0.08)
     with pytest.raises(ParameterError, match=r"^side = 0.05: must be 0 on step 1 from standing"):
         biped.command(0.0, length=0.08, side=0.05)
@@ -117,13 +117,13 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
     ):
         biped.command(0.25, length=0.0, side=0.05)
     biped.command(0.2, length=0.0, side=0.08)
-    assert StepLimits().turn_limit(0.13) == pytest.approx(0.1)
-    assert StepLimits().turn_limit(0.115) == pytest.approx(0.25)
+    assert StepLimits().turn_limit(0.145) == pytest.approx(0.1)
+    assert StepLimits().turn_limit(0.1225) == pytest.approx(0.2)
 
 
 def test_walks_fastest_and_turning_at_the_longest_step(biped):
     lim = biped.limits
-    ramp = [(0.0, 0.08, 0.0)]
+    ramp = [(0.0, 0.08, 0.0), (0.0, 0.14, 0.0)]
     tds = _walk(biped, ramp + [(0.0, lim.max_length, 0.0)] * 18)
     forward, _ = _speed(tds, start=10)
     assert forward > 0.29  # measured 0.311 m/s (bench robot: ranges.fastest)
@@ -187,13 +187,15 @@ def test_side_step_sequence_moves_sideways_by_the_side_offset(biped, direction):
 
 def test_direction_reversals_and_stop_and_go(biped):
     lim = biped.limits
-    lengths = [0.08, 0.0, -0.07, 0.01, 0.09, 0.01, 0.0, 0.08, 0.13, 0.13, 0.085, 0.005, -0.07]
+    lengths = [0.08, 0.0, -0.07, -0.01, 0.05, 0.01, 0.0, 0.08, 0.14, 0.145, 0.085, 0.025, -0.035]
+    lengths += [-0.07]
     tds = _walk(biped, [(0.0, length, 0.0) for length in lengths])
     for (a, b), length in zip(itertools.pairwise(tds), lengths, strict=True):
         forward = _local(a, b)[0]
         # each step goes the commanded way, within the map's error bound
         assert forward == pytest.approx(length, abs=biped.footstep_map.error_bound + 0.01)
-    assert all(abs(b - a) <= lim.max_length_change for a, b in itertools.pairwise(lengths))
+    # every change is within the limits (max_length_change, restart_change to or from 0)
+    assert all(lim.reachable(a, b) == pytest.approx(b) for a, b in itertools.pairwise(lengths))
 
 
 def test_a_command_after_the_deadline_applies_one_step_later(biped):
@@ -204,12 +206,12 @@ def test_a_command_after_the_deadline_applies_one_step_later(biped):
     for _ in range(round(deadline / dt) + 1):
         biped.tick()
     assert biped.command_is_late()
-    biped.command(0.0, length=0.03)
+    biped.command(0.0, length=0.05)
     steps = biped.gait.steps
     assert steps[biped.gait.k + 1].length == pytest.approx(0.1)  # already committed
-    td = biped.walk_step(0.0, length=0.03)
+    td = biped.walk_step(0.0, length=0.05)
     assert td is not None
-    assert biped.gait.steps[biped.gait.k + 1].length == pytest.approx(0.03)
+    assert biped.gait.steps[biped.gait.k + 1].length == pytest.approx(0.05)
 
 
 def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bound():

@@ -42,9 +42,10 @@ def test_walks_30_steps_straight_to_the_expected_place(biped):
     assert not biped.fallen
     last = tds[-1]
     assert last.step_index == 30 and last.side == "left"
-    # 30 steps of the nominal 0.10 m: the footstep lands within 0.25 m of x = 3 m (measured
-    # 3.13 m: the robot overshoots its plan a little) and within 0.1 m of the start line.
-    assert abs(last.x - 3.0) < 0.25
+    # 30 steps of the nominal 0.10 m: the footstep lands within 0.35 m of x = 3 m (measured
+    # 3.30 m: the robot overshoots its plan by 10 mm a step, which the identified map's 0.110 m
+    # knows) and within 0.1 m of the start line.
+    assert abs(last.x - 3.0) < 0.35
     assert abs(last.y - first.y) < 0.1
     assert abs(last.heading) < 0.05
     assert all(0.04 < b.x - a.x < 0.16 for a, b in itertools.pairwise(tds[1:]))
@@ -54,7 +55,8 @@ def test_touchdowns_alternate_feet_at_the_step_period(biped):
     biped.reset()
     tds = run_commands(biped, np.zeros(6))
     assert [td.side for td in tds] == ["left", "right"] * 3 + ["left"]
-    np.testing.assert_allclose(np.diff([td.time for td in tds[1:]]), 0.45, atol=1e-6)
+    step_time = biped.gait.config.step_time  # T_ss + T_ds (0.39 s)
+    np.testing.assert_allclose(np.diff([td.time for td in tds[1:]]), step_time, atol=1e-6)
     assert isinstance(tds[1], Touchdown)
     assert tds[1].footstep.side == "right"
 
@@ -142,11 +144,13 @@ def test_tick_api_reports_touchdowns(biped):
     biped.reset()
     biped.command(0.1)
     seen = []
-    for _ in range(round(2.0 / biped.gait.config.control_dt)):
+    for _ in range(round((0.8 + 2.5 * biped.gait.config.step_time) / biped.gait.config.control_dt)):
         td = biped.tick()
         if td is not None:
             seen.append(td)
-    assert [td.time for td in seen] == pytest.approx([0.85, 1.30, 1.75])
+    cfg = biped.gait.config  # the first swing starts after start_time
+    first = cfg.start_time - cfg.double_support + cfg.step_time
+    assert [td.time for td in seen] == pytest.approx([first + k * cfg.step_time for k in range(3)])
     assert seen[-1].heading == pytest.approx(0.3, abs=0.1)  # start-up transient
     pts = biped.collision_points()
     assert pts.shape == (9, 2)
@@ -172,6 +176,15 @@ def _held(lim, length: float, turns: list[float]) -> list[tuple[float, float, fl
     return [(turn, length, 0.0) for turn in turns]
 
 
+def _to(lim, previous: float, target: float) -> list[tuple[float, float, float]]:
+    """Straight steps from ``previous`` to ``target`` [m], each as far as the limits allow."""
+    out = []
+    while abs(previous - target) > 1e-12:
+        previous = lim.reachable(previous, target)
+        out.append((0.0, previous, 0.0))
+    return out
+
+
 def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
     """Held-out runs that hold the ends of the ranges for many steps (the random runs rarely
     do): the longest step with turns of both signs, a reversal to the most backward step and
@@ -179,19 +192,21 @@ def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
     lim, fmap = biped.limits, biped.footstep_map
     fast, back, turn = lim.max_length, lim.min_length, lim.fast_turn
     commands = [
-        (0.0, 0.08, 0.0),
+        *_to(lim, 0.0, fast),
         *_held(lim, fast, [0.0] * 10 + [turn] * 6 + [-turn] * 6 + [turn, -turn] * 4),
-        *[(0.0, 0.05, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)],  # stop
-        (0.0, 0.08, 0.0),
+        *_to(lim, fast, 0.0),
+        *[(0.0, 0.0, 0.0), (0.0, 0.0, 0.0)],  # stop
+        *_to(lim, 0.0, fast),
         *_held(lim, fast, [-turn] * 8),
-        *[(0.0, 0.05, 0.0), (0.0, -0.03, 0.0)],  # reversal
-        *_held(lim, back, [0.3] * 6 + [-0.3] * 6),
-        *[(0.0, 0.0, 0.0), (0.0, 0.08, 0.0)],  # and back
+        *_to(lim, fast, back),  # reversal
+        *_held(lim, back, [lim.max_turn] * 6 + [-lim.max_turn] * 6),
+        *_to(lim, back, 0.0),  # and back
+        *_to(lim, 0.0, fast),
         *_held(lim, fast, [0.0] * 10),
     ]
     commands = np.array(commands)
     runs = [commands] + [sustained_step_commands(60, seed, lim) for seed in (41, 42)]
-    for run in runs:  # measured max 31.4 / 23.4 / 26.1 mm (bound 33.3 mm)
+    for run in runs:  # measured max 29.0 / 22.1 / 18.8 mm (bound 35.7 mm)
         biped.reset()
         errors = step_prediction_errors(fmap, run_step_commands(biped, run), run)
         summary = region_summary(errors, run, lim)
@@ -200,8 +215,8 @@ def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
                 assert stats["max"] <= fmap.error_bound, (region, stats)
         # the map knows the long steps: held at max_length the mean error is small
         held = (run[:, 1] == fast) & (np.arange(len(run)) >= 2)
-        if held.any():  # measured 7.8 / 5.4 / 6.4 mm (at 0.165 m the old map: 37 mm)
-            assert errors[held].mean() < 0.012
+        if held.any():  # measured 12.3 / 12.4 / 9.8 mm (0.13 m at 0.45 s: 7.8 / 5.4 / 6.4 mm)
+            assert errors[held].mean() < 0.015
 
 
 def test_heading_only_map_is_the_nominal_command(biped):

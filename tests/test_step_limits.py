@@ -16,7 +16,7 @@ from controllers.navigation.paths import FunctionPath
 from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from robot.gait_config import GaitConfig
 
-LIMITS = StepLimits(max_turn=0.4)
+LIMITS = StepLimits()
 
 
 def test_the_gait_publishes_its_max_turn_and_the_step_model_answers_to_it():
@@ -37,13 +37,13 @@ def test_the_planner_refuses_a_box_beyond_the_walker_and_accepts_the_edge():
     make = lambda config: NavigationPlanner(  # noqa: E731
         config, footstep_map=FootstepMap(), path=FunctionPath("line"), limits=LIMITS
     )
-    planner = make(PlannerConfig(dphi_max=0.4))
-    message = r"^PlannerConfig.dphi_max = 0.41: exceeds the walker's max_turn = 0.4$"
+    planner = make(PlannerConfig(dphi_max=0.3))
+    message = r"^PlannerConfig.dphi_max = 0.31: exceeds the walker's max_turn = 0.3$"
     with pytest.raises(ParameterError, match=message):
-        make(PlannerConfig(dphi_max=0.41))
+        make(PlannerConfig(dphi_max=0.31))
     with pytest.raises(ParameterError, match=message):
-        planner.set_config(PlannerConfig(dphi_max=0.41))
-    assert planner.config.dphi_max == 0.4
+        planner.set_config(PlannerConfig(dphi_max=0.31))
+    assert planner.config.dphi_max == 0.3
 
 
 def test_a_scene_beyond_the_walker_is_refused_naming_file_field_and_both_numbers(tmp_path):
@@ -53,17 +53,17 @@ def test_a_scene_beyond_the_walker_is_refused_naming_file_field_and_both_numbers
     bad.write_text(text.replace("dphi_max = 0.3", "dphi_max = 0.5"))
     with pytest.raises(SceneError) as err:
         load_scene(bad)
-    assert str(err.value) == f"{bad}: planner.dphi_max = 0.5: exceeds the walker's max_turn = 0.4"
-    edge = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.4"))
-    assert edge.planner.dphi_max == 0.4
+    assert str(err.value) == f"{bad}: planner.dphi_max = 0.5: exceeds the walker's max_turn = 0.3"
+    edge = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.30"))
+    assert edge.planner.dphi_max == 0.3
 
 
 def test_a_gui_edit_beyond_the_walker_is_refused():
     with pytest.raises(edits.EditError) as err:
         edits.SetParameters(dphi_max=0.5).config(PlannerConfig(), LIMITS)
-    assert str(err.value) == "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.4"
-    new = edits.SetParameters(dphi_max=0.35).config(PlannerConfig(), LIMITS)
-    assert new.dphi_max == 0.35
+    assert str(err.value) == "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.3"
+    new = edits.SetParameters(dphi_max=0.25).config(PlannerConfig(), LIMITS)
+    assert new.dphi_max == 0.25
 
 
 def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
@@ -73,15 +73,15 @@ def test_the_biped_refuses_a_turn_beyond_its_limit_instead_of_clamping_it():
     k = biped.gait.k
     committed = biped.gait.steps[k + 1]
     with pytest.raises(ParameterError) as err:
-        biped.command(-0.45)
+        biped.command(-0.35)
     assert str(err.value) == (
-        "dphi = -0.45: must be within the turn limit 0.4 rad at length 0.1 m "
-        "(max_turn = 0.4 up to 0.1 m, fast_turn = 0.1 at 0.13 m)"
+        "dphi = -0.35: must be within the turn limit 0.3 rad at length 0.1 m "
+        "(max_turn = 0.3 up to 0.1 m, fast_turn = 0.1 at 0.145 m)"
     )
     assert biped.gait.steps[k + 1] is committed  # the refused command changed nothing
-    biped.command(0.39)  # before the swing starts: sets the footstep about to swing
+    biped.command(0.29)  # before the swing starts: sets the footstep about to swing
     turned, stance = biped.gait.steps[k + 1], biped.gait.steps[k]
-    assert turned.yaw == stance.yaw + (0.39 + biped.stride.beta())
+    assert turned.yaw == stance.yaw + (0.29 + biped.stride.beta())
 
 
 def test_a_fixed_step_length_is_admitted_within_the_walker_and_refused_beyond():
@@ -94,13 +94,13 @@ def test_a_fixed_step_length_is_admitted_within_the_walker_and_refused_beyond():
         limits.admit(PlannerConfig(mode="paper", step_length=0.15))
     assert str(err.value) == (
         "PlannerConfig.step_length = 0.15: outside the walker's [min_length, max_length] = "
-        "[-0.07, 0.13] m"
+        "[-0.07, 0.145] m"
     )
     with pytest.raises(ParameterError) as err:
-        limits.admit(PlannerConfig(mode="paper", step_length=0.13, dphi_max=0.3))
+        limits.admit(PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.3))
     assert str(err.value) == (
         "PlannerConfig.dphi_max = 0.3: exceeds the walker's turn limit 0.1 rad at "
-        "step_length = 0.13 m"
+        "step_length = 0.145 m"
     )
     zero = r"^PlannerConfig.step_length = 0.0: must be in \(0, 10\]$"
     with pytest.raises(ParameterError, match=zero):
@@ -119,7 +119,7 @@ def test_a_scene_with_a_step_length_beyond_the_walker_exits_2_naming_both_number
     assert main(["scene", "check", str(bad)]) == 2
     assert capsys.readouterr().err.strip() == (
         f"stepsafe: error: {bad}: planner.step_length = 0.15: outside the walker's "
-        "[min_length, max_length] = [-0.07, 0.13] m"
+        "[min_length, max_length] = [-0.07, 0.145] m"
     )
 
 
@@ -131,7 +131,7 @@ def test_scene_check_prints_the_walkers_published_limits(capsys):
     out = capsys.readouterr().out.splitlines()
     lines = GaitConfig().limits.describe()
     assert out[-len(lines) :] == [f"  {line}" for line in lines]
-    assert "  max_length = 0.13 m: longest forward step length" in out
+    assert "  max_length = 0.145 m: longest forward step length" in out
     assert len(lines) == len(dataclasses.fields(StepLimits))  # every limit, once
 
 
@@ -143,7 +143,7 @@ def test_the_planner_commands_the_fixed_length_and_predicts_with_it():
     )
     step, lengths = Footstep(0.0, 0.0, 0.0, "left"), []
     for k in range(6):
-        dec = planner.decide(step, 0.45 * k)
+        dec = planner.decide(step, fmap.step_time * k)
         lengths.append(dec.length)
         # the predicted footstep is the walker's map at the commanded length
         assert dec.next_step == fmap.next(step, dec.dphi, length=dec.length)

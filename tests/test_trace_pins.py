@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "8d368f4c526ae9c50836030b89cb21c993a9003be2ef3fc06139e7e291333fef",
-        "5ca8b4df4ee662befb2cd5e71a39b366d64a7534eabe9a869b0690a1a50299da",
+        "b13fef08cbdbb79e6ca17cdf47e593e9d68c8f60f9d342ee53edb02f26e82b39",
+        "29f185e71cf1740aacdc1a3d971c26e5b9dec5ff87d3977380d9ff00078799a6",
     ),
     (
         "step",
@@ -30,14 +30,14 @@ PINS = [
     (
         "step",
         "narrow_passage",
-        "4d7230bcbd47e45d7e30cb3fed59811bdda3b37ae37b7037992c7aea09703892",
-        "9ff43a97752e8efcf5fc1fff653aece9a37d275830c286af25eed186dac531c6",
+        "80acde57c18c080ad741a90bc593fbdf6a0dcc5248e8a01c96d808d2257e1c8f",
+        "5eb75a47c2b5dacfe1c6a520434015b4d4734db387853b10b1d253933961f4cb",
     ),
     (
         "mujoco",
         "fig8",
-        "8ae6e25abc143ebbdc80cbb2d7d3a527d513fec57d2fd6861ec4775acd8babd4",
-        "21bf5e5491450425220dd875aca1cf2b42bc0b012e7883bee0e3f1fc94af650c",
+        "d8fcdbc3611820587c7b64964e6021e6034e772604a1bd9265ae61d1cdee48e4",
+        "4c18b5678d7f9e9751a7e8cfa1a25f2a3d42cedafd1bf4b0dd783073dbd08b44",
     ),
 ]
 

@@ -57,7 +57,7 @@ def points(text: str) -> edits.SetPath:
         ),
         (
             edits.SetParameters(dphi_max=0.5),
-            "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.4",
+            "PlannerConfig.dphi_max = 0.5: exceeds the walker's max_turn = 0.3",
         ),
         (edits.SetParameters(p=9.2e18), "PlannerConfig.p = 9.2e+18: must be in [0.001, 1e+08]"),
         (edits.SetParameters(gamma=math.nan), "gamma = nan: must be a finite number"),

@@ -80,17 +80,17 @@ class StepLimits:
             23.9 / 26.4 / 28.5 mm p99, under looser ones 0.09 s gave 70 mm).
     """
 
-    max_turn: float = 0.4
+    max_turn: float = 0.3
     min_length: float = -0.07
-    max_length: float = 0.13
+    max_length: float = 0.145
     full_turn_length: float = 0.10
     fast_turn: float = 0.10
-    max_length_change: float = 0.08
+    max_length_change: float = 0.06
     restart_change: float = 0.10
     max_side: float = 0.08
     side_length: float = 0.10
     side_turn: float = 0.2
-    command_deadline: float = 0.06
+    command_deadline: float = 0.04
     first_side_step: int = 3
 
     def __post_init__(self) -> None:
@@ -247,8 +247,13 @@ class StepLimits:
         approached over a few steps from standing or a stop."""
         tol = 1e-9
         allowed = self.max_length_change
-        if abs(previous) <= tol or abs(target) <= tol:
-            allowed = max(allowed, self.restart_change)
+        restart = max(allowed, self.restart_change)
+        if abs(target) <= tol and abs(previous) <= restart + tol:
+            return 0.0  # a stop within restart_change
+        if abs(previous) <= tol:
+            allowed = restart
+        # towards a stop from further away: max_length_change, as check() allows for a step
+        # that is not itself length 0
         return min(previous + allowed, max(previous - allowed, target))
 
     def admit(self, config: PlannerConfig, name: str = "PlannerConfig") -> None:

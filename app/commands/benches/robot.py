@@ -10,8 +10,9 @@ steps), and speed: the real-time factor of the whole robot stack and its cost as
 ``mj_step`` time inside the walk itself (walking contacts cost more than standing ones, so both
 are reported). It then walks 20 steps at each end of every range (fastest, backward, turning,
 side steps) and reports the speed held, and measures late commands: the same random run with
-each command issued 0 to 0.09 s after the touchdown and still accepted (the swing foot lifts at
-0.1 s): the map error it causes is why ``StepLimits.command_deadline`` is where it is. Then it
+each command issued from 0 s to one control tick before the swing foot lifts (``GaitConfig.
+double_support`` after the touchdown) and still accepted: the map error it causes is why
+``StepLimits.command_deadline`` is where it is. Then it
 pushes the pelvis (0.2 s, ``data.xfrc_applied``) sideways and forwards with growing impulses and
 reports the largest one survived in both directions of each axis.
 ``--tracker io`` runs all of it with the computed-torque mode (``Biped(tracker="io")``); bare
@@ -191,7 +192,7 @@ def _ranges(n: int = 20) -> dict:
 
 def _late_commands(seed: int, steps: int = 200) -> dict:
     """Each random command issued ``delay`` after its touchdown, accepted for the next
-    footstep until just before the swing foot lifts (0.1 s; the shipped deadline is
+    footstep until just before the swing foot lifts (``double_support``; the shipped deadline is
     ``StepLimits.command_deadline``): falls and the map error against the commanded step."""
     import dataclasses
 
@@ -205,12 +206,15 @@ def _late_commands(seed: int, steps: int = 200) -> dict:
     dt = biped.gait.config.control_dt
     commands = random_step_commands(steps, seed, biped.limits)
     out = {}
-    for delay in (0.0, 0.03, 0.06, 0.07, 0.08, 0.09):
+    ticks = round(lift / dt)  # the tick the swing foot lifts at
+    deadline = round(StepLimits().command_deadline / dt)
+    for late in sorted({0, deadline // 2, deadline, *range(max(deadline + 1, ticks - 3), ticks)}):
+        delay = late * dt
         biped.reset()
         tds, falls, refused = [biped.last_touchdown], 0, 0
         for k, (dphi, length, side) in enumerate(commands):
             if k:
-                for _ in range(round(delay / dt)):
+                for _ in range(late):
                     biped.tick()
             try:
                 biped.command(float(dphi), length=float(length), side=float(side))
@@ -241,7 +245,8 @@ def _survives(direction: tuple[float, float], impulse: float, tracker: str = "se
     for _ in range(6):
         biped.walk_step(0.0)
     # push in the middle of single support, 0.2 s long
-    for _ in range(round((0.1 + 0.1) / biped.gait.config.control_dt)):
+    cfg = biped.gait.config  # 0.1 s into the swing
+    for _ in range(round((cfg.double_support + 0.1) / cfg.control_dt)):
         biped.tick()
     force = impulse / 0.2
     heading = biped.last_touchdown.heading
