@@ -20,7 +20,11 @@ class GaitConfig:
         step_length: forward advance per step [m].
         step_width: lateral distance between the feet [m].
         single_support: swing duration ``T_ss`` [s].
-        double_support: ZMP transfer duration ``T_ds`` [s].
+        double_support: ZMP transfer duration ``T_ds`` [s]. Speed comes from cadence as well
+            as stride: 0.30 + 0.09 s (0.39 s a step) walks 0.145 m steps at ~0.41 m/s with
+            0 falls over 50 random and sustained 400-step command runs; 0.28 + 0.08 and
+            0.29 + 0.08 fell (3 and 1 in 26 runs, turns at the longest or most backward
+            step), and 0.35 + 0.10 (the earlier 0.45 s) slipped from 0.14 m on.
         start_time: initial double support before the first swing [s].
         pelvis_height: pelvis height above the floor [m].
         swing_height: swing-foot apex above the floor [m].
@@ -28,7 +32,8 @@ class GaitConfig:
             stack within 2x the cost of bare physics, 200 Hz walks the same).
         horizon: ZMP preview horizon [s].
         max_turn: largest heading change per step the gait accepts [rad] (:attr:`limits`;
-            the biped refuses a larger command).
+            the biped refuses a larger command); default ``StepLimits.max_turn``, the range
+            the shipped footstep map was identified and bounded on.
         roll_feedback: stance-ankle roll correction per rad of measured pelvis roll [-].
         pitch_feedback: stance-ankle pitch correction per rad of measured pelvis pitch [-].
     """

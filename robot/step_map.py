@@ -28,24 +28,24 @@ from controllers.navigation.footstep_map import FootstepMap
 from controllers.navigation.limits import StepLimits
 from robot.biped import Biped, Touchdown
 
-#: Turn range of the random commands [rad] (the planner's default box; the gait accepts more).
-RANDOM_TURN = 0.3
 #: Lengths closer to 0 than this count as "in place" in the error regions [m].
 IN_PLACE = 0.005
 
 
 def random_step_commands(
-    steps: int, seed: int, limits: StepLimits, *, turn: float = RANDOM_TURN
+    steps: int, seed: int, limits: StepLimits, *, turn: float | None = None
 ) -> np.ndarray:
     """(steps, 3) commands ``(dphi [rad], length [m], side [m])`` within ``limits``.
 
     Each step's length is 0 (a stop), either end of the range or uniform (10/10/10/70 %),
     drawn within ``max_length_change`` of the previous one (``restart_change`` to or from 0;
-    the robot starts from standing, length 0); ``dphi`` is uniform within ``turn`` and the
-    length's turn limit; 30 % of the steps up to ``side_length`` side-step outwards by up to
-    ``max_side`` (the first swing foot is the right one; the first ``first_side_step`` steps
-    take none), their ``dphi`` uniform within ``side_turn``.
+    the robot starts from standing, length 0); ``dphi`` is uniform within ``turn`` (default
+    ``max_turn``: the map is identified over every published turn) and the length's turn
+    limit; 30 % of the steps up to ``side_length`` side-step outwards by up to ``max_side``
+    (the first swing foot is the right one; the first ``first_side_step`` steps take none),
+    their ``dphi`` uniform within ``side_turn``.
     """
+    turn = limits.max_turn if turn is None else turn
     rng = np.random.default_rng(seed)
     out = np.zeros((steps, 3))
     previous = 0.0
@@ -73,22 +73,24 @@ def random_step_commands(
 
 
 def sustained_step_commands(
-    steps: int, seed: int, limits: StepLimits, *, turn: float = RANDOM_TURN
+    steps: int, seed: int, limits: StepLimits, *, turn: float | None = None
 ) -> np.ndarray:
     """(steps, 3) commands ``(dphi, length, side)`` that hold each target for 6-14 steps.
 
     The random sequences of :func:`random_step_commands` rarely hold a long step, and the gait
-    needs several steps at one length to settle into it (at 0.15-0.165 m the settled gait
-    slipped into a +-0.2 rad yaw wobble the random runs never showed). Each segment's target
-    is the longest step (40 %), the most backward one (20 %), a stop (15 %), side steps at a
-    uniform length up to ``side_length`` (15 %) or a uniform length (10 %), reached within
-    ``max_length_change`` a step (``restart_change`` to or from 0) and then held; so the
-    segments also give reversals (longest to most backward) and stop-and-go. ``dphi`` each
-    step: an end of the turn range (40 %, random sign), 0 (20 %) or uniform (40 %), within
-    ``turn`` and the length's turn limit (``side_turn`` on side steps). Side steps go outwards
-    by ``max_side`` (half of them) or a uniform fraction of it; the first swing foot is the
-    right one; the first steps (``first_side_step``) take none.
+    needs several steps at one length to settle into it (at 0.15-0.165 m per 0.45 s the
+    settled gait slipped into a +-0.2 rad yaw wobble the random runs never showed). Each
+    segment's target is the longest step (40 %), the most backward one (20 %), a stop
+    (15 %), side steps at a uniform length up to ``side_length`` (15 %) or a uniform length
+    (10 %), reached within ``max_length_change`` a step (``restart_change`` to or from 0)
+    and then held; so the segments also give reversals (longest to most backward) and
+    stop-and-go. ``dphi`` each step: an end of the turn range (40 %, random sign), 0 (20 %)
+    or uniform (40 %), within ``turn`` (default ``max_turn``) and the length's turn limit
+    (``side_turn`` on side steps). Side steps go outwards by ``max_side`` (half of them) or a
+    uniform fraction of it; the first swing foot is the right one; the first steps
+    (``first_side_step``) take none.
     """
+    turn = limits.max_turn if turn is None else turn
     rng = np.random.default_rng(seed)
     out = np.zeros((steps, 3))
     lo, hi = limits.min_length, limits.max_length
@@ -309,7 +311,7 @@ def identify_step_map(
         "seed": seed,
         "sequences": list(SEQUENCES),
         "validation_seeds": list(validation_seeds),
-        "dphi_range": RANDOM_TURN,
+        "dphi_range": limits.max_turn,
         "limits": {k: getattr(limits, k) for k in limits.__dataclass_fields__},
         "fd_points": len(snapshots),
         "forward_residual_std": float(np.std(forward_residual)),

@@ -126,7 +126,7 @@ def test_walks_fastest_and_turning_at_the_longest_step(biped):
     ramp = [(0.0, 0.08, 0.0), (0.0, 0.14, 0.0)]
     tds = _walk(biped, ramp + [(0.0, lim.max_length, 0.0)] * 18)
     forward, _ = _speed(tds, start=10)
-    assert forward > 0.29  # measured 0.311 m/s (bench robot: ranges.fastest)
+    assert forward > 0.39  # measured 0.409 m/s (bench robot: ranges.fastest; 0.45 s gait 0.311)
     tds = _walk(biped, ramp + [(-lim.fast_turn, lim.max_length, 0.0)] * 12)
     # measured -1.19 rad for the -1.2 commanded (at 0.165 m, no longer allowed: -1.32)
     assert tds[-1].heading == pytest.approx(-12 * lim.fast_turn, abs=0.1)
@@ -215,7 +215,7 @@ def test_a_command_after_the_deadline_applies_one_step_later(biped):
 
 
 def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bound():
-    """fig5 with ``[planner] step_length = 0.13``: both models advance further than at the
+    """fig5 with ``[planner] step_length = 0.145``: both models advance further than at the
     nominal step; each MuJoCo touchdown is within the map's bound of the step model's
     prediction from the one before (the bound is a one-step bound), and the two runs' first
     footsteps agree within it (they then drift apart as one-step errors add up)."""
@@ -228,7 +228,7 @@ def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bo
     from controllers.navigation.footstep_map import Footstep
 
     text = resources.files("static_scenes").joinpath("fig5.toml").read_text()
-    fast = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.13"))
+    fast = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.145"))
     nominal = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1"))
     fmap = load_identified().footstep_map  # the step model with the biped's map
 
@@ -244,16 +244,16 @@ def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bo
         for model in ("step", "mujoco")
     }
     for model in ("step", "mujoco"):
-        # measured 0.51 m further (step) and 0.62 m (MuJoCo)
-        assert rows["fast", model][-1].x > rows["nominal", model][-1].x + 0.4
+        # measured 0.75 m further (step) and 0.84 m (MuJoCo)
+        assert rows["fast", model][-1].x > rows["nominal", model][-1].x + 0.6
         assert not any(r.fallen for r in rows["fast", model])
-    assert [r.step_length for r in rows["fast", "mujoco"][:3]] == [0.1, 0.13, 0.13]
+    assert [r.step_length for r in rows["fast", "mujoco"][:3]] == [0.1, 0.145, 0.145]
     mujoco, step = rows["fast", "mujoco"], rows["fast", "step"]
-    for a, b in itertools.pairwise(mujoco):  # measured max 30 mm (bound 33.3 mm)
+    for a, b in itertools.pairwise(mujoco):  # measured max 28.2 mm (bound 35.7 mm)
         here = Footstep(a.x, a.y, a.heading, a.side)
         predicted = fmap.next(here, a.dphi, length=a.step_length, side=a.side_step)
         assert math.hypot(predicted.x - b.x, predicted.y - b.y) <= fmap.error_bound
     gap = [math.hypot(a.x - b.x, a.y - b.y) for a, b in zip(mujoco, step, strict=True)]
-    # measured 4, 5, 15, 34 mm: the one-step errors add up from the 4th step on
+    # measured 4, 4, 1, 16 mm: the one-step errors add up from the 4th step on
     assert max(gap[:3]) <= fmap.error_bound
     assert np.isfinite(gap).all()

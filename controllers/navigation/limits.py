@@ -47,18 +47,24 @@ class StepLimits:
     measured to hold; the robot publishes its own through ``GaitConfig.limits``).
 
     Attributes:
-        max_turn: largest ``|dphi|`` [rad] for steps up to ``full_turn_length``.
+        max_turn: largest ``|dphi|`` [rad] for steps up to ``full_turn_length``: the turns
+            the footstep map was identified and bounded on (0.77 rad/s at 0.39 s a step; at
+            0.4 rad the earlier 0.45 s gait's bound grew from 33.3 to 40.9 mm).
         min_length: shortest (most backward) step length [m] (< 0).
-        max_length: longest forward step length [m]. Held for several steps, 0.14-0.165 m
-            slipped into a +-0.2 rad/step yaw wobble (one-step map error 27-37 mm mean, 56 mm
-            max, against 4-5 mm at 0.12-0.13 m; ``stepsafe robot identify`` validates on such
-            sustained runs): 0.13 m.
+        max_length: longest forward step length [m]: 0.145 m per 0.39 s, ~0.41 m/s. The
+            stance foot yaw-slips on long fast steps (a +-0.2 rad/step heading wobble no map
+            predicts); torsional sole friction (robot/biped.xml) holds it to 0.145 m at this
+            cadence (0.155 m: 42 mrad s.d. slip a step again); at 0.45 s a step it slipped
+            from 0.14 m on even with it. ``stepsafe robot identify`` validates on sustained
+            runs at this length.
         full_turn_length: step length up to which ``max_turn`` holds [m].
         fast_turn: largest ``|dphi|`` at ``max_length`` [rad]; linear in between (long steps
-            with large turns fell; held at 0.13 m, alternating 0.26 rad turns gave a 149 mm
-            map error, 0.1 rad 34 mm).
+            with large turns fell; at 0.13 m per 0.45 s, alternating 0.26 rad turns gave a
+            149 mm map error, 0.1 rad 34 mm).
         max_length_change: largest change of the step length from one step to the next
-            [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20).
+            [m/step] (a stop counts as length 0; 0.10 fell under random turns, 1 run in 20 at
+            0.45 s a step; at 0.39 s, 0.08 m let a few hard decelerations with side steps or
+            turns reach 50-72 mm map error against 36 mm at 0.06 m).
         restart_change: the same for a step from or to length 0 (starting, stopping in place,
             restarting) [m]: the gait's nominal start and stop, 0.10 m.
         max_side: largest ``|side|`` [m].
@@ -73,11 +79,12 @@ class StepLimits:
             9,600 held-out steps).
         command_deadline: latest time after a touchdown [s] a command still sets the next
             footstep; later ones apply from the following touchdown on. The swing foot lifts
-            at 0.10 s, but the ZMP preview then sees the footstep late: accepted until 0.099 s,
-            a command issued 0 / 0.06 / 0.08 / 0.09 s after the touchdown gave a one-step map
-            error p99 of 18.0 / 18.8 / 19.8 / 20.5 mm, max 26.1 / 28.4 / 28.6 / 30.2 mm
-            (``stepsafe bench robot``, late_commands; under the earlier 0.165 m limit 21.0 /
-            23.9 / 26.4 / 28.5 mm p99, under looser ones 0.09 s gave 70 mm).
+            after the double support (0.09 s), and the ZMP preview then sees the footstep
+            late: accepted until 0.089 s, a command issued 0 / 0.02 / 0.04 / 0.06 / 0.08 s
+            after the touchdown gave a one-step map error p99 of 17.6 / 20.0 / 23.1 / 23.1 /
+            21.3 mm, max 24.7 / 24.8 / 23.8 / 25.1 / 28.7 mm (``stepsafe bench robot``,
+            late_commands); 0.06 s keeps 0.03 s before the lift (with the 0.45 s gait 0 /
+            0.06 / 0.09 s gave 18.0 / 18.8 / 20.5 mm p99).
     """
 
     max_turn: float = 0.3
@@ -90,7 +97,7 @@ class StepLimits:
     max_side: float = 0.08
     side_length: float = 0.10
     side_turn: float = 0.2
-    command_deadline: float = 0.04
+    command_deadline: float = 0.06
     first_side_step: int = 3
 
     def __post_init__(self) -> None:
