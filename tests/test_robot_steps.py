@@ -257,3 +257,33 @@ def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bo
     # measured 4, 4, 1, 16 mm: the one-step errors add up from the 4th step on
     assert max(gap[:3]) <= fmap.error_bound
     assert np.isfinite(gap).all()
+
+
+def test_the_stance_foot_does_not_twist_on_the_longest_steps(biped):
+    """Held at max_length, the stance foot's yaw change during single support is the same
+    every step (the sole's torsional friction, robot/biped.xml): measured s.d. 1.2 mrad over
+    22 settled steps; with corner contacts alone 45 mrad (up to 73 mrad), the heading wobble
+    no footstep map predicts."""
+    import numpy as np
+
+    lim, m, d = biped.limits, biped.model, biped.data
+    foot = {side: m.body(f"{side}_foot").id for side in ("left", "right")}
+
+    def yaw(side: str) -> float:
+        r = d.xmat[foot[side]]
+        return math.atan2(r[3], r[0])
+
+    biped.reset()
+    twists, length = [], 0.0
+    for k in range(30):
+        length = lim.reachable(length, lim.max_length)
+        biped.command(0.0, length=length)
+        stance, start = biped.gait.steps[biped.gait.k].side, None
+        while biped.tick() is None:
+            assert not biped.fallen
+            if start is None and biped.gait.swing_started():
+                start = yaw(stance)
+        if k >= 8:
+            sign = 1.0 if stance == "left" else -1.0
+            twists.append(sign * (yaw(stance) - start))
+    assert np.std(twists) < 0.01
