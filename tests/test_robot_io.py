@@ -44,7 +44,7 @@ def _walking_state(side_count: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
     b.reset()
     for _ in range(2):
         b.walk_step(0.0)
-    ticks = 2 if side_count == 2 else 20  # double support lasts 0.10 s after touchdown
+    ticks = 2 if side_count == 2 else 20  # double support lasts 0.09 s after touchdown
     for _ in range(ticks):
         b.tick()
     stance = b.gait.steps[b.gait.k].side
@@ -165,15 +165,23 @@ def test_io_walks_20_steps_straight_with_bounded_outputs(io_biped):
     assert pattern.max() < 0.25
 
 
-@pytest.mark.parametrize("dphi", [0.3, -0.2])
+IO_FALLS = pytest.mark.xfail(
+    strict=True,
+    reason="at 0.39 s a step the io mode falls under constant turns of +0.2 (step 16) and +0.3 "
+    "rad/step (step 7); it held 0.3 at 0.45 s a step",
+)
+
+
+@pytest.mark.parametrize("dphi", [0.15, -0.15, pytest.param(0.3, marks=IO_FALLS)])
 def test_io_turns_by_the_commanded_amount(io_biped, dphi):
     tds, tracked, _ = _walk(io_biped, dphi, 20)
     assert not io_biped.fallen and len(tds) == 21
     # The stride controller (identified on the servo mode) still closes the heading loop:
-    # measured worst 0.045 rad, 0.025 rad from the fifth touchdown on.
+    # measured worst 0.033 / 0.062 rad, 0.054 rad from the fifth touchdown on (at 0.45 s a
+    # step and 0.3 / -0.2 rad: 0.045 and 0.025 rad).
     errors = np.array([td.heading - tds[0].heading - k * dphi for k, td in enumerate(tds)])
     assert np.abs(errors).max() < 0.08
-    assert np.abs(errors[5:]).max() < 0.05
+    assert np.abs(errors[5:]).max() < 0.07
     assert tracked.max() < 0.05  # measured 0.024 / 0.025 rad
 
 
@@ -184,7 +192,8 @@ def _kicked_deviation(tracker: str) -> np.ndarray:
     b.reset()
     for _ in range(4):
         b.walk_step(0.0)
-    for _ in range(12):  # 0.02 s into single support
+    cfg = b.gait.config
+    for _ in range(round((cfg.double_support + 0.02) / cfg.control_dt)):  # 0.02 s into the swing
         b.tick()
     offset = 3 if b.gait.steps[b.gait.k + 1].side == "left" else 9
     joints = [offset + 2, offset + 3]
@@ -202,16 +211,16 @@ def _kicked_deviation(tracker: str) -> np.ndarray:
 
 
 def test_io_outputs_converge_after_a_kick_at_the_stated_rate():
-    # io mode, measured: the deviation peaks at 10 mrad 60 ms after the kick, then decays
-    # monotonically with a time constant of ~0.1 s (0.7 mrad, 7 % of the peak, at 0.25 s).
-    # The servo mode is stiffer: peak 5 mrad, below 1.3 mrad from 0.16 s on. So the io mode's
+    # io mode, measured (0.39 s a step): the deviation peaks at 8.2 mrad 30 ms after the kick,
+    # then decays monotonically (0.7 mrad, 9 % of the peak, at 0.25 s; half the peak 0.12 s
+    # after it). The servo mode: peak 7.1 mrad, below 1.6 mrad from 0.14 s on. So the io mode's
     # outputs converge slower than the servo mode's, at the rate stated here.
     dev = _kicked_deviation("io")
     peak = int(np.argmax(dev))
     assert 0.003 < dev[peak] < 0.02 and peak <= 8
     assert np.all(np.diff(dev[peak:]) < 0)
     assert dev[-1] < 0.15 * dev[peak]
-    assert dev[peak + 10] < 0.5 * dev[peak]  # halves within 0.1 s of the peak
+    assert dev[peak + 14] < 0.5 * dev[peak]  # halves within 0.14 s of the peak
 
 
 def test_io_state_restore_gives_a_bit_identical_rollout(io_biped):

@@ -143,13 +143,13 @@ def test_stops_in_place_and_restarts(biped):
 def test_tick_api_reports_touchdowns(biped):
     biped.reset()
     biped.command(0.1)
+    cfg = biped.gait.config  # the first swing starts after start_time
+    first = cfg.start_time - cfg.double_support + cfg.step_time
     seen = []
-    for _ in range(round((0.8 + 2.5 * biped.gait.config.step_time) / biped.gait.config.control_dt)):
+    for _ in range(round((first + 2.5 * cfg.step_time) / cfg.control_dt)):
         td = biped.tick()
         if td is not None:
             seen.append(td)
-    cfg = biped.gait.config  # the first swing starts after start_time
-    first = cfg.start_time - cfg.double_support + cfg.step_time
     assert [td.time for td in seen] == pytest.approx([first + k * cfg.step_time for k in range(3)])
     assert seen[-1].heading == pytest.approx(0.3, abs=0.1)  # start-up transient
     pts = biped.collision_points()

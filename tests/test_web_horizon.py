@@ -153,7 +153,7 @@ def test_a_path_through_a_wall_is_reported_blocked(served):
     live.submit(edits.LoadScene(loads_scene(WALL.replace('"mujoco"', '"step"'), source="wall")))
     live.submit(edits.Play())
     pump(live, app)
-    live.advance(20.0)
+    live.advance(35.0)  # with the 0.39 s gait's limits still evading at 20 s, blocked by 35 s
     app.render(live.frame())
     assert live.decision.state == PlannerState.BLOCKED
     assert tab.ui.state_md.content == BANNERS["blocked"]
@@ -264,24 +264,24 @@ def test_the_panel_shows_the_walkers_limits(served):
     pump(live, app)
     assert live.run.limits == StepLimits()  # the biped publishes the measured defaults
     assert tab.ui.limits_md.content == (
-        "**Walker limits**: turn |dphi| <= 0.4 rad up to 0.1 m steps, 0.1 rad at 0.13 m; "
-        "step length [-0.07, 0.13] m, changing <= 0.08 m per step; side step |s| <= 0.08 m "
+        "**Walker limits**: turn |dphi| <= 0.3 rad up to 0.1 m steps, 0.1 rad at 0.145 m; "
+        "step length [-0.07, 0.145] m, changing <= 0.06 m per step; side step |s| <= 0.08 m "
         "at |length| <= 0.1 m"
     )
 
 
 STEP_REFUSED = (
     "PlannerConfig.step_length = {!r}: outside the walker's [min_length, max_length] = "
-    "[-0.07, 0.13] m"
+    "[-0.07, 0.145] m"
 )
 
 
-@pytest.mark.parametrize("length", [0.3, 0.1301])
+@pytest.mark.parametrize("length", [0.3, 0.1451])
 def test_a_fixed_step_length_outside_the_walkers_range_is_refused(length):
     with pytest.raises(ParameterError) as err:
         StepLimits().admit(PlannerConfig(mode="paper", step_length=length, dphi_max=0.1))
     assert str(err.value) == STEP_REFUSED.format(length)
-    for ok in (None, 0.13, 0.05):
+    for ok in (None, 0.145, 0.05):
         StepLimits().admit(PlannerConfig(mode="paper", step_length=ok, dphi_max=0.1))
 
 
