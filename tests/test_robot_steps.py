@@ -73,13 +73,13 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
     biped.reset()
     with pytest.raises(
         ParameterError,
-        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.13\] m$",
+        match=r"^length = 0.2: must be in \[min_length, max_length\] = \[-0.07, 0.145\] m$",
     ):
         biped.command(0.0, length=0.2)
     with pytest.raises(
         ParameterError,
         match=r"^length = 0.12: must be within 0.1 m of the previous step's 0 m "
-        r"\(max_length_change = 0.08, restart_change = 0.1 from or to length 0\)$",
+        r"\(max_length_change = 0.06, restart_change = 0.1 from or to length 0\)$",
     ):
         biped.command(0.0, length=0.12)
     with pytest.raises(
@@ -88,13 +88,13 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
         r"first_side_step = 3 on, 0 the first\)$",
     ):
         biped.command(0.0, length=0.05, side=-0.05)
-    with pytest.raises(ParameterError, match=r"^dphi = 0.41: must be within the turn limit 0.4"):
-        biped.command(0.41)
+    with pytest.raises(ParameterError, match=r"^dphi = 0.31: must be within the turn limit 0.3"):
+        biped.command(0.31)
     with pytest.raises(ParameterError, match=r"^side = 0.09: must be within max_side = 0.08 m$"):
         biped.command(0.0, side=0.09)
     # refused commands change nothing; the limits themselves are accepted
     assert biped.gait.steps[-1].length == pytest.approx(0.1)
-    biped.command(0.4, length=0.08)
+    biped.command(0.3, length=0.08)
     biped.walk_step(0.0, length=0.08)
     with pytest.raises(ParameterError, match=r"^side = 0.05: must be 0 on step 1 from standing"):
         biped.command(0.0, length=0.08, side=0.05)
@@ -117,16 +117,16 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
     ):
         biped.command(0.25, length=0.0, side=0.05)
     biped.command(0.2, length=0.0, side=0.08)
-    assert StepLimits().turn_limit(0.13) == pytest.approx(0.1)
-    assert StepLimits().turn_limit(0.115) == pytest.approx(0.25)
+    assert StepLimits().turn_limit(0.145) == pytest.approx(0.1)
+    assert StepLimits().turn_limit(0.1225) == pytest.approx(0.2)
 
 
 def test_walks_fastest_and_turning_at_the_longest_step(biped):
     lim = biped.limits
-    ramp = [(0.0, 0.08, 0.0)]
+    ramp = [(0.0, 0.08, 0.0), (0.0, 0.14, 0.0)]
     tds = _walk(biped, ramp + [(0.0, lim.max_length, 0.0)] * 18)
     forward, _ = _speed(tds, start=10)
-    assert forward > 0.29  # measured 0.311 m/s (bench robot: ranges.fastest)
+    assert forward > 0.39  # measured 0.409 m/s (bench robot: ranges.fastest; 0.45 s gait 0.311)
     tds = _walk(biped, ramp + [(-lim.fast_turn, lim.max_length, 0.0)] * 12)
     # measured -1.19 rad for the -1.2 commanded (at 0.165 m, no longer allowed: -1.32)
     assert tds[-1].heading == pytest.approx(-12 * lim.fast_turn, abs=0.1)
@@ -187,13 +187,15 @@ def test_side_step_sequence_moves_sideways_by_the_side_offset(biped, direction):
 
 def test_direction_reversals_and_stop_and_go(biped):
     lim = biped.limits
-    lengths = [0.08, 0.0, -0.07, 0.01, 0.09, 0.01, 0.0, 0.08, 0.13, 0.13, 0.085, 0.005, -0.07]
+    lengths = [0.08, 0.0, -0.07, -0.01, 0.05, 0.01, 0.0, 0.08, 0.14, 0.145, 0.085, 0.025, -0.035]
+    lengths += [-0.07]
     tds = _walk(biped, [(0.0, length, 0.0) for length in lengths])
     for (a, b), length in zip(itertools.pairwise(tds), lengths, strict=True):
         forward = _local(a, b)[0]
         # each step goes the commanded way, within the map's error bound
         assert forward == pytest.approx(length, abs=biped.footstep_map.error_bound + 0.01)
-    assert all(abs(b - a) <= lim.max_length_change for a, b in itertools.pairwise(lengths))
+    # every change is within the limits (max_length_change, restart_change to or from 0)
+    assert all(lim.reachable(a, b) == pytest.approx(b) for a, b in itertools.pairwise(lengths))
 
 
 def test_a_command_after_the_deadline_applies_one_step_later(biped):
@@ -204,16 +206,16 @@ def test_a_command_after_the_deadline_applies_one_step_later(biped):
     for _ in range(round(deadline / dt) + 1):
         biped.tick()
     assert biped.command_is_late()
-    biped.command(0.0, length=0.03)
+    biped.command(0.0, length=0.05)
     steps = biped.gait.steps
     assert steps[biped.gait.k + 1].length == pytest.approx(0.1)  # already committed
-    td = biped.walk_step(0.0, length=0.03)
+    td = biped.walk_step(0.0, length=0.05)
     assert td is not None
-    assert biped.gait.steps[biped.gait.k + 1].length == pytest.approx(0.03)
+    assert biped.gait.steps[biped.gait.k + 1].length == pytest.approx(0.05)
 
 
 def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bound():
-    """fig5 with ``[planner] step_length = 0.13``: both models advance further than at the
+    """fig5 with ``[planner] step_length = 0.145``: both models advance further than at the
     nominal step; each MuJoCo touchdown is within the map's bound of the step model's
     prediction from the one before (the bound is a one-step bound), and the two runs' first
     footsteps agree within it (they then drift apart as one-step errors add up)."""
@@ -226,7 +228,7 @@ def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bo
     from controllers.navigation.footstep_map import Footstep
 
     text = resources.files("static_scenes").joinpath("fig5.toml").read_text()
-    fast = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.13"))
+    fast = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1\nstep_length = 0.145"))
     nominal = loads_scene(text.replace("dphi_max = 0.3", "dphi_max = 0.1"))
     fmap = load_identified().footstep_map  # the step model with the biped's map
 
@@ -242,16 +244,46 @@ def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bo
         for model in ("step", "mujoco")
     }
     for model in ("step", "mujoco"):
-        # measured 0.51 m further (step) and 0.62 m (MuJoCo)
-        assert rows["fast", model][-1].x > rows["nominal", model][-1].x + 0.4
+        # measured 0.75 m further (step) and 0.84 m (MuJoCo)
+        assert rows["fast", model][-1].x > rows["nominal", model][-1].x + 0.6
         assert not any(r.fallen for r in rows["fast", model])
-    assert [r.step_length for r in rows["fast", "mujoco"][:3]] == [0.1, 0.13, 0.13]
+    assert [r.step_length for r in rows["fast", "mujoco"][:3]] == [0.1, 0.145, 0.145]
     mujoco, step = rows["fast", "mujoco"], rows["fast", "step"]
-    for a, b in itertools.pairwise(mujoco):  # measured max 30 mm (bound 33.3 mm)
+    for a, b in itertools.pairwise(mujoco):  # measured max 28.2 mm (bound 35.7 mm)
         here = Footstep(a.x, a.y, a.heading, a.side)
         predicted = fmap.next(here, a.dphi, length=a.step_length, side=a.side_step)
         assert math.hypot(predicted.x - b.x, predicted.y - b.y) <= fmap.error_bound
     gap = [math.hypot(a.x - b.x, a.y - b.y) for a, b in zip(mujoco, step, strict=True)]
-    # measured 4, 5, 15, 34 mm: the one-step errors add up from the 4th step on
+    # measured 4, 4, 1, 16 mm: the one-step errors add up from the 4th step on
     assert max(gap[:3]) <= fmap.error_bound
     assert np.isfinite(gap).all()
+
+
+def test_the_stance_foot_does_not_twist_on_the_longest_steps(biped):
+    """Held at max_length, the stance foot's yaw change during single support is the same
+    every step (the sole's torsional friction, robot/biped.xml): measured s.d. 1.2 mrad over
+    22 settled steps; with corner contacts alone 45 mrad (up to 73 mrad), the heading wobble
+    no footstep map predicts."""
+    import numpy as np
+
+    lim, m, d = biped.limits, biped.model, biped.data
+    foot = {side: m.body(f"{side}_foot").id for side in ("left", "right")}
+
+    def yaw(side: str) -> float:
+        r = d.xmat[foot[side]]
+        return math.atan2(r[3], r[0])
+
+    biped.reset()
+    twists, length = [], 0.0
+    for k in range(30):
+        length = lim.reachable(length, lim.max_length)
+        biped.command(0.0, length=length)
+        stance, start = biped.gait.steps[biped.gait.k].side, None
+        while biped.tick() is None:
+            assert not biped.fallen
+            if start is None and biped.gait.swing_started():
+                start = yaw(stance)
+        if k >= 8:
+            sign = 1.0 if stance == "left" else -1.0
+            twists.append(sign * (yaw(stance) - start))
+    assert np.std(twists) < 0.01
