@@ -147,3 +147,56 @@ def test_an_interrupted_sweep_resumes_without_losing_or_duplicating_rows(tmp_pat
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
     assert [r["interrupted"] for r in runs] == [True, False]
     assert runs[1]["skipped"] == len(first)
+
+
+def test_a_killed_sweep_resumes_to_the_rows_of_an_uninterrupted_run(local_run, tmp_path):
+    # SIGKILL: no clean-up runs, the last line may be cut short; --resume drops it and runs
+    # what is missing, and the rows are those of the sweep that was never interrupted.
+    jobs, full = local_run
+    sweep = tmp_path / "small.toml"
+    sweep.write_text(SMALL)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "app", "sweep", "run", str(sweep), "--workers", "2"]
+    cmd += ["--out", str(out), "--no-report"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(read_rows(out)) < 3:
+        time.sleep(0.02)
+    proc.kill()
+    proc.wait(timeout=60)
+    killed = len(read_rows(out))
+    assert 3 <= killed < len(jobs)
+    resumed = subprocess.run(
+        [*cmd, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    rows = read_rows(out)
+    assert len(rows) == len(jobs)
+    assert _strip(rows) == _strip(read_rows(full))
+
+
+def test_planners_and_traces_choose_what_runs_and_what_is_saved(local_run, tmp_path, capsys):
+    _, full = local_run
+    sweep = tmp_path / "small.toml"
+    sweep.write_text(SMALL.replace("count = 6", "count = 3"))
+    out = tmp_path / "all"
+    args = ["sweep", "run", str(sweep), "--workers", "1", "--no-report", "--planners", "wide"]
+    assert main([*args, "--out", str(out), "--traces", "all"]) == 0
+    rows = read_rows(out)
+    assert [r["key"] for r in rows] == [f"small.{s}.wide.step" for s in range(3)]
+    same = {k: {f: v for f, v in r.items() if f != "saved"} for k, r in _strip(rows).items()}
+    before = _strip(read_rows(full))
+    assert same == {k: {f: v for f, v in before[k].items() if f != "saved"} for k in same}
+    for r in rows:  # every run's scene and trace, failed ones where they always go
+        folder = "failures" if (r["stuck"] or r["blocked"] or r["collisions"]) else "traces"
+        assert r["saved"] == f"{folder}/{r['key']}.toml"
+        assert (out / folder / f"{r['key']}.trace.csv").exists()
+    assert main([*args, "--out", str(tmp_path / "none"), "--traces", "none"]) == 0
+    assert sorted(os.listdir(tmp_path / "none")) == ["rows.jsonl", "runs.jsonl"]
+    capsys.readouterr()
+    assert main([*args[:-1], "wide,paper", "--out", str(tmp_path / "x")]) == 2
+    assert capsys.readouterr().err == (
+        "stepsafe: error: --planners = 'wide,paper': 'paper' is not a planner setting of "
+        f"{sweep} (it has: a, wide)\n"
+    )

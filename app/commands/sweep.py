@@ -2,11 +2,15 @@
 
 - ``generate SWEEP --n N --out DIR`` writes scenes ``seed .. seed + N - 1`` of a sweep file as
   scene TOML files (``FAMILY-SEED.toml``, the first planner setting and model).
-- ``run SWEEP...|FOLDER [--n N] [--workers W | --scheduler ADDRESS] [--out DIR] [--resume]``
-  runs every scene x planner setting x model of the sweep files (or every scene of a folder,
-  as it is) on W local processes (default: the cores) or an existing Dask cluster, streaming
-  one row per run to ``DIR/rows.jsonl`` (see :mod:`app.sweeps.runner`), then prints the table.
-  Exit 0; 2 on bad input; 130 when interrupted (every finished row is on disk: ``--resume``).
+- ``run SWEEP...|FOLDER [--n N] [--workers W | --scheduler ADDRESS] [--out DIR] [--resume]
+  [--planners NAME,...] [--model M] [--traces failures|all|none]`` runs every scene x planner
+  setting x model of the sweep files (or every scene of a folder, as it is) on W local
+  processes (default: the cores) or an existing Dask cluster, streaming one row per run to
+  ``DIR/rows.jsonl`` (see :mod:`app.sweeps.runner`; progress with the ETA on stderr, redrawn
+  on a terminal, a line every 30 s otherwise), then prints the table. ``--planners`` runs
+  only those settings of each sweep file; ``--traces`` saves the trace of the failed runs
+  (default), of every run, or of none. Exit 0; 2 on bad input; 130 when interrupted (every
+  finished row is on disk: ``--resume``).
 - ``report DIR [--json] [--no-plot]`` prints the safety tables (the planner settings side by
   side, then every entry; :mod:`app.sweeps.report`) and writes ``report.md``, ``report.json``
   and the PNG plots into DIR.
@@ -40,6 +44,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--out", type=Path, default=Path("sweep_out"), help="output folder")
     run.add_argument("--resume", action="store_true", help="skip the runs already in --out")
     run.add_argument("--model", choices=("step", "mujoco"), help="run this model only")
+    run.add_argument(
+        "--planners",
+        metavar="NAME,...",
+        help="run only these planner settings of each sweep file (e.g. horizon)",
+    )
+    run.add_argument(
+        "--traces",
+        choices=("failures", "all", "none"),
+        default="failures",
+        help="save the traces of the failed runs (default), of every run, or none",
+    )
     run.add_argument("--no-report", action="store_true", help="skip the table and plots")
 
     rep = sub.add_parser("report", help="the safety table and plots of a sweep folder")
@@ -71,18 +86,46 @@ def _generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planners(text: str | None) -> tuple[str, ...] | None:
+    """The ``--planners`` names (comma-separated, each once), or None for all."""
+    from controllers.errors import ParameterError
+
+    if text is None:
+        return None
+    names = tuple(n.strip() for n in text.split(","))
+    if not all(names) or len(set(names)) != len(names):
+        raise ParameterError(f"--planners = {text!r}: give names separated by commas, each once")
+    return names
+
+
 def _jobs(args: argparse.Namespace) -> list:
+    from dataclasses import replace
+
     from app.sweeps.family import load_sweep
     from app.sweeps.jobs import folder_jobs, sweep_jobs
     from controllers.errors import ParameterError
 
+    planners = _planners(args.planners)
     folders = [s for s in args.sources if Path(s).is_dir()]
     if folders and len(args.sources) > 1:
         raise ParameterError(f"{folders[0]}: a folder runs alone (give one folder or sweep files)")
+    if folders and planners is not None:
+        raise ParameterError(
+            f"--planners = {args.planners!r}: not with a scene folder (each scene runs with "
+            "its own planner)"
+        )
     if folders:
-        return folder_jobs(Path(folders[0]), args.n, args.model)
-    models = None if args.model is None else (args.model,)
-    return [job for s in args.sources for job in sweep_jobs(load_sweep(s), args.n, models)]
+        jobs = folder_jobs(Path(folders[0]), args.n, args.model)
+    else:
+        models = None if args.model is None else (args.model,)
+        jobs = [
+            job
+            for s in args.sources
+            for job in sweep_jobs(load_sweep(s), args.n, models, planners=planners)
+        ]
+    keep = {"failures": (True, False), "all": (True, True), "none": (False, False)}
+    failed, every = keep[args.traces]
+    return [replace(j, keep_trace=failed, all_traces=every) for j in jobs]
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -18,7 +18,8 @@ False or None for unknown; ``"static"`` or, with movers, ``"t0_snapshot"``),
 ``max_speed_ratio_top`` (fastest obstacle / that top speed), ``infeasible_steps``,
 ``fallbacks`` (count per fallback), ``solve_p50_ms``, ``solve_p99_ms``, ``wall_s``, ``success``
 (reached the end, no collision, no fall), ``error``; the runner adds ``saved`` (the replayable
-scene file) to runs that collided, fell, got stuck or were blocked.
+scene file) to runs that collided, fell, got stuck or were blocked (with ``--traces all``, to
+every run).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from app.sweeps.family import Sweep, generate, max_obstacle_speed, scene_feature
 from app.sweeps.format import ROBOT_SPEED
 from app.sweeps.outcome import stall_outcome
 from app.sweeps.route import scene_route
-from controllers.errors import StepsafeError
+from controllers.errors import ParameterError, StepsafeError
 from controllers.navigation.footstep_map import Footstep
 
 if TYPE_CHECKING:
@@ -64,6 +65,9 @@ class Job:
     stuck_progress: float = 0.1
     route_corridor: float = 2.0
     keep_trace: bool = field(default=True, compare=False)
+    """save the trace of a run that failed (collided, fell, stuck, blocked)"""
+    all_traces: bool = field(default=False, compare=False)
+    """return every run's trace (``--traces all``), not only a failed run's"""
 
 
 def _safe(text: str) -> str:
@@ -91,14 +95,27 @@ def _job(
 
 
 def sweep_jobs(
-    sweep: Sweep, n: int | None = None, models: tuple[str, ...] | None = None
+    sweep: Sweep,
+    n: int | None = None,
+    models: tuple[str, ...] | None = None,
+    *,
+    planners: tuple[str, ...] | None = None,
 ) -> list[Job]:
     """Every (seed, planner setting, model) of the first ``n`` scenes of ``sweep`` (``models``
-    replaces the file's list)."""
+    replaces the file's list; ``planners`` keeps only the settings of those names, in the
+    file's order; each must be one of the file's: a one-line :class:`ParameterError`)."""
+    names = [p.name for p in sweep.planners]
+    unknown = [p for p in planners or () if p not in names]
+    if unknown:
+        raise ParameterError(
+            f"--planners = {','.join(planners or ())!r}: {unknown[0]!r} is not a planner "
+            f"setting of {sweep.source} (it has: {', '.join(names)})"
+        )
+    settings = [p for p in sweep.planners if planners is None or p.name in planners]
     jobs = []
     for seed in sweep.seeds(n):
         base = generate(sweep, seed)
-        for setting in sweep.planners:
+        for setting in settings:
             for model in models or sweep.models:
                 scene = base.with_(planner=setting.config, model=model)
                 jobs.append(
@@ -188,9 +205,10 @@ def base_row(job: Job) -> dict[str, Any]:
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    """Run one job; return ``{"row": ..., "trace_csv": ...}`` (the trace only when the run
-    collided, fell, got stuck or was blocked, so the parent can save it next to the
-    replayable scene)."""
+    """Run one job; return ``{"row": ..., "trace_csv": ..., "failed": ...}``: the trace when
+    the run collided, fell, got stuck or was blocked (``failed``; unless ``job.keep_trace``
+    is off), so the parent can save it next to the replayable scene, or for every run with
+    ``job.all_traces``; else None (a sweep keeps no trace in memory)."""
     from app.runs.session import Session
 
     row = base_row(job)
@@ -207,7 +225,7 @@ def run_job(job: Job) -> dict[str, Any]:
         where = f" ({Path(last[0].filename).name}:{last[0].lineno})" if last else ""
         row.update(error=f"{type(exc).__name__}: {exc}{where}", success=False)
         row["wall_s"] = round(time.perf_counter() - t0, 4)
-        return {"row": row, "trace_csv": None}
+        return {"row": row, "trace_csv": None, "failed": False}
     s = trace.summary()
     outcome = stall_outcome(
         _progress(scene, trace.rows),
@@ -235,4 +253,5 @@ def run_job(job: Job) -> dict[str, Any]:
         error=None,
     )
     failed = bool(row["collisions"] or row["falls"] or row["stuck"] or row["blocked"])
-    return {"row": row, "trace_csv": trace.to_csv() if failed and job.keep_trace else None}
+    keep = job.all_traces or (failed and job.keep_trace)
+    return {"row": row, "trace_csv": trace.to_csv() if keep else None, "failed": failed}

@@ -8,6 +8,8 @@ Output folder layout:
 - ``failures/KEY.toml`` and ``failures/KEY.trace.csv``: every run that collided, fell, got
   stuck or was blocked, as a scene ``stepsafe play`` replays, and the trace it gave
   (``stepsafe play KEY.toml --out o`` writes an identical ``o/trace.csv``);
+- ``traces/KEY.toml`` and ``traces/KEY.trace.csv``: the same for every other run, only when
+  the jobs ask for every trace (``--traces all``); no trace is held in memory;
 - ``runs.jsonl``: one line per invocation (workers, scheduler, jobs done, elapsed, rate).
 
 Local runs use a ``multiprocessing`` pool of spawned processes (one job at a time each, SIGINT
@@ -38,6 +40,7 @@ from controllers.errors import StepsafeError
 
 ROWS = "rows.jsonl"
 FAILURES = "failures"
+TRACES = "traces"
 RUNS = "runs.jsonl"
 
 
@@ -101,13 +104,14 @@ class RowLog:
         out.mkdir(parents=True, exist_ok=True)
         self.file = open(out / ROWS, "a", encoding="utf-8")  # noqa: SIM115 - closed in close()
 
-    def add(self, job: Job, row: dict[str, Any], trace_csv: str | None) -> None:
+    def add(self, job: Job, row: dict[str, Any], trace_csv: str | None, failed: bool) -> None:
         if trace_csv is not None:
-            folder = self.out / FAILURES
+            name = FAILURES if failed else TRACES
+            folder = self.out / name
             folder.mkdir(exist_ok=True)
             _atomic_write(folder / f"{job.key}.toml", job.scene_toml)
             _atomic_write(folder / f"{job.key}.trace.csv", trace_csv)
-            row = {**row, "saved": f"{FAILURES}/{job.key}.toml"}
+            row = {**row, "saved": f"{name}/{job.key}.toml"}
         self.file.write(json.dumps(row, allow_nan=False) + "\n")
         self.file.flush()
 
@@ -180,7 +184,7 @@ def _dask(jobs: list[Job], scheduler: str) -> Iterator[tuple[Job, dict[str, Any]
             try:
                 result = future.result()
             except Exception as exc:  # e.g. a worker died running it
-                result = {"row": _lost(job, exc), "trace_csv": None}
+                result = {"row": _lost(job, exc), "trace_csv": None, "failed": False}
             future.release()
             yield job, result
     finally:
@@ -239,7 +243,7 @@ def run_sweep(
         if todo:
             source = _dask(todo, scheduler) if scheduler else _local(todo, min(workers, len(todo)))
             for job, result in source:
-                log.add(job, result["row"], result["trace_csv"])
+                log.add(job, result["row"], result["trace_csv"], result["failed"])
                 done += 1
                 bar.add(result["row"])
     except KeyboardInterrupt:
