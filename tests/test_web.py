@@ -385,6 +385,8 @@ def test_bench_server_reports_its_figures_as_json(capsys):
         r = report[run]
         assert r["realtime_ratio"] > 0 and r["frames_per_s"] > 0
         assert r["edit_to_preview_ms"]["n"] > 0  # edits were made and their frames sent
+        # each drag re-planned the preview with one decide, never once per client
+        assert r["replan_ms"]["n"] > 0 and 0 < r["replans_per_edit"] <= 1.0
     assert report["loaded"]["clients"] == 2 and report["loaded"]["packets_per_s"] > 0
     assert set(report["ratios"]) == {"realtime_ratio", "tick_load", "frames_per_s"}
 

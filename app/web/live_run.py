@@ -12,6 +12,7 @@ loop's thread calls it, holding the loop's lock.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -58,6 +59,10 @@ class LiveRun:
         self.playing = False
         self.restarts = 0
         """increases at every restart (each restart starts a new trace)"""
+        self.touchdown_walls: deque[float] = deque(maxlen=1000)
+        """wall time [s] of each tick that ended in a touchdown (the planner's decide in it)"""
+        self.replan_walls: deque[float] = deque(maxlen=1000)
+        """wall time [s] of each preview re-planned after edits (one fresh decide)"""
         self.open(scene)
 
     # --- the run ------------------------------------------------------------------------------
@@ -79,8 +84,10 @@ class LiveRun:
 
     def tick(self) -> TraceRow | None:
         """One control tick of the biped; the trace row if a touchdown happened in it."""
+        t0 = time.perf_counter()
         row = self.session.tick()
         if row is not None:
+            self.touchdown_walls.append(time.perf_counter() - t0)
             self._after_touchdown(row)
         return row
 
@@ -122,7 +129,10 @@ class LiveRun:
             if dec.plan:
                 n = min(n, len(dec.plan))
             later = s.landing.time + self.biped.footstep_map.step_time
+            t0 = time.perf_counter()
             rest = s.planner.preview(dec.next_step, later, n - 1) if n > 1 else []
+            if replan:
+                self.replan_walls.append(time.perf_counter() - t0)
             self.preview = (dec.next_step, *rest)
         self.backup = tuple(dec.backup[: edits.MAX_PREVIEW])
 

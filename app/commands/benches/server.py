@@ -14,7 +14,12 @@ GUI callback does. For each run it reports
 - ``edit_to_preview_ms``: server side, from an edit's arrival (its submission to the session)
   to the flush of the frame with its new preview (p50/p90/max; target p90 <= 50 ms), and
   ``client_edit_to_preview_ms``: the editing client's, from sending the drag to receiving the
-  next packet with a new preview (drags the server refused, ``refused_edits``, left out).
+  next packet with a new preview (drags the server refused, ``refused_edits``, left out);
+- where that time goes: ``replan_ms``, the preview re-planned after an edit batch (one fresh
+  horizon ``decide`` per batch, however many clients or queued drags), ``replans_per_edit``
+  (re-plans / edits applied: 1 or less, a batch of queued edits is re-planned once), and
+  ``touchdown_ms``, the ticks that ended a step (the touchdown's ``decide``): an edit that
+  arrives during one waits for it.
 
 The machine has 2 cores shared by the server and the clients' process: figures are medians of
 a noisy quantity, and ratios are against the no-client baseline of the same run.
@@ -60,6 +65,9 @@ class _Window:
         self.t0 = time.perf_counter()
         self.sim0, self.frames0 = served.live.biped.time, served.web.frames_sent
         self.tick0 = served.live.ticked_wall
+        self.edits0 = served.live.edits_done
+        served.live.run.replan_walls.clear()
+        served.live.run.touchdown_walls.clear()
 
     def close(self, n: int, packets_per_s: float | None, client_lat: list[float]) -> dict:
         s = self.served
@@ -73,6 +81,10 @@ class _Window:
             "packets_per_s": packets_per_s,
             "edit_to_preview_ms": _pct(list(s.web.latencies)),
             "client_edit_to_preview_ms": _pct(client_lat),
+            "replan_ms": _pct(list(s.live.run.replan_walls)),
+            "replans_per_edit": len(s.live.run.replan_walls)
+            / max(1, s.live.edits_done - self.edits0),
+            "touchdown_ms": _pct(list(s.live.run.touchdown_walls)),
         }
 
 
@@ -171,7 +183,9 @@ def run(args: argparse.Namespace) -> int:
             print(
                 f"{name:8s} clients {r['clients']}  realtime {r['realtime_ratio']:.3f}  "
                 f"tick load {r['tick_load']:.2f}  frames/s {r['frames_per_s']:.1f}  "
-                f"edit->preview p50 {lat['p50_ms']} ms p90 {lat['p90_ms']} ms"
+                f"edit->preview p50 {lat['p50_ms']} ms p90 {lat['p90_ms']} ms  "
+                f"replan p50 {r['replan_ms']['p50_ms']} ms ({r['replans_per_edit']:.2f}/edit)  "
+                f"touchdown p50 {r['touchdown_ms']['p50_ms']} ms"
             )
         print("targets:", report["targets"])
     return 0
