@@ -346,5 +346,6 @@ def test_a_queued_edit_ends_the_tick_budget_after_one_tick(live):
     assert b.time == pytest.approx(t0 + dt)
     live.apply_pending()
     t1 = b.time
+    live.run.anchor = (time.perf_counter() - 1.0, b.time)  # (the lag above re-anchored it)
     live._run_budget()  # nothing queued: it ticks on
     assert b.time > t1 + 1.5 * dt

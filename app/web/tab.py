@@ -22,15 +22,9 @@ import numpy as np
 import viser
 
 from app.web import edits
-from app.web.bounds import MAX_POINTS, short
+from app.web.bounds import short
 from app.web.frame import Frame
-from app.web.inputs import (
-    format_number,
-    format_points,
-    parse_points,
-    path_spacing,
-    pick_scene,
-)
+from app.web.inputs import format_number, format_points, parse_points, path_spacing, pick_scene
 from app.web.panel import Panel, edit_for, field_keys, parse_field
 from app.web.status import (
     alert_markdown,
@@ -41,6 +35,7 @@ from app.web.status import (
     state_markdown,
     status_markdown,
 )
+from app.web.tab_clicks import GroundClicks
 from controllers.errors import StepsafeError
 
 
@@ -63,8 +58,8 @@ TOAST_REPEAT = 10.0
 """[s] a toast's text is not shown again in the same tab within this long."""
 
 
-class Tab:
-    """The panel and per-tab state of one client.
+class Tab(GroundClicks):
+    """The panel and per-tab state of one client (its ground clicks: :class:`GroundClicks`).
 
     Args:
         app: the web app (session, scene view, catalogue).
@@ -75,8 +70,8 @@ class Tab:
     def __init__(self, app: TabHost, gui: viser.GuiApi, scene, client=None) -> None:
         self.app, self.live, self.scene, self.client = app, app.live, scene, client
         self.ui = Panel(gui, tuple(app.catalogue))
-        self.sketch: list[tuple[float, float]] | None = None  # points clicked so far
-        self.click_mode: str | None = None  # "path", "add" or None
+        self.sketch = None  # points clicked so far
+        self.click_mode = None  # "path", "add" or None
         self.toasts: deque[tuple[str, str]] = deque(maxlen=100)  # (level, text) shown
         self.last_download: tuple[str, bytes] | None = None
         self._lock = threading.RLock()  # draws (render thread) vs callbacks (thread pool)
@@ -103,10 +98,7 @@ class Tab:
             (ui.step, edits.SingleStep),
             (ui.reset, edits.Reset),
             (ui.delete_obstacle, lambda: edits.DeleteObstacle(self._selected())),
-            (
-                ui.load,
-                lambda: edits.LoadScene(pick_scene(self.app.catalogue, self.ui.picker.value)),
-            ),
+            (ui.load, self._load_edit),
         ):
             handle.on_click(lambda _e, make=make: self._guarded(lambda: self.submit(make())))
         for name, form in ui.forms.items():
@@ -264,62 +256,6 @@ class Tab:
     def _sync_obstacle(self, frame: Frame, force: bool) -> None:
         for key, text in self._obstacle_values(frame).items():
             self._sync_field(key, text, force)
-
-    # --- clicks on the ground -------------------------------------------------------------------
-    def start_click(self, mode: str) -> None:
-        """Arm this tab's next ground clicks: a path point each (``path``) or one new obstacle
-        (``add``)."""
-        self.scene.remove_click_callback(self._on_ground_click)
-        self.click_mode = mode
-        if mode == "path":
-            self.sketch = []
-            self._draw_sketch()
-        self.scene.on_click()(self._on_ground_click)
-
-    def _on_ground_click(self, event) -> None:
-        self._guarded(lambda: self.ground_click(event.ray_origin, event.ray_direction))
-
-    def ground_click(self, origin, direction) -> None:
-        """A click ray (world frame) in this tab's mode: a path point or a new obstacle."""
-        o, d = np.asarray(origin, dtype=float), np.asarray(direction, dtype=float)
-        if d[2] >= -1e-9:
-            raise edits.EditError("click the ground (the ray misses it)")
-        x, y, _ = o - d * (o[2] / d[2])
-        if self.click_mode == "add":
-            self.click_mode = None
-            self.scene.remove_click_callback(self._on_ground_click)
-            self.submit(edits.AddObstacle(float(x), float(y)))
-        elif self.click_mode == "path" and self.sketch is not None:
-            if len(self.sketch) >= MAX_POINTS:
-                raise edits.EditError(f"path: at most {MAX_POINTS} points: press Finish drawing")
-            self.sketch.append((float(x), float(y)))
-            self._draw_sketch()
-            self.ui.points.value = format_points(np.array(self.sketch))
-
-    def finish_path(self) -> None:
-        self.scene.remove_click_callback(self._on_ground_click)
-        self.click_mode = None
-        points = tuple(self.sketch or ())
-        self.clear_sketch()
-        self.submit(self._path_edit(points))
-
-    def clear_sketch(self) -> None:
-        self.sketch = [] if self.click_mode == "path" else None
-        self._draw_sketch()
-
-    def _draw_sketch(self) -> None:
-        """The path being drawn, in this tab's scene only."""
-        pts = np.array(self.sketch or [], dtype=float).reshape(-1, 2)
-        p3 = np.column_stack((pts, np.full(len(pts), 0.02)))
-        self.scene.add_point_cloud(
-            "/sketch/points", p3, colors=(250, 200, 0), point_size=0.08, visible=bool(len(pts))
-        )
-        if len(pts) >= 2:
-            self.scene.add_line_segments(
-                "/sketch/line", np.stack((p3[:-1], p3[1:]), axis=1), colors=(250, 200, 0)
-            )
-        else:
-            self.scene.remove_by_name("/sketch/line")
 
     def _download(self, event, name: str, make: Callable[[], str]) -> None:
         try:
