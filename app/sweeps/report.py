@@ -8,7 +8,9 @@ family, model, planner setting and scene subset: rates with 95 % Wilson interval
   planner settings side by side in each column (collision, stuck, blocked, success where a
   route exists, falls, smallest whole-body clearance), in the order the settings first appear
   in the rows (the sweep file's order);
-- :func:`format_table`, every entry on its own line with all its rates and intervals.
+- :func:`format_table`, every entry on its own line with all its rates and intervals;
+- issue 14's targets for the horizon planner, met or not (:mod:`app.sweeps.targets`; also
+  ``report.json``'s ``targets``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import Any
 
 from app.sweeps.runner import read_rows
 from app.sweeps.stats import SPLIT, summarize
+from app.sweeps.targets import check_targets, format_targets
 from controllers.errors import StepsafeError
 
 SCENES = {
@@ -104,10 +107,13 @@ def planner_order(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def markdown(table: list[dict[str, Any]], planners: list[str]) -> str:
-    """report.md: the comparison table, then every entry."""
+    """report.md: the comparison table, issue 14's targets (when both ``horizon`` and
+    ``paper`` ran: :mod:`app.sweeps.targets`), then every entry."""
+    targets = format_targets(check_targets(table))
     return (
         "## Planner settings side by side\n\n"
         + format_comparison(table, planners)
+        + (f"\n## Issue 14's targets (horizon planner)\n\n{targets}" if targets else "")
         + "\n## Every entry\n\n"
         + format_table(table)
     )
@@ -128,6 +134,7 @@ def report(out: Path, *, plot: bool = True) -> dict[str, Any]:
         "planners": planners,
         "split_speed_ratio_top": SPLIT,
         "table": table,
+        "targets": check_targets(table),
     }
     doc["errors"] = [
         {"key": r["key"], "error": r["error"]} for r in rows if r.get("error") is not None
