@@ -332,20 +332,3 @@ def test_cached_frame_parts_equal_a_capture_from_scratch(live):
         fresh = Frame.capture(live.snapshot(), cached.version, cached.edit_stamp, cached.messages)
         same(cached, fresh)
         assert not cached.footsteps.flags.writeable  # shared by frames: read-only
-
-
-def test_a_queued_edit_ends_the_tick_budget_after_one_tick(live):
-    # The loop ticks to catch up with wall time; an edit waiting goes first, so it never waits
-    # behind a touchdown's decide that the next tick might bring.
-    apply(live, edits.Play())
-    b, dt = live.run.biped, live.run.biped.gait.config.control_dt
-    live.run.anchor = (time.perf_counter() - 1.0, b.time)  # 1 s behind: hundreds of ticks due
-    live.submit(edits.SetPreview(5))
-    t0 = b.time
-    live._run_budget()
-    assert b.time == pytest.approx(t0 + dt)
-    live.apply_pending()
-    t1 = b.time
-    live.run.anchor = (time.perf_counter() - 1.0, b.time)  # (the lag above re-anchored it)
-    live._run_budget()  # nothing queued: it ticks on
-    assert b.time > t1 + 1.5 * dt

@@ -247,8 +247,7 @@ class LiveSession:
             self._publish()
 
     def _run_budget(self) -> bool:
-        """Tick until the simulation reaches wall time x speed, a frame period runs out or an
-        edit is queued.
+        """Tick until the simulation reaches wall time x speed or a frame period runs out.
         Returns whether anything changed (a tick, or the lagging flag)."""
         run, b = self.run, self.run.biped
         start, was_lagging, ticks = time.perf_counter(), self.lagging, 0
@@ -259,9 +258,7 @@ class LiveSession:
         while run.playing and b.time + 0.5 * dt < target:
             run.tick()
             ticks += 1
-            # An edit waiting goes first (its preview is what the user waits for): the next
-            # tick could be a touchdown, whose decide would make it wait as long again.
-            if time.perf_counter() > deadline or not self._edits.empty():
+            if time.perf_counter() > deadline:
                 break
         self.ticked_wall += time.perf_counter() - start
         if run.playing and target - b.time > _MAX_LAG * run.speed:
