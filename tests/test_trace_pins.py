@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "8ae6e25abc143ebbdc80cbb2d7d3a527d513fec57d2fd6861ec4775acd8babd4",
-        "21bf5e5491450425220dd875aca1cf2b42bc0b012e7883bee0e3f1fc94af650c",
+        "d686627b484544f4a2bb0c3001c579f6335c9467483efeb0f201a45529c434e0",
+        "e78eff46b5576f573497e2c90313a78665992e194f3360376c1613d085c923fe",
     ),
 ]
 

@@ -30,10 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.angles import wrap
-from controllers.navigation.distance import signed_distance
+from controllers.navigation.distance import BROAD_SLACK, broad_gap, signed_distance
 from controllers.navigation.foot import FootGeometry
 from controllers.navigation.footprint import obstacle_speed
-from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.obstacles import ConstantVelocity, Obstacle
 
 _ZERO_SWING = 1e-6  # [m] a swing shorter than this keeps the sole's own yaw (an in-place pair)
 
@@ -62,6 +62,48 @@ class SoleCover:
 
 
 @dataclass(frozen=True)
+class ObstacleArrays:
+    """What :class:`ObstacleTable` needs of K obstacles that does not change with time (kept
+    by the planner between decisions: the obstacles change only when they are set).
+
+    Attributes:
+        centres: (K, 2) centres at time 0 [m]; axes (K, 2) semi-axes [m]; yaw (K,) [rad].
+        circle, moving (K,) bool; reach (K,) the larger semi-axis [m]; speed (K,) [m/s].
+        linear: (K,) bool, moving at a constant ``velocity`` (K, 2) [m/s] (0 elsewhere).
+    """
+
+    centres: np.ndarray
+    axes: np.ndarray
+    yaw: np.ndarray
+    circle: np.ndarray
+    reach: np.ndarray
+    speed: np.ndarray
+    moving: np.ndarray
+    linear: np.ndarray
+    velocity: np.ndarray
+
+    @staticmethod
+    def of(obstacles: Sequence[Obstacle]) -> ObstacleArrays:
+        k = len(obstacles)
+        axes = np.array([o.ellipse.semi_axes for o in obstacles], float).reshape(k, 2)
+        linear = np.array([isinstance(o.motion, ConstantVelocity) for o in obstacles], bool)
+        velocity = np.zeros((k, 2))
+        for i in np.flatnonzero(linear):
+            velocity[i] = np.asarray(obstacles[i].motion.velocity, dtype=float)
+        return ObstacleArrays(
+            centres=np.array([o.ellipse.center for o in obstacles], float).reshape(k, 2),
+            axes=axes,
+            yaw=np.array([o.ellipse.yaw for o in obstacles], float),
+            circle=axes[:, 0] == axes[:, 1],
+            reach=axes.max(axis=1) if k else np.zeros(0),
+            speed=np.array([obstacle_speed(o) for o in obstacles], float),
+            moving=np.array([o.moving for o in obstacles], bool),
+            linear=linear,
+            velocity=velocity,
+        )
+
+
+@dataclass(frozen=True)
 class ObstacleTable:
     """The obstacles of one decision as arrays (K obstacles), and their predicted centres.
 
@@ -86,29 +128,37 @@ class ObstacleTable:
 
     @staticmethod
     def of(
-        obstacles: Sequence[Obstacle], now: float, step_time: float, depth: int
+        obstacles: Sequence[Obstacle],
+        now: float,
+        step_time: float,
+        depth: int,
+        arrays: ObstacleArrays | None = None,
     ) -> ObstacleTable:
-        """The table for touchdowns ``j = 0..depth`` after ``now`` [s]."""
+        """The table for touchdowns ``j = 0..depth`` after ``now`` [s]; ``arrays``: the
+        obstacles' fixed arrays if kept (:meth:`ObstacleArrays.of` of ``obstacles``)."""
+        fixed = ObstacleArrays.of(obstacles) if arrays is None else arrays
         k = len(obstacles)
         times = now + step_time * np.arange(depth + 1)
-        centres = np.zeros((depth + 1, k, 2))
-        mids = np.zeros((depth + 1, k, 2))
-        for i, o in enumerate(obstacles):
-            if o.moving:
-                centres[:, i] = [o.center_at(float(t)) for t in times]
-                mids[:, i] = [o.center_at(float(t) - 0.5 * step_time) for t in times]
-            else:
-                centres[:, i] = mids[:, i] = o.ellipse.center
-        axes = np.array([o.ellipse.semi_axes for o in obstacles], float).reshape(k, 2)
+        centres = np.broadcast_to(fixed.centres, (depth + 1, k, 2)).copy()
+        mids = centres.copy()
+        if fixed.linear.any():  # constant velocity: the centre plus velocity x time
+            i = np.flatnonzero(fixed.linear)
+            v = fixed.velocity[None, i, :]
+            centres[:, i] = fixed.centres[None, i] + v * times[:, None, None]
+            mids[:, i] = fixed.centres[None, i] + v * (times - 0.5 * step_time)[:, None, None]
+        for i in np.flatnonzero(fixed.moving & ~fixed.linear):
+            o = obstacles[i]
+            centres[:, i] = [o.center_at(float(t)) for t in times]
+            mids[:, i] = [o.center_at(float(t) - 0.5 * step_time) for t in times]
         return ObstacleTable(
             centres=centres,
             mids=mids,
-            axes=axes,
-            yaw=np.array([o.ellipse.yaw for o in obstacles], float),
-            circle=axes[:, 0] == axes[:, 1],
-            reach=axes.max(axis=1) if k else np.zeros(0),
-            speed=np.array([obstacle_speed(o) for o in obstacles], float),
-            moving=np.array([o.moving for o in obstacles], bool),
+            axes=fixed.axes,
+            yaw=fixed.yaw,
+            circle=fixed.circle,
+            reach=fixed.reach,
+            speed=fixed.speed,
+            moving=fixed.moving,
             index=np.arange(k),
         )
 
@@ -145,6 +195,41 @@ def _pair_distance(points, ctr, k_index, table: ObstacleTable) -> np.ndarray:
     return out
 
 
+def disc_clearance(
+    px: np.ndarray,
+    py: np.ndarray,
+    radii: np.ndarray | float,
+    ctr: np.ndarray,
+    k_index: np.ndarray,
+    table: ObstacleTable,
+    limit: np.ndarray | None = None,
+) -> np.ndarray:
+    """(P,) the least exact clearance [m] ``signed_distance - radius`` of each row of (P, n)
+    discs (centres ``px``, ``py``; ``radii`` a scalar, (n,) or (P, n) [m]) to obstacle
+    ``k_index`` (P,) centred at ``ctr`` (P, 2); with ``limit`` (P,) [m], a row whose discs
+    are all at least that clear reads ``inf``. The one kernel of every disc cover (the sole's,
+    the swing's box; any set of discs with centres and radii).
+
+    A disc is computed only if it can be the least: its lower bound (centre distance less the
+    larger semi-axis) is at most the row's least upper bound (centre distance less the smaller
+    one: the ellipse holds that disc), both widened by ``BROAD_SLACK``; the least of the
+    computed ones is then the least of all, the same float."""
+    dx = px - ctr[:, 0, None]
+    dy = py - ctr[:, 1, None]
+    gap = broad_gap(dx, dy) - radii
+    lo = gap - (table.reach[k_index] + BROAD_SLACK)[:, None]
+    hi = gap - (table.axes[k_index].min(axis=1) - BROAD_SLACK)[:, None]
+    need = lo <= hi.min(axis=1, keepdims=True)
+    if limit is not None:
+        need &= lo < limit[:, None]
+    pi, di = np.nonzero(need)
+    out = np.full(px.shape, np.inf)
+    points = np.column_stack((px[pi, di], py[pi, di]))
+    r = np.broadcast_to(radii, px.shape)[pi, di]
+    out[pi, di] = _pair_distance(points, ctr[pi], k_index[pi], table) - r
+    return out.min(axis=1)
+
+
 def sole_values(
     x: np.ndarray,
     y: np.ndarray,
@@ -167,18 +252,17 @@ def sole_values(
     grow2 = grow if grow.ndim == 2 else grow[None, :]
     cx = centres[..., 0] if per_row else centres[None, :, 0]
     cy = centres[..., 1] if per_row else centres[None, :, 1]
-    lower = np.hypot(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
-    mi, ki = np.nonzero(lower < cap)
+    lower = broad_gap(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
+    mi, ki = np.nonzero(lower < cap + BROAD_SLACK)
     if not len(mi):
         return out
-    n = len(cover.offsets)
     c, s = np.cos(heading[mi]), np.sin(heading[mi])
-    px = (x[mi, None] + c[:, None] * cover.offsets[None, :]).ravel()
-    py = (y[mi, None] + s[:, None] * cover.offsets[None, :]).ravel()
-    ctr = np.repeat(centres[mi, ki] if per_row else centres[ki], n, axis=0)
-    d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, n), table).reshape(-1, n)
+    px = x[mi, None] + c[:, None] * cover.offsets[None, :]
+    py = y[mi, None] + s[:, None] * cover.offsets[None, :]
+    ctr = centres[mi, ki] if per_row else centres[ki]
     g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
-    out[mi, ki] = np.minimum(d.min(axis=1) - cover.radius - g, cap)
+    d = disc_clearance(px, py, cover.radius, ctr, ki, table, cap + g + BROAD_SLACK)
+    out[mi, ki] = np.minimum(d - g, cap)
     return out
 
 
@@ -190,10 +274,14 @@ def swing_values(
     grow: np.ndarray,
     cover: SoleCover,
     cap: float = 0.0,
+    skip_above: float = math.inf,
 ) -> np.ndarray:
     """(M,) the smallest clearance [m] over the obstacles of a sole swinging from ``start`` to
     ``end`` (``(x, y, heading)`` (M,) each), exact where below ``cap`` [m] (elsewhere a lower
-    bound ``>= cap``); ``centres`` (K, 2) at the swing's middle, ``grow`` (K,) [m].
+    bound ``>= cap``); ``centres`` (K, 2) at the swing's middle (or per swing (M, K, 2)),
+    ``grow`` (K,) or (M, K) [m]. ``skip_above`` [m]: a swing whose clearance is certainly at
+    least this (:func:`_swing_bound`) is not computed and reads ``inf`` (for a caller that
+    takes the least of it and values below ``skip_above``).
 
     The swept box (:func:`controllers.navigation.footprint.swing_distance`): along the line
     between the footholds, ``|line| + 2 (l cos delta + w sin delta)`` long and ``2 (w cos delta
@@ -207,6 +295,22 @@ def swing_values(
     out = np.full(m, np.inf)
     if not (m and k):
         return out
+    if skip_above < math.inf:
+        keep = _swing_bound(start, end, table, centres, grow, cover) < skip_above
+        if not keep.all():
+            if keep.any():  # (each swing's value is computed on its own: the same floats)
+                rows = centres[keep] if centres.ndim == 3 else centres
+                more = grow[keep] if grow.ndim == 2 else grow
+                out[keep] = swing_values(
+                    tuple(a[keep] for a in start),
+                    tuple(a[keep] for a in end),
+                    table,
+                    rows,
+                    more,
+                    cover,
+                    cap,
+                )
+            return out
     sx, sy = x1 - x0, y1 - y0
     span = np.hypot(sx, sy)
     still = span < _ZERO_SWING
@@ -221,14 +325,17 @@ def swing_values(
     n = np.maximum(1, np.ceil(box / cover.spacing - 1e-9)).astype(int)
     radius = np.hypot(half_w, 0.5 * box / n)
     # broad phase: the box lies within hypot(ext, half_w) of the segment
-    cx = centres[None, :, 0] - x0[:, None]
-    cy = centres[None, :, 1] - y0[:, None]
+    per_row = centres.ndim == 3
+    cx = (centres[..., 0] if per_row else centres[None, :, 0]) - x0[:, None]
+    cy = (centres[..., 1] if per_row else centres[None, :, 1]) - y0[:, None]
     n2 = np.maximum(span * span, 1e-18)[:, None]
     u = np.clip((cx * sx[:, None] + cy * sy[:, None]) / n2, 0.0, 1.0)
-    gap = np.hypot(cx - u * sx[:, None], cy - u * sy[:, None])
-    lower = gap - table.reach[None, :] - (ext + radius)[:, None] - grow[None, :]
+    gap = broad_gap(cx - u * sx[:, None], cy - u * sy[:, None])
+    grow2 = grow if grow.ndim == 2 else grow[None, :]
+    lower = gap - table.reach[None, :] - (ext + radius)[:, None] - grow2
     best = lower.min(axis=1)
-    mi, ki = np.nonzero(lower < cap)
+    near = lower < cap + BROAD_SLACK
+    mi, ki = np.nonzero(near)
     if not len(mi):
         return np.maximum(best, cap)
     nmax = int(n[mi].max())
@@ -238,12 +345,38 @@ def swing_values(
     mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     ca, sa = np.cos(along[mi]), np.sin(along[mi])
     off = frac * box[mi][:, None]
-    px = (mx[mi][:, None] + ca[:, None] * off).ravel()
-    py = (my[mi][:, None] + sa[:, None] * off).ravel()
-    ctr = np.repeat(centres[ki], nmax, axis=0)
-    d = _pair_distance(np.column_stack((px, py)), ctr, np.repeat(ki, nmax), table)
-    val = d.reshape(-1, nmax).min(axis=1) - radius[mi] - grow[ki]
+    px = mx[mi][:, None] + ca[:, None] * off
+    py = my[mi][:, None] + sa[:, None] * off
+    ctr = centres[mi, ki] if per_row else centres[ki]
+    g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
+    val = disc_clearance(px, py, radius[mi][:, None], ctr, ki, table) - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
-    far = np.where(lower < cap, np.inf, np.maximum(lower, cap))
+    far = np.where(near, np.inf, np.maximum(lower, cap))
     return np.minimum(exact, far).min(axis=1)
+
+
+def _swing_bound(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray],
+    end: tuple[np.ndarray, np.ndarray, np.ndarray],
+    table: ObstacleTable,
+    centres: np.ndarray,
+    grow: np.ndarray,
+    cover: SoleCover,
+) -> np.ndarray:
+    """(M,) a cheap lower bound [m] of :func:`swing_values` (below it by a little more than
+    :data:`~controllers.navigation.distance.BROAD_SLACK`): every point of the swept box lies
+    within ``|line| / 2 + E + hypot(E, spacing / 2)`` of the footholds' midpoint, ``E =
+    hypot(l, w)`` bounding both the box's reach beyond a foothold and its half width."""
+    x0, y0, _ = start
+    x1, y1, _ = end
+    e = math.hypot(cover.half_length, cover.half_width)
+    reach = e + math.hypot(e, 0.5 * cover.spacing) * (1.0 + 1e-6)
+    half = 0.5 * broad_gap(x1 - x0, y1 - y0)
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    per_row = centres.ndim == 3
+    cx = (centres[..., 0] if per_row else centres[None, :, 0]) - mx[:, None]
+    cy = (centres[..., 1] if per_row else centres[None, :, 1]) - my[:, None]
+    grow2 = grow if grow.ndim == 2 else grow[None, :]
+    gap = broad_gap(cx, cy) - table.reach[None, :] - grow2
+    return gap.min(axis=1) - half - reach - BROAD_SLACK
