@@ -32,7 +32,7 @@ class Fallback(StrEnum):
 
     The first three are the CBF-CLF controller's (:mod:`controllers.cbf.program`), the next
     five the paper-mode navigation planner's (:mod:`controllers.navigation.planner`, in the
-    order it tries them), the last three the horizon planner's
+    order it tries them), the last four the horizon planner's
     (:mod:`controllers.navigation.horizon`). Traces record the value strings.
     """
 
@@ -58,6 +58,9 @@ class Fallback(StrEnum):
     MAX_TIME_TO_COLLISION = "max_time_to_collision"
     """Horizon planner, unavoidable: the step whose plan violates a barrier latest, then
     least."""
+    DETOUR = "detour"
+    """Horizon planner, stalled: the path's progress stopped; the plan goes the detour
+    field's way round the static obstacles (path tracking off) until the robot is past."""
 
 
 class PlannerState(StrEnum):

@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 from importlib.resources import files
 
 from controllers.errors import check
+from controllers.navigation.body_cover import BodyGeometry
 from controllers.navigation.foot import FootGeometry
 
 
@@ -31,3 +32,33 @@ def foot_geometry() -> FootGeometry:
     check(sizes[0] == sizes[1], "robot/biped.xml foot sizes", sizes, "equal left and right")
     half_length, half_width, _ = sizes[0]
     return FootGeometry(length=2.0 * half_length, width=2.0 * half_width)
+
+
+@functools.cache
+def body_geometry() -> BodyGeometry:
+    """The trunk and legs the planner keeps clear between the feet, from the MJCF: the
+    largest half extent along x of the box geoms ``pelvis`` and ``torso`` and the largest
+    radius of the capsules of the thigh and shank bodies [m]."""
+    root = ET.parse(model_path()).getroot()
+    halves = []
+    for name in ("pelvis", "torso"):
+        geom = root.find(f".//geom[@name='{name}']")
+        check(geom is not None, "robot/biped.xml", name, "a geom of that name")
+        check(
+            geom.get("type") == "box", f"robot/biped.xml geom {name} type", geom.get("type"), "box"
+        )
+        halves.append(float(geom.get("size").split()[0]))
+    radii = []
+    for side in ("left", "right"):
+        for link in ("thigh", "shank"):
+            body = root.find(f".//body[@name='{side}_{link}']")
+            check(body is not None, "robot/biped.xml", f"{side}_{link}", "a body of that name")
+            geom = body.find("geom")
+            check(
+                geom is not None and geom.get("type") == "capsule",
+                f"robot/biped.xml body {side}_{link}",
+                None if geom is None else geom.get("type"),
+                "a capsule geom",
+            )
+            radii.append(float(geom.get("size").split()[0]))
+    return BodyGeometry(trunk_half_length=max(halves), leg_radius=max(radii))

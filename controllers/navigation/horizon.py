@@ -35,6 +35,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from controllers.navigation.body_cover import BIPED_BODY, BodyCover, BodyGeometry
 from controllers.navigation.candidates import known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
@@ -42,7 +43,7 @@ from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
-from controllers.navigation.horizon_choice import choose
+from controllers.navigation.horizon_choice import Stall, choose
 from controllers.navigation.horizon_growth import growth, near_obstacles
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.lattice import COARSE, FINE, STOP, Lattice, build_lattice
@@ -75,6 +76,8 @@ class HorizonPlanner:
         obstacles: the obstacles.
         path: the path to follow.
         foot: the sole geometry.
+        body: the trunk and legs (the body between the feet, :mod:`~controllers.navigation.
+            body_cover`; None: soles and swings only).
     """
 
     def __init__(
@@ -86,8 +89,10 @@ class HorizonPlanner:
         obstacles: Sequence[Obstacle],
         path: FunctionPath | PolylinePath,
         foot: FootGeometry = BIPED_FOOT,
+        body: BodyGeometry | None = BIPED_BODY,
     ) -> None:
         self.footstep_map = footstep_map
+        self.body = None if body is None else BodyCover.of(body)
         self.limits = limits if limits is not None else StepLimits()
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)
@@ -104,6 +109,7 @@ class HorizonPlanner:
         self._plan: Lattice | None = None
         self._stance: Footstep | None = None
         self._edited = False
+        self._stall = Stall()  # the path progress, for the detour search (horizon_choice)
         self.last: Decision | None = None
 
     def prime(self, *, previous: Footstep | None, length: float, first: bool) -> None:
@@ -143,6 +149,7 @@ class HorizonPlanner:
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
         self.path = path
         self._plan = None
+        self._stall = Stall()
         self._routes.clear()
         self._edited = True
 
@@ -200,6 +207,7 @@ class HorizonPlanner:
             out = self._commit(step, time, cmd, plan=(), common=common, reached_end=True)
             return self._finish(out, t0)
         n = cfg.horizon
+        self._stall.update(here.progress)
         problem = self.build_problem(step, time, here.progress)
         start = self.start(problem, step)
         ride, names = self._known_candidates(n)
@@ -218,6 +226,7 @@ class HorizonPlanner:
             known=known,
             checked=checked,
             names=names,
+            stall=self._stall,
         )
         cmds = pick.result.commands(pick.index)
         b = 1 + len(known.final) + post_names["backup"]
@@ -289,6 +298,7 @@ class HorizonPlanner:
             route=route,
             hold=cfg.hold_steps,
             half_width=self._half_width(),
+            body=self.body,
         )
 
     def _half_width(self) -> float:
@@ -407,8 +417,18 @@ class HorizonPlanner:
         last = self.last
         if not self._edited and last is not None and last.plan and last.next_step == step:
             return list(last.plan[1 : 1 + n])
-        names = ("_previous", "_length", "_decisions", "_plan", "last", "_stance", "_edited")
+        names = (
+            "_previous",
+            "_length",
+            "_decisions",
+            "_plan",
+            "last",
+            "_stance",
+            "_edited",
+            "_stall",
+        )
         saved = [getattr(self, k) for k in names]
+        self._stall = replace(self._stall)  # a copy: the preview's decision updates it
         try:
             if last is not None:
                 self._previous, self._decisions = self._stance, max(1, self._decisions)

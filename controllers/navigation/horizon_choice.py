@@ -13,12 +13,24 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
   (``Fallback.MAX_TIME_TO_COLLISION``);
 - blocked: if the decaying plan makes no progress (``progress_epsilon`` [m]) among obstacles,
   the beam searches again with the decay off (``gamma = 1``: ``B' >= 0``); if that progresses
-  it is taken (``Fallback.DECAY_RELAXED``), else the state is ``blocked`` and the robot steps in
-  place at its heading if that is as safe (``Fallback.HOLD``).
+  it is taken (``Fallback.DECAY_RELAXED``), else the detour search below is tried, and if that
+  finds nothing either the state is ``blocked`` and the robot steps in place at its heading if
+  that is as safe (``Fallback.HOLD``);
+- stalled (:class:`Stall`: the path progress did not grow by :data:`STALL_GAIN` in
+  :data:`STALL_STEPS` decisions, e.g. a plan that keeps putting its progress off behind steps
+  in place, or a hold in a pocket): the *detour search* looks for the way round with path
+  tracking off (``track = 0``: the cost is the effort less the path progress plus the route
+  field's detour, a cost-to-go without the tracking term's local minima; progress sooner is
+  rewarded, ``Weights.early``; ``gamma = 1``). A safe plan of it whose gain (:func:`plan_gain`:
+  progress less the detour's growth) exceeds ``progress_epsilon`` is taken
+  (``Fallback.DETOUR``), and the detour goes on until the path progress passes the stall's best
+  by :data:`PAST`. So a static dead end is ``blocked`` only when the route field sees no way
+  round either.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -29,9 +41,51 @@ from controllers.navigation.search import Result, beam_search, evaluate
 from controllers.navigation.search_data import HELD_UNSAFE, SAFE, UNSAFE, Problem, Stances
 from controllers.results import Fallback, PlannerState, Status
 
-__all__ = ["Choice", "choose"]
+__all__ = ["Choice", "Stall", "choose", "plan_gain"]
 
 _HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
+STALL_STEPS = 6
+"""decisions without :data:`STALL_GAIN` of path progress after which the planner is stalled
+(2.7 s at the biped's 0.45 s steps)"""
+STALL_GAIN = 0.05
+"""[m] path progress that counts as moving on, for :class:`Stall`"""
+PAST = 0.5
+"""[m] a detour goes on until the path progress exceeds the stall's best by this"""
+EARLY = 0.2
+"""[-] the detour search's reward per step for the gain made so far (``Weights.early``)"""
+DETOUR_BEAM = 4
+"""the detour search keeps this many times the beam (it runs only when stalled)"""
+
+
+@dataclass
+class Stall:
+    """The planner's memory of its path progress [m] for the detour search (see the module
+    docstring): the best progress so far, decisions since it last grew by
+    :data:`STALL_GAIN`, and while a detour goes on the progress that ends it."""
+
+    best: float = -math.inf
+    since: int = 0
+    until: float | None = None
+
+    def update(self, progress: float) -> None:
+        """Record the path progress [m] at a decision."""
+        if self.until is not None and progress >= self.until:
+            self.until = None  # past the stall: back to tracking the path
+            self.best, self.since = progress, 0
+        elif progress > self.best + STALL_GAIN:
+            self.best, self.since = progress, 0
+        else:
+            self.since += 1
+
+    @property
+    def stalled(self) -> bool:
+        """Whether the detour search leads (stalled, or a detour going on)."""
+        return self.until is not None or self.since >= STALL_STEPS
+
+    def detour(self) -> None:
+        """A detour is taken: it goes on until the progress passes the best by :data:`PAST`."""
+        if self.until is None:
+            self.until = self.best + PAST
 
 
 @dataclass(frozen=True)
@@ -66,11 +120,13 @@ def choose(
     known: Result,
     checked: Result,
     names: dict[str, int],
+    stall: Stall | None = None,
 ) -> Choice:
     """The plan to commit among the candidates of one decision (see the module docstring):
     ``result`` the beam's, ``known`` the known plans (indexed by ``names``: ``"warm"``,
     ``"hold"``), ``checked`` the refinements; ``start`` the root at stance foot ``side``,
-    ``lattices`` the first and later steps' commands, ``beam`` the beam width."""
+    ``lattices`` the first and later steps' commands, ``beam`` the beam width; ``stall`` the
+    planner's progress memory (None: no detour search)."""
     n = problem.depth
     # every candidate: (result, index in its last batch), ranked as the beam ranks
     cands = [(result, result.best)]
@@ -93,6 +149,12 @@ def choose(
             pick = w  # keep the previous plan unless clearly beaten (no dithering)
     chosen, index = cands[pick]
     tier = int(tiers[pick])
+    if stall is not None and stall.stalled and tier <= SAFE and problem.route is not None:
+        found = _detour(problem, start, side, lattices, beam, progress_epsilon)
+        if found is not None:
+            stall.detour()
+            state = PlannerState.EVADING
+            return Choice(*found, Status.OPTIMAL, state, Fallback.DETOUR, tiers)
     gain = float(chosen.final.progress[index] - problem.progress0)
     status, state, fallback = Status.OPTIMAL, PlannerState.TRACKING, Fallback.NONE
     if result.constrained or tier >= SAFE:
@@ -113,6 +175,12 @@ def choose(
         if int(rf.tier[relaxed.best]) <= SAFE and r_gain > progress_epsilon:
             chosen, index = relaxed, relaxed.best
             state, fallback = PlannerState.EVADING, Fallback.DECAY_RELAXED
+        elif stall is not None and (
+            found := _detour(problem, start, side, lattices, beam, progress_epsilon)
+        ):
+            stall.detour()
+            chosen, index = found
+            state, fallback = PlannerState.EVADING, Fallback.DETOUR
         else:
             status, state = Status.BLOCKED, PlannerState.BLOCKED
             hold = 1 + names["hold"]
@@ -120,3 +188,47 @@ def choose(
                 chosen, index = cands[hold]
                 fallback = Fallback.HOLD
     return Choice(chosen, index, status, state, fallback, tiers)
+
+
+def _detour(
+    problem: Problem,
+    start: Stances,
+    side: Side,
+    lattices: tuple[Lattice, Lattice],
+    beam: int,
+    epsilon: float,
+) -> tuple[Result, int] | None:
+    """The detour search (module docstring): its best plan if safe and gaining more than
+    ``epsilon`` [m] (:func:`plan_gain`), else None."""
+    weights = replace(problem.weights, track=0.0, early=EARLY)
+    found, _ = beam_search(
+        replace(problem, gamma=1.0, weights=weights), start, side, lattices, DETOUR_BEAM * beam
+    )
+    i = found.best
+    if i < 0 or int(found.final.tier[i]) > SAFE:
+        return None
+    if plan_gain(problem, start, found.final, i) <= epsilon:
+        return None
+    return found, i
+
+
+def plan_gain(problem: Problem, start: Stances, final: Stances, index: int) -> float:
+    """What plan ``index`` of the finished batch ``final`` gains [m]: its path progress less
+    the growth of the detour the static obstacles impose (the route field, weighted as in the
+    cost), between the midpoints of the two feet at the ``start`` and at the plan's end.
+
+    Path progress alone calls a plan that backs out of a pocket to walk round it "no
+    progress"; the detour's decrease counts that plan's gain. Without a route field (no
+    static obstacle) or with its goal unreachable it is the path progress."""
+    gain = float(final.progress[index] - problem.progress0)
+    route = problem.route
+    if route is None or not route.reachable or problem.weights.detour <= 0.0:
+        return gain
+    ends = np.array(
+        [
+            [0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])],
+            [0.5 * (final.x[index] + final.ox[index]), 0.5 * (final.y[index] + final.oy[index])],
+        ]
+    )
+    before, after = route.detour(ends)
+    return gain - problem.weights.detour * float(after - before)

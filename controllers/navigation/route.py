@@ -9,11 +9,12 @@ beyond the horizon) around the static obstacles, Dijkstra on the 8-connected gri
 octile distance), so the detour is exactly 0 where nothing is in the way and the grid's
 metrication error cancels.
 
-A cell is blocked only if the walking centre cannot be anywhere in it: the robot's half width
-``radius`` (half the step width plus half the sole, map error and margin) exceeds the signed
-distance of its centre plus the cell's half diagonal. The grid is therefore optimistic: a gap
-the footsteps can pass stays open, and an unreachable goal is truly unreachable for a robot of
-that width. The field shapes the cost only; safety is the footstep barriers' business.
+A cell is free when the robot's half width ``radius`` (half the step width plus half the sole,
+map error and margin) fits at its centre: the signed distance of the centre is at least
+``radius``. (It used to be free when the walking centre fitted *anywhere* in the cell, ``radius``
+less the half diagonal: at 0.1 m cells that opened gaps 14 cm narrower than the robot, and the
+field led the robot into pockets it then could not leave, ``blocked`` where the route check
+saw a way round.) The field shapes the cost only; safety is the footstep barriers' business.
 
 :class:`RouteCache` keeps the horizon planner's field between decisions while its goal and box
 still fit.
@@ -33,9 +34,19 @@ from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 
 UNREACHABLE = 100.0  # [m] the detour reported where the goal cannot be reached
+ROUTE_SPACING = 0.05
+"""[m] the route field's cells (at 0.1 m the robot, standing a sole's width from an obstacle,
+has blocked cells around it and the field there is flat)"""
+TIGHT_COST = 4.0
+"""[-] the extra cost per metre of a cell within :data:`ROUTE_MARGIN` of being blocked"""
 ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
 _ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
 _ROUTE_MOVE = 0.3  # [m] the route field is rebuilt when its goal lags by this much
+ROUTE_MARGIN = 0.04
+"""[m] the route field's cells within this of being blocked are *tight* (slow, at
+:data:`TIGHT_COST`): the field prefers a way round to a channel only a few millimetres wider
+than the soles' cover (where the footsteps, turning, with their swing boxes widening as the
+soles yaw, stall), and its cost falls away from the obstacles where the robot stands close"""
 _SQRT2 = math.sqrt(2.0)
 
 
@@ -49,6 +60,9 @@ class RouteField:
         lo, hi: (2,) the box's corners [m].
         radius: the robot's half width about its walking centre [m].
         spacing: cell size [m].
+        margin: cells within ``radius + margin`` [m] of an obstacle are *tight*: crossing
+            them costs ``1 + tight_cost`` times their length [m/m].
+        tight_cost: the extra cost of a tight cell [-].
     """
 
     def __init__(
@@ -58,7 +72,9 @@ class RouteField:
         lo: np.ndarray,
         hi: np.ndarray,
         radius: float,
-        spacing: float = 0.1,
+        spacing: float = ROUTE_SPACING,
+        margin: float = 0.0,
+        tight_cost: float = 0.0,
     ) -> None:
         self.spacing = h = spacing
         self.origin = np.asarray(lo, dtype=float)
@@ -70,16 +86,18 @@ class RouteField:
         ys = self.origin[1] + h * np.arange(ny)
         cx, cy = np.meshgrid(xs, ys)
         cells = np.column_stack((cx.ravel(), cy.ravel()))
-        free = np.ones(len(cells), bool)
-        need = radius - 0.5 * _SQRT2 * h  # blocked: no point of the cell is far enough out
+        clear = np.full(len(cells), np.inf)  # signed distance to the nearest obstacle [m]
         for o in obstacles:
             e = o.ellipse
-            near = np.hypot(*(cells - np.asarray(e.center)).T) - max(e.semi_axes) < need
+            near = np.hypot(*(cells - np.asarray(e.center)).T) - max(e.semi_axes) < radius + margin
             if near.any():
-                d = signed_distance(cells[near], e.center, e.semi_axes, e.yaw)
                 idx = np.flatnonzero(near)
-                free[idx[d < need]] = False
-        self.free = free.reshape(ny, nx)
+                d = signed_distance(cells[near], e.center, e.semi_axes, e.yaw)
+                clear[idx] = np.minimum(clear[idx], d)
+        # blocked: the robot does not fit at the cell's centre; tight: it fits, narrowly
+        self.free = (clear >= radius).reshape(ny, nx)
+        self.tight = (self.free & (clear < radius + margin).reshape(ny, nx)) if margin > 0 else None
+        self.tight_cost = tight_cost
         goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
         ok = self.free[goals[:, 0], goals[:, 1]]
         self.goal_cell = goals[int(np.argmax(ok))] if ok.any() else goals[0]
@@ -106,10 +124,14 @@ class RouteField:
         rows, cols, w = [], [], []
         h = self.spacing
 
+        tight = self.tight if self.tight is not None else np.zeros_like(free)
+        slow = 1.0 + self.tight_cost * tight  # (ny, nx) cost per metre in each cell
+
         def link(a, b, ok, cost):
             rows.append(a[ok])
             cols.append(b[ok])
-            w.append(np.full(int(ok.sum()), cost))
+            # half of the edge in each cell
+            w.append(cost * 0.5 * (slow.ravel()[a[ok]] + slow.ravel()[b[ok]]))
 
         link(node[:, :-1], node[:, 1:], free[:, :-1] & free[:, 1:], h)
         link(node[:-1, :], node[1:, :], free[:-1, :] & free[1:, :], h)
@@ -175,7 +197,8 @@ class RouteCache:
         ``obstacles`` (None if there are none); kept while its goal and box still fit.
         ``local`` is the path about the robot, ``s0`` [m] the walking centre's ``centre``
         ((2,) [m]) progress on it, ``reach`` [m] how far the horizon's steps can go and
-        ``half_width`` [m] the robot's half width about its walking centre."""
+        ``half_width`` [m] the robot's half width about its walking centre (cells within
+        :data:`ROUTE_MARGIN` of it are tight)."""
         static = tuple(o for o in obstacles if not o.moving)
         if not static:
             return None
@@ -191,5 +214,7 @@ class RouteCache:
         goals = local.point_at(target + 0.1 * np.arange(20))
         lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
         hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
-        self._field = RouteField(static, goals, lo, hi, half_width)
+        self._field = RouteField(
+            static, goals, lo, hi, half_width, margin=ROUTE_MARGIN, tight_cost=TIGHT_COST
+        )
         return self._field

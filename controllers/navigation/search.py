@@ -87,6 +87,11 @@ def advance(
         + w.side * lateral**2
         + w.length_change * (length - p.length) ** 2
     )
+    if w.early > 0.0 and depth <= problem.depth:  # progress sooner is better (Weights)
+        gain = prog - problem.progress0
+        if problem.route is not None:
+            gain = gain - w.detour * problem.route.detour(centre)
+        stage = stage - w.early * gain
     if depth == problem.depth + 1 and w.detour > 0.0:
         stage = stage + w.detour * beyond(problem, centre, depth)
     bar = sole_values(
@@ -96,6 +101,17 @@ def advance(
         (p.ox, p.oy, p.oh), (x, y, phi), t, t.mids[depth], problem.grow_swing[depth], problem.cover
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
+    if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
+        body = problem.body.values(
+            (p.x, p.y),
+            (p.ox, p.oy),
+            (x, y),
+            t,
+            depth,
+            problem.grow_sole[depth],
+            problem.grow_swing[depth],
+        )
+        safety = np.minimum(safety, body)
     decays = np.all(bar >= (1.0 - problem.gamma) * p.other_bar, axis=1)
     tier = p.tier.copy()
     unsafe = safety < 0.0

@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from controllers.navigation.body_cover import BodyCover
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.footstep_map import FootstepMap, Side
 from controllers.navigation.limits import StepLimits
@@ -29,6 +30,11 @@ class Weights:
     """Cost weights: per step ``track (e^2 + heading psi^2) + turn |dphi| + side s^2 +
     length_change (l - l_prev)^2``, less the progress [m] at the end.
 
+    With ``early > 0`` every step also earns ``early`` times the gain made so far (path
+    progress less the detour field's growth): the same plan with its progress made sooner
+    is cheaper, so a plan does not put off its progress behind steps in place (the horizon
+    planner's detour search, :mod:`~controllers.navigation.horizon_choice`).
+
     The turn term is linear: on the footstep map a step's lateral offset turns with the
     heading, so alternating turns of ``+-delta`` land each foot ``~ step_width * delta``
     farther along; a quadratic penalty loses to that for small ``delta`` and the plans zigzag.
@@ -41,6 +47,7 @@ class Weights:
     side: float  # [1/m]
     length_change: float  # [1/m]
     detour: float = 0.0  # [-] weight of the route field's detour at the plan's end
+    early: float = 0.0  # [-] per step: the gain so far (progress less detour) is rewarded
 
 
 @dataclass(frozen=True)
@@ -67,6 +74,7 @@ class Problem:
     route: RouteField | None = None
     hold: int = 0
     half_width: float = 0.0  # [m] the robot's half width about its walking centre
+    body: BodyCover | None = None  # the body between the feet (None: soles and swings only)
 
 
 @dataclass(frozen=True)
