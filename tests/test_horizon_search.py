@@ -74,6 +74,24 @@ def _swing(obstacles, a, b, t, grow):
     return _clearance(obstacles, pts, r, t, grow).min(initial=np.inf)
 
 
+def _band(obstacles, p, q, n, t, grow):
+    """The body's band from ``p`` to ``q`` (trunk half length 0.09 m either side), covered by
+    ``n`` discs along it."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    pts = [tuple(p + (i + 0.5) / n * (q - p)) for i in range(n)]
+    r = math.hypot(0.09, 0.5 * float(np.hypot(*(q - p))) / n)
+    return _clearance(obstacles, pts, r, t, grow).min(initial=np.inf)
+
+
+def _body(obstacles, other, stance, nxt, t, grow_pair, grow_path):
+    """The trunk and legs over a step: the band between the new pair of feet and the band
+    along the pelvis' path between the two pairs' midpoints."""
+    pair = _band(obstacles, stance.position, nxt.position, 4, t, grow_pair)
+    m0 = 0.5 * (other.position + stance.position)
+    m1 = 0.5 * (stance.position + nxt.position)
+    return min(pair, _band(obstacles, m0, m1, 2, t - 0.5 * FMAP.step_time, grow_path))
+
+
 def _grow(config, obstacles, j, swing):
     t = FMAP.step_time
     out = []
@@ -123,7 +141,16 @@ def reference(config, obstacles, start, other, time, previous, first, seq):
         sw = _swing(
             obstacles, feet[-2], nxt, t - 0.5 * FMAP.step_time, _grow(config, obstacles, j, True)
         )
-        safety = min(bar.min(initial=np.inf), sw)
+        body = _body(
+            obstacles,
+            feet[-2],
+            step,
+            nxt,
+            t,
+            _grow(config, obstacles, j, False),
+            _grow(config, obstacles, j, True),
+        )
+        safety = min(bar.min(initial=np.inf), sw, body)
         worst = min(worst, safety)
         if safety < 0:
             tier = max(tier, 3)  # unsafe

@@ -208,7 +208,7 @@ class HorizonPlanner:
             return self._finish(out, t0)
         n = cfg.horizon
         self._stall.update(here.progress)
-        problem = self.build_problem(step, time, here.progress)
+        problem = self.build_problem(step, time, here.progress, error=here.error)
         start = self.start(problem, step)
         ride, names = self._known_candidates(n)
         result, known = beam_search(problem, start, step.side, self._lattices, cfg.beam, ride)
@@ -246,9 +246,11 @@ class HorizonPlanner:
         )
         return self._finish(out, t0)
 
-    def build_problem(self, step: Footstep, time: float, progress: float) -> Problem:
+    def build_problem(
+        self, step: Footstep, time: float, progress: float, *, error: float = 0.0
+    ) -> Problem:
         """The search of the decision at ``step``, time ``time`` [s], with the path's progress
-        ``progress`` [m] (the tracker's): the obstacles that can come within ``barrier_cap``
+        ``progress`` [m] and error ``error`` [m] (the tracker's): the obstacles that can come within ``barrier_cap``
         of the horizon's reach (a broad phase), their predicted centres and growth, the local
         path."""
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
@@ -269,7 +271,12 @@ class HorizonPlanner:
             cap=cfg.barrier_cap,
         )
         ahead = (n + 1) * lim.max_length + ROUTE_AHEAD + 1.0
-        local = LocalPath.around(self.path, progress, behind=0.5, ahead=ahead, spacing=0.1)
+        # the local path reaches back at least twice the path error ``error`` [m]: a robot
+        # far off the path (walking round obstacles) may be nearest to a point behind the
+        # tracker's progress, and with the window's start nearer, every plan's progress
+        # would be that start's (no plan gains: blocked)
+        behind = max(0.5, 2.0 * abs(error))
+        local = LocalPath.around(self.path, progress, behind=behind, ahead=ahead, spacing=0.1)
         s0 = float(local.project(fmap.centre(step)[None, :])[0][0])
         route = None
         if cfg.detour_weight > 0:  # the detour field (route), around the static obstacles
