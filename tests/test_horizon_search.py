@@ -80,7 +80,9 @@ def _band(obstacles, p, q, n, t, grow):
     p, q = np.asarray(p, float), np.asarray(q, float)
     pts = [tuple(p + (i + 0.5) / n * (q - p)) for i in range(n)]
     r = math.hypot(0.09, 0.5 * float(np.hypot(*(q - p))) / n)
-    return _clearance(obstacles, pts, r, t, grow).min(initial=np.inf)
+    values = _clearance(obstacles, pts, r, t, grow)
+    static = np.array([not o.moving for o in obstacles], bool)  # the body: static ones only
+    return values[static].min(initial=np.inf)
 
 
 def _body(obstacles, other, stance, nxt, t, grow_pair, grow_path):

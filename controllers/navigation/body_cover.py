@@ -24,9 +24,17 @@ the step's middle). With the 0.193 m step width both bands stay within the soles
 reach (the end discs reach ``|pq| / 2 - s / 2 + radius`` = 0.165 m from the centre, the sole
 cover 0.168 m), so the robot is not made wider: only the strip between the feet is added.
 
-Not covered (measured on MuJoCo, see the report of this change): the pelvis sways over the
-stance foot during single support, and its box (half width 0.13 m) then overhangs the stance
-sole sideways; that is the gait's sway, not a footstep's geometry.
+Against static obstacles only. For a moving one the soles' and swings' checks stand alone: a
+band grown by the obstacle's motion over a step made head-on encounters ``unavoidable`` sooner,
+and the choice among unsafe plans, ranked with the body's values, then walked the feet into the
+mover (``tests/test_horizon.py::test_head_on``).
+
+Not covered (measured on MuJoCo, ticks after the first step, walking and turning in place):
+the pelvis sways over the stance foot during single support and its box (half width 0.13 m)
+overhangs the soles' cover sideways by up to 7.8 cm (torso 7.4, thighs 6-7, shanks 5-6 cm);
+that is the gait's sway, not a footstep's geometry, and covering it would make the robot about
+0.5 m wide. The bands here took the waist links from 3.7 cm outside the soles' cover to 0.2 cm
+and the head from 5.7 to 3.5 cm.
 """
 
 from __future__ import annotations
@@ -132,8 +140,8 @@ def band_clearance(
     grow: np.ndarray,
     cap: float,
 ) -> np.ndarray:
-    """(M,) ``min over discs and obstacles of signed_distance - radius - grow`` [m] for the
-    discs (M, n, 2) of radius (M,) [m] against the obstacles of ``table`` centred at
+    """(M,) ``min over discs and static obstacles of signed_distance - radius - grow`` [m] for
+    the discs (M, n, 2) of radius (M,) [m] against the obstacles of ``table`` centred at
     ``obstacle_centres`` (K, 2) [m], grown by ``grow`` (K,) [m]; pairs whose bound exceeds
     ``cap`` [m] keep that bound (so the result is exact below ``cap``)."""
     m, n = centres.shape[:2]
@@ -147,6 +155,7 @@ def band_clearance(
         mid[:, 1, None] - obstacle_centres[None, :, 1],
     )
     lower = gap - table.reach[None, :] - reach[:, None] - grow[None, :]  # (M, K)
+    lower[:, table.moving] = np.inf  # static obstacles only (module docstring)
     out = np.maximum(lower, cap).min(axis=1)
     mi, ki = np.nonzero(lower < cap)
     if not len(mi):

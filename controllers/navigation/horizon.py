@@ -250,9 +250,9 @@ class HorizonPlanner:
         self, step: Footstep, time: float, progress: float, *, error: float = 0.0
     ) -> Problem:
         """The search of the decision at ``step``, time ``time`` [s], with the path's progress
-        ``progress`` [m] and error ``error`` [m] (the tracker's): the obstacles that can come within ``barrier_cap``
-        of the horizon's reach (a broad phase), their predicted centres and growth, the local
-        path."""
+        ``progress`` [m] and error ``error`` [m] (the tracker's): the obstacles that can come
+        within ``barrier_cap`` of the horizon's reach (a broad phase), their predicted centres
+        and growth, the local path."""
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
         n = cfg.horizon
         table = ObstacleTable.of(self.obstacles, time, fmap.step_time, n + 1 + cfg.hold_steps)
