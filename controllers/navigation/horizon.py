@@ -424,16 +424,8 @@ class HorizonPlanner:
         last = self.last
         if not self._edited and last is not None and last.plan and last.next_step == step:
             return list(last.plan[1 : 1 + n])
-        names = (
-            "_previous",
-            "_length",
-            "_decisions",
-            "_plan",
-            "last",
-            "_stance",
-            "_edited",
-            "_stall",
-        )
+        names = ("_previous", "_length", "_decisions", "_plan", "last", "_stance", "_edited")
+        names += ("_stall",)
         saved = [getattr(self, k) for k in names]
         self._stall = replace(self._stall)  # a copy: the preview's decision updates it
         try:
