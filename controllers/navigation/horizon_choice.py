@@ -24,8 +24,9 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
   rewarded, ``Weights.early``; ``gamma = 1``). A safe plan of it whose gain (:func:`plan_gain`:
   progress less the detour's growth) exceeds ``progress_epsilon`` is taken
   (``Fallback.DETOUR``), and the detour goes on until the path progress passes the stall's best
-  by :data:`PAST`. So a static dead end is ``blocked`` only when the route field sees no way
-  round either.
+  by :data:`PAST`. It is tried only where the route field sees a way from the robot to its
+  goal (:func:`_route_open`), so a static dead end is ``blocked`` exactly when the route
+  field sees no way round.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import numpy as np
 
 from controllers.navigation.footstep_map import Side
 from controllers.navigation.lattice import STOP, Lattice
+from controllers.navigation.route import UNREACHABLE
 from controllers.navigation.search import Result, beam_search, evaluate
 from controllers.navigation.search_data import HELD_UNSAFE, SAFE, UNSAFE, Problem, Stances
 from controllers.results import Fallback, PlannerState, Status
@@ -149,7 +151,7 @@ def choose(
             pick = w  # keep the previous plan unless clearly beaten (no dithering)
     chosen, index = cands[pick]
     tier = int(tiers[pick])
-    if stall is not None and stall.stalled and tier <= SAFE and problem.route is not None:
+    if stall is not None and stall.stalled and tier <= SAFE and _route_open(problem, start):
         found = _detour(problem, start, side, lattices, beam, progress_epsilon)
         if found is not None:
             stall.detour()
@@ -175,8 +177,10 @@ def choose(
         if int(rf.tier[relaxed.best]) <= SAFE and r_gain > progress_epsilon:
             chosen, index = relaxed, relaxed.best
             state, fallback = PlannerState.EVADING, Fallback.DECAY_RELAXED
-        elif stall is not None and (
-            found := _detour(problem, start, side, lattices, beam, progress_epsilon)
+        elif (
+            stall is not None
+            and _route_open(problem, start)
+            and (found := _detour(problem, start, side, lattices, beam, progress_epsilon))
         ):
             stall.detour()
             chosen, index = found
@@ -188,6 +192,17 @@ def choose(
                 chosen, index = cands[hold]
                 fallback = Fallback.HOLD
     return Choice(chosen, index, status, state, fallback, tiers)
+
+
+def _route_open(problem: Problem, start: Stances) -> bool:
+    """Whether the route field sees a way from the robot to its goal: without one the path is
+    blocked and the detour search would only inch towards the obstacle (a plan 2 cm nearer a
+    wall across the path "gains" 2 cm), so it is not tried."""
+    route = problem.route
+    if route is None or not route.reachable:
+        return False
+    here = np.array([[0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])]])
+    return bool(route.detour(here)[0] < UNREACHABLE)
 
 
 def _detour(
