@@ -14,7 +14,12 @@ map error and margin) fits at its centre: the signed distance of the centre is a
 ``radius``. (It used to be free when the walking centre fitted *anywhere* in the cell, ``radius``
 less the half diagonal: at 0.1 m cells that opened gaps 14 cm narrower than the robot, and the
 field led the robot into pockets it then could not leave, ``blocked`` where the route check
-saw a way round.) The field shapes the cost only; safety is the footstep barriers' business.
+saw a way round.) Cells that fit it by less than ``margin`` are *tight*: crossing them costs
+``1 + tight_cost`` times their length, so the field prefers a way round to a channel barely as
+wide as the robot, and where the robot stands close to an obstacle its detour falls away from
+it (the grid is 5 cm: at 0.1 m the robot standing a sole's width from an obstacle had blocked
+cells all round and the field was flat there). The field shapes the cost only; safety is the
+footstep barriers' business.
 
 :class:`RouteCache` keeps the horizon planner's field between decisions while its goal and box
 still fit.
