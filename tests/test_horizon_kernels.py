@@ -213,27 +213,34 @@ def test_lazily_held_last_layer_picks_what_holding_every_stance_picks(seed, monk
         assert getattr(lazy.final, f)[lazy.best] == getattr(full.final, f)[full.best]
 
 
+@pytest.mark.parametrize("tight", [False, True])
 @pytest.mark.parametrize("seed", range(3))
-def test_route_field_matches_a_per_obstacle_reference(seed):
+def test_route_field_matches_a_per_obstacle_reference(seed, tight):
     rng = np.random.default_rng(40 + seed)
     obstacles = _obstacles(rng, 15, moving=0.0)
     obstacles.append(Obstacle(Ellipse((1.0, 0.5), (1.5, 0.1), 0.4)))  # a long wall
     goal, lo, hi, radius = np.array([[3.0, 0.2]]), np.array([-2.0, -2.0]), np.array([4.0, 2.5]), 0.2
-    field = RouteField(obstacles, goal, lo, hi, radius)
+    margin, cost = (0.04, 4.0) if tight else (0.0, 0.0)
+    field = RouteField(obstacles, goal, lo, hi, radius, margin=margin, tight_cost=cost)
     ny, nx = field.shape
-    xs, ys = lo[0] + 0.1 * np.arange(nx), lo[1] + 0.1 * np.arange(ny)
+    h = field.spacing
+    xs, ys = lo[0] + h * np.arange(nx), lo[1] + h * np.arange(ny)
     cells = np.column_stack([a.ravel() for a in np.meshgrid(xs, ys)])
-    need = radius - 0.5 * math.sqrt(2.0) * 0.1
-    free = np.ones(len(cells), bool)
+    clear = np.full(len(cells), np.inf)
     for o in obstacles:
         e = o.ellipse
-        free &= signed_distance(cells, e.center, e.semi_axes, e.yaw) >= need
-    assert np.array_equal(field.free.ravel(), free)
+        clear = np.minimum(clear, signed_distance(cells, e.center, e.semi_axes, e.yaw))
+    assert np.array_equal(field.free.ravel(), clear >= radius)
+    slow = np.where((clear >= radius) & (clear < radius + margin), 1.0 + cost, 1.0).reshape(ny, nx)
     # the distances: the same graph built edge by edge, searched undirected
     node = np.arange(ny * nx).reshape(ny, nx)
     f = field.free
     edges = []
-    for (di, dj), w in (((0, 1), 0.1), ((1, 0), 0.1), ((1, 1), math.sqrt(2) * 0.1)):
+
+    def edge(a, b, w):
+        edges.append((node[a], node[b], w * 0.5 * (slow[a] + slow[b])))
+
+    for (di, dj), w in (((0, 1), h), ((1, 0), h), ((1, 1), math.sqrt(2) * h)):
         for i in range(ny - di):
             for j in range(nx - dj):
                 if (
@@ -241,14 +248,14 @@ def test_route_field_matches_a_per_obstacle_reference(seed):
                     and f[i + di, j + dj]
                     and (not (di and dj) or (f[i, j + 1] and f[i + 1, j]))
                 ):
-                    edges.append((node[i, j], node[i + di, j + dj], w))
+                    edge((i, j), (i + di, j + dj), w)
         if di and dj:  # the other diagonal
             for i in range(ny - 1):
                 for j in range(nx - 1):
                     if f[i, j + 1] and f[i + 1, j] and f[i, j] and f[i + 1, j + 1]:
-                        edges.append((node[i, j + 1], node[i + 1, j], w))
+                        edge((i, j + 1), (i + 1, j), w)
     r, c, w = (np.array(v) for v in zip(*edges, strict=True))
     graph = csr_matrix((w, (r, c)), shape=(ny * nx, ny * nx))
     gi, gj = field.goal_cell
     want = dijkstra(graph, directed=False, indices=int(node[gi, gj])).reshape(ny, nx)
-    assert np.array_equal(field.dist, want)
+    np.testing.assert_allclose(field.dist, want, rtol=1e-12, atol=1e-12)

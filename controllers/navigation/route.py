@@ -9,11 +9,17 @@ beyond the horizon) around the static obstacles, Dijkstra on the 8-connected gri
 octile distance), so the detour is exactly 0 where nothing is in the way and the grid's
 metrication error cancels.
 
-A cell is blocked only if the walking centre cannot be anywhere in it: the robot's half width
-``radius`` (half the step width plus half the sole, map error and margin) exceeds the signed
-distance of its centre plus the cell's half diagonal. The grid is therefore optimistic: a gap
-the footsteps can pass stays open, and an unreachable goal is truly unreachable for a robot of
-that width. The field shapes the cost only; safety is the footstep barriers' business.
+A cell is free when the robot's half width ``radius`` (half the step width plus half the sole,
+map error and margin) fits at its centre: the signed distance of the centre is at least
+``radius``. (It used to be free when the walking centre fitted *anywhere* in the cell, ``radius``
+less the half diagonal: at 0.1 m cells that opened gaps 14 cm narrower than the robot, and the
+field led the robot into pockets it then could not leave, ``blocked`` where the route check
+saw a way round.) Cells that fit it by less than ``margin`` are *tight*: crossing them costs
+``1 + tight_cost`` times their length, so the field prefers a way round to a channel barely as
+wide as the robot, and where the robot stands close to an obstacle its detour falls away from
+it (the grid is 5 cm: at 0.1 m the robot standing a sole's width from an obstacle had blocked
+cells all round and the field was flat there). The field shapes the cost only; safety is the
+footstep barriers' business.
 
 :class:`RouteCache` keeps the horizon planner's field between decisions while its goal and box
 still fit.
@@ -33,9 +39,19 @@ from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 
 UNREACHABLE = 100.0  # [m] the detour reported where the goal cannot be reached
+ROUTE_SPACING = 0.05
+"""[m] the route field's cells (at 0.1 m the robot, standing a sole's width from an obstacle,
+has blocked cells around it and the field there is flat)"""
+TIGHT_COST = 4.0
+"""[-] the extra cost per metre of a cell within :data:`ROUTE_MARGIN` of being blocked"""
 ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
 _ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
 _ROUTE_MOVE = 0.3  # [m] the route field is rebuilt when its goal lags by this much
+ROUTE_MARGIN = 0.04
+"""[m] the route field's cells within this of being blocked are *tight* (slow, at
+:data:`TIGHT_COST`): the field prefers a way round to a channel only a few millimetres wider
+than the soles' cover (where the footsteps, turning, with their swing boxes widening as the
+soles yaw, stall), and its cost falls away from the obstacles where the robot stands close"""
 _SQRT2 = math.sqrt(2.0)
 
 
@@ -49,6 +65,9 @@ class RouteField:
         lo, hi: (2,) the box's corners [m].
         radius: the robot's half width about its walking centre [m].
         spacing: cell size [m].
+        margin: cells within ``radius + margin`` [m] of an obstacle are *tight*: crossing
+            them costs ``1 + tight_cost`` times their length [m/m].
+        tight_cost: the extra cost of a tight cell [-].
     """
 
     def __init__(
@@ -58,7 +77,9 @@ class RouteField:
         lo: np.ndarray,
         hi: np.ndarray,
         radius: float,
-        spacing: float = 0.1,
+        spacing: float = ROUTE_SPACING,
+        margin: float = 0.0,
+        tight_cost: float = 0.0,
     ) -> None:
         self.spacing = h = spacing
         self.origin = np.asarray(lo, dtype=float)
@@ -68,12 +89,14 @@ class RouteField:
         )
         xs = self.origin[0] + h * np.arange(nx)
         ys = self.origin[1] + h * np.arange(ny)
-        need = radius - 0.5 * _SQRT2 * h  # blocked: no point of the cell is far enough out
-        free = np.ones(ny * nx, bool)
+        clear = np.full(ny * nx, np.inf)  # signed distance to the nearest obstacle [m]
         if obstacles:
-            ci, d = _near_cells(obstacles, xs, ys, need)
-            free[ci[d < need]] = False
-        self.free = free.reshape(ny, nx)
+            ci, d = _near_cells(obstacles, xs, ys, radius + margin)
+            np.minimum.at(clear, ci, d)
+        # blocked: the robot does not fit at the cell's centre; tight: it fits, narrowly
+        self.free = (clear >= radius).reshape(ny, nx)
+        self.tight = (self.free & (clear < radius + margin).reshape(ny, nx)) if margin > 0 else None
+        self.tight_cost = tight_cost
         goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
         ok = self.free[goals[:, 0], goals[:, 1]]
         self.goal_cell = goals[int(np.argmax(ok))] if ok.any() else goals[0]
@@ -95,7 +118,10 @@ class RouteField:
         gi, gj = self.goal_cell
         if not self.free[gi, gj]:
             return np.full((ny, nx), np.inf)
-        graph = _grid_graph(self.free, self.spacing)
+        slow = None
+        if self.tight is not None:  # (ny, nx) cost per metre in each cell
+            slow = 1.0 + self.tight_cost * self.tight
+        graph = _grid_graph(self.free, self.spacing, slow)
         d = dijkstra(graph, directed=True, indices=int(gi * nx + gj))
         return np.asarray(d).reshape(ny, nx)
 
@@ -127,11 +153,12 @@ class RouteField:
         return np.minimum((vals * wts).sum(axis=1), UNREACHABLE)
 
 
-def _grid_graph(free: np.ndarray, h: float) -> csr_matrix:
+def _grid_graph(free: np.ndarray, h: float, slow: np.ndarray | None = None) -> csr_matrix:
     """The 8-connected graph of the free cells of ``free`` (ny, nx) (cell ``i nx + j``), edges
     ``h`` [m] straight and ``sqrt(2) h`` diagonal, a diagonal only where both cells beside it
     are free too (no cutting a corner); both directions of every edge, built row by row in
-    CSR order (no sparse format conversions: they cost as much as the search)."""
+    CSR order (no sparse format conversions: they cost as much as the search). ``slow``
+    (ny, nx): each cell's cost per metre (half of an edge lies in each of its two cells)."""
     ny, nx = free.shape
     pad = np.zeros((ny + 2, nx + 2), bool)
     pad[1:-1, 1:-1] = free
@@ -153,6 +180,9 @@ def _grid_graph(free: np.ndarray, h: float) -> csr_matrix:
     node = np.arange(ny * nx)[:, None]
     cols = (node + np.array([d for d, _ in steps])[None, :])[ok]
     w = np.broadcast_to(np.array([c for _, c in steps]), ok.shape)[ok]
+    if slow is not None:
+        per = slow.ravel()
+        w = w * 0.5 * (np.broadcast_to(per[:, None], ok.shape)[ok] + per[cols])
     indptr = np.concatenate(([0], np.cumsum(ok.sum(axis=1))))
     return csr_matrix((w, cols, indptr), shape=(ny * nx, ny * nx))
 
@@ -216,7 +246,8 @@ class RouteCache:
         ``obstacles`` (None if there are none); kept while its goal and box still fit.
         ``local`` is the path about the robot, ``s0`` [m] the walking centre's ``centre``
         ((2,) [m]) progress on it, ``reach`` [m] how far the horizon's steps can go and
-        ``half_width`` [m] the robot's half width about its walking centre."""
+        ``half_width`` [m] the robot's half width about its walking centre (cells within
+        :data:`ROUTE_MARGIN` of it are tight)."""
         static = tuple(o for o in obstacles if not o.moving)
         if not static:
             return None
@@ -232,5 +263,7 @@ class RouteCache:
         goals = local.point_at(target + 0.1 * np.arange(20))
         lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
         hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
-        self._field = RouteField(static, goals, lo, hi, half_width)
+        self._field = RouteField(
+            static, goals, lo, hi, half_width, margin=ROUTE_MARGIN, tight_cost=TIGHT_COST
+        )
         return self._field

@@ -77,6 +77,12 @@ def evaluate_layers(
     phi = h[2:]
     psi = wrap(phi - (head - np.arctan2(err, w.lookahead)))
     stage = stage_cost(w, err, psi, terms[6], terms[7], length - prev)
+    if w.early > 0.0:  # progress sooner is better (Weights), on the horizon's steps
+        for j in range(min(depths, problem.depth)):
+            gain = prog[j] - problem.progress0
+            if problem.route is not None:
+                gain = gain - w.detour * problem.route.detour(np.column_stack((cx[j], cy[j])))
+            stage[j] = stage[j] - w.early * gain
     if depths == problem.depth + 1 and w.detour > 0.0:  # the cost beyond the horizon
         centre = np.column_stack((cx[-1], cy[-1]))
         stage[-1] = stage[-1] + w.detour * beyond(problem, centre, depths)
@@ -106,6 +112,18 @@ def evaluate_layers(
         (start.other_bar[root0][None], start.bar[root0][None], bar.reshape(depths, n, -1))
     )  # (J + 2, S, K): the other foot's, the stance's, then each step's
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear).reshape(depths, n)
+    if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
+        for j in range(depths):
+            body = problem.body.values(
+                (x[j + 1], y[j + 1]),
+                (x[j], y[j]),
+                (x[j + 2], y[j + 2]),
+                t,
+                j + 1,
+                problem.grow_sole[j + 1],
+                problem.grow_swing[j + 1],
+            )
+            safety[j] = np.minimum(safety[j], body)
     decays = np.all(bars[2:] >= (1.0 - problem.gamma) * bars[:-2], axis=2)
     unsafe = safety < 0.0
     tier = np.maximum.accumulate(
