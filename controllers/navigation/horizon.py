@@ -35,6 +35,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from controllers.navigation.body_cover import BIPED_BODY, BodyCover, BodyGeometry
 from controllers.navigation.candidates import known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
@@ -42,7 +43,7 @@ from controllers.navigation.cover import ObstacleArrays, ObstacleTable, SoleCove
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
-from controllers.navigation.horizon_choice import choose
+from controllers.navigation.horizon_choice import Stall, choose
 from controllers.navigation.horizon_growth import growth, near_obstacles, step_barrier
 from controllers.navigation.horizon_steps import next_footstep, plan_footsteps, stop_command
 from controllers.navigation.inflation import Inflation
@@ -76,6 +77,8 @@ class HorizonPlanner:
         obstacles: the obstacles.
         path: the path to follow.
         foot: the sole geometry.
+        body: the trunk and legs (the body between the feet, :mod:`~controllers.navigation.
+            body_cover`; None: soles and swings only).
     """
 
     def __init__(
@@ -87,8 +90,10 @@ class HorizonPlanner:
         obstacles: Sequence[Obstacle],
         path: FunctionPath | PolylinePath,
         foot: FootGeometry = BIPED_FOOT,
+        body: BodyGeometry | None = BIPED_BODY,
     ) -> None:
         self.footstep_map = footstep_map
+        self.body = None if body is None else BodyCover.of(body)
         self.limits = limits if limits is not None else StepLimits()
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)
@@ -106,6 +111,7 @@ class HorizonPlanner:
         self._plan: Lattice | None = None
         self._stance: Footstep | None = None
         self._edited = False
+        self._stall = Stall()  # the path progress, for the detour search (horizon_choice)
         self.last: Decision | None = None
 
     def prime(self, *, previous: Footstep | None, length: float, first: bool) -> None:
@@ -137,6 +143,7 @@ class HorizonPlanner:
     def set_path(self, path: FunctionPath | PolylinePath) -> None:
         self.path = path
         self._plan = None
+        self._stall = Stall()
         self._routes.clear()
         self._edited = True
 
@@ -184,7 +191,8 @@ class HorizonPlanner:
             out = self._commit(step, time, cmd, plan=(), common=common, reached_end=True)
             return self._finish(out, t0)
         n = cfg.horizon
-        problem = self.build_problem(step, time, here.progress)
+        self._stall.update(here.progress)
+        problem = self.build_problem(step, time, here.progress, error=here.error)
         start = self.start(problem, step)
         ride, names = known_candidates(self._plan, n)
         result, _ = beam_search(problem, start, step.side, self._lattices, cfg.beam)
@@ -203,6 +211,7 @@ class HorizonPlanner:
             known=known,
             checked=checked,
             names=names,
+            stall=self._stall,
         )
         cmds = pick.result.commands(pick.index)
         b = 1 + len(known.final) + post_names["backup"]
@@ -222,11 +231,13 @@ class HorizonPlanner:
         )
         return self._finish(out, t0)
 
-    def build_problem(self, step: Footstep, time: float, progress: float) -> Problem:
+    def build_problem(
+        self, step: Footstep, time: float, progress: float, *, error: float = 0.0
+    ) -> Problem:
         """The search of the decision at ``step``, time ``time`` [s], with the path's progress
-        ``progress`` [m] (the tracker's): the obstacles that can come within ``barrier_cap``
-        of the horizon's reach (a broad phase), their predicted centres and growth, the local
-        path."""
+        ``progress`` [m] and error ``error`` [m] (the tracker's): the obstacles that can come
+        within ``barrier_cap`` of the horizon's reach (a broad phase), their predicted centres
+        and growth, the local path."""
         fmap, cfg, lim = self.footstep_map, self.config, self.limits
         n = cfg.horizon
         depth = n + 1 + cfg.hold_steps
@@ -246,7 +257,12 @@ class HorizonPlanner:
             cap=cfg.barrier_cap,
         )
         ahead = (n + 1) * lim.max_length + ROUTE_AHEAD + 1.0
-        local = LocalPath.around(self.path, progress, behind=0.5, ahead=ahead, spacing=0.1)
+        # the local path reaches back at least twice the path error ``error`` [m]: a robot
+        # far off the path (walking round obstacles) may be nearest to a point behind the
+        # tracker's progress, and with the window's start nearer, every plan's progress
+        # would be that start's (no plan gains: blocked)
+        behind = max(0.5, 2.0 * abs(error))
+        local = LocalPath.around(self.path, progress, behind=behind, ahead=ahead, spacing=0.1)
         s0 = float(local.project(fmap.centre(step)[None, :])[0][0])
         route = None
         if cfg.detour_weight > 0:  # the detour field (route), around the static obstacles
@@ -275,6 +291,7 @@ class HorizonPlanner:
             route=route,
             hold=cfg.hold_steps,
             half_width=self._half_width(),
+            body=self.body,
         )
 
     def _half_width(self) -> float:
@@ -372,7 +389,9 @@ class HorizonPlanner:
         if not self._edited and last is not None and last.plan and last.next_step == step:
             return list(last.plan[1 : 1 + n])
         names = ("_previous", "_length", "_decisions", "_plan", "last", "_stance", "_edited")
+        names += ("_stall",)
         saved = [getattr(self, k) for k in names]
+        self._stall = replace(self._stall)  # a copy: the preview's decision updates it
         try:
             if last is not None:
                 self._previous, self._decisions = self._stance, max(1, self._decisions)

@@ -92,6 +92,11 @@ def advance(
     psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
     p_length = parents.length[pidx]
     stage = stage_cost(w, err, psi, turn_cost, side_cost, length - p_length)
+    if w.early > 0.0 and depth <= problem.depth:  # progress sooner is better (Weights)
+        gain = prog - problem.progress0
+        if problem.route is not None:
+            gain = gain - w.detour * problem.route.detour(np.column_stack((cx, cy)))
+        stage = stage - w.early * gain
     if depth == problem.depth + 1 and w.detour > 0.0:
         stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
     bar = sole_values(
@@ -107,6 +112,17 @@ def advance(
         skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
+    if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
+        body = problem.body.values(
+            (px, py),
+            (parents.ox[pidx], parents.oy[pidx]),
+            (x, y),
+            t,
+            depth,
+            problem.grow_sole[depth],
+            problem.grow_swing[depth],
+        )
+        safety = np.minimum(safety, body)
     p_viol, p_tier = parents.viol[pidx], parents.tier[pidx]
     decays = np.all(bar >= (1.0 - problem.gamma) * parents.other_bar[pidx], axis=1)
     unsafe = safety < 0.0
