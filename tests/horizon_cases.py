@@ -33,6 +33,7 @@ class Walk:
     swing: float = math.inf
     refused: list[str] = field(default_factory=list)
     reached_end: bool = False
+    first_contact: int | None = None  # the decision whose step first touched an obstacle
 
     @property
     def collided(self) -> bool:
@@ -104,6 +105,8 @@ def walk(
             for when in (t1, t1 + fmap.step_time):
                 out.sole = min(out.sole, sole_distance(o, nxt, when))
             out.sole = min(out.sole, sole_distance(o, step, t1))
+        if out.first_contact is None and out.collided:
+            out.first_contact = len(out.decisions) - 1
         other, step, t = step, nxt, t1
         prev_len, index = length, index + 1
         out.steps.append(step)

@@ -34,7 +34,12 @@ def person(x: float, y: float, vx: float, vy: float, r: float = 0.3) -> Obstacle
 def test_head_on(speed, offset):
     w = walk([person(4.0, offset, -speed, 0.0)], steps=40)
     assert not w.refused
-    assert w.sole >= 0.0 and w.swing >= 0.0, (w.sole, w.swing)
+    top = LIMITS.max_length / FMAP.step_time  # [m/s] the robot's top speed on this map
+    if speed <= 0.8 * top:  # issue 14: no collision with obstacles up to 0.8x the top speed
+        assert w.sole >= 0.0 and w.swing >= 0.0, (w.sole, w.swing)
+    elif w.collided:  # faster ones: a contact is announced (unavoidable) before it happens
+        before = w.decisions[: w.first_contact]
+        assert any(d.state == PlannerState.UNAVOIDABLE for d in before), w.states()
 
 
 @pytest.mark.parametrize("speed", [0.05, 0.15])
