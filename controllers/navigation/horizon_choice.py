@@ -80,6 +80,12 @@ class Stall:
             self.since += 1
 
     @property
+    def stuck(self) -> bool:
+        """Whether the progress did not grow by :data:`STALL_GAIN` in :data:`STALL_STEPS`
+        decisions (whatever the plans promised)."""
+        return self.since >= STALL_STEPS
+
+    @property
     def stalled(self) -> bool:
         """Whether the detour search leads (stalled, or a detour going on)."""
         return self.until is not None or self.since >= STALL_STEPS
@@ -176,7 +182,10 @@ def choose(
             relaxed, _ = beam_search(replace(problem, gamma=1.0), start, side, lattices, beam)
         rf = relaxed.final
         r_gain = float(rf.progress[relaxed.best] - problem.progress0)
-        if int(rf.tier[relaxed.best]) <= SAFE and r_gain > progress_epsilon:
+        # a relaxed plan that keeps putting its progress off (stepping in place first, each
+        # decision again: the robot stuck before a dead end) is no progress
+        postponed = stall is not None and stall.stuck
+        if int(rf.tier[relaxed.best]) <= SAFE and r_gain > progress_epsilon and not postponed:
             chosen, index = relaxed, relaxed.best
             state, fallback = PlannerState.EVADING, Fallback.DECAY_RELAXED
         elif (
