@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "d8fcdbc3611820587c7b64964e6021e6034e772604a1bd9265ae61d1cdee48e4",
-        "4c18b5678d7f9e9751a7e8cfa1a25f2a3d42cedafd1bf4b0dd783073dbd08b44",
+        "d29a2a66af1cac4c9d4683262cea793eadcf170890bc305c98065a6c5016baf1",
+        "048ca23a8c6b8f3b79cff55a469551b2677a3723b92cca0056c4e2c0ef232f20",
     ),
 ]
 
