@@ -230,6 +230,16 @@ def disc_clearance(
     return out.min(axis=1)
 
 
+def _pairs(
+    centres: np.ndarray, grow: np.ndarray, mi: np.ndarray, ki: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The obstacle centres (P, 2) [m] and growths (P,) [m] of the (row ``mi``, obstacle
+    ``ki``) pairs, from ``centres`` (K, 2) or per row (M, K, 2) and ``grow`` (K,) or (M, K)."""
+    ctr = centres[mi, ki] if centres.ndim == 3 else centres[ki]
+    g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
+    return ctr, g
+
+
 def sole_values(
     x: np.ndarray,
     y: np.ndarray,
@@ -259,8 +269,7 @@ def sole_values(
     c, s = np.cos(heading[mi]), np.sin(heading[mi])
     px = x[mi, None] + c[:, None] * cover.offsets[None, :]
     py = y[mi, None] + s[:, None] * cover.offsets[None, :]
-    ctr = centres[mi, ki] if per_row else centres[ki]
-    g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
+    ctr, g = _pairs(centres, grow, mi, ki)
     d = disc_clearance(px, py, cover.radius, ctr, ki, table, cap + g + BROAD_SLACK)
     out[mi, ki] = np.minimum(d - g, cap)
     return out
@@ -347,8 +356,7 @@ def swing_values(
     off = frac * box[mi][:, None]
     px = mx[mi][:, None] + ca[:, None] * off
     py = my[mi][:, None] + sa[:, None] * off
-    ctr = centres[mi, ki] if per_row else centres[ki]
-    g = grow[mi, ki] if grow.ndim == 2 else grow[ki]
+    ctr, g = _pairs(centres, grow, mi, ki)
     val = disc_clearance(px, py, radius[mi][:, None], ctr, ki, table) - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val

@@ -52,6 +52,7 @@ from controllers.navigation.search_data import (
     Stances,
     Weights,
     beyond,
+    early_reward,
     hold_check,
     root,
     stage_cost,
@@ -93,10 +94,7 @@ def advance(
     p_length = parents.length[pidx]
     stage = stage_cost(w, err, psi, turn_cost, side_cost, length - p_length)
     if w.early > 0.0 and depth <= problem.depth:  # progress sooner is better (Weights)
-        gain = prog - problem.progress0
-        if problem.route is not None:
-            gain = gain - w.detour * problem.route.detour(np.column_stack((cx, cy)))
-        stage = stage - w.early * gain
+        stage = stage - early_reward(problem, prog, cx, cy)
     if depth == problem.depth + 1 and w.detour > 0.0:
         stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
     bar = sole_values(

@@ -27,6 +27,7 @@ from controllers.navigation.search_data import (
     Problem,
     Stances,
     beyond,
+    early_reward,
     hold_check,
     stage_cost,
     step_tier,
@@ -79,10 +80,7 @@ def evaluate_layers(
     stage = stage_cost(w, err, psi, terms[6], terms[7], length - prev)
     if w.early > 0.0:  # progress sooner is better (Weights), on the horizon's steps
         for j in range(min(depths, problem.depth)):
-            gain = prog[j] - problem.progress0
-            if problem.route is not None:
-                gain = gain - w.detour * problem.route.detour(np.column_stack((cx[j], cy[j])))
-            stage[j] = stage[j] - w.early * gain
+            stage[j] = stage[j] - early_reward(problem, prog[j], cx[j], cy[j])
     if depths == problem.depth + 1 and w.detour > 0.0:  # the cost beyond the horizon
         centre = np.column_stack((cx[-1], cy[-1]))
         stage[-1] = stage[-1] + w.detour * beyond(problem, centre, depths)
