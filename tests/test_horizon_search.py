@@ -25,6 +25,7 @@ from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import PolylinePath
 from controllers.navigation.search import beam_search, total_cost
+from controllers.navigation.search_data import SOONER
 
 FMAP = FootstepMap(error_bound=0.01)
 LIMITS = StepLimits()
@@ -168,6 +169,8 @@ def reference(config, obstacles, start, other, time, previous, first, seq):
             + config.side_weight * side * side
             + config.length_change_weight * (length - prev) ** 2
         )
+        if j <= len(seq):  # the progress made sooner is rewarded (search_data.SOONER)
+            cost -= SOONER * (centre[0] + 5.0 - prog0)
         feet.append(nxt)
         bars.append(bar)
         prev = length

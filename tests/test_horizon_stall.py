@@ -69,15 +69,12 @@ def test_the_route_field_opens_no_gap_the_robot_does_not_fit():
     assert 0.0 < tight.detour(start)[0] < 50.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not fixed: from the cup's mouth the way round needs ~5 steps of turning in place "
-    "and ~6 of walking before the route field's detour falls; the 8-step horizon sees no plan "
-    "that gains, so the robot stands in the mouth ('tracking', steps in place)",
-)
 def test_a_cup_on_the_path_is_walked_round_not_reported_blocked():
     """The cup of the dead-end test, with the route field on: the robot used to walk into it
-    and hold there (``blocked``) although the way round is open."""
+    and hold there (``blocked``) although the way round is open. From the cup's mouth the way
+    round needs ~5 steps of turning in place and ~6 of walking before the field's detour
+    falls: the detour search follows the field's walking distance to its goal instead, which
+    falls with every step back out (horizon_choice._detour)."""
     cup = _cup()
     path = FunctionPath("line", x_end=6.0)
     assert route_exists(path.sample(400), cup, np.array([0.0, 0.0]), HALF_WIDTH) is True

@@ -273,6 +273,7 @@ class HorizonPlanner:
                 fmap.centre(step),
                 (n + 1) * lim.max_length,
                 self._half_width(),
+                path=self.path,
             )
         return Problem(
             fmap=fmap,

@@ -38,7 +38,7 @@ import numpy as np
 
 from controllers.navigation.footstep_map import Side
 from controllers.navigation.lattice import STOP, Lattice
-from controllers.navigation.route import UNREACHABLE
+from controllers.navigation.route import UNREACHABLE, RouteProgress
 from controllers.navigation.search import Result, beam_search, evaluate
 from controllers.navigation.search_data import HELD_UNSAFE, SAFE, UNSAFE, Problem, Stances
 from controllers.results import Fallback, PlannerState, Status
@@ -212,8 +212,23 @@ def _route_open(problem: Problem, start: Stances) -> bool:
     route = problem.route
     if route is None or not route.reachable:
         return False
-    here = np.array([[0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])]])
-    return bool(route.detour(here)[0] < UNREACHABLE)
+    here = np.array([0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])])
+    # the robot's own cell may be blocked (it stands nearer an obstacle than the cells' rule
+    # lets a centre: a free cell is one the robot fits in with room to spare); the way round
+    # then starts from a free cell a short step away
+    return bool(np.any(route.detour(here + _NEAR) < UNREACHABLE))
+
+
+_NEAR = np.vstack(
+    [np.zeros((1, 2))]
+    + [
+        r * np.column_stack((np.cos(a), np.sin(a)))
+        for r in (0.05, 0.10, 0.15)
+        for a in [np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)]
+    ]
+)
+"""(25, 2) [m] offsets about the walking centre where :func:`_route_open` looks for the route
+field's way round: the centre and rings of 5, 10 and 15 cm (within a step)"""
 
 
 def _detour(
@@ -224,16 +239,26 @@ def _detour(
     beam: int,
     epsilon: float,
 ) -> tuple[Result, int] | None:
-    """The detour search (module docstring): its best plan if safe and gaining more than
-    ``epsilon`` [m] (:func:`plan_gain`), else None."""
+    """The detour search (module docstring): its best plan if safe and bringing the walking
+    centre more than ``epsilon`` [m] nearer the route field's goal, else None.
+
+    Its progress is the route field's walking distance to the goal (:class:`RouteProgress`),
+    not the path's arc length less the field's detour: the way out of a pocket walks back
+    along the path, and the arc length lost there outweighed the detour saved (the field's
+    detour is the distance less the straight one to the goal, which grows by less than the arc
+    length falls), so every plan ranked below stepping in place and the robot held, blocked,
+    with a way round in the field (static_clutter seed 259)."""
+    follow = RouteProgress(problem.route)
+    centre = np.array([[0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])]])
+    p0 = float(follow.progress(centre)[0])
     weights = replace(problem.weights, track=0.0, early=EARLY)
-    found, _ = beam_search(
-        replace(problem, gamma=1.0, weights=weights), start, side, lattices, DETOUR_BEAM * beam
-    )
+    detour = replace(problem, path=follow, progress0=p0, route=None, gamma=1.0, weights=weights)
+    root = replace(start, progress=np.array([p0]))
+    found, _ = beam_search(detour, root, side, lattices, DETOUR_BEAM * beam)
     i = found.best
     if i < 0 or int(found.final.tier[i]) > SAFE:
         return None
-    if plan_gain(problem, start, found.final, i) <= epsilon:
+    if float(found.final.progress[i]) - p0 <= epsilon:
         return None
     return found, i
 

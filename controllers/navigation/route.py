@@ -37,6 +37,7 @@ from scipy.sparse.csgraph import dijkstra
 from controllers.navigation.distance import BROAD_SLACK, broad_gap, signed_distance
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.paths import FunctionPath, PolylinePath
 
 UNREACHABLE = 100.0  # [m] the detour reported where the goal cannot be reached
 ROUTE_SPACING = 0.05
@@ -135,6 +136,15 @@ class RouteField:
         """(M,) the detour [m] at (M, 2) points: bilinear over the 4 surrounding cells, a
         blocked or unreachable one replaced by the largest finite of them
         (:data:`UNREACHABLE` if none); outside the box, the nearest edge cell's."""
+        return self._bilinear(self.detour_grid, points)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(M,) the walking distance [m] to the goal round the obstacles at (M, 2) points,
+        read off the grid as :meth:`detour` is (:data:`UNREACHABLE` where no cell near is
+        reachable)."""
+        return self._bilinear(self.dist, points)
+
+    def _bilinear(self, g: np.ndarray, points: np.ndarray) -> np.ndarray:
         q = (np.asarray(points, dtype=float) - self.origin) / self.spacing
         ny, nx = self.shape
         x = np.clip(q[:, 0], 0.0, nx - 1.0)
@@ -143,7 +153,6 @@ class RouteField:
         i0 = np.minimum(np.floor(y).astype(int), max(ny - 2, 0))
         j1, i1 = np.minimum(j0 + 1, nx - 1), np.minimum(i0 + 1, ny - 1)
         fx, fy = x - j0, y - i0
-        g = self.detour_grid
         vals = np.stack((g[i0, j0], g[i0, j1], g[i1, j0], g[i1, j1]), axis=1)
         wts = np.stack(((1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy), axis=1)
         finite = np.isfinite(vals)
@@ -228,10 +237,12 @@ class RouteCache:
 
     def __init__(self) -> None:
         self._field: RouteField | None = None
+        self._wanted: np.ndarray | None = None  # the target point, when the goal is further
 
     def clear(self) -> None:
         """Forget the field (the obstacles, path or parameters changed)."""
         self._field = None
+        self._wanted = None
 
     def field(
         self,
@@ -241,13 +252,17 @@ class RouteCache:
         centre: np.ndarray,
         reach: float,
         half_width: float,
+        path: FunctionPath | PolylinePath | None = None,
     ) -> RouteField | None:
         """The detour field to a path point beyond the horizon, around the static of
         ``obstacles`` (None if there are none); kept while its goal and box still fit.
         ``local`` is the path about the robot, ``s0`` [m] the walking centre's ``centre``
         ((2,) [m]) progress on it, ``reach`` [m] how far the horizon's steps can go and
         ``half_width`` [m] the robot's half width about its walking centre (cells within
-        :data:`ROUTE_MARGIN` of it are tight)."""
+        :data:`ROUTE_MARGIN` of it are tight). The goal is the first path point from there
+        on, 0.1 m apart, that the robot fits at; if none of the first 2 m does (obstacles lie
+        along the path there), the first further along ``path`` (the whole path, when
+        given) that does."""
         static = tuple(o for o in obstacles if not o.moving)
         if not static:
             return None
@@ -255,15 +270,82 @@ class RouteCache:
         field = self._field
         if field is not None:
             goal = field.origin + field.spacing * field.goal_cell[::-1]
+            if self._wanted is not None:  # a goal further on: kept while the target is near
+                goal = self._wanted
             inside = np.all(centre - field.origin > reach) and np.all(
                 field.origin + field.spacing * (np.array(field.shape[::-1]) - 1) - centre > reach
             )
             if inside and np.hypot(*(goal - local.point_at([target])[0])) < _ROUTE_MOVE:
                 return field
         goals = local.point_at(target + 0.1 * np.arange(20))
+        self._wanted = None
+        if path is not None and _clearance(static, goals).max() < half_width + _GOAL_SLACK:
+            self._wanted = goals[0]
+            goals = _free_goal(static, path, target, half_width + _GOAL_SLACK, goals)
         lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
         hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
         self._field = RouteField(
             static, goals, lo, hi, half_width, margin=ROUTE_MARGIN, tight_cost=TIGHT_COST
         )
         return self._field
+
+
+_GOAL_SLACK = ROUTE_SPACING
+"""[m] a goal point is taken when the robot fits there with this to spare: its cell's centre,
+within ``ROUTE_SPACING / sqrt(2)`` of it, is then free"""
+
+
+def _clearance(obstacles: Sequence[Obstacle], points: np.ndarray) -> np.ndarray:
+    """(M,) the least signed distance [m] of (M, 2) ``points`` to the static ``obstacles``."""
+    ctr = np.array([o.ellipse.center for o in obstacles], float)
+    axes = np.array([o.ellipse.semi_axes for o in obstacles], float)
+    yaw = np.array([o.ellipse.yaw for o in obstacles], float)
+    d = signed_distance(points[:, None, :], ctr[None], axes[None], yaw[None])
+    return d.min(axis=1)
+
+
+def _free_goal(
+    obstacles: Sequence[Obstacle],
+    path: FunctionPath | PolylinePath,
+    start: float,
+    need: float,
+    fallback: np.ndarray,
+) -> np.ndarray:
+    """(1, 2) the first point of ``path`` from arc length ``start`` [m] on, 0.1 m apart, whose
+    clearance is at least ``need`` [m] (a closed path is searched one lap; an open one to its
+    end and 2 m past it); ``fallback`` if there is none. Without it the route field's goal lay inside the
+    obstacles that cover 2 m of the path, the field had no way round anywhere, and the
+    planner reported blocked where a route existed (static_clutter seed 38)."""
+    closed = isinstance(path, PolylinePath) and path.closed
+    # an open path is searched to its end and 2 m on along its end's tangent (walking past
+    # the end counts as reaching it)
+    end = start + path.length if closed else max(path.length, start) + 2.0
+    pts = LocalPath.around(path, start, behind=0.0, ahead=end - start, spacing=0.1).vertices
+    for lo in range(0, len(pts), 200):  # in chunks: the first free point is usually near
+        ok = np.flatnonzero(_clearance(obstacles, pts[lo : lo + 200]) >= need)
+        if len(ok):
+            return pts[lo + ok[:1]]
+    return fallback
+
+
+class RouteProgress:
+    """The route field as the detour search's progress: ``-`` the walking distance to the
+    goal round the static obstacles (:meth:`RouteField.distance`), with the interface of
+    :meth:`~controllers.navigation.local_path.LocalPath.project_xy` (no cross-track error or
+    path heading: the detour search does not track the path)."""
+
+    def __init__(self, field: RouteField) -> None:
+        self.field = field
+
+    def progress(self, points: np.ndarray) -> np.ndarray:
+        """(M,) ``-`` the distance to the goal [m] at (M, 2) points."""
+        return -self.field.distance(points)
+
+    def project_xy(
+        self, x: np.ndarray, y: np.ndarray, near: np.ndarray | None = None, window: int = 3
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(progress, 0, 0)`` at the points ``(x, y)`` (same shapes) [m]."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        prog = self.progress(np.column_stack((x.ravel(), y.ravel()))).reshape(x.shape)
+        zero = np.zeros_like(prog)
+        return prog, zero, zero

@@ -197,10 +197,18 @@ def _order(st: Stances, progress0: float) -> np.ndarray:
     return np.lexsort(st.score(progress0))
 
 
-def _prune(st: Stances, cx: np.ndarray, cy: np.ndarray, beam: int, progress0: float) -> Stances:
+def _prune(problem: Problem, st: Stances, cx: np.ndarray, cy: np.ndarray, beam: int) -> Stances:
     """The best ``beam`` of ``st`` (all of them if no more), one per state bin (``cx``, ``cy``
-    (M,) the walking centres [m])."""
-    order = _order(st, progress0)
+    (M,) the walking centres [m]), ranked as finished plans are: with the route field's
+    detour at their walking centre as the cost to go, which a finished plan pays at its end
+    (:func:`~controllers.navigation.search_data.beyond`). Without it a plan that walks back
+    along the way round a wall ranks by its lost path progress alone until the last layer,
+    and the beam has dropped it by then (the detour search then shuffled in place for good
+    in front of a wall with a 20 cm wide way round in the field)."""
+    ahead = None
+    if problem.route is not None and problem.weights.detour > 0.0:
+        ahead = problem.weights.detour * problem.route.detour(np.column_stack((cx, cy)))
+    order = np.lexsort(st.score(problem.progress0, ahead))
     if len(st) <= beam:
         return st.take(order)
     key = [
@@ -289,7 +297,7 @@ def beam_search(
                 constrained = True
         side = other_side(side)
         if depth < problem.depth:
-            kids = _prune(kids, cx, cy, beam, problem.progress0)
+            kids = _prune(problem, kids, cx, cy, beam)
         layers.append((kids, lat))
         parents = kids
     best = int(_order(parents, problem.progress0)[0]) if len(parents) else -1

@@ -27,6 +27,13 @@ DECAYING, SAFE, HELD_UNSAFE, UNSAFE, REFUSED = range(5)  # the tiers, best first
 _OVERLAP_STEP = 0.02  # [m] held-unsafe plans differing by less overlap than this rank by cost
 
 
+SOONER = 0.02
+"""[-] ``Weights.early`` of every search: the same plan with its progress made sooner wins a
+tie. Without it a plan ``[hold, hold, side step, ...]`` costs what ``[side step, hold, hold,
+...]`` does, the search returned the former, and re-planning at each touchdown the robot
+held for good before a gap it had a safe way into (static_clutter seed 38)."""
+
+
 @dataclass(frozen=True)
 class Weights:
     """Cost weights: per step ``track (e^2 + heading psi^2) + turn |dphi| + side s^2 +
@@ -62,6 +69,7 @@ class Weights:
             side=config.side_weight,
             length_change=config.length_change_weight,
             detour=config.detour_weight,
+            early=SOONER,
         )
 
 
@@ -129,12 +137,17 @@ class Stances:
             out["parent"] = index
         return Stances(**out)
 
-    def score(self, progress0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def score(
+        self, progress0: float, ahead: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sort keys, best first under ``np.lexsort((k2, k1, tier))``: safe ones by cost less
         progress; those unsafe when held by the least overlap (to :data:`_OVERLAP_STEP`: out
         of the moving obstacle's way, not merely hit later), then cost; unsafe ones by the
-        latest first violation, then the largest worst value."""
+        latest first violation, then the largest worst value. ``ahead`` (M,) [m]: a cost to
+        go added to the cost (the beam ranks unfinished plans with it)."""
         total = self.cost - (self.progress - progress0)
+        if ahead is not None:
+            total = total + ahead
         held = self.tier == HELD_UNSAFE
         unsafe = self.tier >= UNSAFE
         overlap = -np.floor(np.minimum(self.worst, 0.0) / _OVERLAP_STEP)
