@@ -313,9 +313,9 @@ def _free_goal(
 ) -> np.ndarray:
     """(1, 2) the first point of ``path`` from arc length ``start`` [m] on, 0.1 m apart, whose
     clearance is at least ``need`` [m] (a closed path is searched one lap; an open one to its
-    end and 2 m past it); ``fallback`` if there is none. Without it the route field's goal lay inside the
-    obstacles that cover 2 m of the path, the field had no way round anywhere, and the
-    planner reported blocked where a route existed (static_clutter seed 38)."""
+    end and 2 m past it); ``fallback`` if there is none. Without it the route field's goal
+    lay inside the obstacles that cover 2 m of the path, the field had no way round anywhere,
+    and the planner reported blocked where a route existed (static_clutter seed 38)."""
     closed = isinstance(path, PolylinePath) and path.closed
     # an open path is searched to its end and 2 m on along its end's tangent (walking past
     # the end counts as reaching it)
