@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "b13fef08cbdbb79e6ca17cdf47e593e9d68c8f60f9d342ee53edb02f26e82b39",
-        "29f185e71cf1740aacdc1a3d971c26e5b9dec5ff87d3977380d9ff00078799a6",
+        "0bd0cdb8aee5e26425631bac58d2cdb53c3c34ba80e45d3c24b507b859661ab3",
+        "a4d191e91d7bb7748cf53e40a4682e29c78765829d32b52b9f782d03261b06e3",
     ),
     (
         "step",
