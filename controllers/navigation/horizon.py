@@ -58,6 +58,7 @@ from controllers.navigation.search_data import (
     SAFE,
     Problem,
     Stances,
+    StaticBody,
     Weights,
     root,
 )
@@ -292,6 +293,7 @@ class HorizonPlanner:
             hold=cfg.hold_steps,
             half_width=self._half_width(),
             body=self.body,
+            statics=None if self.body is None else StaticBody.of(table, sole, swing),
         )
 
     def _half_width(self) -> float:

@@ -52,6 +52,7 @@ from controllers.navigation.search_data import (
     Stances,
     Weights,
     beyond,
+    body_values,
     early_reward,
     hold_check,
     root,
@@ -111,15 +112,7 @@ def advance(
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
     if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
-        body = problem.body.values(
-            (px, py),
-            (parents.ox[pidx], parents.oy[pidx]),
-            (x, y),
-            t,
-            depth,
-            problem.grow_sole[depth],
-            problem.grow_swing[depth],
-        )
+        body = body_values(problem, (px, py), (parents.ox[pidx], parents.oy[pidx]), (x, y), depth)
         safety = np.minimum(safety, body)
     p_viol, p_tier = parents.viol[pidx], parents.tier[pidx]
     decays = np.all(bar >= (1.0 - problem.gamma) * parents.other_bar[pidx], axis=1)

@@ -90,6 +90,65 @@ class Problem:
     hold: int = 0
     half_width: float = 0.0  # [m] the robot's half width about its walking centre
     body: BodyCover | None = None  # the body between the feet (None: soles and swings only)
+    statics: StaticBody | None = None  # the body's obstacles, if the same at every depth
+
+
+@dataclass(frozen=True)
+class StaticBody:
+    """The static obstacles of a decision's table, the only ones the body bands are checked
+    against (:mod:`~controllers.navigation.body_cover`), and their growths (Ks,) [m] for the
+    band between the feet (``grow_pair``, the sole's) and the pelvis' path (``grow_path``, the
+    swing's). A static obstacle's centre and growth are the same at every depth, so the bands
+    of every depth are checked in one call against them, and not at all without any: the same
+    floats as the whole table at each depth (a moving obstacle's band clearance is ``inf``)."""
+
+    table: ObstacleTable
+    grow_pair: np.ndarray
+    grow_path: np.ndarray
+
+    @staticmethod
+    def of(
+        table: ObstacleTable, grow_sole: np.ndarray, grow_swing: np.ndarray
+    ) -> StaticBody | None:
+        """The view of ``table`` with the growths (D, K) [m] of :func:`~controllers.navigation.
+        horizon_growth.growth`; None if a static obstacle's centre or growth changes with the
+        depth (then each depth is checked against the whole table)."""
+        keep = ~table.moving
+        sub = table.subset(keep)
+        pair, path = grow_sole[:, keep], grow_swing[:, keep]
+        same = (
+            np.all(sub.centres == sub.centres[:1])
+            and np.all(sub.mids == sub.centres[:1])
+            and np.all(pair == pair[:1])
+            and np.all(path == path[:1])
+        )
+        return StaticBody(sub, pair[0], path[0]) if same else None
+
+
+def body_values(
+    problem: Problem,
+    stance: tuple[np.ndarray, np.ndarray],
+    other: tuple[np.ndarray, np.ndarray],
+    new: tuple[np.ndarray, np.ndarray],
+    depth: int,
+) -> np.ndarray:
+    """(M,) the body's clearance [m] over (M,) steps at depth ``depth`` (or, with
+    ``problem.statics``, at any depths: :meth:`~controllers.navigation.body_cover.BodyCover.
+    values`'s arguments); ``problem.body`` must be set."""
+    body, view = problem.body, problem.statics
+    if view is None:
+        return body.values(
+            stance,
+            other,
+            new,
+            problem.table,
+            depth,
+            problem.grow_sole[depth],
+            problem.grow_swing[depth],
+        )
+    if not len(view.table):
+        return np.full(len(new[0]), np.inf)
+    return body.values(stance, other, new, view.table, 0, view.grow_pair, view.grow_path)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from controllers.navigation.search_data import (
     Problem,
     Stances,
     beyond,
+    body_values,
     early_reward,
     hold_check,
     stage_cost,
@@ -110,17 +111,13 @@ def evaluate_layers(
         (start.other_bar[root0][None], start.bar[root0][None], bar.reshape(depths, n, -1))
     )  # (J + 2, S, K): the other foot's, the stance's, then each step's
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear).reshape(depths, n)
-    if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
+    if problem.body is not None and problem.statics is not None:  # the body, every depth at once
+        feet = [(x[a:b].ravel(), y[a:b].ravel()) for a, b in ((1, -1), (0, -2), (2, None))]
+        safety = np.minimum(safety, body_values(problem, *feet, 0).reshape(depths, n))
+    elif problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
         for j in range(depths):
-            body = problem.body.values(
-                (x[j + 1], y[j + 1]),
-                (x[j], y[j]),
-                (x[j + 2], y[j + 2]),
-                t,
-                j + 1,
-                problem.grow_sole[j + 1],
-                problem.grow_swing[j + 1],
-            )
+            feet = ((x[j + 1], y[j + 1]), (x[j], y[j]), (x[j + 2], y[j + 2]))
+            body = body_values(problem, *feet, j + 1)
             safety[j] = np.minimum(safety[j], body)
     decays = np.all(bars[2:] >= (1.0 - problem.gamma) * bars[:-2], axis=2)
     unsafe = safety < 0.0
