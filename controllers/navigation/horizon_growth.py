@@ -19,7 +19,12 @@ from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
 
-__all__ = ["growth", "near_obstacles", "step_barrier"]
+__all__ = ["growth", "layer_obstacles", "near_obstacles", "step_barrier"]
+
+LAYER_BROAD = 1
+"""the search drops a layer's far obstacles (:func:`layer_obstacles`) from this many on (below,
+the bound costs about what it saves)"""
+_LAYER_SLACK = 1e-6  # [m] an obstacle is dropped only this much beyond the threshold
 
 
 def growth(
@@ -71,6 +76,46 @@ def near_obstacles(
     slack = d - 0.5 * table.speed[None, :] * fmap.step_time - table.reach[None, :]
     near = (slack - sole.max(axis=0)[None, :]).min(axis=0) - reach < cap
     return table.subset(near), sole[:, near], swing[:, near]
+
+
+def layer_obstacles(
+    table: ObstacleTable,
+    depths: np.ndarray,
+    feet: tuple[np.ndarray, np.ndarray],
+    *,
+    grow_sole: np.ndarray,
+    grow_swing: np.ndarray,
+    cover: SoleCover,
+    body_reach: float,
+    cap: float,
+) -> np.ndarray | None:
+    """(K,) bool: the obstacles of ``table`` that steps at the depths ``depths`` (D,) must
+    check, or None for all of them. Every foot of those steps, the stance and previous
+    footsteps included, is among the points ``feet`` ((P,) x and y [m]); an obstacle is
+    dropped if its centres at the touchdowns and the steps' middles are so far from the
+    points' bounding box that every sole, swing box and body band there clears it (less its
+    growth ``grow_sole``, ``grow_swing`` (D, K) [m]) by more than ``cap`` [m]. ``body_reach``
+    [m]: how far a body band's cover reaches from the segment between its two points.
+
+    Dropping one changes no barrier the search keeps: a sole's capped barrier to it is
+    ``cap`` either way, and its swing and body values, positive, count only where negative
+    (they enter the step's safety, which counts where below 0)."""
+    if len(table) < LAYER_BROAD:
+        return None
+    xs, ys = feet
+    x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()
+    half = 0.5 * math.hypot(x1 - x0, y1 - y0)
+    mid = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
+    e = math.hypot(cover.half_length, cover.half_width)
+    swing = e + math.hypot(e, 0.5 * cover.spacing)  # the swing box's cover about its line
+    sole = np.hypot(*(table.centres[depths] - mid).transpose(2, 0, 1)).min(axis=0)
+    mids = np.hypot(*(table.mids[depths] - mid).transpose(2, 0, 1)).min(axis=0)
+    far = np.minimum(
+        sole - max(cover.reach, body_reach) - np.maximum(grow_sole, grow_swing).max(axis=0),
+        mids - max(swing, body_reach) - grow_swing.max(axis=0),
+    )
+    keep = far - table.reach - half < cap + _LAYER_SLACK
+    return None if keep.all() else keep
 
 
 def step_barrier(

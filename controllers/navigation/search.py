@@ -41,6 +41,7 @@ import numpy as np
 from controllers.angles import wrap
 from controllers.navigation.cover import sole_values, swing_values
 from controllers.navigation.footstep_map import Side, other_side
+from controllers.navigation.horizon_growth import LAYER_BROAD
 from controllers.navigation.lattice import STOP, Lattice, admissible
 from controllers.navigation.search_data import (
     DECAYING,
@@ -55,6 +56,7 @@ from controllers.navigation.search_data import (
     body_values,
     early_reward,
     hold_check,
+    layer_keep,
     root,
     stage_cost,
     step_tier,
@@ -98,22 +100,17 @@ def advance(
         stage = stage - early_reward(problem, prog, cx, cy)
     if depth == problem.depth + 1 and w.detour > 0.0:
         stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
-    bar = sole_values(
-        x, y, phi, t, t.centres[depth], problem.grow_sole[depth], problem.cover, problem.cap
+    ox, oy = parents.ox[pidx], parents.oy[pidx]
+    feet = (  # every foot of the layer: new, stance and previous (the parents' all)
+        (np.concatenate((x, parents.x, parents.ox)), np.concatenate((y, parents.y, parents.oy)))
+        if len(t) >= LAYER_BROAD
+        else None
     )
-    clear = swing_values(
-        (parents.ox[pidx], parents.oy[pidx], parents.oh[pidx]),
-        (x, y, phi),
-        t,
-        t.mids[depth],
-        problem.grow_swing[depth],
-        problem.cover,
-        skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
-    )
-    safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
-    if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
-        body = body_values(problem, (px, py), (parents.ox[pidx], parents.oy[pidx]), (x, y), depth)
-        safety = np.minimum(safety, body)
+    keep = layer_keep(problem, np.array([depth]), feet, [((x, y), (px, py), (ox, oy))])
+    if keep is not None and not keep.any():  # nothing near: what the checks read then
+        bar, safety = np.full((len(x), len(t)), problem.cap), np.full(len(x), problem.cap)
+    else:
+        bar, safety = _layer_checks(problem, depth, keep, (x, y, phi), (px, py), parents, pidx)
     p_viol, p_tier = parents.viol[pidx], parents.tier[pidx]
     decays = np.all(bar >= (1.0 - problem.gamma) * parents.other_bar[pidx], axis=1)
     unsafe = safety < 0.0
@@ -140,6 +137,47 @@ def advance(
         command=command,
     )
     return out, cx, cy
+
+
+def _layer_checks(
+    problem: Problem,
+    depth: int,
+    keep: np.ndarray | None,
+    new: tuple[np.ndarray, np.ndarray, np.ndarray],
+    stance: tuple[np.ndarray, np.ndarray],
+    parents: Stances,
+    pidx: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`advance`'s checks of the ``new`` footsteps ``(x, y, heading)`` (M,) at depth
+    ``depth`` from the ``stance`` feet against the obstacles ``keep`` (None: all): the soles'
+    capped barriers (M, K) [m] (the cap where not kept) and each step's safety (M,) [m], the
+    least of its sole, swing and body values."""
+    t = problem.table
+    (x, y, phi), (px, py) = new, stance
+    ox, oy = parents.ox[pidx], parents.oy[pidx]
+    sub = t if keep is None else t.subset(keep)
+    grow_sole, grow_swing = problem.grow_sole[depth], problem.grow_swing[depth]
+    if keep is not None:
+        grow_sole, grow_swing = grow_sole[keep], grow_swing[keep]
+    bar = sole_values(x, y, phi, sub, sub.centres[depth], grow_sole, problem.cover, problem.cap)
+    if keep is not None:  # (the obstacles dropped read the cap: far beyond it)
+        full = np.full((len(x), len(t)), problem.cap)
+        full[:, keep] = bar
+        bar = full
+    clear = swing_values(
+        (ox, oy, parents.oh[pidx]),
+        (x, y, phi),
+        sub,
+        sub.mids[depth],
+        grow_swing,
+        problem.cover,
+        skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
+    )
+    safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
+    if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
+        body = body_values(problem, (px, py), (ox, oy), (x, y), depth, keep)
+        safety = np.minimum(safety, body)
+    return bar, safety
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from controllers.navigation.search_data import (
     body_values,
     early_reward,
     hold_check,
+    layer_keep,
     stage_cost,
     step_tier,
 )
@@ -88,22 +89,31 @@ def evaluate_layers(
     cost = np.add.accumulate(np.vstack((start.cost[root0][None, :], stage)), axis=0)[1:]
     ks = np.arange(1, depths + 1)
     xs, ys, hs = x[2:].ravel(), y[2:].ravel(), phi.ravel()  # depth-major, as ``allc``
+    feet = [(x[a:b].ravel(), y[a:b].ravel()) for a, b in ((2, None), (1, -1), (0, -2))]
+    keep = layer_keep(problem, ks, (x.ravel(), y.ravel()), [tuple(feet)])
+    sub, grow_sole, grow_swing = t, problem.grow_sole[ks], problem.grow_swing[ks]
+    if keep is not None:  # (the obstacles dropped read the cap: far beyond it)
+        sub, grow_sole, grow_swing = t.subset(keep), grow_sole[:, keep], grow_swing[:, keep]
     bar = sole_values(
         xs,
         ys,
         hs,
-        t,
-        np.repeat(t.centres[ks], n, axis=0),
-        np.repeat(problem.grow_sole[ks], n, axis=0),
+        sub,
+        np.repeat(sub.centres[ks], n, axis=0),
+        np.repeat(grow_sole, n, axis=0),
         problem.cover,
         problem.cap,
     )
+    if keep is not None:
+        full = np.full((len(xs), len(t)), problem.cap)
+        full[:, keep] = bar
+        bar = full
     clear = swing_values(
         (x[:-2].ravel(), y[:-2].ravel(), h[:-2].ravel()),
         (xs, ys, hs),
-        t,
-        np.repeat(t.mids[ks], n, axis=0),
-        np.repeat(problem.grow_swing[ks], n, axis=0),
+        sub,
+        np.repeat(sub.mids[ks], n, axis=0),
+        np.repeat(grow_swing, n, axis=0),
         problem.cover,
         skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
     )
@@ -112,12 +122,12 @@ def evaluate_layers(
     )  # (J + 2, S, K): the other foot's, the stance's, then each step's
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear).reshape(depths, n)
     if problem.body is not None and problem.statics is not None:  # the body, every depth at once
-        feet = [(x[a:b].ravel(), y[a:b].ravel()) for a, b in ((1, -1), (0, -2), (2, None))]
-        safety = np.minimum(safety, body_values(problem, *feet, 0).reshape(depths, n))
+        body = body_values(problem, feet[1], feet[2], feet[0], 0, keep)
+        safety = np.minimum(safety, body.reshape(depths, n))
     elif problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
         for j in range(depths):
-            feet = ((x[j + 1], y[j + 1]), (x[j], y[j]), (x[j + 2], y[j + 2]))
-            body = body_values(problem, *feet, j + 1)
+            step = ((x[j + 1], y[j + 1]), (x[j], y[j]), (x[j + 2], y[j + 2]))
+            body = body_values(problem, *step, j + 1, keep)
             safety[j] = np.minimum(safety[j], body)
     decays = np.all(bars[2:] >= (1.0 - problem.gamma) * bars[:-2], axis=2)
     unsafe = safety < 0.0
