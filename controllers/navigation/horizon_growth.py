@@ -100,9 +100,9 @@ def layer_obstacles(
     Dropping one changes no barrier the search keeps: a sole's capped barrier to it is
     ``cap`` either way, and its swing and body values, positive, count only where negative
     (they enter the step's safety, which counts where below 0)."""
-    if len(table) < LAYER_BROAD:
-        return None
     xs, ys = feet
+    if len(table) < LAYER_BROAD or not len(xs):
+        return None
     x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()
     half = 0.5 * math.hypot(x1 - x0, y1 - y0)
     mid = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
