@@ -102,8 +102,8 @@ class RouteField:
         self.goal_cell = goals[int(np.argmax(ok))] if ok.any() else goals[0]
         self.dist = self._dijkstra()
         gi, gj = self.goal_cell
-        iy, ix = np.mgrid[0:ny, 0:nx]
-        dx, dy = np.abs(ix - gj), np.abs(iy - gi)
+        dx = np.abs(np.arange(nx) - gj)[None, :]  # (the cells' offsets from the goal's)
+        dy = np.abs(np.arange(ny) - gi)[:, None]
         octile = h * (np.maximum(dx, dy) + (_SQRT2 - 1.0) * np.minimum(dx, dy))
         self.detour_grid = np.where(np.isfinite(self.dist), self.dist - octile, np.inf)
 
@@ -158,33 +158,49 @@ def _grid_graph(free: np.ndarray, h: float, slow: np.ndarray | None = None) -> c
     ``h`` [m] straight and ``sqrt(2) h`` diagonal, a diagonal only where both cells beside it
     are free too (no cutting a corner); both directions of every edge, built row by row in
     CSR order (no sparse format conversions: they cost as much as the search). ``slow``
-    (ny, nx): each cell's cost per metre (half of an edge lies in each of its two cells)."""
+    (ny, nx): each cell's cost per metre (half of an edge lies in each of its two cells).
+
+    The edges are one (N, 8) mask, neighbours in increasing index order, read once in memory
+    order: its flat index is the edge's row and direction (``>> 3``, ``& 7``), each row's edge
+    count the popcount of its 8 mask bytes, and the weights are gathered from the dense
+    (N, 8) weights of every direction (the same floats as per edge, without its gathers)."""
     ny, nx = free.shape
+    n = ny * nx
     pad = np.zeros((ny + 2, nx + 2), bool)
     pad[1:-1, 1:-1] = free
+    spad = None
+    if slow is not None:
+        spad = np.zeros((ny + 2, nx + 2))
+        spad[1:-1, 1:-1] = slow
 
-    def at(di: int, dj: int) -> np.ndarray:
-        return pad[1 + di : ny + 1 + di, 1 + dj : nx + 1 + dj]
+    def at(grid: np.ndarray, di: int, dj: int) -> np.ndarray:
+        return grid[1 + di : ny + 1 + di, 1 + dj : nx + 1 + dj]
 
-    rows, steps = [], []
+    rows, offsets, lengths, beside = [], [], [], []
     for di in (-1, 0, 1):  # neighbours in increasing index order
         for dj in (-1, 0, 1):
             if di == dj == 0:
                 continue
-            ok = free & at(di, dj)
+            ok = free & at(pad, di, dj)
             if di and dj:
-                ok = ok & at(di, 0) & at(0, dj)
+                ok = ok & at(pad, di, 0) & at(pad, 0, dj)
             rows.append(ok.ravel())
-            steps.append((di * nx + dj, _SQRT2 * h if di and dj else h))
+            offsets.append(di * nx + dj)
+            lengths.append(_SQRT2 * h if di and dj else h)
+            if spad is not None:
+                beside.append(at(spad, di, dj).ravel())
     ok = np.column_stack(rows)  # (N, 8)
-    node = np.arange(ny * nx)[:, None]
-    cols = (node + np.array([d for d, _ in steps])[None, :])[ok]
-    w = np.broadcast_to(np.array([c for _, c in steps]), ok.shape)[ok]
-    if slow is not None:
-        per = slow.ravel()
-        w = w * 0.5 * (np.broadcast_to(per[:, None], ok.shape)[ok] + per[cols])
-    indptr = np.concatenate(([0], np.cumsum(ok.sum(axis=1))))
-    return csr_matrix((w, cols, indptr), shape=(ny * nx, ny * nx))
+    flat = np.flatnonzero(ok)
+    node = flat >> 3
+    cols = (node + np.array(offsets)[flat & 7]).astype(np.int32)
+    if slow is None:
+        w = np.broadcast_to(np.array(lengths), ok.shape).ravel()[flat]
+    else:
+        per = slow.ravel()[:, None]
+        w = (np.array(lengths)[None, :] * 0.5 * (per + np.column_stack(beside))).ravel()[flat]
+    indptr = np.zeros(n + 1, np.int32)
+    np.cumsum(np.bitwise_count(ok.view(np.uint64).ravel()), out=indptr[1:])
+    return csr_matrix((w, cols, indptr), shape=(n, n))
 
 
 def _near_cells(
