@@ -141,10 +141,10 @@ def test_swing_values_skip_only_rows_at_least_the_threshold(seed):
     grow = np.full(len(obstacles), 0.02)
     full = swing_values(start, end, table, table.mids[0], grow, COVER)
     fast = swing_values(start, end, table, table.mids[0], grow, COVER, skip_above=0.4)
-    kept = np.isfinite(fast)
-    assert np.array_equal(fast[kept], full[kept])
-    assert np.all(full[~kept] >= 0.4)
-    assert (~kept).any() and kept.any()
+    below = full < 0.4
+    assert np.array_equal(fast[below], full[below])  # the same float below the threshold
+    assert np.all(fast[~below] >= 0.4)  # at least the threshold elsewhere (inf if skipped)
+    assert np.isinf(fast[~below]).any() and below.any() and (~below).any()
 
 
 def _decision(seed, moving):

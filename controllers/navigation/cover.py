@@ -289,8 +289,10 @@ def swing_values(
     ``end`` (``(x, y, heading)`` (M,) each), exact where below ``cap`` [m] (elsewhere a lower
     bound ``>= cap``); ``centres`` (K, 2) at the swing's middle (or per swing (M, K, 2)),
     ``grow`` (K,) or (M, K) [m]. ``skip_above`` [m]: a swing whose clearance is certainly at
-    least this (:func:`_swing_bound`) is not computed and reads ``inf`` (for a caller that
-    takes the least of it and values below ``skip_above``).
+    least this (:func:`_swing_bound`) is not computed and reads ``inf``, nor is a disc that
+    certainly is (:func:`disc_clearance`'s ``limit``): below ``skip_above`` the value is the
+    same float, at or above it some value at least ``skip_above`` (for a caller that takes
+    the least of it and values below ``skip_above``).
 
     The swept box (:func:`controllers.navigation.footprint.swing_distance`): along the line
     between the footholds, ``|line| + 2 (l cos delta + w sin delta)`` long and ``2 (w cos delta
@@ -298,9 +300,7 @@ def swing_values(
     sole's yaw and the line), covered by discs at spacing at most the sole cover's, so that a
     swing that does not move is its sole's own cover.
     """
-    x0, y0, h0 = start
-    x1, y1, h1 = end
-    m, k = len(x0), len(table)
+    m, k = len(start[0]), len(table)
     out = np.full(m, np.inf)
     if not (m and k):
         return out
@@ -310,7 +310,7 @@ def swing_values(
             if keep.any():  # (each swing's value is computed on its own: the same floats)
                 rows = centres[keep] if centres.ndim == 3 else centres
                 more = grow[keep] if grow.ndim == 2 else grow
-                out[keep] = swing_values(
+                out[keep] = _swing_rows(
                     tuple(a[keep] for a in start),
                     tuple(a[keep] for a in end),
                     table,
@@ -318,8 +318,27 @@ def swing_values(
                     more,
                     cover,
                     cap,
+                    skip_above,
                 )
             return out
+    return _swing_rows(start, end, table, centres, grow, cover, cap, skip_above)
+
+
+def _swing_rows(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray],
+    end: tuple[np.ndarray, np.ndarray, np.ndarray],
+    table: ObstacleTable,
+    centres: np.ndarray,
+    grow: np.ndarray,
+    cover: SoleCover,
+    cap: float,
+    skip_above: float,
+) -> np.ndarray:
+    """:func:`swing_values` of every row (its discs certainly at least ``skip_above`` clear,
+    less their growth, not computed)."""
+    x0, y0, h0 = start
+    x1, y1, h1 = end
+    m, k = len(x0), len(table)
     sx, sy = x1 - x0, y1 - y0
     span = np.hypot(sx, sy)
     still = span < _ZERO_SWING
@@ -357,7 +376,8 @@ def swing_values(
     px = mx[mi][:, None] + ca[:, None] * off
     py = my[mi][:, None] + sa[:, None] * off
     ctr, g = _pairs(centres, grow, mi, ki)
-    val = disc_clearance(px, py, radius[mi][:, None], ctr, ki, table) - g
+    limit = None if skip_above == math.inf else skip_above + g + BROAD_SLACK
+    val = disc_clearance(px, py, radius[mi][:, None], ctr, ki, table, limit) - g
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
     far = np.where(near, np.inf, np.maximum(lower, cap))

@@ -17,7 +17,11 @@ command; a step is
 Every sequence has a tier (:data:`DECAYING` ... :data:`REFUSED`): every step safe and decaying;
 safe; safe, but its last stance, held, is in a moving obstacle's way (``viol``: the held step
 that is hit); a step not safe (``viol`` is its depth, ``worst`` the smallest value); a command
-the walker refuses.
+the walker refuses. A step's safety (its soles', swing's and body's least value) counts only
+below 0 (``worst`` ranks only unsafe and held-unsafe plans, by its negative part): a value at
+or above 0 may be any such value (the swing's and body's are skipped where certainly positive,
+and obstacles far from a layer's feet are not checked), so only the soles' capped barriers
+(``bar``, for the decay) are the same floats everywhere.
 :func:`beam_search` expands every stance by every admissible command of the depth's lattice
 and keeps the best ``beam`` (by tier, then partial cost, then, among unsafe ones, the latest
 violation; one per bin of centre, heading and length when it has to prune); the last stance is
@@ -171,7 +175,7 @@ def _layer_checks(
         sub.mids[depth],
         grow_swing,
         problem.cover,
-        skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
+        skip_above=0.0,  # (a step's safety counts only below 0)
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
     if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)

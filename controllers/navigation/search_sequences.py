@@ -115,7 +115,7 @@ def evaluate_layers(
         np.repeat(sub.mids[ks], n, axis=0),
         np.repeat(grow_swing, n, axis=0),
         problem.cover,
-        skip_above=problem.cap,  # (the sole barrier, capped there, is the least then)
+        skip_above=0.0,  # (a step's safety counts only below 0)
     )
     bars = np.vstack(
         (start.other_bar[root0][None], start.bar[root0][None], bar.reshape(depths, n, -1))
