@@ -7,13 +7,14 @@ the route field against a per-obstacle, per-cell reference."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from controllers.navigation import search
+from controllers.navigation import horizon_growth, search, search_data
 from controllers.navigation.candidates import by_depth
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import (
@@ -33,7 +34,7 @@ from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.route import RouteField
 from controllers.navigation.search import beam_search, evaluate, evaluate_groups
-from controllers.navigation.search_data import hold_check
+from controllers.navigation.search_data import body_values, hold_check, layer_keep
 
 FMAP = FootstepMap(error_bound=0.01)
 COVER = SoleCover.of(BIPED_FOOT)
@@ -259,3 +260,86 @@ def test_route_field_matches_a_per_obstacle_reference(seed, tight):
     gi, gj = field.goal_cell
     want = dijkstra(graph, directed=False, indices=int(node[gi, gj])).reshape(ny, nx)
     np.testing.assert_allclose(field.dist, want, rtol=1e-12, atol=1e-12)
+
+
+def _mixed_decision(seed):
+    """A decision among static and moving obstacles, all near the robot's reach."""
+    rng = np.random.default_rng(60 + seed)
+    obstacles = [
+        Obstacle(o.ellipse, ConstantVelocity((-0.2, 0.1))) if i % 3 == 0 else Obstacle(o.ellipse)
+        for i, o in enumerate(_obstacles(rng, 12, moving=0.0))
+    ]
+    planner = HorizonPlanner(
+        PlannerConfig(), footstep_map=FMAP, limits=StepLimits(), obstacles=obstacles, path=PATH
+    )
+    step = Footstep(0.0, float(rng.uniform(-0.1, 0.1)), 0.0, "left")
+    planner.prime(previous=FMAP.next(step, 0.0, stop=True), length=0.1, first=False)
+    problem = planner.build_problem(step, 0.0, float(FMAP.centre(step)[0] + 1.0))
+    return planner, problem, planner.start(problem, step)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_body_of_every_depth_at_once_equals_each_depth_against_the_whole_table(seed):
+    _, problem, _ = _mixed_decision(seed)
+    assert problem.statics is not None and problem.table.moving.any()
+    rng = np.random.default_rng(seed)
+    d, m = problem.depth + 1, 150
+    stance = (rng.uniform(-0.3, 1.5, (d, m)), rng.uniform(-0.6, 0.6, (d, m)))
+    other = tuple(a + rng.uniform(-0.2, 0.2, (d, m)) for a in stance)
+    new = tuple(a + rng.uniform(-0.2, 0.2, (d, m)) for a in stance)
+    flat = [tuple(a.ravel() for a in feet) for feet in (stance, other, new)]
+    got = body_values(problem, *flat, 0).reshape(d, m)
+    t = problem.table
+    for j in range(d):  # the body cover's own call, every obstacle, the depth's growths
+        want = problem.body.values(
+            tuple(a[j] for a in stance),
+            tuple(a[j] for a in other),
+            tuple(a[j] for a in new),
+            t,
+            j + 1,
+            problem.grow_sole[j + 1],
+            problem.grow_swing[j + 1],
+        )
+        assert np.array_equal(got[j], want)
+    assert (got < 0).any() and np.isfinite(got).any()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_obstacles_dropped_from_a_layer_are_clear_of_every_check_by_the_cap(seed):
+    _, problem, _ = _mixed_decision(seed)
+    rng = np.random.default_rng(70 + seed)
+    t, cap, depth, m = problem.table, problem.cap, 3, 200
+    base = rng.uniform(-1.2, -0.6, 2)  # a corner of the obstacles' spread: some far
+    sx, sy = base[0] + rng.uniform(0, 0.4, m), base[1] + rng.uniform(0, 0.3, m)
+    ox, oy = sx + rng.uniform(-0.2, 0.2, m), sy + rng.uniform(-0.25, 0.25, m)
+    x, y = sx + rng.uniform(-0.1, 0.2, m), sy + rng.uniform(-0.25, 0.25, m)
+    h, oh = rng.uniform(-1, 1, m), rng.uniform(-1, 1, m)
+    feet = (np.concatenate((x, sx, ox)), np.concatenate((y, sy, oy)))
+    keep = layer_keep(problem, np.array([depth]), feet, [((x, y), (sx, sy), (ox, oy))])
+    assert keep is not None and not keep.all()
+    gone = t.subset(~keep)
+    gs, gw = problem.grow_sole[depth][~keep], problem.grow_swing[depth][~keep]
+    soles = sole_values(x, y, h, gone, gone.centres[depth], gs, problem.cover, cap)
+    assert np.all(soles == cap)  # what the search fills in for them
+    swings = swing_values((ox, oy, oh), (x, y, h), gone, gone.mids[depth], gw, problem.cover)
+    assert np.all(swings >= cap)
+    body = problem.body.values((sx, sy), (ox, oy), (x, y), gone, depth, gs, gw)
+    assert np.all(body[np.isfinite(body)] >= cap)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_layers_broad_phase_changes_no_plan(seed, monkeypatch):
+    planner, problem, start = _mixed_decision(seed)
+    fast, _ = beam_search(problem, start, "left", planner.lattices(), 16)
+    fast_groups = evaluate(problem, start, "left", by_depth([fast.commands(0)], problem.depth))
+    for module in (search, search_data, horizon_growth):
+        monkeypatch.setattr(module, "LAYER_BROAD", 10**9)  # every obstacle at every layer
+    plain, _ = beam_search(replace(problem, statics=None), start, "left", planner.lattices(), 16)
+    groups = evaluate(problem, start, "left", by_depth([plain.commands(0)], problem.depth))
+    assert fast.best == plain.best and _same(fast.commands(), plain.commands())
+    both = zip(fast.layers + fast_groups.layers, plain.layers + groups.layers, strict=True)
+    for (a, _), (b, _) in both:
+        for f in ("x", "h", "cost", "progress", "bar", "tier", "viol", "parent", "command"):
+            assert np.array_equal(getattr(a, f), getattr(b, f)), f
+        # a step's safety counts only below 0: so does the worst of it
+        assert np.array_equal(np.minimum(a.worst, 0.0), np.minimum(b.worst, 0.0))
