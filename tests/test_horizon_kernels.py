@@ -14,7 +14,7 @@ import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from controllers.navigation import horizon_growth, search, search_data
+from controllers.navigation import horizon_growth, search, search_obstacles
 from controllers.navigation.candidates import by_depth
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import (
@@ -34,7 +34,8 @@ from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.route import RouteField
 from controllers.navigation.search import beam_search, evaluate, evaluate_groups
-from controllers.navigation.search_data import body_values, hold_check, layer_keep
+from controllers.navigation.search_data import hold_check
+from controllers.navigation.search_obstacles import body_values, layer_keep
 
 FMAP = FootstepMap(error_bound=0.01)
 COVER = SoleCover.of(BIPED_FOOT)
@@ -332,7 +333,7 @@ def test_the_layers_broad_phase_changes_no_plan(seed, monkeypatch):
     planner, problem, start = _mixed_decision(seed)
     fast, _ = beam_search(problem, start, "left", planner.lattices(), 16)
     fast_groups = evaluate(problem, start, "left", by_depth([fast.commands(0)], problem.depth))
-    for module in (search, search_data, horizon_growth):
+    for module in (search, search_obstacles, horizon_growth):
         monkeypatch.setattr(module, "LAYER_BROAD", 10**9)  # every obstacle at every layer
     plain, _ = beam_search(replace(problem, statics=None), start, "left", planner.lattices(), 16)
     groups = evaluate(problem, start, "left", by_depth([plain.commands(0)], problem.depth))

@@ -57,14 +57,13 @@ from controllers.navigation.search_data import (
     Stances,
     Weights,
     beyond,
-    body_values,
     early_reward,
     hold_check,
-    layer_keep,
     root,
     stage_cost,
     step_tier,
 )
+from controllers.navigation.search_obstacles import body_values, layer_keep
 from controllers.navigation.search_sequences import evaluate_layers
 
 _BIN = (0.03, 0.03, 0.05, 0.04)  # state bins: centre x, y [m], heading [rad], length [m]

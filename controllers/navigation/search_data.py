@@ -9,7 +9,6 @@ Tiers (best first): :data:`DECAYING` (every step safe and decaying), :data:`SAFE
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -17,9 +16,8 @@ import numpy as np
 from controllers.navigation.body_cover import BodyCover
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
-from controllers.navigation.distance import broad_gap
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
-from controllers.navigation.horizon_growth import LAYER_BROAD, layer_obstacles
+from controllers.navigation.horizon_growth import layer_obstacles
 from controllers.navigation.lattice import Lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
@@ -126,67 +124,6 @@ class StaticBody:
             and np.all(path == path[:1])
         )
         return StaticBody(sub, pair[0], path[0]) if same else None
-
-
-def layer_keep(
-    problem: Problem,
-    depths: np.ndarray,
-    feet: tuple[np.ndarray, np.ndarray] | None,
-    steps: list[tuple[tuple[np.ndarray, np.ndarray], ...]],
-) -> np.ndarray | None:
-    """(K,) bool, the obstacles steps at ``depths`` (D,) must check (:func:`~controllers.
-    navigation.horizon_growth.layer_obstacles`), or None (all; also if ``feet`` is None):
-    ``feet`` every foot of the steps, ``steps`` each group of steps' ``(new, stance, other)``
-    feet ((M,) x and y [m] each), for the body bands' length."""
-    if feet is None or len(problem.table) < LAYER_BROAD:
-        return None
-    body = 0.0
-    if problem.body is not None:  # a band's discs about its segment: one step, half of two
-        longest = 0.0
-        for (x, y), (sx, sy), (ox, oy) in steps:
-            step = broad_gap(x - sx, y - sy).max(initial=0.0)
-            back = 0.5 * broad_gap(x - ox, y - oy).max(initial=0.0)
-            longest = max(longest, step, back)
-        body = math.hypot(problem.body.half_width, 0.5 * longest) * (1.0 + 1e-9)
-    return layer_obstacles(
-        problem.table,
-        depths,
-        feet,
-        grow_sole=problem.grow_sole[depths],
-        grow_swing=problem.grow_swing[depths],
-        cover=problem.cover,
-        body_reach=body,
-        cap=problem.cap,
-    )
-
-
-def body_values(
-    problem: Problem,
-    stance: tuple[np.ndarray, np.ndarray],
-    other: tuple[np.ndarray, np.ndarray],
-    new: tuple[np.ndarray, np.ndarray],
-    depth: int,
-    keep: np.ndarray | None = None,
-) -> np.ndarray:
-    """(M,) the body's clearance [m] over (M,) steps at depth ``depth`` (or, with
-    ``problem.statics``, at any depths: :meth:`~controllers.navigation.body_cover.BodyCover.
-    values`'s arguments) against the obstacles ``keep`` ((K,) bool over ``problem.table``;
-    None: all); ``problem.body`` must be set."""
-    body, view, t = problem.body, problem.statics, problem.table
-    if view is None:
-        pair, path = problem.grow_sole[depth], problem.grow_swing[depth]
-        if keep is not None:
-            t, pair, path = t.subset(keep), pair[keep], path[keep]
-        if not len(t):  # (as the body cover reads no obstacle)
-            return np.full(len(new[0]), np.inf)
-        return body.values(stance, other, new, t, depth, pair, path)
-    table, pair, path = view.table, view.grow_pair, view.grow_path
-    if keep is not None:
-        mine = keep[~t.moving]
-        table, pair, path = table.subset(mine), pair[mine], path[mine]
-    if not len(table):
-        return np.full(len(new[0]), np.inf)
-    return body.values(stance, other, new, table, 0, pair, path)
 
 
 @dataclass(frozen=True)
@@ -388,7 +325,16 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
     feet_x, feet_y = np.concatenate((st.x, st.ox)), np.concatenate((st.y, st.oy))
     feet_h = np.concatenate((st.h, st.oh))
     steps = depth + 1 + np.arange(h)  # the held steps' depths
-    near = layer_keep(problem, steps, (feet_x, feet_y), [])
+    near = layer_obstacles(  # (the obstacles far from every held foot read the cap)
+        t,
+        steps,
+        (feet_x, feet_y),
+        grow_sole=problem.grow_sole[steps],
+        grow_swing=problem.grow_swing[steps],
+        cover=problem.cover,
+        body_reach=0.0,
+        cap=problem.cap,
+    )
     if near is not None:  # (the obstacles dropped read the cap: far beyond it)
         moving = moving & near
         if not moving.any():

@@ -27,13 +27,12 @@ from controllers.navigation.search_data import (
     Problem,
     Stances,
     beyond,
-    body_values,
     early_reward,
     hold_check,
-    layer_keep,
     stage_cost,
     step_tier,
 )
+from controllers.navigation.search_obstacles import body_values, layer_keep
 
 __all__ = ["evaluate_layers"]
 
