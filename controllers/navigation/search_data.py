@@ -17,6 +17,7 @@ from controllers.navigation.body_cover import BodyCover
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
+from controllers.navigation.horizon_growth import layer_obstacles
 from controllers.navigation.lattice import Lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
@@ -98,6 +99,39 @@ class Problem:
     hold: int = 0
     half_width: float = 0.0  # [m] the robot's half width about its walking centre
     body: BodyCover | None = None  # the body between the feet (None: soles and swings only)
+    statics: StaticBody | None = None  # the body's obstacles, if the same at every depth
+
+
+@dataclass(frozen=True)
+class StaticBody:
+    """The static obstacles of a decision's table, the only ones the body bands are checked
+    against (:mod:`~controllers.navigation.body_cover`), and their growths (Ks,) [m] for the
+    band between the feet (``grow_pair``, the sole's) and the pelvis' path (``grow_path``, the
+    swing's). A static obstacle's centre and growth are the same at every depth, so the bands
+    of every depth are checked in one call against them, and not at all without any: the same
+    floats as the whole table at each depth (a moving obstacle's band clearance is ``inf``)."""
+
+    table: ObstacleTable
+    grow_pair: np.ndarray
+    grow_path: np.ndarray
+
+    @staticmethod
+    def of(
+        table: ObstacleTable, grow_sole: np.ndarray, grow_swing: np.ndarray
+    ) -> StaticBody | None:
+        """The view of ``table`` with the growths (D, K) [m] of :func:`~controllers.navigation.
+        horizon_growth.growth`; None if a static obstacle's centre or growth changes with the
+        depth (then each depth is checked against the whole table)."""
+        keep = ~table.moving
+        sub = table.subset(keep)
+        pair, path = grow_sole[:, keep], grow_swing[:, keep]
+        same = (
+            np.all(sub.centres == sub.centres[:1])
+            and np.all(sub.mids == sub.centres[:1])
+            and np.all(pair == pair[:1])
+            and np.all(path == path[:1])
+        )
+        return StaticBody(sub, pair[0], path[0]) if same else None
 
 
 @dataclass(frozen=True)
@@ -300,11 +334,26 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
     moving = t.moving
     if problem.hold <= 0 or not moving.any() or not len(st):
         return st
-    sub = t.subset(moving)
-    m, h, k = len(st), problem.hold, len(sub)
+    m, h = len(st), problem.hold
     feet_x, feet_y = np.concatenate((st.x, st.ox)), np.concatenate((st.y, st.oy))
     feet_h = np.concatenate((st.h, st.oh))
     steps = depth + 1 + np.arange(h)  # the held steps' depths
+    near = layer_obstacles(  # (the obstacles far from every held foot read the cap)
+        t,
+        steps,
+        (feet_x, feet_y),
+        grow_sole=problem.grow_sole[steps],
+        grow_swing=problem.grow_swing[steps],
+        cover=problem.cover,
+        body_reach=0.0,
+        cap=problem.cap,
+    )
+    if near is not None:  # (the obstacles dropped read the cap: far beyond it)
+        moving = moving & near
+        if not moving.any():
+            return st
+    sub = t.subset(moving)
+    k = len(sub)
     ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
     grow = np.repeat(problem.grow_sole[steps][:, moving], 2 * m, axis=0)
     vals = (
