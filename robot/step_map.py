@@ -12,9 +12,19 @@ a gait settled at one length behaves unlike one passing through it). Then
 * ``step_length``, ``length_gain`` (forward advance = step_length + length_gain (l - l_nom)),
   ``step_width`` and ``side_gain`` (lateral = step_width + side_gain * s, mirrored per side):
   least squares over both runs in the frame of the new heading;
-* ``error_bound``: the largest one-step prediction error over the fitting runs and the
-  held-out validation seeds of both kinds, reported per kind and input region
-  (:func:`regions`); the planner uses this one bound, the max over all regions.
+* ``error_bound``: over the fitting runs and the held-out validation seeds of both kinds (the
+  errors reported per kind and input region, :func:`regions`), the larger of the largest
+  one-step error and the error level a fresh step exceeds with probability
+  :data:`EXCEEDANCE` under the exponential tail fitted above the errors' 99th percentile
+  (:func:`tail_bound`); the planner uses this one bound, over all regions.
+
+Why not the plain maximum: the largest error is a rare event (about 1 step in 10^4 above
+33 mm; a stance foot yaw-slipping on a long step after a turn, the start-up at the longest
+step, a push correction after turning backward steps), so a maximum over finitely many runs
+is exceeded by a fresh run about as often as that run is long relative to them (of 9,600
+fresh steps, 3 exceeded the 35.7 mm maximum of 10,400). Above 22 mm the errors fall off
+exponentially (a generalized Pareto fit over 20,000 steps: shape -0.02 .. +0.09 at thresholds
+22-27 mm, scale 3.1-3.3 mm), which gives the margin.
 """
 
 from __future__ import annotations
@@ -24,12 +34,20 @@ import math
 
 import numpy as np
 
+from controllers.errors import check
 from controllers.navigation.footstep_map import FootstepMap
 from controllers.navigation.limits import StepLimits
 from robot.biped import Biped, Touchdown
 
 #: Lengths closer to 0 than this count as "in place" in the error regions [m].
 IN_PLACE = 0.005
+
+#: Per-step probability [-] that a fresh step's error exceeds the bound (:func:`tail_bound`):
+#: 9,600 fresh steps stay within it with probability 0.953, 19,200 with 0.908.
+EXCEEDANCE = 5e-6
+
+#: The errors' quantile [-] above which the exponential tail is fitted (:func:`tail_bound`).
+TAIL_QUANTILE = 0.99
 
 
 def random_step_commands(
@@ -198,6 +216,39 @@ def region_summary(errors: np.ndarray, commands: np.ndarray, limits: StepLimits)
     return out
 
 
+def tail_bound(
+    errors: np.ndarray, *, exceedance: float = EXCEEDANCE, quantile: float = TAIL_QUANTILE
+) -> dict[str, float]:
+    """The error bound [m] from one-step errors (N,) [m] (module docstring).
+
+    Above the threshold ``u`` (the ``quantile`` of ``errors``) the excesses are taken as
+    exponential with scale ``sigma`` (their mean), so an error exceeds ``b >= u`` with
+    probability ``rate * exp(-(b - u) / sigma)``, ``rate`` the fraction above ``u``; the bound
+    is that ``level`` ``b`` where it is ``exceedance``, or the largest error if larger.
+    Returns ``bound``, ``level``, ``max``, ``threshold``, ``scale`` [m], ``rate``,
+    ``exceedance`` [-] and ``n``.
+    """
+    errors = np.asarray(errors, dtype=float)
+    check(errors.size >= 1000, "tail_bound.errors", errors.size, "must be >= 1000 errors")
+    check(0 < exceedance < 1, "tail_bound.exceedance", exceedance, "must be in (0, 1)")
+    check(0.5 <= quantile < 1, "tail_bound.quantile", quantile, "must be in [0.5, 1)")
+    u = float(np.quantile(errors, quantile))
+    excess = errors[errors > u] - u
+    rate = excess.size / errors.size
+    sigma = float(excess.mean()) if excess.size else 0.0
+    level = u + sigma * math.log(rate / exceedance) if rate > exceedance else u
+    return {
+        "bound": max(float(errors.max()), level),
+        "level": level,
+        "max": float(errors.max()),
+        "threshold": u,
+        "scale": sigma,
+        "rate": rate,
+        "exceedance": exceedance,
+        "n": int(errors.size),
+    }
+
+
 def _heading_gain(biped: Biped, snapshots: list[tuple], *, eps: float = 0.05) -> float:
     """Mean central difference d(heading_{k+1}) / d(dphi_k) of the closed loop [-]."""
     gains = []
@@ -251,7 +302,7 @@ def identify_step_map(
     *,
     steps: int = 400,
     seed: int = 0,
-    validation_seeds: tuple[int, ...] = tuple(range(1, 13)),
+    validation_seeds: tuple[int, ...] = tuple(range(1, 25)),
     fd_points: int = 8,
     nominal_length: float | None = None,
 ) -> tuple[FootstepMap, dict]:
@@ -305,7 +356,7 @@ def identify_step_map(
     fit = [(step_prediction_errors(fmap, t, c), c) for t, c in runs]
     fit_err = np.concatenate([e for e, _ in fit])
     val = validation_errors(biped, fmap, validation_seeds, steps) if validation_seeds else {}
-    bound = float(max([fit_err.max(), *(e.max() for e, _ in val.values())]))
+    tail = tail_bound(np.concatenate([fit_err, *(e for e, _ in val.values())]))
     record = {
         "steps": steps,
         "seed": seed,
@@ -319,9 +370,10 @@ def identify_step_map(
             kind: region_summary(e, c, limits) for kind, (e, c) in zip(SEQUENCES, fit, strict=True)
         },
         "validation_error": {kind: region_summary(e, c, limits) for kind, (e, c) in val.items()},
+        "error_bound": tail,
     }
     source = (
         f"identified: {steps} random and {steps} sustained (dphi, l, s) steps seed {seed}, "
         f"validated on seeds {list(validation_seeds)} of both"
     )
-    return fmap.with_(error_bound=bound, source=source), record
+    return fmap.with_(error_bound=tail["bound"], source=source), record

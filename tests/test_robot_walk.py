@@ -12,6 +12,7 @@ import pytest
 
 from controllers.navigation.footstep_map import FootstepMap
 from robot.biped import Biped, Touchdown
+from robot.fresh_seeds import fresh_seed_errors
 from robot.identified import load_identified
 from robot.identify import (
     linearize_capture_point_map,
@@ -20,6 +21,7 @@ from robot.identify import (
     run_commands,
 )
 from robot.step_map import (
+    SEQUENCES,
     identify_step_map,
     random_step_commands,
     region_summary,
@@ -157,10 +159,10 @@ def test_tick_api_reports_touchdowns(biped):
 
 
 def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
-    # fresh seeds (identification fitted on 0, validated on 1-12): random (dphi, l, s)
+    # fresh seeds (identification fitted on 0, validated on 1-24): random (dphi, l, s)
     fmap = biped.footstep_map
     assert fmap.source.startswith("identified")
-    assert load_identified().record["validation_seeds"] == list(range(1, 13))
+    assert load_identified().record["validation_seeds"] == list(range(1, 25))
     for seed in (37, 38):
         commands = random_step_commands(30, seed, biped.limits)
         biped.reset()
@@ -170,6 +172,22 @@ def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
         # and the identified map beats the purely kinematic one
         kin = FootstepMap(step_length=0.1, step_width=0.2)
         assert errors.mean() < step_prediction_errors(kin, tds, commands).mean()
+
+
+def test_footstep_map_bound_holds_on_fresh_seeds(biped):
+    # A bounded subset of the acceptance check (README: seeds 25-48 of both kinds, 19,200
+    # steps, `python -m robot.fresh_seeds`): seeds 25-26, 1,600 steps, none above the bound,
+    # which is the 20,000 fit and validation steps' exponential tail level at a per-step
+    # exceedance of 5e-6 (robot.step_map.tail_bound), above their largest error.
+    fmap = biped.footstep_map
+    record = load_identified().record["error_bound"]
+    assert fmap.error_bound == record["bound"] >= record["max"]
+    assert record["n"] == 20_000
+    assert not set(range(25, 49)) & {0, *load_identified().record["validation_seeds"]}
+    result = fresh_seed_errors(biped, (25, 26), 400)
+    for kind in SEQUENCES:
+        assert result[kind]["regions"]["all"]["n"] == 800
+        assert result[kind]["above"] == 0, result[kind]["regions"]["all"]
 
 
 def _held(lim, length: float, turns: list[float]) -> list[tuple[float, float, float]]:

@@ -49,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
         )
         print(
             f"prediction error on held-out seeds {rec['validation_seeds']}, bound "
-            f"{1000 * fm.error_bound:.1f} mm (the max over fit and validation, every region):"
+            f"{1000 * fm.error_bound:.1f} mm (fit and validation, every region, with the tail "
+            "margin of robot.step_map.tail_bound):"
         )
         for kind, regions in rec["validation_error"].items():
             print(f"  {kind} sequences:")
