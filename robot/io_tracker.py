@@ -30,6 +30,14 @@ ankle while the real foot rocks on its soft contact with only its own; without t
 filter the pattern's start (preview CoM accelerating at ~8 m/s^2) and touchdown transients ask
 for centres of pressure outside the soles. So the default is a hybrid: computed torque at a
 low ``omega`` (10 rad/s) plus a joint PD at a third of the servo mode's stiffness (1000/40).
+
+The soles also bound the yaw moment about their centre, ``|M_z| <= yaw_moment F_z`` with
+``yaw_moment`` the sole's torsional friction (0.03 m, robot/biped.xml). Unbounded, the rigid
+contact hands a turning step's swing-leg reaction to the stance sole as yaw moments of
+0.08-0.18 N m per N of normal force; at 0.39 s a step the stance foot spun at up to 5 rad/s and
+the robot fell under constant turns of +0.2 (step 16) and +0.3 rad/step (step 7). Bounded, it
+holds +-0.1 / 0.2 / 0.3 rad/step for 30 steps and random step commands; at 0.05 m it fell at
+-0.2 rad/step (step 12).
 """
 
 from __future__ import annotations
@@ -69,6 +77,9 @@ class IoConfig:
         cop_margin: fraction of each sole's half length and half width the centre of pressure
             may use [-].
         sole_passes: active-set passes that turn violated sole bounds into equalities.
+        yaw_moment: largest yaw moment about each sole's centre per newton of its normal force
+            [m], a sole bound like the centre of pressure's (0: unbounded); the default is the
+            soles' torsional friction (module docstring).
     """
 
     omega: float = 10.0
@@ -80,6 +91,7 @@ class IoConfig:
     force_weight: float = 1e-6
     cop_margin: float = 0.8
     sole_passes: int = 3
+    yaw_moment: float = 0.03
 
     def __post_init__(self) -> None:
         # Kd dt < 2 at the 2 ms step keeps the explicit loop stable with a wide margin.
@@ -106,6 +118,12 @@ class IoConfig:
             "must be in (0, 1]",
         )
         check(0 < self.cop_margin <= 1, "IoConfig.cop_margin", self.cop_margin, "must be in (0, 1]")
+        check(
+            0 <= self.yaw_moment <= 1,
+            "IoConfig.yaw_moment",
+            self.yaw_moment,
+            "must be in [0, 1] m (0: unbounded)",
+        )
         check(
             0 <= self.sole_passes <= 10,
             "IoConfig.sole_passes",
@@ -264,14 +282,16 @@ class IoTracker:
 
     def _sole_rows(self, support: list[int], nv: int) -> np.ndarray:
         """(4 per foot, nv + 6 per foot) rows ``G`` with ``G z <= 0`` iff every foot's centre of
-        pressure lies within ``cop_margin`` of its sole (which also makes its normal force >= 0).
+        pressure lies within ``cop_margin`` of its sole (which also makes its normal force >= 0);
+        with ``yaw_moment > 0`` two more per foot bound its yaw moment about the sole centre.
 
         The wrench ``(F, M)`` on foot i acts at its body origin p (world frame); about the sole
         centre s it is ``M_s = M + (p - s) x F``; in the foot frame R the CoP is
         ``(-M_s,y / F_z, M_s,x / F_z)``.
         """
-        d, c = self.data, self.config.cop_margin
-        rows = np.zeros((4 * len(support), nv + 6 * len(support)))
+        d, c, yaw = self.data, self.config.cop_margin, self.config.yaw_moment
+        per = 6 if yaw > 0 else 4
+        rows = np.zeros((per * len(support), nv + 6 * len(support)))
         for i, body in enumerate(support):
             site, half_x, half_y = self._sole[body]
             rot = d.xmat[body].reshape(3, 3)
@@ -281,10 +301,14 @@ class IoTracker:
             mx = np.concatenate((rot[:, 0] @ cross, rot[:, 0]))  # local moment about s
             my = np.concatenate((rot[:, 1] @ cross, rot[:, 1]))
             o = nv + 6 * i
-            rows[4 * i + 0, o : o + 6] = -my - c * half_x * fz
-            rows[4 * i + 1, o : o + 6] = my - c * half_x * fz
-            rows[4 * i + 2, o : o + 6] = mx - c * half_y * fz
-            rows[4 * i + 3, o : o + 6] = -mx - c * half_y * fz
+            rows[per * i + 0, o : o + 6] = -my - c * half_x * fz
+            rows[per * i + 1, o : o + 6] = my - c * half_x * fz
+            rows[per * i + 2, o : o + 6] = mx - c * half_y * fz
+            rows[per * i + 3, o : o + 6] = -mx - c * half_y * fz
+            if yaw > 0:  # |M_s,z| <= yaw F_z
+                mz = np.concatenate((rot[:, 2] @ cross, rot[:, 2]))
+                rows[per * i + 4, o : o + 6] = mz - yaw * fz
+                rows[per * i + 5, o : o + 6] = -mz - yaw * fz
         return rows
 
     def torque(
@@ -361,7 +385,7 @@ class IoTracker:
         )
         target = np.zeros(nz)
         target[N_BASE:nv] = a_d
-        sole = self._sole_rows(support, nv)  # (4 per foot, nz): sole @ z <= 0
+        sole = self._sole_rows(support, nv)  # (4 or 6 per foot, nz): sole @ z <= 0
         active = np.zeros(len(sole), dtype=bool)
         for _ in range(cfg.sole_passes + 1):
             z = _equality_least_squares(

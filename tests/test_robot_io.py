@@ -157,32 +157,38 @@ def _walk(biped: Biped, dphi: float, steps: int) -> tuple[list, np.ndarray, np.n
 def test_io_walks_20_steps_straight_with_bounded_outputs(io_biped):
     tds, tracked, pattern = _walk(io_biped, 0.0, 20)
     assert not io_biped.fallen and len(tds) == 21
-    # 20 nominal 0.10 m steps: measured x 2.13 m (the servo mode: 2.13 m), y within 0.12 m.
-    assert abs(tds[-1].x - 2.0) < 0.25 and abs(tds[-1].y) < 0.2
+    # 20 nominal 0.10 m steps: measured x 2.27 m (2.24 m without the yaw moment bound; the
+    # servo mode 2.20 m, the 0.110 m a step of its map), y 0.10 m.
+    assert abs(tds[-1].x - 2.2) < 0.15 and abs(tds[-1].y) < 0.2
     # Outputs against the tracked (filtered) reference: measured max 0.024 rad; against the raw
     # pattern, which the filter lags by ~2/30 s, max 0.158 rad (servo mode: 0.070 rad).
     assert tracked.max() < 0.05
     assert pattern.max() < 0.25
 
 
-IO_FALLS = pytest.mark.xfail(
-    strict=True,
-    reason="at 0.39 s a step the io mode falls under constant turns of +0.2 (step 16) and +0.3 "
-    "rad/step (step 7); it held 0.3 at 0.45 s a step",
-)
-
-
-@pytest.mark.parametrize("dphi", [0.15, -0.15, pytest.param(0.3, marks=IO_FALLS)])
+@pytest.mark.parametrize("dphi", [0.15, 0.2, 0.3, -0.3])
 def test_io_turns_by_the_commanded_amount(io_biped, dphi):
     tds, tracked, _ = _walk(io_biped, dphi, 20)
     assert not io_biped.fallen and len(tds) == 21
-    # The stride controller (identified on the servo mode) still closes the heading loop:
-    # measured worst 0.033 / 0.062 rad, 0.054 rad from the fifth touchdown on (at 0.45 s a
-    # step and 0.3 / -0.2 rad: 0.045 and 0.025 rad).
+    # The stride controller (identified on the servo mode) still closes the heading loop.
+    # Measured worst 0.024 / 0.023 / 0.055 / 0.123 rad, from the sixth touchdown on 0.021 /
+    # 0.023 / 0.030 / 0.123 rad (-0.3: a wobble, +-0.12 rad at single steps). Without the yaw
+    # moment bound (IoConfig.yaw_moment = 0) the stance foot spun at up to 5 rad/s and the
+    # robot fell at +0.2 (step 16) and +0.3 rad/step (step 7).
+    wide = abs(dphi) > 0.2
     errors = np.array([td.heading - tds[0].heading - k * dphi for k, td in enumerate(tds)])
-    assert np.abs(errors).max() < 0.08
-    assert np.abs(errors[5:]).max() < 0.07
-    assert tracked.max() < 0.05  # measured 0.024 / 0.025 rad
+    assert np.abs(errors).max() < (0.16 if wide else 0.08)
+    assert np.abs(errors[5:]).max() < (0.16 if wide else 0.07)
+    assert tracked.max() < 0.06  # measured 0.028 / 0.027 / 0.035 / 0.052 rad
+
+
+def test_io_falls_under_fast_turns_without_the_yaw_moment_bound():
+    # So the bound is what makes the turns above hold (the test can fail): unbounded, the
+    # computed torque asks the stance sole for yaw moments of 0.08-0.18 N m per N of normal
+    # force against the 0.03 m torsional friction (robot/biped.xml).
+    biped = Biped(tracker="io", io_config=IoConfig(yaw_moment=0.0))
+    _walk(biped, 0.3, 12)
+    assert biped.fallen
 
 
 def _kicked_deviation(tracker: str) -> np.ndarray:
@@ -211,14 +217,16 @@ def _kicked_deviation(tracker: str) -> np.ndarray:
 
 
 def test_io_outputs_converge_after_a_kick_at_the_stated_rate():
-    # io mode, measured (0.39 s a step): the deviation peaks at 8.2 mrad 30 ms after the kick,
-    # then decays monotonically (0.7 mrad, 9 % of the peak, at 0.25 s; half the peak 0.12 s
+    # io mode, measured (0.39 s a step): the deviation peaks at 8.8 mrad 50 ms after the kick,
+    # stays within 0.1 mrad of it for 30 ms (the yaw moment bound holds the stance sole back),
+    # then decays monotonically (1.0 mrad, 11 % of the peak, at 0.25 s; 31 % of it 0.14 s
     # after it). The servo mode: peak 7.1 mrad, below 1.6 mrad from 0.14 s on. So the io mode's
     # outputs converge slower than the servo mode's, at the rate stated here.
     dev = _kicked_deviation("io")
     peak = int(np.argmax(dev))
     assert 0.003 < dev[peak] < 0.02 and peak <= 8
-    assert np.all(np.diff(dev[peak:]) < 0)
+    assert np.all(dev[peak : peak + 4] > 0.98 * dev[peak])
+    assert np.all(np.diff(dev[peak + 3 :]) < 0)
     assert dev[-1] < 0.15 * dev[peak]
     assert dev[peak + 14] < 0.5 * dev[peak]  # halves within 0.14 s of the peak
 
