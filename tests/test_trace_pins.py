@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "d29a2a66af1cac4c9d4683262cea793eadcf170890bc305c98065a6c5016baf1",
-        "048ca23a8c6b8f3b79cff55a469551b2677a3723b92cca0056c4e2c0ef232f20",
+        "19225124783e4be07969f7c57c0ea290eb667f9911386f536fec36a0b0b31a33",
+        "e23f186b47292eac1a3fb69048bfa87ecb1bb91678e7db4ba96a56424010c54f",
     ),
 ]
 
