@@ -22,9 +22,12 @@ Why not the plain maximum: the largest error is a rare event (about 1 step in 10
 33 mm; a stance foot yaw-slipping on a long step after a turn, the start-up at the longest
 step, a push correction after turning backward steps), so a maximum over finitely many runs
 is exceeded by a fresh run about as often as that run is long relative to them (of 9,600
-fresh steps, 3 exceeded the 35.7 mm maximum of 10,400). Above 22 mm the errors fall off
-exponentially (a generalized Pareto fit over 20,000 steps: shape -0.02 .. +0.09 at thresholds
-22-27 mm, scale 3.1-3.3 mm), which gives the margin.
+fresh steps, 3 exceeded the 35.7 mm maximum of 10,400). Above 22 mm the errors of seeds 0-24
+fall off exponentially (a generalized Pareto fit over 20,000 steps: shape -0.02 .. +0.09 at
+thresholds 22-27 mm, scale 3.1-3.3 mm), which gives the margin. Fresh seeds 25-48 showed that
+this is not a bound either: two slip episodes (a stance foot yaw-slipping on 0.12-0.145 m steps
+after consecutive 0.2-0.3 rad turns) put 4 of 19,200 steps at 59-67 mm, and over all 39,200
+steps the fitted shape is +0.15 .. +0.32, a heavy tail (README, robot section).
 """
 
 from __future__ import annotations
@@ -42,8 +45,9 @@ from robot.biped import Biped, Touchdown
 #: Lengths closer to 0 than this count as "in place" in the error regions [m].
 IN_PLACE = 0.005
 
-#: Per-step probability [-] that a fresh step's error exceeds the bound (:func:`tail_bound`):
-#: 9,600 fresh steps stay within it with probability 0.953, 19,200 with 0.908.
+#: Per-step probability [-] that a fresh step's error exceeds the bound (:func:`tail_bound`)
+#: if the tail were exponential: 9,600 fresh steps would stay within it with probability 0.953,
+#: 19,200 with 0.908. They did not: 4 of 19,200 fresh steps (seeds 25-48) exceeded it.
 EXCEEDANCE = 5e-6
 
 #: The errors' quantile [-] above which the exponential tail is fitted (:func:`tail_bound`).

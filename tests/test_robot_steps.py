@@ -249,7 +249,7 @@ def test_a_fixed_step_length_scene_walks_faster_on_both_models_within_the_map_bo
         assert not any(r.fallen for r in rows["fast", model])
     assert [r.step_length for r in rows["fast", "mujoco"][:3]] == [0.1, 0.145, 0.145]
     mujoco, step = rows["fast", "mujoco"], rows["fast", "step"]
-    for a, b in itertools.pairwise(mujoco):  # measured max 28.2 mm (bound 35.7 mm)
+    for a, b in itertools.pairwise(mujoco):  # measured max 28.2 mm (bound 46.9 mm)
         here = Footstep(a.x, a.y, a.heading, a.side)
         predicted = fmap.next(here, a.dphi, length=a.step_length, side=a.side_step)
         assert math.hypot(predicted.x - b.x, predicted.y - b.y) <= fmap.error_bound
