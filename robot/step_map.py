@@ -16,7 +16,8 @@ a gait settled at one length behaves unlike one passing through it). Then
   errors reported per kind and input region, :func:`regions`), the larger of the largest
   one-step error and the error level a fresh step exceeds with probability
   :data:`EXCEEDANCE` under the exponential tail fitted above the errors' 99th percentile
-  (:func:`tail_bound`); the planner uses this one bound, over all regions.
+  (:func:`tail_bound`; under 1,000 errors, a quick identification, the largest); the planner
+  uses this one bound, over all regions.
 
 Why not the plain maximum: the largest error is a rare event (about 1 step in 10^4 above
 33 mm; a stance foot yaw-slipping on a long step after a turn, the start-up at the longest
@@ -360,7 +361,10 @@ def identify_step_map(
     fit = [(step_prediction_errors(fmap, t, c), c) for t, c in runs]
     fit_err = np.concatenate([e for e, _ in fit])
     val = validation_errors(biped, fmap, validation_seeds, steps) if validation_seeds else {}
-    tail = tail_bound(np.concatenate([fit_err, *(e for e, _ in val.values())]))
+    errors = np.concatenate([fit_err, *(e for e, _ in val.values())])
+    # a quick identification (a test's few steps) has no tail to fit: its largest error
+    few = {"bound": float(errors.max()), "max": float(errors.max()), "n": int(errors.size)}
+    tail = tail_bound(errors) if errors.size >= 1000 else few
     record = {
         "steps": steps,
         "seed": seed,
