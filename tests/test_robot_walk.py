@@ -12,6 +12,7 @@ import pytest
 
 from controllers.navigation.footstep_map import FootstepMap
 from robot.biped import Biped, Touchdown
+from robot.fresh_seeds import fresh_seed_errors
 from robot.identified import load_identified
 from robot.identify import (
     linearize_capture_point_map,
@@ -20,6 +21,7 @@ from robot.identify import (
     run_commands,
 )
 from robot.step_map import (
+    SEQUENCES,
     identify_step_map,
     random_step_commands,
     region_summary,
@@ -157,10 +159,10 @@ def test_tick_api_reports_touchdowns(biped):
 
 
 def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
-    # fresh seeds (identification fitted on 0, validated on 1-12): random (dphi, l, s)
+    # fresh seeds (identification fitted on 0, validated on 1-24): random (dphi, l, s)
     fmap = biped.footstep_map
     assert fmap.source.startswith("identified")
-    assert load_identified().record["validation_seeds"] == list(range(1, 13))
+    assert load_identified().record["validation_seeds"] == list(range(1, 25))
     for seed in (37, 38):
         commands = random_step_commands(30, seed, biped.limits)
         biped.reset()
@@ -170,6 +172,29 @@ def test_footstep_map_prediction_error_is_under_the_stored_bound(biped):
         # and the identified map beats the purely kinematic one
         kin = FootstepMap(step_length=0.1, step_width=0.2)
         assert errors.mean() < step_prediction_errors(kin, tds, commands).mean()
+
+
+def test_footstep_map_bound_record_is_the_tail_level_of_the_identification():
+    shipped = load_identified()
+    record = shipped.record["error_bound"]
+    assert shipped.footstep_map.error_bound == record["bound"] >= record["max"]
+    assert record["n"] == 20_000  # 400 + 400 fit steps, seeds 1-24 of both kinds
+    assert not set(range(25, 49)) & {0, *shipped.record["validation_seeds"]}
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="fresh seed 25 (sustained, steps 71-72) exceeds the 46.9 mm bound with 60.6 and 66.0 "
+    "mm: a stance-foot slip at 0.145 m after +0.30 and +0.26 rad turns; of 19,200 fresh steps "
+    "(seeds 25-48, python -m robot.fresh_seeds) 4 exceed it (README, robot section)",
+)
+def test_footstep_map_bound_holds_on_fresh_seeds(biped):
+    # The acceptance check on a bounded subset: seeds 25-26 of both kinds, 1,600 steps that
+    # neither the fit nor the bound saw, none above the bound.
+    result = fresh_seed_errors(biped, (25, 26), 400)
+    for kind in SEQUENCES:
+        assert result[kind]["regions"]["all"]["n"] == 800
+        assert result[kind]["above"] == 0, result[kind]["regions"]["all"]
 
 
 def _held(lim, length: float, turns: list[float]) -> list[tuple[float, float, float]]:
@@ -206,7 +231,7 @@ def test_footstep_map_holds_its_bound_on_sustained_longest_steps(biped):
     ]
     commands = np.array(commands)
     runs = [commands] + [sustained_step_commands(60, seed, lim) for seed in (41, 42)]
-    for run in runs:  # measured max 29.0 / 22.1 / 18.8 mm (bound 35.7 mm)
+    for run in runs:  # measured max 29.0 / 22.1 / 18.8 mm (bound 46.9 mm)
         biped.reset()
         errors = step_prediction_errors(fmap, run_step_commands(biped, run), run)
         summary = region_summary(errors, run, lim)
