@@ -146,6 +146,7 @@ class WholeBodyClearance:
             for i, o in enumerate(obstacles):
                 self.data.mocap_pos[self._mocap[i]] = (*o.ellipse.center, 0.0)
                 self.data.mocap_quat[self._mocap[i]] = yaw_quat(o.ellipse.yaw)
+        mujoco.mj_kinematics(self.model, self.data)  # the static ones' geoms, for good
         self.obstacles = obstacles
         n_o = len(obstacles)
         self._linear = [
@@ -154,6 +155,9 @@ class WholeBodyClearance:
             if isinstance(o.motion, ConstantVelocity)
         ]
         self._waypoints = [i for i, o in enumerate(obstacles) if isinstance(o.motion, Waypoints)]
+        moves = [isinstance(o.motion, (ConstantVelocity, Waypoints)) for o in obstacles]
+        self._moves = any(moves)
+        self._moving = [moves[p % n_o] for p in range(len(self._pair_ids))]  # pair's obstacle
         self._extent, self._round = geom_extents(self.model, self.measured_geoms)
         self._center0 = np.array([o.ellipse.center for o in obstacles]).reshape(n_o, 2)
         self._velocity = np.array(
@@ -177,7 +181,7 @@ class WholeBodyClearance:
         self._bound_time = [0.0] * n_pairs  # when it was taken [s]
         self._last = -math.inf  # time of the last observed tick [s]
         self._refreshed = -math.inf  # time of the last refresh [s]
-        self._synced = math.nan
+        self._synced = self._obstacles_at = math.nan
         self.start_swing()
 
     def _build(self, obstacles: tuple[Obstacle, ...]) -> None:
@@ -188,6 +192,15 @@ class WholeBodyClearance:
         self.model = model = spec.compile()
         self.data = mujoco.MjData(model)
         self.robot_geoms = robot_geoms(model, self._root)
+        lo, hi = int(self.robot_geoms.min()), int(self.robot_geoms.max()) + 1
+        check(
+            hi - lo == len(self.robot_geoms),
+            "robot_root",
+            self._root,
+            "must own a contiguous geom range",
+        )
+        self._geom_span = (lo, hi)
+        self._source, self._copy = None, ()
         self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
         self.obstacle_geoms = np.array(
             [model.geom(obstacle_name(i)).id for i in range(len(obstacles))], dtype=int
@@ -265,15 +278,21 @@ class WholeBodyClearance:
         (once per time: a tick's measurements share it)."""
         if t == self._synced and not force:
             return
-        d = self.data
-        mocap = d.mocap_pos
+        self._place_obstacles(t)
+        self.data.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, self.data)
+        self._synced = t
+
+    def _place_obstacles(self, t: float) -> None:
+        """The moving obstacles' mocap bodies at time ``t`` [s] (static ones stay where
+        :func:`robot.clearance_model.add_obstacles` put them); ``mj_kinematics`` moves their
+        geoms."""
+        mocap = self.data.mocap_pos
         for j, x, y, vx, vy in self._linear:
             mocap[j, 0], mocap[j, 1] = x + vx * t, y + vy * t
-        for i in self._waypoints:  # static ones stay where add_obstacles put them
+        for i in self._waypoints:
             mocap[self._mocap[i], :2] = self.obstacles[i].center_at(t)
-        d.qpos[:] = qpos
-        mujoco.mj_kinematics(self.model, d)
-        self._synced = t
+        self._obstacles_at = t
 
     def _centers(self, t: float) -> np.ndarray:
         """(O, 2) obstacle centres [m] at time ``t`` [s]."""
@@ -293,11 +312,72 @@ class WholeBodyClearance:
         self._last = t
         self._seen = True
 
-    def _refresh(self, qpos: np.ndarray, t: float) -> None:
+    def step(self, model: mujoco.MjModel, data: mujoco.MjData, n: int) -> tuple[float, float]:
+        """Step ``data`` ``n`` physics ticks, measuring every pair at each tick it is due, and
+        observe the last tick; ``(physics, clearance)`` wall times [s] (:func:`step_observed`).
+
+        A due tick before the last is measured one tick late, with the poses ``mj_step``
+        computed for it at the start of the next tick (``mj_step`` runs the kinematics of the
+        state it starts from; bit-identical to ``mj_kinematics`` here, tested): no
+        ``mj_kinematics`` of its own. The last tick's poses come from ``mj_kinematics``."""
+        clock, mj_step = time.perf_counter, mujoco.mj_step
+        start = clock()
+        dt, physics, due = model.opt.timestep, 0.0, self._due
+        lagged = self._poses_from(model, data)
+        t = data.time
+        if t < self._last:  # a reset brought time back: the bounds describe another walk
+            self.forget()
+            due = self._due
+        while n:
+            ticks = ((due[0][0] if due else math.inf) - t) / dt - 1e-6
+            k = 1 if ticks <= 1.0 else n if ticks >= n else math.ceil(ticks)
+            s0 = clock()
+            mj_step(model, data, nstep=k)
+            physics += clock() - s0
+            n -= k
+            t = data.time
+            while due and due[0][0] <= t:  # the tick at t is due
+                if n and lagged:
+                    s0 = clock()
+                    mj_step(model, data)  # computes the poses of t
+                    physics += clock() - s0
+                    n -= 1
+                    self._refresh(data.qpos, t, data)
+                    t = data.time
+                else:
+                    self._refresh(data.qpos, t)
+                    break
+        self._last = t
+        self._seen = True
+        return physics, clock() - start - physics
+
+    def _poses_from(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
+        """Whether ``model``'s robot geoms are this measuring model's (same ids, types, sizes
+        and bodies), so their poses in ``data`` can be copied; prepares the copy."""
+        if data is not self._source:
+            lo, hi = self._geom_span
+            same = (
+                hi <= model.ngeom
+                and np.array_equal(model.geom_type[lo:hi], self.model.geom_type[lo:hi])
+                and np.array_equal(model.geom_size[lo:hi], self.model.geom_size[lo:hi])
+                and np.array_equal(model.geom_bodyid[lo:hi], self.model.geom_bodyid[lo:hi])
+            )
+            self._source = data if same else None
+            self._copy = (
+                (
+                    (self.data.geom_xpos[lo:hi], data.geom_xpos[lo:hi]),
+                    (self.data.geom_xmat[lo:hi], data.geom_xmat[lo:hi]),
+                )
+                if same
+                else ()
+            )
+        return self._source is not None
+
+    def _refresh(self, qpos: np.ndarray, t: float, lagged: mujoco.MjData | None = None) -> None:
         """Pop the due pairs; a numpy bound pass when many are due; exact distances for the
-        rest (the hot loop: kept flat)."""
+        rest (the hot loop: kept flat). ``lagged``: the physics data one tick after ``t``,
+        whose robot poses are those of ``t``."""
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
-        self._sync(qpos, t)
         self.refreshes += 1
         pairs = []
         # early is allowed: where refreshes are sparse, pull the next PREFETCH in (fewer syncs)
@@ -305,6 +385,17 @@ class WholeBodyClearance:
         self._refreshed = t
         while due and due[0][0] <= soon:
             pairs.append(heapq.heappop(due)[1])
+        if lagged is None:
+            self._sync(qpos, t)
+        else:
+            if self._moves and self._obstacles_at != t:
+                moving = self._moving
+                if any(moving[p] for p in pairs):  # else their stale poses are not asked
+                    self._place_obstacles(t)
+                    mujoco.mj_kinematics(self.model, self.data)  # the robot's: copied over
+            for dst, src in self._copy:
+                np.copyto(dst, src)
+            self._synced = math.nan  # the robot's bodies (not geoms) and qpos are stale
         low, low_pair, tol = self._min, self._min_pair, self.tolerance
         if len(pairs) >= BULK:
             pairs = self._bulk(pairs, t, min(CUTOFF, max(low - tol, min(low, 0.0))))
@@ -368,19 +459,7 @@ class WholeBodyClearance:
 def step_observed(
     model: mujoco.MjModel, data: mujoco.MjData, clearance: WholeBodyClearance, n: int
 ) -> tuple[float, float]:
-    """Step ``n`` physics ticks, observing ``clearance`` at each tick a pair is due
-    (:meth:`WholeBodyClearance.ticks_unobserved`; the ticks between are one ``mj_step(nstep=)``)
-    and at the last; ``(physics, clearance)`` wall times [s]."""
-    dt, physics, spent, last = model.opt.timestep, 0.0, 0.0, time.perf_counter()
-    while n:
-        k = clearance.ticks_unobserved(data.time, dt, n)
-        start = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=k)
-        mid = time.perf_counter()
-        clearance.observe(data.qpos, data.time)
-        n -= k
-        end = time.perf_counter()
-        physics += mid - start
-        spent += start - last + end - mid  # the schedule before the step, the observation
-        last = end
-    return physics, spent
+    """Step ``n`` physics ticks, measuring ``clearance``'s pairs at each tick one is due (the
+    ticks between are one ``mj_step(nstep=)``) and observing the last
+    (:meth:`WholeBodyClearance.step`); ``(physics, clearance)`` wall times [s]."""
+    return clearance.step(model, data, n)
