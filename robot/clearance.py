@@ -171,6 +171,7 @@ class WholeBodyClearance:
         self._yaw = np.array([o.ellipse.yaw for o in obstacles])
         moving = [obstacle_speed(o) for o in obstacles]
         self._speed = [g + o for g in self._geom_speed for o in moving]  # pair = g * O + o
+        self._offsets = self._geom_offsets()
         self.forget()
 
     def forget(self) -> None:
@@ -294,6 +295,46 @@ class WholeBodyClearance:
             mocap[self._mocap[i], :2] = self.obstacles[i].center_at(t)
         self._obstacles_at = t
 
+    def _geom_offsets(self) -> list[tuple] | None:
+        """``(geom, x, y, obstacle, line)`` of each moving obstacle: its geom's offset [m] from its
+        mocap body as ``mj_kinematics`` computes it (``geom_xpos = xmat geom_pos + xpos``, the
+        first term with the body at the origin; the yaw never changes), so moving it is two
+        additions (:meth:`_move_geoms`). None when that does not reproduce ``mj_kinematics``
+        bit for bit (checked here at one time)."""
+        lines = {j: (x, y, vx, vy) for j, x, y, vx, vy in self._linear}
+        movers = [
+            (i, lines.get(self._mocap[i]))
+            for i, o in enumerate(self.obstacles)
+            if isinstance(o.motion, (ConstantVelocity, Waypoints))
+        ]
+        d, geoms = self.data, self.obstacle_geoms
+        for i, _ in movers:
+            d.mocap_pos[self._mocap[i], :2] = 0.0
+        mujoco.mj_kinematics(self.model, d)
+        out = [(int(geoms[i]), *d.geom_xpos[geoms[i], :2].tolist(), i, line) for i, line in movers]
+        self._offsets = out
+        self._place_obstacles(1.2345)  # any time
+        mujoco.mj_kinematics(self.model, d)
+        reference = d.geom_xpos[geoms].copy()
+        self._move_geoms(1.2345)
+        same = np.array_equal(d.geom_xpos[geoms], reference)
+        self._place_obstacles(0.0)
+        mujoco.mj_kinematics(self.model, d)
+        return out if same else None
+
+    def _move_geoms(self, t: float) -> None:
+        """The moving obstacles' geoms at time ``t`` [s], bit for bit where ``mj_kinematics``
+        would put them after :meth:`_place_obstacles` (their mocap bodies stay)."""
+        xpos, obstacles = self.data.geom_xpos, self.obstacles
+        for g, ox, oy, i, line in self._offsets:
+            if line is None:  # waypoints
+                x, y = obstacles[i].center_at(t)
+            else:  # the arithmetic of _place_obstacles
+                x0, y0, vx, vy = line
+                x, y = x0 + vx * t, y0 + vy * t
+            xpos[g, 0], xpos[g, 1] = ox + x, oy + y
+        self._obstacles_at = t
+
     def _centers(self, t: float) -> np.ndarray:
         """(O, 2) obstacle centres [m] at time ``t`` [s]."""
         c = self._center0 + self._velocity * t
@@ -342,7 +383,7 @@ class WholeBodyClearance:
                     mj_step(model, data)  # computes the poses of t
                     physics += clock() - s0
                     n -= 1
-                    self._refresh(data.qpos, t, data)
+                    self._refresh(None, t, data)
                     t = data.time
                 else:
                     self._refresh(data.qpos, t)
@@ -373,47 +414,56 @@ class WholeBodyClearance:
             )
         return self._source is not None
 
-    def _refresh(self, qpos: np.ndarray, t: float, lagged: mujoco.MjData | None = None) -> None:
+    def _refresh(
+        self, qpos: np.ndarray | None, t: float, lagged: mujoco.MjData | None = None
+    ) -> None:
         """Pop the due pairs; a numpy bound pass when many are due; exact distances for the
         rest (the hot loop: kept flat). ``lagged``: the physics data one tick after ``t``,
         whose robot poses are those of ``t``."""
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
+        pop, push = heapq.heappop, heapq.heappush
         self.refreshes += 1
-        pairs = []
         # early is allowed: where refreshes are sparse, pull the next PREFETCH in (fewer syncs)
         soon = t + PREFETCH if t - self._refreshed >= PREFETCH else t
         self._refreshed = t
+        pairs = [pop(due)[1]]  # the caller saw it due
         while due and due[0][0] <= soon:
-            pairs.append(heapq.heappop(due)[1])
+            pairs.append(pop(due)[1])
         if lagged is None:
             self._sync(qpos, t)
         else:
             if self._moves and self._obstacles_at != t:
                 moving = self._moving
                 if any(moving[p] for p in pairs):  # else their stale poses are not asked
-                    self._place_obstacles(t)
-                    mujoco.mj_kinematics(self.model, self.data)  # the robot's: copied over
-            for dst, src in self._copy:
-                np.copyto(dst, src)
+                    if self._offsets is not None:
+                        self._move_geoms(t)
+                    else:
+                        self._place_obstacles(t)
+                        mujoco.mj_kinematics(self.model, self.data)  # the robot's: copied over
+            (x_to, x_from), (r_to, r_from) = self._copy
+            np.copyto(x_to, x_from)
+            np.copyto(r_to, r_from)
             self._synced = math.nan  # the robot's bodies (not geoms) and qpos are stale
         low, low_pair, tol = self._min, self._min_pair, self.tolerance
         if len(pairs) >= BULK:
             pairs = self._bulk(pairs, t, min(CUTOFF, max(low - tol, min(low, 0.0))))
         distance, model, data, ids = mujoco.mj_geomDistance, self.model, self.data, self._pair_ids
+        cap, violations = _CAP, 0
         for p in pairs:
             obstacle, geom = ids[p]
-            d = distance(model, data, obstacle, geom, _CAP, None)
+            d = distance(model, data, obstacle, geom, cap, None)
             if d < low:
                 low, low_pair = d, p
             if 0.0 <= d < bound[p] - speed[p] * (t - when[p]) - 1e-9:
-                self.speed_violations += 1
-            bound[p] = d if d < _CAP else _CAP  # farther: a bound only
+                violations += 1
+            bound[p] = d if d < cap else cap  # farther: a bound only
             when[p] = t
         self.calls += len(pairs)
+        self.speed_violations += violations
         self._min, self._min_pair = low, low_pair
         tau = min(CUTOFF, max(low - tol, min(low, 0.0)))  # self._threshold(), inlined
         for p in pairs:
-            heapq.heappush(due, (t + (bound[p] - tau) / speed[p], p))
+            push(due, (t + (bound[p] - tau) / speed[p], p))
 
     def _bulk(self, pairs: list[int], t: float, tau: float) -> list[int]:
         """Refresh ``pairs`` with :meth:`footprint_bounds`; the ones still below ``tau``."""
