@@ -47,7 +47,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.navigation.footprint import obstacle_speed
-from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
+from controllers.navigation.obstacles import Obstacle
 from robot.clearance_bounds import (
     ellipse_lower_bound,
     footprint_radius,
@@ -62,6 +62,7 @@ from robot.clearance_model import (
     robot_geoms,
     yaw_quat,
 )
+from robot.clearance_placement import ObstaclePlacement, robot_geoms_match
 
 ROBOT_SPEED = 4.0
 """bound on the speed of any point of any robot geom [m/s]: twice the largest seen walking with
@@ -146,32 +147,20 @@ class WholeBodyClearance:
             for i, o in enumerate(obstacles):
                 self.data.mocap_pos[self._mocap[i]] = (*o.ellipse.center, 0.0)
                 self.data.mocap_quat[self._mocap[i]] = yaw_quat(o.ellipse.yaw)
-        mujoco.mj_kinematics(self.model, self.data)  # the static ones' geoms, for good
         self.obstacles = obstacles
         n_o = len(obstacles)
-        self._linear = [
-            (self._mocap[i], *o.ellipse.center, *o.motion.velocity)
-            for i, o in enumerate(obstacles)
-            if isinstance(o.motion, ConstantVelocity)
-        ]
-        self._waypoints = [i for i, o in enumerate(obstacles) if isinstance(o.motion, Waypoints)]
-        moves = [isinstance(o.motion, (ConstantVelocity, Waypoints)) for o in obstacles]
-        self._moves = any(moves)
-        self._moving = [moves[p % n_o] for p in range(len(self._pair_ids))]  # pair's obstacle
+        self._placement = ObstaclePlacement(
+            self.model, self.data, obstacles, self._mocap, self.obstacle_geoms
+        )
+        moving = self._placement.moving
+        self._moves = any(moving)
+        self._moving = [moving[p % n_o] for p in range(len(self._pair_ids))]  # pair's obstacle
         self._extent, self._round = geom_extents(self.model, self.measured_geoms)
-        self._center0 = np.array([o.ellipse.center for o in obstacles]).reshape(n_o, 2)
-        self._velocity = np.array(
-            [
-                o.motion.velocity if isinstance(o.motion, ConstantVelocity) else (0.0, 0.0)
-                for o in obstacles
-            ]
-        ).reshape(n_o, 2)
         grow = prism_growth(PRISM_SIDES)
         self._semi = grow * np.array([o.ellipse.semi_axes for o in obstacles]).reshape(n_o, 2)
         self._yaw = np.array([o.ellipse.yaw for o in obstacles])
         moving = [obstacle_speed(o) for o in obstacles]
         self._speed = [g + o for g in self._geom_speed for o in moving]  # pair = g * O + o
-        self._offsets = self._geom_offsets()
         self.forget()
 
     def forget(self) -> None:
@@ -279,68 +268,11 @@ class WholeBodyClearance:
         (once per time: a tick's measurements share it)."""
         if t == self._synced and not force:
             return
-        self._place_obstacles(t)
+        self._placement.place(t)
+        self._obstacles_at = t
         self.data.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, self.data)
         self._synced = t
-
-    def _place_obstacles(self, t: float) -> None:
-        """The moving obstacles' mocap bodies at time ``t`` [s] (static ones stay where
-        :func:`robot.clearance_model.add_obstacles` put them); ``mj_kinematics`` moves their
-        geoms."""
-        mocap = self.data.mocap_pos
-        for j, x, y, vx, vy in self._linear:
-            mocap[j, 0], mocap[j, 1] = x + vx * t, y + vy * t
-        for i in self._waypoints:
-            mocap[self._mocap[i], :2] = self.obstacles[i].center_at(t)
-        self._obstacles_at = t
-
-    def _geom_offsets(self) -> list[tuple] | None:
-        """``(geom, x, y, obstacle, line)`` of each moving obstacle: its geom's offset [m] from its
-        mocap body as ``mj_kinematics`` computes it (``geom_xpos = xmat geom_pos + xpos``, the
-        first term with the body at the origin; the yaw never changes), so moving it is two
-        additions (:meth:`_move_geoms`). None when that does not reproduce ``mj_kinematics``
-        bit for bit (checked here at one time)."""
-        lines = {j: (x, y, vx, vy) for j, x, y, vx, vy in self._linear}
-        movers = [
-            (i, lines.get(self._mocap[i]))
-            for i, o in enumerate(self.obstacles)
-            if isinstance(o.motion, (ConstantVelocity, Waypoints))
-        ]
-        d, geoms = self.data, self.obstacle_geoms
-        for i, _ in movers:
-            d.mocap_pos[self._mocap[i], :2] = 0.0
-        mujoco.mj_kinematics(self.model, d)
-        out = [(int(geoms[i]), *d.geom_xpos[geoms[i], :2].tolist(), i, line) for i, line in movers]
-        self._offsets = out
-        self._place_obstacles(1.2345)  # any time
-        mujoco.mj_kinematics(self.model, d)
-        reference = d.geom_xpos[geoms].copy()
-        self._move_geoms(1.2345)
-        same = np.array_equal(d.geom_xpos[geoms], reference)
-        self._place_obstacles(0.0)
-        mujoco.mj_kinematics(self.model, d)
-        return out if same else None
-
-    def _move_geoms(self, t: float) -> None:
-        """The moving obstacles' geoms at time ``t`` [s], bit for bit where ``mj_kinematics``
-        would put them after :meth:`_place_obstacles` (their mocap bodies stay)."""
-        xpos, obstacles = self.data.geom_xpos, self.obstacles
-        for g, ox, oy, i, line in self._offsets:
-            if line is None:  # waypoints
-                x, y = obstacles[i].center_at(t)
-            else:  # the arithmetic of _place_obstacles
-                x0, y0, vx, vy = line
-                x, y = x0 + vx * t, y0 + vy * t
-            xpos[g, 0], xpos[g, 1] = ox + x, oy + y
-        self._obstacles_at = t
-
-    def _centers(self, t: float) -> np.ndarray:
-        """(O, 2) obstacle centres [m] at time ``t`` [s]."""
-        c = self._center0 + self._velocity * t
-        for i in self._waypoints:
-            c[i] = self.obstacles[i].center_at(t)
-        return c
 
     def observe(self, qpos: np.ndarray, t: float) -> None:
         """Account for the robot at ``qpos`` (its physics model's, time ``t`` [s]; the ticks
@@ -397,12 +329,7 @@ class WholeBodyClearance:
         and bodies), so their poses in ``data`` can be copied; prepares the copy."""
         if data is not self._source:
             lo, hi = self._geom_span
-            same = (
-                hi <= model.ngeom
-                and np.array_equal(model.geom_type[lo:hi], self.model.geom_type[lo:hi])
-                and np.array_equal(model.geom_size[lo:hi], self.model.geom_size[lo:hi])
-                and np.array_equal(model.geom_bodyid[lo:hi], self.model.geom_bodyid[lo:hi])
-            )
+            same = robot_geoms_match(model, self.model, self._geom_span)
             self._source = data if same else None
             self._copy = (
                 (
@@ -435,11 +362,13 @@ class WholeBodyClearance:
             if self._moves and self._obstacles_at != t:
                 moving = self._moving
                 if any(moving[p] for p in pairs):  # else their stale poses are not asked
-                    if self._offsets is not None:
-                        self._move_geoms(t)
+                    placement = self._placement
+                    if placement.offsets is not None:
+                        placement.move_geoms(t)
                     else:
-                        self._place_obstacles(t)
+                        placement.place(t)
                         mujoco.mj_kinematics(self.model, self.data)  # the robot's: copied over
+                    self._obstacles_at = t
             (x_to, x_from), (r_to, r_from) = self._copy
             np.copyto(x_to, x_from)
             np.copyto(r_to, r_from)
@@ -489,7 +418,7 @@ class WholeBodyClearance:
         ids = self.measured_geoms
         radius = footprint_radius(d.geom_xmat[ids].reshape(-1, 3, 3), self._extent, self._round)
         xy = d.geom_xpos[ids, :2]
-        out = ellipse_lower_bound(xy[g], self._centers(t)[o], self._semi[o], self._yaw[o])
+        out = ellipse_lower_bound(xy[g], self._placement.centers(t)[o], self._semi[o], self._yaw[o])
         return out - radius[g]
 
     def measure_all(self, qpos: np.ndarray, t: float) -> tuple[float, str, int]:
