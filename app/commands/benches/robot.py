@@ -355,6 +355,10 @@ def run(args: argparse.Namespace) -> int:
                 f"{100 * lay['all_pairs_over_mj_step']:.0f} %; speed-bound violations "
                 f"{lay['exact']['speed_violations']}"
             )
+        print(
+            f"  one pair due at every tick (the exact floor where a foot stands beside an "
+            f"obstacle): {100 * c['one_pair_every_tick_over_mj_step']:.0f} %"
+        )
     if "push" in result:
         p = result["push"]
         print(

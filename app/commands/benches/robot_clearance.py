@@ -10,7 +10,8 @@ obstacles the same difference is the measurement's noise floor). Reported
 for the exact clearance (the default), for a 2 cm tolerance and for collisions only
 (``tolerance = inf``), with the real-time factor of the whole walk and, for reference, every
 pair measured at every tick. The cost takes each control tick's fastest of ``repeats`` walks
-(the walks are deterministic); the other figures are medians.
+(the walks are deterministic); the other figures are medians. ``_floor`` measures what any
+exact schedule pays where one pair is due at every tick (the corridor's stance foot).
 """
 
 from __future__ import annotations
@@ -126,6 +127,60 @@ def _cost(rows: list[dict]) -> float:
     return float((loop - bare) / bare)
 
 
+def _floor(states: int = 40, repeats: int = 5) -> float:
+    """What any exact schedule costs where one pair is due at every physics tick (a stance foot
+    beside an obstacle: the corridor's case), as a ratio to bare ``mj_step``: from each of
+    ``states`` physics states of a walk, a control tick stepped one tick at a time with, at
+    each, the robot's poses copied into the measuring model, one exact distance and a heap
+    update (the least the broad phase does for a due pair), against the same control tick in
+    one ``mj_step(nstep=)``; each state's fastest of ``repeats``, summed."""
+    import heapq
+
+    import mujoco
+    import numpy as np
+
+    from robot.biped import Biped
+
+    biped = Biped(obstacles=corridor(10))
+    biped.reset()
+    body, m, d = biped.clearance, biped.model, biped.data
+    n = biped.physics_substeps
+    lo, hi = int(body.robot_geoms.min()), int(body.robot_geoms.max()) + 1
+    pair = (int(body.obstacle_geoms[1]), int(body.measured_geoms[-1]))
+    to_x, to_r = body.data.geom_xpos[lo:hi], body.data.geom_xmat[lo:hi]
+    from_x, from_r = d.geom_xpos[lo:hi], d.geom_xmat[lo:hi]
+    size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION)
+    saved, scratch = [], mujoco.MjData(m)
+    for k in range(states):
+        biped.command(0.0)
+        for _ in range(5 + k % 7):  # spread over the swing
+            biped.tick()
+        state = np.empty(size)
+        mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        saved.append(state)
+    one, chunk = 0.0, 0.0
+    for state in saved:
+        best_one = best_chunk = math.inf
+        for _ in range(repeats):
+            mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+            due = [(0.0, 0)]
+            start = time.perf_counter()
+            for _ in range(n):
+                mujoco.mj_step(m, d)
+                np.copyto(to_x, from_x)
+                np.copyto(to_r, from_r)
+                value = mujoco.mj_geomDistance(body.model, body.data, *pair, 2.0, None)
+                heapq.heappush(due, (value + heapq.heappop(due)[0], 0))
+            best_one = min(best_one, time.perf_counter() - start)
+            mujoco.mj_setState(m, scratch, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+            start = time.perf_counter()
+            mujoco.mj_step(m, scratch, nstep=n)
+            best_chunk = min(best_chunk, time.perf_counter() - start)
+        one += best_one
+        chunk += best_chunk
+    return float((one - chunk) / chunk)
+
+
 def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
     """The clearance's cost over bare ``mj_step`` (:func:`_cost` of ``repeats`` walks) and the
     walk's real-time factor, for 0 and 10 obstacles (both layouts) and every
@@ -165,4 +220,5 @@ def clearance_cost(steps: int = 16, repeats: int = 3) -> dict:
                 per["fallen"] = any(r["fallen"] for r in rows)
                 per["bit_identical"] = all(r["bit_identical"] for r in rows)
         out[layout] = {"obstacles": len(obstacles), **per}
+    out["one_pair_every_tick_over_mj_step"] = _floor()
     return out
