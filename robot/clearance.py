@@ -359,16 +359,6 @@ class WholeBodyClearance:
         if lagged is None:
             self._sync(qpos, t)
         else:
-            if self._moves and self._obstacles_at != t:
-                moving = self._moving
-                if any(moving[p] for p in pairs):  # else their stale poses are not asked
-                    placement = self._placement
-                    if placement.offsets is not None:
-                        placement.move_geoms(t)
-                    else:
-                        placement.place(t)
-                        mujoco.mj_kinematics(self.model, self.data)  # the robot's: copied over
-                    self._obstacles_at = t
             (x_to, x_from), (r_to, r_from) = self._copy
             np.copyto(x_to, x_from)
             np.copyto(r_to, r_from)
@@ -377,8 +367,12 @@ class WholeBodyClearance:
         if len(pairs) >= BULK:
             pairs = self._bulk(pairs, t, min(CUTOFF, max(low - tol, min(low, 0.0))))
         distance, model, data, ids = mujoco.mj_geomDistance, self.model, self.data, self._pair_ids
-        cap, violations = _CAP, 0
+        cap, violations, moving = _CAP, 0, self._moving
+        stale = lagged is not None and self._moves and self._obstacles_at != t
         for p in pairs:
+            if stale and moving[p]:  # the moving obstacles' geoms only when one is asked
+                self._move_obstacles(t)
+                stale = False
             obstacle, geom = ids[p]
             d = distance(model, data, obstacle, geom, cap, None)
             if d < low:
@@ -393,6 +387,20 @@ class WholeBodyClearance:
         tau = min(CUTOFF, max(low - tol, min(low, 0.0)))  # self._threshold(), inlined
         for p in pairs:
             push(due, (t + (bound[p] - tau) / speed[p], p))
+
+    def _move_obstacles(self, t: float) -> None:
+        """The moving obstacles' geoms at time ``t`` [s] without touching the robot's (copied
+        from the physics data): by additions, else the mocap bodies and ``mj_kinematics``
+        before the robot's poses are copied again."""
+        placement = self._placement
+        if placement.offsets is not None:
+            placement.move_geoms(t)
+        else:
+            placement.place(t)
+            mujoco.mj_kinematics(self.model, self.data)
+            for to, source in self._copy:
+                np.copyto(to, source)
+        self._obstacles_at = t
 
     def _bulk(self, pairs: list[int], t: float, tau: float) -> list[int]:
         """Refresh ``pairs`` with :meth:`footprint_bounds`; the ones still below ``tau``."""

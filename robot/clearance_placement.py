@@ -78,6 +78,8 @@ class ObstaclePlacement:
         self.offsets = self._geom_offsets(geoms)
         """per moving obstacle ``(geom, x, y, index, line)``; None: :meth:`move_geoms` would
         not match ``mj_kinematics`` (not used then)"""
+        self.place(0.0)
+        mujoco.mj_kinematics(model, data)  # the static ones' geoms, for good
 
     def place(self, t: float) -> None:
         """The moving obstacles' mocap bodies at time ``t`` [s]."""
@@ -108,7 +110,7 @@ class ObstaclePlacement:
 
     def _geom_offsets(self, geoms: np.ndarray) -> list[tuple] | None:
         """:attr:`offsets`: each moving geom's position with its body at the origin, then
-        :meth:`move_geoms` against ``mj_kinematics`` at one time (the model left at t = 0)."""
+        :meth:`move_geoms` against ``mj_kinematics`` at one time."""
         lines = {j: (x, y, vx, vy) for j, x, y, vx, vy in self._linear}
         movers = [(i, lines.get(self._mocap[i])) for i, m in enumerate(self.moving) if m]
         m, d = self.model, self.data
@@ -123,6 +125,4 @@ class ObstaclePlacement:
         reference = d.geom_xpos[geoms].copy()
         self.move_geoms(_CHECK_TIME)
         same = np.array_equal(d.geom_xpos[geoms], reference)
-        self.place(0.0)
-        mujoco.mj_kinematics(m, d)
         return self.offsets if same else None

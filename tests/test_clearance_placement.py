@@ -100,12 +100,19 @@ def _observed_through_the_schedule(model, data, clearance, n):
     return 0.0, 0.0
 
 
-@pytest.mark.parametrize("tolerance", [0.0, 0.02, math.inf])
-def test_stepping_measures_what_observing_each_due_tick_does(tolerance):
+@pytest.mark.parametrize(
+    ("tolerance", "additions"), [(0.0, True), (0.02, True), (math.inf, True), (0.0, False)]
+)
+def test_stepping_measures_what_observing_each_due_tick_does(tolerance, additions):
+    """Bit for bit, with the moving obstacles' geoms placed by additions or (``additions`` off:
+    what happens when they would not match) by ``mj_kinematics``."""
     obstacles = [*corridor(8), *MOVING[:2]]
     walks = []
     for reference in (False, True):
-        biped = Biped(obstacles=obstacles)
+        with pytest.MonkeyPatch.context() as mp:
+            if not additions:
+                mp.setattr(ObstaclePlacement, "_geom_offsets", lambda self, geoms: None)
+            biped = Biped(obstacles=obstacles)
         biped.reset()
         body = biped.clearance
         body.tolerance = tolerance
