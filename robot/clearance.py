@@ -17,22 +17,27 @@ the pairs it leaves below ``tau`` get an exact distance. (A second heap of "far"
 only by numpy passes cut the calls in the scattered layout 18-fold but cost more than it saved:
 a numpy pass costs as much as ~15 exact calls here.)
 
-:meth:`WholeBodyClearance.ticks_unobserved` tells the physics loop how many ticks may pass
-before the next due time, so :meth:`robot.biped.Biped` steps them with one ``mj_step(nstep=)``
-and calls :meth:`WholeBodyClearance.observe` only at the tick a pair falls due (and at the end
-of each control tick). **The guarantee**: at every physics tick ``t`` and every pair, either the
-pair was measured at ``t`` or its bound proves its distance at least ``tau`` at ``t`` (the ticks
-skipped are the ones strictly before the earliest due time), so a negative distance at any tick
-is measured, and so is the swing's exact minimum while below ``CUTOFF`` -- as long as no point
-of a robot geom moves faster than its :data:`BODY_SPEED` (twice the fastest seen walking
-random step commands; ``tests/test_robot_clearance.py`` checks at least 1.5 times).
-A pair measured twice whose distance fell faster than its bound allows is counted in
+:meth:`WholeBodyClearance.step` (what :meth:`robot.biped.Biped` calls through
+:func:`step_observed`) steps the physics with one ``mj_step(nstep=)`` up to the next tick a
+pair falls due (:meth:`WholeBodyClearance.ticks_unobserved`), measures there and at the end
+of each control tick; a due tick before the last is measured one tick late with the poses
+``mj_step`` computed for it (:mod:`robot.clearance_placement`: bit for bit those of
+``mj_kinematics``, which it then needs only at the end of a control tick). **The guarantee**:
+at every physics tick ``t`` and every pair, either the pair was measured at ``t`` or its bound
+proves its distance at least ``tau`` at ``t`` (the ticks skipped are the ones strictly before
+the earliest due time), so a negative distance at any tick is measured, and so is the swing's
+exact minimum while below ``CUTOFF`` -- as long as no point of a robot geom moves faster than
+its :data:`BODY_SPEED` (twice the fastest seen walking random step commands;
+``tests/test_robot_clearance.py`` checks at least 1.5 times). A pair measured twice whose
+distance fell faster than its bound allows is counted in
 :attr:`WholeBodyClearance.speed_violations` (0 in every test and bench walk).
 
 Cost: ``stepsafe bench robot`` (README, Robot). Its floor for the exact minimum: a pair within
 ``s dt`` (8 mm at 4 m/s and 2 ms) of the swing's minimum is due at every tick, whatever the
-schedule -- typically a stance foot standing still beside an obstacle; in the bench's corridor
-that is 27 % of the calls, 1.2 a tick.
+schedule -- typically a stance foot beside an obstacle, which creeps ~0.1 mm a control tick
+(its pose is never bit for bit the last one, so its distance cannot be reused); in the bench's
+corridor that is 0.92 of the 4.6 calls a tick, and that one call a tick alone, stepped tick by
+tick with its poses copied, costs ~20 % of ``mj_step`` (the bench's floor figure).
 """
 
 from __future__ import annotations
@@ -62,7 +67,7 @@ from robot.clearance_model import (
     robot_geoms,
     yaw_quat,
 )
-from robot.clearance_placement import ObstaclePlacement, robot_geoms_match
+from robot.clearance_placement import ObstaclePlacement, RobotPoses
 
 ROBOT_SPEED = 4.0
 """bound on the speed of any point of any robot geom [m/s]: twice the largest seen walking with
@@ -189,8 +194,7 @@ class WholeBodyClearance:
             self._root,
             "must own a contiguous geom range",
         )
-        self._geom_span = (lo, hi)
-        self._source, self._copy = None, ()
+        self._poses = RobotPoses(model, self.data, (lo, hi))
         self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
         self.obstacle_geoms = np.array(
             [model.geom(obstacle_name(i)).id for i in range(len(obstacles))], dtype=int
@@ -296,7 +300,7 @@ class WholeBodyClearance:
         clock, mj_step = time.perf_counter, mujoco.mj_step
         start = clock()
         dt, physics, due = model.opt.timestep, 0.0, self._due
-        lagged = self._poses_from(model, data)
+        lagged = self._poses.attach(model, data)
         t = data.time
         if t < self._last:  # a reset brought time back: the bounds describe another walk
             self.forget()
@@ -324,23 +328,6 @@ class WholeBodyClearance:
         self._seen = True
         return physics, clock() - start - physics
 
-    def _poses_from(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
-        """Whether ``model``'s robot geoms are this measuring model's (same ids, types, sizes
-        and bodies), so their poses in ``data`` can be copied; prepares the copy."""
-        if data is not self._source:
-            lo, hi = self._geom_span
-            same = robot_geoms_match(model, self.model, self._geom_span)
-            self._source = data if same else None
-            self._copy = (
-                (
-                    (self.data.geom_xpos[lo:hi], data.geom_xpos[lo:hi]),
-                    (self.data.geom_xmat[lo:hi], data.geom_xmat[lo:hi]),
-                )
-                if same
-                else ()
-            )
-        return self._source is not None
-
     def _refresh(
         self, qpos: np.ndarray | None, t: float, lagged: mujoco.MjData | None = None
     ) -> None:
@@ -359,9 +346,7 @@ class WholeBodyClearance:
         if lagged is None:
             self._sync(qpos, t)
         else:
-            (x_to, x_from), (r_to, r_from) = self._copy
-            np.copyto(x_to, x_from)
-            np.copyto(r_to, r_from)
+            self._poses.copy()
             self._synced = math.nan  # the robot's bodies (not geoms) and qpos are stale
         low, low_pair, tol = self._min, self._min_pair, self.tolerance
         if len(pairs) >= BULK:
@@ -398,8 +383,7 @@ class WholeBodyClearance:
         else:
             placement.place(t)
             mujoco.mj_kinematics(self.model, self.data)
-            for to, source in self._copy:
-                np.copyto(to, source)
+            self._poses.copy()
         self._obstacles_at = t
 
     def _bulk(self, pairs: list[int], t: float, tau: float) -> list[int]:

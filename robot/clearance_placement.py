@@ -41,6 +41,35 @@ def robot_geoms_match(model: mujoco.MjModel, other: mujoco.MjModel, span: tuple[
     )
 
 
+class RobotPoses:
+    """The robot geoms' poses (geoms ``span`` = ``(first, end)``) of a physics data copied into
+    the measuring ``data`` of ``model`` (:func:`robot_geoms_match`)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, span: tuple[int, int]) -> None:
+        lo, hi = span
+        self._model, self._span = model, span
+        self._to = (data.geom_xpos[lo:hi], data.geom_xmat[lo:hi])
+        self._source: mujoco.MjData | None = None
+        self._from: tuple[np.ndarray, ...] = ()
+        self.usable = False
+        """whether the attached physics data's robot is this one (:meth:`copy` allowed)"""
+
+    def attach(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
+        """Copy from ``data`` (of ``model``) from now on; :attr:`usable`."""
+        if data is not self._source:
+            lo, hi = self._span
+            self._source = data
+            self.usable = robot_geoms_match(model, self._model, self._span)
+            self._from = (data.geom_xpos[lo:hi], data.geom_xmat[lo:hi]) if self.usable else ()
+        return self.usable
+
+    def copy(self) -> None:
+        """The attached data's robot geom poses into the measuring data (``usable`` only)."""
+        (x_to, r_to), (x_from, r_from) = self._to, self._from
+        np.copyto(x_to, x_from)
+        np.copyto(r_to, r_from)
+
+
 class ObstaclePlacement:
     """The obstacles of a measuring model (``obstacles[i]`` on mocap body ``mocap[i]``, geom
     ``geoms[i]``) at a time: :meth:`place` moves the mocap bodies (``mj_kinematics`` then moves
