@@ -158,7 +158,6 @@ class WholeBodyClearance:
             self.model, self.data, obstacles, self._mocap, self.obstacle_geoms
         )
         moving = self._placement.moving
-        self._moves = any(moving)
         self._moving = [moving[p % n_o] for p in range(len(self._pair_ids))]  # pair's obstacle
         self._extent, self._round = geom_extents(self.model, self.measured_geoms)
         grow = prism_growth(PRISM_SIDES)
@@ -176,7 +175,8 @@ class WholeBodyClearance:
         self._bound_time = [0.0] * n_pairs  # when it was taken [s]
         self._last = -math.inf  # time of the last observed tick [s]
         self._refreshed = -math.inf  # time of the last refresh [s]
-        self._synced = self._obstacles_at = math.nan
+        self._synced = math.nan
+        self._placed = [math.nan] * self._n_obstacles  # when each one's geom was placed [s]
         self.start_swing()
 
     def _build(self, obstacles: tuple[Obstacle, ...]) -> None:
@@ -273,7 +273,7 @@ class WholeBodyClearance:
         if t == self._synced and not force:
             return
         self._placement.place(t)
-        self._obstacles_at = t
+        self._placed = [t] * self._n_obstacles
         self.data.qpos[:] = qpos
         mujoco.mj_kinematics(self.model, self.data)
         self._synced = t
@@ -352,12 +352,12 @@ class WholeBodyClearance:
         if len(pairs) >= BULK:
             pairs = self._bulk(pairs, t, min(CUTOFF, max(low - tol, min(low, 0.0))))
         distance, model, data, ids = mujoco.mj_geomDistance, self.model, self.data, self._pair_ids
-        cap, violations, moving = _CAP, 0, self._moving
-        stale = lagged is not None and self._moves and self._obstacles_at != t
+        cap, violations, moving, placed = _CAP, 0, self._moving, self._placed
+        n_o = self._n_obstacles
         for p in pairs:
-            if stale and moving[p]:  # the moving obstacles' geoms only when one is asked
-                self._move_obstacles(t)
-                stale = False
+            if moving[p] and placed[p % n_o] != t:  # a moving one's geom only when asked
+                self._move_obstacle(p % n_o, t)
+                placed = self._placed
             obstacle, geom = ids[p]
             d = distance(model, data, obstacle, geom, cap, None)
             if d < low:
@@ -373,18 +373,19 @@ class WholeBodyClearance:
         for p in pairs:
             push(due, (t + (bound[p] - tau) / speed[p], p))
 
-    def _move_obstacles(self, t: float) -> None:
-        """The moving obstacles' geoms at time ``t`` [s] without touching the robot's (copied
-        from the physics data): by additions, else the mocap bodies and ``mj_kinematics``
+    def _move_obstacle(self, i: int, t: float) -> None:
+        """Moving obstacle ``i``'s geom at time ``t`` [s] without touching the robot's (copied
+        from the physics data): by additions, else every mocap body and ``mj_kinematics``
         before the robot's poses are copied again."""
         placement = self._placement
         if placement.offsets is not None:
-            placement.move_geoms(t)
+            placement.move_geom(i, t)
+            self._placed[i] = t
         else:
             placement.place(t)
             mujoco.mj_kinematics(self.model, self.data)
             self._poses.copy()
-        self._obstacles_at = t
+            self._placed = [t] * self._n_obstacles
 
     def _bulk(self, pairs: list[int], t: float, tau: float) -> list[int]:
         """Refresh ``pairs`` with :meth:`footprint_bounds`; the ones still below ``tau``."""

@@ -121,14 +121,19 @@ class ObstaclePlacement:
     def move_geoms(self, t: float) -> None:
         """The moving obstacles' geoms at time ``t`` [s], bit for bit where ``mj_kinematics``
         puts them after :meth:`place` (the mocap bodies stay)."""
-        xpos, obstacles = self.data.geom_xpos, self.obstacles
-        for g, ox, oy, i, line in self.offsets:
-            if line is None:  # waypoints
-                x, y = obstacles[i].center_at(t)
-            else:  # the arithmetic of place
-                x0, y0, vx, vy = line
-                x, y = x0 + vx * t, y0 + vy * t
-            xpos[g, 0], xpos[g, 1] = ox + x, oy + y
+        for _, _, _, i, _ in self.offsets:
+            self.move_geom(i, t)
+
+    def move_geom(self, i: int, t: float) -> None:
+        """Moving obstacle ``i``'s geom at time ``t`` [s] (:meth:`move_geoms`)."""
+        g, ox, oy, _, line = self._offset_of[i]
+        if line is None:  # waypoints
+            x, y = self.obstacles[i].center_at(t)
+        else:  # the arithmetic of place
+            x0, y0, vx, vy = line
+            x, y = x0 + vx * t, y0 + vy * t
+        xpos = self.data.geom_xpos
+        xpos[g, 0], xpos[g, 1] = ox + x, oy + y
 
     def centers(self, t: float) -> np.ndarray:
         """(O, 2) obstacle centres [m] at time ``t`` [s]."""
@@ -149,6 +154,7 @@ class ObstaclePlacement:
         self.offsets = [
             (int(geoms[i]), *d.geom_xpos[geoms[i], :2].tolist(), i, ln) for i, ln in movers
         ]
+        self._offset_of = {o[3]: o for o in self.offsets}
         self.place(_CHECK_TIME)
         mujoco.mj_kinematics(m, d)
         reference = d.geom_xpos[geoms].copy()
