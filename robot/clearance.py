@@ -99,7 +99,8 @@ class WholeBodyClearance:
     It keeps its own copy of the robot model with the obstacles added
     (:func:`robot.clearance_model.add_obstacles`), so the physics model is untouched
     (bit-identical walks) and the obstacles can be replaced (:meth:`set_obstacles`); a
-    measurement copies the robot's ``qpos`` into it and runs ``mj_kinematics``.
+    measurement copies the robot's ``qpos`` into it and runs ``mj_kinematics``, or, inside
+    :meth:`step`, copies the robot's geom poses from the physics data.
 
     **What it reports.** With ``m`` the swing's true whole-body minimum over its physics ticks:
     if ``m < CUTOFF`` [m], :attr:`clearance` is ``m`` (``tolerance = 0``: exactly what measuring
@@ -134,7 +135,7 @@ class WholeBodyClearance:
         self.bulk_passes = 0
         """numpy bound passes so far"""
         self.refreshes = 0
-        """observed ticks that measured something (each one ``mj_kinematics``)"""
+        """observed ticks that measured something"""
         self.speed_violations = 0
         """pairs whose distance fell faster than their speed bound allows (must stay 0)"""
         self.set_obstacles(obstacles)
