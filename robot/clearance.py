@@ -17,22 +17,27 @@ the pairs it leaves below ``tau`` get an exact distance. (A second heap of "far"
 only by numpy passes cut the calls in the scattered layout 18-fold but cost more than it saved:
 a numpy pass costs as much as ~15 exact calls here.)
 
-:meth:`WholeBodyClearance.ticks_unobserved` tells the physics loop how many ticks may pass
-before the next due time, so :meth:`robot.biped.Biped` steps them with one ``mj_step(nstep=)``
-and calls :meth:`WholeBodyClearance.observe` only at the tick a pair falls due (and at the end
-of each control tick). **The guarantee**: at every physics tick ``t`` and every pair, either the
-pair was measured at ``t`` or its bound proves its distance at least ``tau`` at ``t`` (the ticks
-skipped are the ones strictly before the earliest due time), so a negative distance at any tick
-is measured, and so is the swing's exact minimum while below ``CUTOFF`` -- as long as no point
-of a robot geom moves faster than its :data:`BODY_SPEED` (twice the fastest seen walking
-random step commands; ``tests/test_robot_clearance.py`` checks at least 1.5 times).
-A pair measured twice whose distance fell faster than its bound allows is counted in
+:meth:`WholeBodyClearance.step` (what :meth:`robot.biped.Biped` calls through
+:func:`step_observed`) steps the physics with one ``mj_step(nstep=)`` up to the next tick a
+pair falls due (:meth:`WholeBodyClearance.ticks_unobserved`), measures there and at the end
+of each control tick; a due tick before the last is measured one tick late with the poses
+``mj_step`` computed for it (:mod:`robot.clearance_placement`: bit for bit those of
+``mj_kinematics``, which it then needs only at the end of a control tick). **The guarantee**:
+at every physics tick ``t`` and every pair, either the pair was measured at ``t`` or its bound
+proves its distance at least ``tau`` at ``t`` (the ticks skipped are the ones strictly before
+the earliest due time), so a negative distance at any tick is measured, and so is the swing's
+exact minimum while below ``CUTOFF`` -- as long as no point of a robot geom moves faster than
+its :data:`BODY_SPEED` (twice the fastest seen walking random step commands;
+``tests/test_robot_clearance.py`` checks at least 1.5 times). A pair measured twice whose
+distance fell faster than its bound allows is counted in
 :attr:`WholeBodyClearance.speed_violations` (0 in every test and bench walk).
 
 Cost: ``stepsafe bench robot`` (README, Robot). Its floor for the exact minimum: a pair within
 ``s dt`` (8 mm at 4 m/s and 2 ms) of the swing's minimum is due at every tick, whatever the
-schedule -- typically a stance foot standing still beside an obstacle; in the bench's corridor
-that is 27 % of the calls, 1.2 a tick.
+schedule -- typically a stance foot beside an obstacle, which creeps ~0.1 mm a control tick
+(its pose is never bit for bit the last one, so its distance cannot be reused); in the bench's
+corridor that is 0.92 of the 4.6 calls a tick, and that one call a tick alone, stepped tick by
+tick with its poses copied, costs ~20 % of ``mj_step`` (the bench's floor figure).
 """
 
 from __future__ import annotations
@@ -47,7 +52,7 @@ import numpy as np
 
 from controllers.errors import check
 from controllers.navigation.footprint import obstacle_speed
-from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
+from controllers.navigation.obstacles import Obstacle
 from robot.clearance_bounds import (
     ellipse_lower_bound,
     footprint_radius,
@@ -62,6 +67,7 @@ from robot.clearance_model import (
     robot_geoms,
     yaw_quat,
 )
+from robot.clearance_placement import ObstaclePlacement, RobotPoses
 
 ROBOT_SPEED = 4.0
 """bound on the speed of any point of any robot geom [m/s]: twice the largest seen walking with
@@ -93,7 +99,8 @@ class WholeBodyClearance:
     It keeps its own copy of the robot model with the obstacles added
     (:func:`robot.clearance_model.add_obstacles`), so the physics model is untouched
     (bit-identical walks) and the obstacles can be replaced (:meth:`set_obstacles`); a
-    measurement copies the robot's ``qpos`` into it and runs ``mj_kinematics``.
+    measurement copies the robot's ``qpos`` into it and runs ``mj_kinematics``, or, inside
+    :meth:`step`, copies the robot's geom poses from the physics data.
 
     **What it reports.** With ``m`` the swing's true whole-body minimum over its physics ticks:
     if ``m < CUTOFF`` [m], :attr:`clearance` is ``m`` (``tolerance = 0``: exactly what measuring
@@ -128,7 +135,7 @@ class WholeBodyClearance:
         self.bulk_passes = 0
         """numpy bound passes so far"""
         self.refreshes = 0
-        """observed ticks that measured something (each one ``mj_kinematics``)"""
+        """observed ticks that measured something"""
         self.speed_violations = 0
         """pairs whose distance fell faster than their speed bound allows (must stay 0)"""
         self.set_obstacles(obstacles)
@@ -148,20 +155,12 @@ class WholeBodyClearance:
                 self.data.mocap_quat[self._mocap[i]] = yaw_quat(o.ellipse.yaw)
         self.obstacles = obstacles
         n_o = len(obstacles)
-        self._linear = [
-            (self._mocap[i], *o.ellipse.center, *o.motion.velocity)
-            for i, o in enumerate(obstacles)
-            if isinstance(o.motion, ConstantVelocity)
-        ]
-        self._waypoints = [i for i, o in enumerate(obstacles) if isinstance(o.motion, Waypoints)]
+        self._placement = ObstaclePlacement(
+            self.model, self.data, obstacles, self._mocap, self.obstacle_geoms
+        )
+        moving = self._placement.moving
+        self._moving = [moving[p % n_o] for p in range(len(self._pair_ids))]  # pair's obstacle
         self._extent, self._round = geom_extents(self.model, self.measured_geoms)
-        self._center0 = np.array([o.ellipse.center for o in obstacles]).reshape(n_o, 2)
-        self._velocity = np.array(
-            [
-                o.motion.velocity if isinstance(o.motion, ConstantVelocity) else (0.0, 0.0)
-                for o in obstacles
-            ]
-        ).reshape(n_o, 2)
         grow = prism_growth(PRISM_SIDES)
         self._semi = grow * np.array([o.ellipse.semi_axes for o in obstacles]).reshape(n_o, 2)
         self._yaw = np.array([o.ellipse.yaw for o in obstacles])
@@ -178,6 +177,7 @@ class WholeBodyClearance:
         self._last = -math.inf  # time of the last observed tick [s]
         self._refreshed = -math.inf  # time of the last refresh [s]
         self._synced = math.nan
+        self._placed = [math.nan] * self._n_obstacles  # when each one's geom was placed [s]
         self.start_swing()
 
     def _build(self, obstacles: tuple[Obstacle, ...]) -> None:
@@ -188,6 +188,14 @@ class WholeBodyClearance:
         self.model = model = spec.compile()
         self.data = mujoco.MjData(model)
         self.robot_geoms = robot_geoms(model, self._root)
+        lo, hi = int(self.robot_geoms.min()), int(self.robot_geoms.max()) + 1
+        check(
+            hi - lo == len(self.robot_geoms),
+            "robot_root",
+            self._root,
+            "must own a contiguous geom range",
+        )
+        self._poses = RobotPoses(model, self.data, (lo, hi))
         self.parts = [model.body(int(model.geom_bodyid[g])).name for g in self.robot_geoms]
         self.obstacle_geoms = np.array(
             [model.geom(obstacle_name(i)).id for i in range(len(obstacles))], dtype=int
@@ -265,22 +273,11 @@ class WholeBodyClearance:
         (once per time: a tick's measurements share it)."""
         if t == self._synced and not force:
             return
-        d = self.data
-        mocap = d.mocap_pos
-        for j, x, y, vx, vy in self._linear:
-            mocap[j, 0], mocap[j, 1] = x + vx * t, y + vy * t
-        for i in self._waypoints:  # static ones stay where add_obstacles put them
-            mocap[self._mocap[i], :2] = self.obstacles[i].center_at(t)
-        d.qpos[:] = qpos
-        mujoco.mj_kinematics(self.model, d)
+        self._placement.place(t)
+        self._placed = [t] * self._n_obstacles
+        self.data.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, self.data)
         self._synced = t
-
-    def _centers(self, t: float) -> np.ndarray:
-        """(O, 2) obstacle centres [m] at time ``t`` [s]."""
-        c = self._center0 + self._velocity * t
-        for i in self._waypoints:
-            c[i] = self.obstacles[i].center_at(t)
-        return c
 
     def observe(self, qpos: np.ndarray, t: float) -> None:
         """Account for the robot at ``qpos`` (its physics model's, time ``t`` [s]; the ticks
@@ -293,36 +290,103 @@ class WholeBodyClearance:
         self._last = t
         self._seen = True
 
-    def _refresh(self, qpos: np.ndarray, t: float) -> None:
+    def step(self, model: mujoco.MjModel, data: mujoco.MjData, n: int) -> tuple[float, float]:
+        """Step ``data`` ``n`` physics ticks, measuring every pair at each tick it is due, and
+        observe the last tick; ``(physics, clearance)`` wall times [s] (:func:`step_observed`).
+
+        A due tick before the last is measured one tick late, with the poses ``mj_step``
+        computed for it at the start of the next tick (``mj_step`` runs the kinematics of the
+        state it starts from; bit-identical to ``mj_kinematics`` here, tested): no
+        ``mj_kinematics`` of its own. The last tick's poses come from ``mj_kinematics``."""
+        clock, mj_step = time.perf_counter, mujoco.mj_step
+        start = clock()
+        dt, physics, due = model.opt.timestep, 0.0, self._due
+        lagged = self._poses.attach(model, data)
+        t = data.time
+        if t < self._last:  # a reset brought time back: the bounds describe another walk
+            self.forget()
+            due = self._due
+        while n:
+            ticks = ((due[0][0] if due else math.inf) - t) / dt - 1e-6
+            k = 1 if ticks <= 1.0 else n if ticks >= n else math.ceil(ticks)
+            s0 = clock()
+            mj_step(model, data, nstep=k)
+            physics += clock() - s0
+            n -= k
+            t = data.time
+            while due and due[0][0] <= t:  # the tick at t is due
+                if n and lagged:
+                    s0 = clock()
+                    mj_step(model, data)  # computes the poses of t
+                    physics += clock() - s0
+                    n -= 1
+                    self._refresh(None, t, data)
+                    t = data.time
+                else:
+                    self._refresh(data.qpos, t)
+                    break
+        self._last = t
+        self._seen = True
+        return physics, clock() - start - physics
+
+    def _refresh(
+        self, qpos: np.ndarray | None, t: float, lagged: mujoco.MjData | None = None
+    ) -> None:
         """Pop the due pairs; a numpy bound pass when many are due; exact distances for the
-        rest (the hot loop: kept flat)."""
+        rest (the hot loop: kept flat). ``lagged``: the physics data one tick after ``t``,
+        whose robot poses are those of ``t``."""
         due, bound, when, speed = self._due, self._bound, self._bound_time, self._speed
-        self._sync(qpos, t)
+        pop, push = heapq.heappop, heapq.heappush
         self.refreshes += 1
-        pairs = []
         # early is allowed: where refreshes are sparse, pull the next PREFETCH in (fewer syncs)
         soon = t + PREFETCH if t - self._refreshed >= PREFETCH else t
         self._refreshed = t
+        pairs = [pop(due)[1]]  # the caller saw it due
         while due and due[0][0] <= soon:
-            pairs.append(heapq.heappop(due)[1])
+            pairs.append(pop(due)[1])
+        if lagged is None:
+            self._sync(qpos, t)
+        else:
+            self._poses.copy()
+            self._synced = math.nan  # the robot's bodies (not geoms) and qpos are stale
         low, low_pair, tol = self._min, self._min_pair, self.tolerance
         if len(pairs) >= BULK:
             pairs = self._bulk(pairs, t, min(CUTOFF, max(low - tol, min(low, 0.0))))
         distance, model, data, ids = mujoco.mj_geomDistance, self.model, self.data, self._pair_ids
+        cap, violations, moving, placed = _CAP, 0, self._moving, self._placed
+        n_o = self._n_obstacles
         for p in pairs:
+            if moving[p] and placed[p % n_o] != t:  # a moving one's geom only when asked
+                self._move_obstacle(p % n_o, t)
+                placed = self._placed
             obstacle, geom = ids[p]
-            d = distance(model, data, obstacle, geom, _CAP, None)
+            d = distance(model, data, obstacle, geom, cap, None)
             if d < low:
                 low, low_pair = d, p
             if 0.0 <= d < bound[p] - speed[p] * (t - when[p]) - 1e-9:
-                self.speed_violations += 1
-            bound[p] = d if d < _CAP else _CAP  # farther: a bound only
+                violations += 1
+            bound[p] = d if d < cap else cap  # farther: a bound only
             when[p] = t
         self.calls += len(pairs)
+        self.speed_violations += violations
         self._min, self._min_pair = low, low_pair
         tau = min(CUTOFF, max(low - tol, min(low, 0.0)))  # self._threshold(), inlined
         for p in pairs:
-            heapq.heappush(due, (t + (bound[p] - tau) / speed[p], p))
+            push(due, (t + (bound[p] - tau) / speed[p], p))
+
+    def _move_obstacle(self, i: int, t: float) -> None:
+        """Moving obstacle ``i``'s geom at time ``t`` [s] without touching the robot's (copied
+        from the physics data): by additions, else every mocap body and ``mj_kinematics``
+        before the robot's poses are copied again."""
+        placement = self._placement
+        if placement.offsets is not None:
+            placement.move_geom(i, t)
+            self._placed[i] = t
+        else:
+            placement.place(t)
+            mujoco.mj_kinematics(self.model, self.data)
+            self._poses.copy()
+            self._placed = [t] * self._n_obstacles
 
     def _bulk(self, pairs: list[int], t: float, tau: float) -> list[int]:
         """Refresh ``pairs`` with :meth:`footprint_bounds`; the ones still below ``tau``."""
@@ -348,7 +412,7 @@ class WholeBodyClearance:
         ids = self.measured_geoms
         radius = footprint_radius(d.geom_xmat[ids].reshape(-1, 3, 3), self._extent, self._round)
         xy = d.geom_xpos[ids, :2]
-        out = ellipse_lower_bound(xy[g], self._centers(t)[o], self._semi[o], self._yaw[o])
+        out = ellipse_lower_bound(xy[g], self._placement.centers(t)[o], self._semi[o], self._yaw[o])
         return out - radius[g]
 
     def measure_all(self, qpos: np.ndarray, t: float) -> tuple[float, str, int]:
@@ -368,19 +432,7 @@ class WholeBodyClearance:
 def step_observed(
     model: mujoco.MjModel, data: mujoco.MjData, clearance: WholeBodyClearance, n: int
 ) -> tuple[float, float]:
-    """Step ``n`` physics ticks, observing ``clearance`` at each tick a pair is due
-    (:meth:`WholeBodyClearance.ticks_unobserved`; the ticks between are one ``mj_step(nstep=)``)
-    and at the last; ``(physics, clearance)`` wall times [s]."""
-    dt, physics, spent, last = model.opt.timestep, 0.0, 0.0, time.perf_counter()
-    while n:
-        k = clearance.ticks_unobserved(data.time, dt, n)
-        start = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=k)
-        mid = time.perf_counter()
-        clearance.observe(data.qpos, data.time)
-        n -= k
-        end = time.perf_counter()
-        physics += mid - start
-        spent += start - last + end - mid  # the schedule before the step, the observation
-        last = end
-    return physics, spent
+    """Step ``n`` physics ticks, measuring ``clearance``'s pairs at each tick one is due (the
+    ticks between are one ``mj_step(nstep=)``) and observing the last
+    (:meth:`WholeBodyClearance.step`); ``(physics, clearance)`` wall times [s]."""
+    return clearance.step(model, data, n)
