@@ -36,18 +36,20 @@ def foot_geometry() -> FootGeometry:
 
 @functools.cache
 def body_geometry() -> BodyGeometry:
-    """The trunk and legs the planner keeps clear between the feet, from the MJCF: the
-    largest half extent along x of the box geoms ``pelvis`` and ``torso`` and the largest
+    """The trunk and legs the planner keeps clear, from the MJCF: the largest half extents
+    along x and y of the box geoms ``pelvis`` and ``torso`` and the largest
     radius of the capsules of the thigh and shank bodies [m]."""
     root = ET.parse(model_path()).getroot()
-    halves = []
+    halves, widths = [], []
     for name in ("pelvis", "torso"):
         geom = root.find(f".//geom[@name='{name}']")
         check(geom is not None, "robot/biped.xml", name, "a geom of that name")
         check(
             geom.get("type") == "box", f"robot/biped.xml geom {name} type", geom.get("type"), "box"
         )
-        halves.append(float(geom.get("size").split()[0]))
+        size = [float(v) for v in geom.get("size").split()]
+        halves.append(size[0])
+        widths.append(size[1])
     radii = []
     for side in ("left", "right"):
         for link in ("thigh", "shank"):
@@ -61,4 +63,6 @@ def body_geometry() -> BodyGeometry:
                 "a capsule geom",
             )
             radii.append(float(geom.get("size").split()[0]))
-    return BodyGeometry(trunk_half_length=max(halves), leg_radius=max(radii))
+    return BodyGeometry(
+        trunk_half_length=max(halves), trunk_half_width=max(widths), leg_radius=max(radii)
+    )

@@ -1,40 +1,70 @@
-"""The body between the feet in the horizon planner's barrier: trunk and legs, covered by discs.
+"""The body in the horizon planner's barrier: trunk and legs over a step, covered by discs.
 
 The sole cover (:mod:`~controllers.navigation.cover`) keeps each sole and its swing clear. The
-biped's trunk and legs stand mostly above the soles, but not the strip between the two feet:
-there the pelvis (box, half extent ``0.09`` m along the heading), the torso (``0.08``) and the
-thighs (capsules, radius ``0.045``; ``robot/biped.xml``) project onto ground no sole covers, and
-the tip of an ellipse can reach them (the first MuJoCo sample: a thigh 1.2 cm inside an
-obstacle during an in-place turn).
+biped's trunk and legs stand mostly above the soles, but not all of them, and not at every
+moment of a step (measured on MuJoCo, every tick of a walk, the body's geoms projected on the
+ground against the soles' and swings' discs at the realized footsteps):
+
+- between the two feet the pelvis (box, half extents ``0.09 x 0.13`` m), the torso
+  (``0.08 x 0.13``) and the thighs (capsules, radius ``0.045``; ``robot/biped.xml``) project
+  onto ground no sole covers (an ellipse tip there reached a thigh: 1.2 cm inside);
+- the trunk does not stay over the walking centre: during single support it sways towards the
+  stance foot and it trails the feet (at 0.145 m steps its centre is 7 cm behind the midpoint
+  of the two footsteps at touchdown), so its box reaches up to 8.5 cm outside the soles'
+  cover (behind the new stance foot, and outwards over it during side steps);
+- the swinging leg's knee leads its foot: at mid swing the knee is up to 0.16 m ahead of the
+  swing foot's centre, the thigh 4.5 cm beyond the sole cover's toe (the contacts on MuJoCo in
+  front of a wall during a blocked hold, and seed 61 of the static_clutter sweep).
 
 **Cover.** A *band* about the segment between two points ``p, q`` [m]: every point within
 ``half_width`` of the segment's line whose projection falls on the segment (a rectangle ``|pq|``
-long, ``2 half_width`` wide). It is covered by ``n`` discs centred on the segment at spacing
-``s = |pq| / n``, radius ``hypot(half_width, s / 2)`` (the sole cover's construction), so the
-smallest disc clearance (exact signed distance less the radius, less the barrier's growth) is a
-lower bound of the band's clearance: certified, never optimistic. ``half_width`` is the largest
-of the trunk's half extents along the heading and the thigh radius (:class:`BodyGeometry`).
+long, ``2 half_width`` wide). It is covered by ``rows`` rows of ``n`` discs, each row on the
+centre line of its strip of the band (``2 half_width / rows`` wide), at spacing ``s = |pq| /
+n``, radius ``hypot(half_width / rows, s / 2)`` (the sole cover's construction), so the smallest
+disc clearance (exact signed distance less the radius, less the barrier's growth) is a lower
+bound of the band's clearance: certified, never optimistic. One row of a 0.26 m wide band
+would reach 11 cm past its ends, two rows 4-5 cm.
 
-**What is checked** for each planned step (stance foot ``a``, other foot ``o``, new footstep
-``b``): the band between ``a`` and ``b`` (the pair the body stands over until the next step,
-checked like the new sole: against the obstacle at the touchdown grown by its motion over a
-step) and the band along the pelvis' path over the step, from the old pair's midpoint
-``(o + a) / 2`` to the new pair's ``(a + b) / 2`` (checked like the swing: against the centre at
-the step's middle). With the 0.193 m step width both bands stay within the soles' own lateral
-reach (the end discs reach ``|pq| / 2 - s / 2 + radius`` = 0.165 m from the centre, the sole
-cover 0.168 m), so the robot is not made wider: only the strip between the feet is added.
+**What is checked** for each planned step (stance foot ``a``, other foot ``o`` where the swing
+starts, new footstep ``b``, with their headings):
+
+- the *pair band* between ``a`` and ``b`` (half width the trunk's half length along the
+  heading, or the thigh radius if larger: the strip between the feet the body stands over
+  until the next step), against the obstacle at the touchdown grown by its motion over a step;
+- the *trunk band*: the trunk box swept along the pelvis' path over the step. The path runs
+  from the old pair's midpoint ``(o + a) / 2`` to the new pair's ``(a + b) / 2``, each moved
+  ``sway`` towards the stance foot, and is lengthened at both ends by ``lag`` times its length
+  plus the box's half length; the band's half width is the box's half width. The trunk's yaw
+  lies between the three footsteps' headings, so the box is taken turned by their spread
+  ``delta`` from the path: half extents ``w cos delta + l sin delta`` across and ``l cos delta +
+  w sin delta`` along. Against the obstacle at the touchdown grown by its motion over a step;
+- the *knee band*: the swing knee's path, from ``o + knee_lead u_o`` to ``b + knee_lead u_b``
+  (``u``: the foot's heading), each end moved back towards the stance foot by half of how much
+  wider than the step width its foot stands (a side step: the knee stays between the hip and
+  the foot), half width the thigh radius; against the obstacle at the swing's middle grown as
+  the swing is.
+
+The geometry (box and capsule sizes) comes from the MJCF (``robot.mjcf.body_geometry``); the
+motion (``sway``, ``lag``, ``knee_lead``: :class:`BodyMotion`) is the gait's, measured on MuJoCo
+and checked by ``tests/test_body_cover.py``: every trunk and leg geom at every tick of a walk of
+straight, 0.145 m, turning, in-place, backward and side steps lies within the cover of its step
+to within 2.5 cm, where the soles and swings alone left it 4-9 cm out, and each of the three
+motions is needed. What is left out is the trunk's sway (its centre moves 2-4 cm towards the
+stance foot, most on side steps; the cover takes 1 cm): the pelvis box's rear corner behind the
+stance heel at a long step's touchdown and the trunk turning 0.3 rad. Taking the whole sway
+(3 cm) holds the body within 1.5 cm but makes the robot about 2 cm wider, and with the map's
+error bound in every barrier (the barrier keeps the cover that much clear besides, of which
+walks use 4-11 mm) the issue's tight gap (the feet's width + 2 map errors + 2 cm,
+``static_scenes/tight_gap.toml``) is then refused on MuJoCo; with 1 cm it is passed, and the
+measured clearance there stays 3.3 cm. The trunk band stays within the soles' own lateral reach (its
+outer row's discs reach 4.4-4.8 cm beyond the stance foot's centre line at the 0.193 m step
+width, 6.9 cm turning 0.3 rad; the sole cover 7.2 cm): the robot is made longer (the knee band
+4.4 cm beyond the sole cover's toe, the trunk band behind the heel), not wider.
 
 Against static obstacles only. For a moving one the soles' and swings' checks stand alone: a
 band grown by the obstacle's motion over a step made head-on encounters ``unavoidable`` sooner,
 and the choice among unsafe plans, ranked with the body's values, then walked the feet into the
 mover (``tests/test_horizon.py::test_head_on``).
-
-Not covered (measured on MuJoCo, ticks after the first step, walking and turning in place):
-the pelvis sways over the stance foot during single support and its box (half width 0.13 m)
-overhangs the soles' cover sideways by up to 7.8 cm (torso 7.4, thighs 6-7, shanks 5-6 cm);
-that is the gait's sway, not a footstep's geometry, and covering it would make the robot about
-0.5 m wide. The bands here took the waist links from 3.7 cm outside the soles' cover to 0.2 cm
-and the head from 5.7 to 3.5 cm.
 """
 
 from __future__ import annotations
@@ -49,8 +79,12 @@ from controllers.navigation.distance import signed_distance
 
 PAIR_DISCS = 4
 """discs along the segment between the two feet (spacing <= 0.07 m at the walker's widths)"""
-PATH_DISCS = 2
-"""discs along the pelvis' path over a step (about a step length, <= 0.15 m)"""
+TRUNK_DISCS = 10
+"""discs along the trunk band (the pelvis' path, lag and the box's length: <= 0.5 m)"""
+TRUNK_ROWS = 2
+"""rows of discs across the trunk band (0.26 m wide: one row would reach 11 cm past its ends)"""
+KNEE_DISCS = 3
+"""discs along the knee band (about two step lengths at most, <= 0.3 m)"""
 
 
 @dataclass(frozen=True)
@@ -60,53 +94,167 @@ class BodyGeometry:
     Attributes:
         trunk_half_length: the largest half extent of the trunk's boxes (pelvis, torso) along
             the heading [m].
+        trunk_half_width: the largest half extent of the trunk's boxes across the heading [m].
         leg_radius: the largest radius of the leg capsules (thighs, shanks) [m].
     """
 
     trunk_half_length: float
+    trunk_half_width: float
     leg_radius: float
 
     def __post_init__(self) -> None:
-        for name in ("trunk_half_length", "leg_radius"):
+        for name in ("trunk_half_length", "trunk_half_width", "leg_radius"):
             value = getattr(self, name)
             check(0.0 < value < math.inf, f"BodyGeometry.{name}", value, "must be finite and > 0")
 
     @property
     def half_width(self) -> float:
-        """The band's half width about the segment between the feet [m]."""
+        """The pair band's half width about the segment between the feet [m]."""
         return max(self.trunk_half_length, self.leg_radius)
 
 
-BIPED_BODY = BodyGeometry(trunk_half_length=0.09, leg_radius=0.045)
-"""The shipped biped's (``robot/biped.xml``: pelvis box half extent 0.09 m along x, torso 0.08,
-thigh capsules radius 0.045; ``tests/test_body_cover.py`` ties it to the MJCF)."""
+@dataclass(frozen=True)
+class BodyMotion:
+    """How the gait carries the trunk and the swing knee relative to the footsteps [m].
+
+    Attributes:
+        sway: how far the trunk's centre moves from the midpoint of two footsteps towards the
+            stance foot during the step (the ZMP-preview gait shifts the centre of mass over
+            the stance foot).
+        lag: how far the trunk's centre strays along its path beyond the pair midpoints, as
+            a fraction of the path's length [-] (the centre of mass moves smoothly while the
+            footsteps jump: it trails the old pair's midpoint at the touchdown of a long step
+            and overshoots the new pair's at the end of a backward one).
+        knee_lead: how far ahead of its foot's centre, along the foot's heading, the swing
+            knee's capsule end goes at mid swing (the thigh is raised to lift the foot).
+    """
+
+    sway: float
+    lag: float
+    knee_lead: float
+
+    def __post_init__(self) -> None:
+        for name in ("sway", "lag", "knee_lead"):
+            value = getattr(self, name)
+            check(0.0 <= value < 1.0, f"BodyMotion.{name}", value, "must be in [0, 1)")
+
+
+BIPED_BODY = BodyGeometry(trunk_half_length=0.09, trunk_half_width=0.13, leg_radius=0.045)
+"""The shipped biped's (``robot/biped.xml``: pelvis box half extents 0.09 x 0.13 m, torso
+0.08 x 0.13, thigh capsules radius 0.045; ``tests/test_body_cover.py`` ties it to the MJCF)."""
+
+BIPED_MOTION = BodyMotion(sway=0.01, lag=0.6, knee_lead=0.16)
+"""The shipped gait's (0.39 s steps up to 0.145 m, ``robot/gait_config.py``), measured on
+MuJoCo: the trunk's centre 2-4 cm towards the stance foot from the pairs' midpoint (1 cm taken:
+the module docstring says why), 7 cm behind
+the old pair's midpoint at a 0.145 m step's touchdown (0.48 of its path) and 4.4 cm beyond the
+new pair's at the end of a 0.07 m backward step (0.63), the knee capsule's end 0.157 m ahead of
+the swing foot; ``tests/test_body_cover.py`` checks that the cover they give holds the body on
+MuJoCo and that each is needed."""
 
 
 @dataclass(frozen=True)
 class BodyCover:
-    """How the bands are covered: their ``half_width`` [m] and discs per band."""
+    """How the bands are covered: the body's geometry and motion, and discs per band."""
 
-    half_width: float
+    body: BodyGeometry
+    motion: BodyMotion
+    step_width: float = 0.0
+    """the walker's step width [m] (the footstep map's; 0: no side-step correction of the knee)"""
     pair_discs: int = PAIR_DISCS
-    path_discs: int = PATH_DISCS
+    trunk_discs: int = TRUNK_DISCS
+    knee_discs: int = KNEE_DISCS
 
     @staticmethod
-    def of(body: BodyGeometry) -> BodyCover:
-        return BodyCover(body.half_width)
+    def of(
+        body: BodyGeometry, motion: BodyMotion = BIPED_MOTION, step_width: float = 0.0
+    ) -> BodyCover:
+        return BodyCover(body, motion, step_width)
 
-    def discs(self, p: np.ndarray, q: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """The cover of the bands from (M, 2) ``p`` to ``q`` [m]: disc centres (M, n, 2) [m]
-        and radii (M,) [m]."""
+    @property
+    def half_width(self) -> float:
+        """The pair band's half width [m]."""
+        return self.body.half_width
+
+    @staticmethod
+    def discs(
+        p: np.ndarray, q: np.ndarray, n: int, half_width: float | np.ndarray, rows: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The cover of the bands of ``half_width`` (scalar or (M,)) [m] from (M, 2) ``p`` to
+        ``q`` [m] by ``rows`` rows of ``n`` discs (rows across the band, each covering its
+        ``2 half_width / rows`` wide strip): disc centres (M, rows n, 2) [m] and radii (M,)
+        [m]. A wide band needs 2 rows: one row's discs reach about ``half_width`` past its
+        ends, two rows' about half that."""
         t = (np.arange(n) + 0.5) / n
         centres = p[:, None, :] + t[None, :, None] * (q - p)[:, None, :]
         length = np.hypot(*(q - p).T)
-        return centres, np.hypot(self.half_width, 0.5 * length / n)
+        width = np.broadcast_to(np.asarray(half_width, dtype=float), length.shape)
+        if rows > 1:
+            normal = np.column_stack((p[:, 1] - q[:, 1], q[:, 0] - p[:, 0]))
+            normal /= np.maximum(length, 1e-12)[:, None]
+            across = (2.0 * (np.arange(rows) + 0.5) / rows - 1.0)[:, None] * width[None, :]
+            centres = np.concatenate(
+                [centres + (c[:, None] * normal)[:, None, :] for c in across], axis=1
+            )
+        return centres, np.hypot(width / rows, 0.5 * length / n)
+
+    def trunk_path(
+        self,
+        stance: np.ndarray,
+        other: np.ndarray,
+        new: np.ndarray,
+        headings: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The trunk band for (M, 2) footsteps [m] with their (M,) ``headings`` (stance, other,
+        new) [rad]: its ends (M, 2), (M, 2) [m] and half widths (M,) [m]. The trunk's yaw lies
+        between the three headings, so it turns at most their spread ``delta`` from the path
+        (the stance heading where the path has no length): the box's half extents across and
+        along the path are then at most ``w cos + l sin`` and ``l cos + w sin`` of ``delta``."""
+        m, body = self.motion, self.body
+        h = np.vstack([np.asarray(v, dtype=float) for v in headings])
+        spread = np.minimum(np.ptp(np.unwrap(h, axis=0), axis=0), 0.5 * np.pi)
+        cos, sin = np.cos(spread), np.sin(spread)
+        half_width = body.trunk_half_width * cos + body.trunk_half_length * sin
+        half_length = body.trunk_half_length * cos + body.trunk_half_width * sin
+        mid0, mid1 = 0.5 * (other + stance), 0.5 * (stance + new)
+        start = mid0 + _towards(stance - mid0, m.sway)
+        end = mid1 + _towards(stance - mid1, m.sway)
+        along = end - start
+        length = np.hypot(*along.T)
+        unit = np.column_stack((np.cos(h[0]), np.sin(h[0])))
+        moving = length > 1e-9
+        unit[moving] = along[moving] / length[moving, None]
+        reach = (m.lag * length + half_length)[:, None] * unit
+        return start - reach, end + reach, half_width
+
+    def knee_path(
+        self,
+        stance: np.ndarray,
+        other: tuple[np.ndarray, ...],
+        new: tuple[np.ndarray, ...],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The knee band's ends (M, 2), (M, 2) [m] for the swing from ``other`` to ``new``,
+        each ``(x, y, heading)`` (M,) [m, m, rad], beside the (M, 2) ``stance`` foot [m]: each
+        ``knee_lead`` ahead of its foot along the foot's heading, and, where the foot stands
+        wider than ``step_width`` from the stance foot (a side step), half the excess back
+        towards it (the knee stays between the hip and the foot)."""
+        ends = []
+        for foot in (other, new):
+            x, y, h = (np.asarray(v, dtype=float) for v in foot)
+            c, s = np.cos(h), np.sin(h)
+            knee = np.column_stack((x + self.motion.knee_lead * c, y + self.motion.knee_lead * s))
+            if self.step_width > 0.0:
+                wide = np.abs((x - stance[:, 0]) * -s + (y - stance[:, 1]) * c)
+                back = 0.5 * np.maximum(wide - self.step_width, 0.0)
+                knee = knee + _towards(stance - np.column_stack((x, y)), 1.0) * back[:, None]
+            ends.append(knee)
+        return ends[0], ends[1]
 
     def values(
         self,
-        stance: tuple[np.ndarray, np.ndarray],
-        other: tuple[np.ndarray, np.ndarray],
-        new: tuple[np.ndarray, np.ndarray],
+        stance: tuple[np.ndarray, np.ndarray, np.ndarray],
+        other: tuple[np.ndarray, np.ndarray, np.ndarray],
+        new: tuple[np.ndarray, np.ndarray, np.ndarray],
         table,
         depth: int,
         grow_pair: np.ndarray,
@@ -114,22 +262,42 @@ class BodyCover:
         cap: float = 0.0,
     ) -> np.ndarray:
         """(M,) the smallest clearance [m] of the body over (M,) steps from the ``stance``
-        foot's ``(x, y)`` [m] (the ``other`` foot where it stood) to the ``new`` footstep:
-        the band between stance and new foot against ``table`` (an
+        foot's ``(x, y, heading)`` [m, m, rad] (the ``other`` foot where it stood) to the
+        ``new`` footstep: the pair and trunk bands against ``table`` (an
         :class:`~controllers.navigation.cover.ObstacleTable`)'s centres at ``depth`` grown by
-        ``grow_pair`` (K,) [m], the pelvis' path against the centres at the step's middle
-        grown by ``grow_path`` (K,) [m]. Exact where below ``cap`` [m], elsewhere ``>= cap``."""
-        a = np.column_stack(stance)
-        o = np.column_stack(other)
-        b = np.column_stack(new)
+        ``grow_pair`` (K,) [m], the knee band against the centres at the step's middle grown by
+        ``grow_path`` (K,) [m]. Exact where below ``cap`` [m], elsewhere ``>= cap``."""
+        a = np.column_stack(stance[:2])
+        o = np.column_stack(other[:2])
+        b = np.column_stack(new[:2])
+        centres = table.centres[depth]
         pair = band_clearance(
-            *self.discs(a, b, self.pair_discs), table, table.centres[depth], grow_pair, cap
+            *self.discs(a, b, self.pair_discs, self.half_width), table, centres, grow_pair, cap
         )
-        mid0, mid1 = 0.5 * (o + a), 0.5 * (a + b)
-        path = band_clearance(
-            *self.discs(mid0, mid1, self.path_discs), table, table.mids[depth], grow_path, cap
+        p, q, half_width = self.trunk_path(a, o, b, (stance[2], other[2], new[2]))
+        trunk = band_clearance(
+            *self.discs(p, q, self.trunk_discs, half_width, TRUNK_ROWS),
+            table,
+            centres,
+            grow_pair,
+            cap,
         )
-        return np.minimum(pair, path)
+        p, q = self.knee_path(a, other, new)
+        knee = band_clearance(
+            *self.discs(p, q, self.knee_discs, self.body.leg_radius),
+            table,
+            table.mids[depth],
+            grow_path,
+            cap,
+        )
+        return np.minimum(np.minimum(pair, trunk), knee)
+
+
+def _towards(d: np.ndarray, distance: float) -> np.ndarray:
+    """(M, 2) ``distance`` [m] along each (M, 2) ``d`` (0 where ``d`` is 0)."""
+    n = np.hypot(*d.T)
+    scale = np.where(n > 1e-12, distance / np.maximum(n, 1e-12), 0.0)
+    return d * scale[:, None]
 
 
 def band_clearance(

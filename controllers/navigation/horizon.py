@@ -35,7 +35,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from controllers.navigation.body_cover import BIPED_BODY, BodyCover, BodyGeometry
+from controllers.navigation.body_cover import (
+    BIPED_BODY,
+    BIPED_MOTION,
+    BodyCover,
+    BodyGeometry,
+    BodyMotion,
+)
 from controllers.navigation.candidates import known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
@@ -77,8 +83,9 @@ class HorizonPlanner:
         obstacles: the obstacles.
         path: the path to follow.
         foot: the sole geometry.
-        body: the trunk and legs (the body between the feet, :mod:`~controllers.navigation.
-            body_cover`; None: soles and swings only).
+        body: the trunk and legs (:mod:`~controllers.navigation.body_cover`; None: soles and
+            swings only).
+        motion: how the gait carries the trunk and the swing knee (``body_cover``).
     """
 
     def __init__(
@@ -91,9 +98,10 @@ class HorizonPlanner:
         path: FunctionPath | PolylinePath,
         foot: FootGeometry = BIPED_FOOT,
         body: BodyGeometry | None = BIPED_BODY,
+        motion: BodyMotion = BIPED_MOTION,
     ) -> None:
         self.footstep_map = footstep_map
-        self.body = None if body is None else BodyCover.of(body)
+        self.body = None if body is None else BodyCover.of(body, motion, footstep_map.step_width)
         self.limits = limits if limits is not None else StepLimits()
         self.cover = SoleCover.of(foot)
         self.obstacles = tuple(obstacles)

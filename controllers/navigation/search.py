@@ -112,9 +112,9 @@ def advance(
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
     if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
         body = problem.body.values(
-            (px, py),
-            (parents.ox[pidx], parents.oy[pidx]),
-            (x, y),
+            (px, py, ph),
+            (parents.ox[pidx], parents.oy[pidx], parents.oh[pidx]),
+            (x, y, phi),
             t,
             depth,
             problem.grow_sole[depth],

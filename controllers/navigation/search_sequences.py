@@ -113,9 +113,9 @@ def evaluate_layers(
     if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
         for j in range(depths):
             body = problem.body.values(
-                (x[j + 1], y[j + 1]),
-                (x[j], y[j]),
-                (x[j + 2], y[j + 2]),
+                (x[j + 1], y[j + 1], h[j + 1]),
+                (x[j], y[j], h[j]),
+                (x[j + 2], y[j + 2], h[j + 2]),
                 t,
                 j + 1,
                 problem.grow_sole[j + 1],
