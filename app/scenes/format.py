@@ -18,7 +18,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from controllers.navigation.config import PLANNER_RANGES
+from controllers.navigation.config import HORIZON_GAMMA, PAPER_GAMMA, PLANNER_RANGES
 from controllers.navigation.footstep_map import MAP_RANGES, FootstepMap
 from controllers.navigation.obstacles import SEMI_AXIS, SPEED, VELOCITY
 from controllers.navigation.paths import FUNCTION_PATH_RANGES
@@ -133,7 +133,12 @@ class Robot(_Table):
 class Planner(_Table):
     """D-CBF/D-CLF planner parameters (eq. 30)"""
 
-    gamma: float = _num("barrier decay rate gamma (eq. 30) [-]", _PC.gamma, _P["gamma"])
+    gamma: float | None = _num(
+        f"barrier decay rate gamma (eq. 30) [-] (default: {PAPER_GAMMA} in the paper mode, "
+        f"{HORIZON_GAMMA} in the horizon mode)",
+        None,
+        _P["gamma"],
+    )
     c3: float = _num("CLF decay c3 (eq. 28) [-]", _PC.c3, _P["c3"])
     p: float = _num("weight p of the CLF slack d (eq. 30) [-]", _PC.p, _P["p"])
     dphi_max: float = _num("heading change bound [rad]", _PC.dphi_max, _P["dphi_max"])

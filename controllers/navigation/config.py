@@ -51,6 +51,14 @@ PLANNER_RANGES: dict[str, Range] = {
 them too)."""
 
 
+PAPER_GAMMA = 0.3
+"""The paper mode's default decay rate (the paper's figures use it)."""
+HORIZON_GAMMA = 0.7
+"""The horizon planner's default decay rate: per foot and on the capped barrier, 0.7 lets the
+robot close on a static obstacle to within a few centimetres of its barrier instead of the 7-27
+cm 0.3 kept (docs/fidelity.md, "Measured tightness")."""
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Parameters of eq. 30 and of the planner around it.
@@ -59,7 +67,9 @@ class PlannerConfig:
         mode: ``"horizon"`` (default: the receding-horizon planner over heading, step length
             and side step, :mod:`controllers.navigation.horizon`) or ``"paper"`` (eq. 30: one
             step, heading only, the nominal step length; what reproduces the paper).
-        gamma: D-CBF decay rate in (0, 1] [-].
+        gamma: D-CBF decay rate in (0, 1] [-]; ``None`` (default): the mode's,
+            :data:`PAPER_GAMMA` in the paper mode, :data:`HORIZON_GAMMA` in the horizon mode
+            (set at construction: ``dataclasses.replace(config, mode=...)`` keeps the value).
         c3: D-CLF decrease rate in [0, 1] [-].
         p: weight of the CLF slack ``d`` [-].
         dphi_max: heading-change bound per step [rad] (Remark 9).
@@ -116,7 +126,7 @@ class PlannerConfig:
             last stance in moving obstacles' predicted paths; 0: none.
     """
 
-    gamma: float = 0.3
+    gamma: float | None = None
     c3: float = 0.1
     p: float = 1.0e4
     dphi_max: float = 0.3
@@ -144,6 +154,9 @@ class PlannerConfig:
     hold_steps: int = 8
 
     def __post_init__(self) -> None:
+        if self.gamma is None:  # the mode's default (frozen: set once, here)
+            default = PAPER_GAMMA if self.mode == "paper" else HORIZON_GAMMA
+            object.__setattr__(self, "gamma", default)
         for name, rng in PLANNER_RANGES.items():
             if getattr(self, name) is not None:  # step_length: None is the nominal step
                 rng.check(f"PlannerConfig.{name}", getattr(self, name))
