@@ -8,6 +8,7 @@ import pytest
 
 from app.scenes.format import SCENE
 from app.scenes.schema import SceneError, json_schema, validate
+from controllers.navigation.config import HORIZON_GAMMA, PAPER_GAMMA
 from controllers.navigation.footstep_map import FootstepMap
 from controllers.navigation.planner import PlannerConfig
 
@@ -44,8 +45,8 @@ def error_of(doc, source="crowd.toml") -> str:
 
 def test_defaults_are_filled_in():
     out = validate(MINIMAL, SCENE, source="x.toml")
+    # gamma is left out (None: the mode's default, set by PlannerConfig), like step_length
     assert list(out["planner"]) == [
-        "gamma",
         "c3",
         "p",
         "dphi_max",
@@ -72,6 +73,9 @@ def test_defaults_are_filled_in():
     ]
     defaults = PlannerConfig()  # the schema's defaults are the planner's own
     assert out["planner"] == {k: getattr(defaults, k) for k in out["planner"]}
+    assert PlannerConfig(**out["planner"]).gamma == HORIZON_GAMMA == 0.7
+    paper = validate({**MINIMAL, "planner": {"mode": "paper"}}, SCENE, source="x.toml")
+    assert PlannerConfig(**paper["planner"]).gamma == PAPER_GAMMA == 0.3  # the paper's
     fmap = FootstepMap()
     assert out["footstep_map"] == {k: getattr(fmap, k) for k in out["footstep_map"]}
     assert out["robot"] == {"x": 0.0, "y": 0.0, "heading": 0.0, "side": "left"}

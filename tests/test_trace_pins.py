@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "b13fef08cbdbb79e6ca17cdf47e593e9d68c8f60f9d342ee53edb02f26e82b39",
-        "29f185e71cf1740aacdc1a3d971c26e5b9dec5ff87d3977380d9ff00078799a6",
+        "583afce0e969c3d24dde2ad39f8ea7f4ef1bc554e51c0576464553c9609f142e",
+        "24ce521d9c22589101f9792f00dadb732560fc4c622bf72c612cadd9e824c65a",
     ),
     (
         "step",
@@ -31,7 +31,7 @@ PINS = [
         "step",
         "narrow_passage",
         "80acde57c18c080ad741a90bc593fbdf6a0dcc5248e8a01c96d808d2257e1c8f",
-        "5eb75a47c2b5dacfe1c6a520434015b4d4734db387853b10b1d253933961f4cb",
+        "196b55a004a55e542377417c6c07d7ff11cef00ce08cf09b0c7acbf2745a6cf3",
     ),
     (
         "mujoco",
