@@ -271,6 +271,32 @@ class BodyCover:
         o = np.column_stack(other[:2])
         b = np.column_stack(new[:2])
         centres = table.centres[depth]
+        # broad phase: every disc point of the three bands lies within `reach` of the stance
+        # foot (a generous bound); steps with no static obstacle that close keep the bound
+        body, m = self.body, self.motion
+        d = np.maximum(np.hypot(*(b - a).T), np.hypot(*(o - a).T))
+        box = math.hypot(body.trunk_half_length, body.trunk_half_width)
+        reach = (2.0 + 2.0 * m.lag) * d + m.sway + m.knee_lead + 3.0 * box + body.leg_radius
+        gap = (
+            np.hypot(a[:, 0, None] - centres[None, :, 0], a[:, 1, None] - centres[None, :, 1])
+            - (table.reach + np.maximum(grow_pair, grow_path))[None, :]
+        )
+        gap[:, table.moving] = np.inf  # static obstacles only (module docstring)
+        bound = np.maximum(gap.min(axis=1, initial=np.inf) - reach, cap)
+        near = np.flatnonzero(bound <= cap)
+        if len(near) < len(a):
+            if len(near):
+                bound[near] = self.values(
+                    tuple(np.asarray(v)[near] for v in stance),
+                    tuple(np.asarray(v)[near] for v in other),
+                    tuple(np.asarray(v)[near] for v in new),
+                    table,
+                    depth,
+                    grow_pair,
+                    grow_path,
+                    cap,
+                )
+            return bound
         pair = band_clearance(
             *self.discs(a, b, self.pair_discs, self.half_width), table, centres, grow_pair, cap
         )
@@ -331,9 +357,15 @@ def band_clearance(
     pts = centres[mi].reshape(-1, 2)
     kk = np.repeat(ki, n)
     ctr = obstacle_centres[kk]
-    axes = table.axes[kk]
-    d = signed_distance(pts, ctr, axes, table.yaw[kk]).reshape(-1, n).min(axis=1)
-    val = d - radii[mi] - grow[ki]
+    # per disc, the same bound: only the discs that may fall below the cap are measured (the
+    # others are >= cap, which is all the result says of them)
+    off = np.repeat(radii[mi] + grow[ki], n)
+    val = np.hypot(*(pts - ctr).T) - table.reach[kk] - off
+    close = val < cap
+    val = np.maximum(val, cap)
+    c = np.flatnonzero(close)
+    val[c] = signed_distance(pts[c], ctr[c], table.axes[kk[c]], table.yaw[kk[c]]) - off[c]
+    val = val.reshape(-1, n).min(axis=1)
     exact = np.full((m, k), np.inf)
     exact[mi, ki] = val
     far = np.where(lower < cap, np.inf, np.maximum(lower, cap))
