@@ -146,6 +146,7 @@ class HorizonPlanner:
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
         self._routes.clear()
+        self._stall.peak = -math.inf  # "blocked" counts progress from here on again
         self._edited = True
 
     def set_path(self, path: FunctionPath | PolylinePath) -> None:

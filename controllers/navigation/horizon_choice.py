@@ -15,7 +15,10 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
   the beam searches again with the decay off (``gamma = 1``: ``B' >= 0``); if that progresses
   it is taken (``Fallback.DECAY_RELAXED``), else the detour search below is tried, and if that
   finds nothing either the state is ``blocked`` and the robot steps in place at its heading if
-  that is as safe (``Fallback.HOLD``);
+  that is as safe (``Fallback.HOLD``). Progress here is counted from the most the robot has
+  reached (:attr:`Stall.peak`): before a wall, the map's error drifts a held stance into the
+  barrier, the robot steps back, and walking back to where it stood is no progress (with the
+  start's progress it flipped between ``evading`` and ``blocked`` every few steps);
 - stalled (:class:`Stall`: the path progress did not grow by :data:`STALL_GAIN` in
   :data:`STALL_STEPS` decisions, e.g. a plan that keeps putting its progress off behind steps
   in place, or a hold in a pocket): the *detour search* looks for the way round with path
@@ -68,9 +71,12 @@ class Stall:
     best: float = -math.inf
     since: int = 0
     until: float | None = None
+    peak: float = -math.inf
+    """the most path progress reached so far [m] (what ``blocked`` measures a plan's gain from)"""
 
     def update(self, progress: float) -> None:
         """Record the path progress [m] at a decision."""
+        self.peak = max(self.peak, progress)
         if self.until is not None and progress >= self.until:
             self.until = None  # past the stall: back to tracking the path
             self.best, self.since = progress, 0
@@ -163,7 +169,11 @@ def choose(
             stall.detour()
             state = PlannerState.EVADING
             return Choice(*found, Status.OPTIMAL, state, Fallback.DETOUR, tiers)
-    gain = float(chosen.final.progress[index] - problem.progress0)
+    # progress is counted from the most reached so far: a plan that only walks back to where
+    # the robot already stood (after a step back at a wall it cannot pass) is no progress, so
+    # the state stays blocked instead of flipping to evading every other step
+    reached = problem.progress0 if stall is None else max(problem.progress0, stall.peak)
+    gain = float(chosen.final.progress[index] - reached)
     status, state, fallback = Status.OPTIMAL, PlannerState.TRACKING, Fallback.NONE
     if result.constrained or tier >= SAFE:
         state = PlannerState.EVADING
@@ -181,7 +191,7 @@ def choose(
         if result.demoted:
             relaxed, _ = beam_search(replace(problem, gamma=1.0), start, side, lattices, beam)
         rf = relaxed.final
-        r_gain = float(rf.progress[relaxed.best] - problem.progress0)
+        r_gain = float(rf.progress[relaxed.best] - reached)
         # a relaxed plan that keeps putting its progress off (stepping in place first, each
         # decision again: the robot stuck before a dead end) is no progress
         postponed = stall is not None and stall.stuck
