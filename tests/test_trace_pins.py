@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "583afce0e969c3d24dde2ad39f8ea7f4ef1bc554e51c0576464553c9609f142e",
-        "24ce521d9c22589101f9792f00dadb732560fc4c622bf72c612cadd9e824c65a",
+        "5323faabcf16e40e2d5e6a80a821e4fcb2c342641878a0f3b6666d24d1a096a9",
+        "327b938bc0926beb0eddd8228fdbaf7ddba5d458c134c4da2cb570f7a111ea06",
     ),
     (
         "step",
