@@ -178,7 +178,9 @@ def _layer_checks(
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
     if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
-        body = body_values(problem, (px, py), (ox, oy), (x, y), depth, keep)
+        body = body_values(
+            problem, (px, py, parents.h[pidx]), (ox, oy, parents.oh[pidx]), new, depth, keep
+        )
         safety = np.minimum(safety, body)
     return bar, safety
 

@@ -10,8 +10,6 @@ the cap either way, and a step's swing and body values count only below 0.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from controllers.navigation.distance import broad_gap
@@ -34,13 +32,13 @@ def layer_keep(
     if feet is None or len(problem.table) < LAYER_BROAD:
         return None
     body = 0.0
-    if problem.body is not None:  # a band's discs about its segment: one step, half of two
+    if problem.body is not None:  # every disc of the body's bands lies this near its stance
         longest = 0.0
         for (x, y), (sx, sy), (ox, oy) in steps:
             step = broad_gap(x - sx, y - sy).max(initial=0.0)
-            back = 0.5 * broad_gap(x - ox, y - oy).max(initial=0.0)
+            back = broad_gap(ox - sx, oy - sy).max(initial=0.0)
             longest = max(longest, step, back)
-        body = math.hypot(problem.body.half_width, 0.5 * longest) * (1.0 + 1e-9)
+        body = problem.body.reach(longest) * (1.0 + 1e-9)
     return layer_obstacles(
         problem.table,
         depths,
@@ -55,9 +53,9 @@ def layer_keep(
 
 def body_values(
     problem: Problem,
-    stance: tuple[np.ndarray, np.ndarray],
-    other: tuple[np.ndarray, np.ndarray],
-    new: tuple[np.ndarray, np.ndarray],
+    stance: tuple[np.ndarray, np.ndarray, np.ndarray],
+    other: tuple[np.ndarray, np.ndarray, np.ndarray],
+    new: tuple[np.ndarray, np.ndarray, np.ndarray],
     depth: int,
     keep: np.ndarray | None = None,
 ) -> np.ndarray:

@@ -121,11 +121,17 @@ def evaluate_layers(
     )  # (J + 2, S, K): the other foot's, the stance's, then each step's
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear).reshape(depths, n)
     if problem.body is not None and problem.statics is not None:  # the body, every depth at once
-        body = body_values(problem, feet[1], feet[2], feet[0], 0, keep)
+        spans = ((2, None), (1, -1), (0, -2))  # new, stance, other: as feet
+        pose = [(*f, h[a:b].ravel()) for f, (a, b) in zip(feet, spans, strict=True)]
+        body = body_values(problem, pose[1], pose[2], pose[0], 0, keep)
         safety = np.minimum(safety, body.reshape(depths, n))
     elif problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
         for j in range(depths):
-            step = ((x[j + 1], y[j + 1]), (x[j], y[j]), (x[j + 2], y[j + 2]))
+            step = (
+                (x[j + 1], y[j + 1], h[j + 1]),
+                (x[j], y[j], h[j]),
+                (x[j + 2], y[j + 2], h[j + 2]),
+            )
             body = body_values(problem, *step, j + 1, keep)
             safety[j] = np.minimum(safety[j], body)
     decays = np.all(bars[2:] >= (1.0 - problem.gamma) * bars[:-2], axis=2)
