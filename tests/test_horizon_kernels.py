@@ -288,6 +288,7 @@ def test_body_of_every_depth_at_once_equals_each_depth_against_the_whole_table(s
     stance = (rng.uniform(-0.3, 1.5, (d, m)), rng.uniform(-0.6, 0.6, (d, m)))
     other = tuple(a + rng.uniform(-0.2, 0.2, (d, m)) for a in stance)
     new = tuple(a + rng.uniform(-0.2, 0.2, (d, m)) for a in stance)
+    stance, other, new = ((*f, rng.uniform(-1.0, 1.0, (d, m))) for f in (stance, other, new))
     flat = [tuple(a.ravel() for a in feet) for feet in (stance, other, new)]
     got = body_values(problem, *flat, 0).reshape(d, m)
     t = problem.table
@@ -310,7 +311,7 @@ def test_obstacles_dropped_from_a_layer_are_clear_of_every_check_by_the_cap(seed
     _, problem, _ = _mixed_decision(seed)
     rng = np.random.default_rng(70 + seed)
     t, cap, depth, m = problem.table, problem.cap, 3, 200
-    base = rng.uniform(-1.2, -0.6, 2)  # a corner of the obstacles' spread: some far
+    base = rng.uniform(-2.0, -1.4, 2)  # a corner of the obstacles' spread: some far
     sx, sy = base[0] + rng.uniform(0, 0.4, m), base[1] + rng.uniform(0, 0.3, m)
     ox, oy = sx + rng.uniform(-0.2, 0.2, m), sy + rng.uniform(-0.25, 0.25, m)
     x, y = sx + rng.uniform(-0.1, 0.2, m), sy + rng.uniform(-0.25, 0.25, m)
@@ -324,7 +325,8 @@ def test_obstacles_dropped_from_a_layer_are_clear_of_every_check_by_the_cap(seed
     assert np.all(soles == cap)  # what the search fills in for them
     swings = swing_values((ox, oy, oh), (x, y, h), gone, gone.mids[depth], gw, problem.cover)
     assert np.all(swings >= cap)
-    body = problem.body.values((sx, sy), (ox, oy), (x, y), gone, depth, gs, gw)
+    sh = rng.uniform(-1, 1, m)
+    body = problem.body.values((sx, sy, sh), (ox, oy, oh), (x, y, h), gone, depth, gs, gw)
     assert np.all(body[np.isfinite(body)] >= cap)
 
 
