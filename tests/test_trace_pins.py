@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "5323faabcf16e40e2d5e6a80a821e4fcb2c342641878a0f3b6666d24d1a096a9",
-        "327b938bc0926beb0eddd8228fdbaf7ddba5d458c134c4da2cb570f7a111ea06",
+        "b13fef08cbdbb79e6ca17cdf47e593e9d68c8f60f9d342ee53edb02f26e82b39",
+        "29f185e71cf1740aacdc1a3d971c26e5b9dec5ff87d3977380d9ff00078799a6",
     ),
     (
         "step",
@@ -31,7 +31,7 @@ PINS = [
         "step",
         "narrow_passage",
         "80acde57c18c080ad741a90bc593fbdf6a0dcc5248e8a01c96d808d2257e1c8f",
-        "196b55a004a55e542377417c6c07d7ff11cef00ce08cf09b0c7acbf2745a6cf3",
+        "5eb75a47c2b5dacfe1c6a520434015b4d4734db387853b10b1d253933961f4cb",
     ),
     (
         "mujoco",

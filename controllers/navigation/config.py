@@ -53,10 +53,11 @@ them too)."""
 
 PAPER_GAMMA = 0.3
 """The paper mode's default decay rate (the paper's figures use it)."""
-HORIZON_GAMMA = 0.7
-"""The horizon planner's default decay rate: per foot and on the capped barrier, 0.7 lets the
-robot close on a static obstacle to within a few centimetres of its barrier instead of the 7-27
-cm 0.3 kept (docs/fidelity.md, "Measured tightness")."""
+HORIZON_GAMMA = 0.3
+"""The horizon planner's default decay rate. 0.7 brings the robot to within a few centimetres
+of its barrier instead of the 7-27 cm 0.3 keeps (docs/fidelity.md, "Measured tightness"), but
+a wall across the path is then walked along for 60 steps instead of reported ``blocked``
+(``tests/test_sweeps_outcome.py``), so 0.3 stays the default until that is solved."""
 
 
 @dataclass(frozen=True)
