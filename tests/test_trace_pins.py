@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "652f1ae46155531095611d10f3ab1f5a60b025406454c66013eb1799c5e937d6",
-        "66708a5d1d70bb05fca513d77551d701081a77ccd3ef31d59c462424e555d3de",
+        "0bd0cdb8aee5e26425631bac58d2cdb53c3c34ba80e45d3c24b507b859661ab3",
+        "a4d191e91d7bb7748cf53e40a4682e29c78765829d32b52b9f782d03261b06e3",
     ),
     (
         "step",
@@ -31,7 +31,7 @@ PINS = [
         "step",
         "narrow_passage",
         "80acde57c18c080ad741a90bc593fbdf6a0dcc5248e8a01c96d808d2257e1c8f",
-        "196b55a004a55e542377417c6c07d7ff11cef00ce08cf09b0c7acbf2745a6cf3",
+        "5eb75a47c2b5dacfe1c6a520434015b4d4734db387853b10b1d253933961f4cb",
     ),
     (
         "mujoco",
