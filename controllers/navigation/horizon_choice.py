@@ -22,10 +22,11 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
 - stalled (:class:`Stall`: the path progress did not grow by :data:`STALL_GAIN` in
   :data:`STALL_STEPS` decisions, e.g. a plan that keeps putting its progress off behind steps
   in place, or a hold in a pocket): the *detour search* looks for the way round with path
-  tracking off (``track = 0``: the cost is the effort less the path progress plus the route
-  field's detour, a cost-to-go without the tracking term's local minima; progress sooner is
-  rewarded, ``Weights.early``; ``gamma = 1``). A safe plan of it whose gain (:func:`plan_gain`:
-  progress less the detour's growth) exceeds ``progress_epsilon`` is taken
+  tracking off: its progress is the route field's walking distance to its goal, negated
+  (:class:`~controllers.navigation.route.RouteProgress`), so the cost is the effort less the
+  progress towards the field's goal, a cost-to-go without the tracking term's local minima
+  (progress sooner is rewarded, ``Weights.early``; ``gamma = 1``). A safe plan of it that
+  brings the walking centre more than ``progress_epsilon`` nearer that goal is taken
   (``Fallback.DETOUR``), and the detour goes on until the path progress passes the stall's best
   by :data:`PAST`. It is tried only where the route field sees a way from the robot to its
   goal (:func:`_route_open`), so a static dead end is ``blocked`` exactly when the route
