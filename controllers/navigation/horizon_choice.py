@@ -47,7 +47,7 @@ from controllers.navigation.search import Result, beam_search, evaluate
 from controllers.navigation.search_data import HELD_UNSAFE, SAFE, UNSAFE, Problem, Stances
 from controllers.results import Fallback, PlannerState, Status
 
-__all__ = ["Choice", "Stall", "choose", "plan_gain"]
+__all__ = ["Choice", "Stall", "choose"]
 
 _HYSTERESIS = 1e-3  # [m of cost] the shifted previous plan is kept unless beaten by this
 STALL_STEPS = 6
@@ -272,25 +272,3 @@ def _detour(
     if float(found.final.progress[i]) - p0 <= epsilon:
         return None
     return found, i
-
-
-def plan_gain(problem: Problem, start: Stances, final: Stances, index: int) -> float:
-    """What plan ``index`` of the finished batch ``final`` gains [m]: its path progress less
-    the growth of the detour the static obstacles impose (the route field, weighted as in the
-    cost), between the midpoints of the two feet at the ``start`` and at the plan's end.
-
-    Path progress alone calls a plan that backs out of a pocket to walk round it "no
-    progress"; the detour's decrease counts that plan's gain. Without a route field (no
-    static obstacle) or with its goal unreachable it is the path progress."""
-    gain = float(final.progress[index] - problem.progress0)
-    route = problem.route
-    if route is None or not route.reachable or problem.weights.detour <= 0.0:
-        return gain
-    ends = np.array(
-        [
-            [0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])],
-            [0.5 * (final.x[index] + final.ox[index]), 0.5 * (final.y[index] + final.oy[index])],
-        ]
-    )
-    before, after = route.detour(ends)
-    return gain - problem.weights.detour * float(after - before)
