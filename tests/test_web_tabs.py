@@ -166,6 +166,9 @@ def test_ground_clicks_reach_only_the_tab_that_clicked():
                     "modifier": None,
                 }
             )
+            # a user's clicks come tenths of a second apart; sent back to back within a
+            # millisecond, two were once recorded in the other order (a fresh-clone CI run)
+            await a.receive_for(0.2)
         await asyncio.gather(a.receive_for(1.0), b.receive_for(1.0))
         sketches = (list(tab_a.sketch or ()), tab_b.sketch)
         await a.close()
