@@ -151,7 +151,7 @@ def _step_with_tip(body: bool) -> int:
     root = planner.start(problem, start)
     cmd = Lattice.of([(0.0, 0.1, 0.0, False)])
     one = np.zeros(1, int)
-    kid, _, _ = advance(
+    kid, *_ = advance(
         problem, root, "left", one, Moves.of(cmd, FMAP, problem.weights).terms, 1, one
     )
     # the same step as an explicit sequence (the warm start's and refinements' evaluation)

@@ -78,12 +78,13 @@ def advance(
     depth: int,
     command: np.ndarray,
     ok: np.ndarray | None = None,
-) -> tuple[Stances, np.ndarray, np.ndarray]:
+) -> tuple[Stances, np.ndarray, np.ndarray, np.ndarray | None]:
     """Each ``parents[pidx[c]]`` (stance foot ``side``) a step further with the command whose
     :class:`Moves` terms are ``moves[:, c]`` ((8, C)) at depth ``depth`` (1 = the first step);
     ``command`` (C,) the commands' indices in their lattice, ``ok`` (C,) bool marks the commands
-    the walker takes (False: :data:`REFUSED`). Returns the new stances and their walking
-    centres' ``x``, ``y`` (C,) [m]."""
+    the walker takes (False: :data:`REFUSED`). Returns the new stances, their walking
+    centres' ``x``, ``y`` (C,) [m] and the route field's detour there (C,) [m] where the early
+    reward or the beam's pruning reads it (else None)."""
     fmap, w, t = problem.fmap, problem.weights, problem.table
     fwd, turn, bias = moves[0], moves[1], moves[2]
     oy_ = moves[3] if side == "left" else moves[4]
@@ -99,8 +100,15 @@ def advance(
     psi = wrap(phi - (path_heading - np.arctan2(err, w.lookahead)))
     p_length = parents.length[pidx]
     stage = stage_cost(w, err, psi, turn_cost, side_cost, length - p_length)
+    # the route field's detour at the centres, once: the early reward reads it, and the beam's
+    # pruning ranks by it (the cost to go)
+    far = None
+    if problem.route is not None and (
+        (w.early > 0.0 and depth <= problem.depth) or (w.detour > 0.0 and depth < problem.depth)
+    ):
+        far = problem.route.detour(np.column_stack((cx, cy)))
     if w.early > 0.0 and depth <= problem.depth:  # progress sooner is better (Weights)
-        stage = stage - early_reward(problem, prog, cx, cy)
+        stage = stage - early_reward(problem, prog, cx, cy, far)
     if depth == problem.depth + 1 and w.detour > 0.0:
         stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
     ox, oy = parents.ox[pidx], parents.oy[pidx]
@@ -139,7 +147,7 @@ def advance(
         parent=pidx,
         command=command,
     )
-    return out, cx, cy
+    return out, cx, cy, far
 
 
 def _layer_checks(
@@ -233,17 +241,25 @@ def _order(st: Stances, progress0: float) -> np.ndarray:
     return np.lexsort(st.score(progress0))
 
 
-def _prune(problem: Problem, st: Stances, cx: np.ndarray, cy: np.ndarray, beam: int) -> Stances:
+def _prune(
+    problem: Problem,
+    st: Stances,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    beam: int,
+    far: np.ndarray | None,
+) -> Stances:
     """The best ``beam`` of ``st`` (all of them if no more), one per state bin (``cx``, ``cy``
     (M,) the walking centres [m]), ranked as finished plans are: with the route field's
-    detour at their walking centre as the cost to go, which a finished plan pays at its end
-    (:func:`~controllers.navigation.search_data.beyond`). Without it a plan that walks back
+    detour at their walking centre (``far`` (M,) [m], from :func:`advance`) as the cost to
+    go, which a finished plan pays at its end (:func:`~controllers.navigation.search_data.
+    beyond`). Without it a plan that walks back
     along the way round a wall ranks by its lost path progress alone until the last layer,
     and the beam has dropped it by then (the detour search then shuffled in place for good
     in front of a wall with a 20 cm wide way round in the field)."""
     ahead = None
-    if problem.route is not None and problem.weights.detour > 0.0:
-        ahead = problem.weights.detour * problem.route.detour(np.column_stack((cx, cy)))
+    if far is not None and problem.weights.detour > 0.0:
+        ahead = problem.weights.detour * far
     order = np.lexsort(st.score(problem.progress0, ahead))
     if len(st) <= beam:
         return st.take(order)
@@ -322,7 +338,7 @@ def beam_search(
             pidx, cidx = np.nonzero(admissible(lat, parents.length, lim, first=first))
             ok = None
         moves = Moves.of(lat, fmap, w).terms[:, cidx]
-        kids, cx, cy = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
+        kids, cx, cy, far = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
         demoted = demoted or bool(np.any(kids.tier == SAFE))
         if last:
             kids = _hold_best(problem, kids, depth)
@@ -333,7 +349,7 @@ def beam_search(
                 constrained = True
         side = other_side(side)
         if depth < problem.depth:
-            kids = _prune(problem, kids, cx, cy, beam)
+            kids = _prune(problem, kids, cx, cy, beam, far)
         layers.append((kids, lat))
         parents = kids
     best = int(_order(parents, problem.progress0)[0]) if len(parents) else -1

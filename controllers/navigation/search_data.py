@@ -193,14 +193,23 @@ class Stances:
 _STANCE_FIELDS = tuple(f.name for f in fields(Stances))
 
 
-def early_reward(problem: Problem, prog: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+def early_reward(
+    problem: Problem,
+    prog: np.ndarray,
+    cx: np.ndarray,
+    cy: np.ndarray,
+    far: np.ndarray | None = None,
+) -> np.ndarray:
     """What a step earns (subtracted from its stage cost) under ``Weights.early`` [m]: ``early``
     times the gain made so far, the path progress ``prog`` [m] since the root less the detour
-    field's value at the walking centre ``(cx, cy)`` [m] (any shape, all alike)."""
+    field's value at the walking centre ``(cx, cy)`` [m] (any shape, all alike; ``far``: that
+    value, when the caller has it)."""
     w = problem.weights
     gain = prog - problem.progress0
     if problem.route is not None:
-        gain = gain - w.detour * problem.route.detour(np.column_stack((cx, cy)))
+        if far is None:
+            far = problem.route.detour(np.column_stack((cx, cy)))
+        gain = gain - w.detour * far
     return w.early * gain
 
 
