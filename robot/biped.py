@@ -209,6 +209,7 @@ class Biped(BipedState):
             other_side(base.side),
             base.length,
             step=self.gait.k + (1 if late else 0),
+            turns=self.commanded_turns(late),
         )
         self._command = dphi
         self._in_place = in_place or dphi is None
@@ -217,6 +218,13 @@ class Biped(BipedState):
         self._side_step = self.gait.k + (2 if late else 1)
         if not late:
             self._commit()
+
+    def commanded_turns(self, late: bool = False) -> list[float]:
+        """The commanded ``dphi`` [rad] of the steps before the next uncommitted one, most
+        recent first (``limits.settle_steps`` of them; fewer near the start)."""
+        last = self.gait.k + (1 if late else 0)
+        first = max(0, last - self.limits.settle_steps + 1)
+        return [self.gait.steps[i].turn for i in range(last, first - 1, -1)]
 
     def command_is_late(self) -> bool:
         """Whether a command now misses footstep k+1 (``limits.command_deadline`` passed)."""

@@ -42,7 +42,8 @@ SOLE_TO_ANKLE = np.array([-0.02, 0.0, 0.05])  # in the foot frame [m]
 @dataclass
 class PlannedStep:
     """A footstep of the schedule in the plan frame: sole centre [m], yaw [rad], side, touchdown
-    time [s], whether it is a step in place, and its commanded forward length [m]."""
+    time [s], whether it is a step in place, its commanded forward length [m] and its
+    commanded heading change [rad]."""
 
     x: float
     y: float
@@ -51,6 +52,7 @@ class PlannedStep:
     time: float
     stop: bool = False
     length: float = 0.0
+    turn: float = 0.0
 
 
 class Gait:
@@ -131,6 +133,7 @@ class Gait:
         offset."""
         del self.steps[self.k + 1 :]
         step.time = self.steps[self.k].time + self.config.step_time
+        step.turn = turn
         self.steps.append(step)
         self.stopped = stop
         self.last_turn = 0.0 if stop else turn

@@ -64,9 +64,10 @@ def random_step_commands(
     drawn within ``max_length_change`` of the previous one (``restart_change`` to or from 0;
     the robot starts from standing, length 0); ``dphi`` is uniform within ``turn`` (default
     ``max_turn``: the map is identified over every published turn) and the length's turn
-    limit; 30 % of the steps up to ``side_length`` side-step outwards by up to ``max_side``
-    (the first swing foot is the right one; the first ``first_side_step`` steps take none),
-    their ``dphi`` uniform within ``side_turn``.
+    limit and, after turns, capped at the longest the settle rule allows
+    (``StepLimits.longest_after``); 30 % of the steps up to ``side_length`` (after one up to
+    it) side-step outwards by up to ``max_side`` (the first swing foot is the right one; the
+    first ``first_side_step`` steps take none), their ``dphi`` uniform within ``side_turn``.
     """
     turn = limits.max_turn if turn is None else turn
     rng = np.random.default_rng(seed)
@@ -83,11 +84,13 @@ def random_step_commands(
         else:
             dl = restart if previous == 0.0 else dl
             length = min(previous + dl, max(previous - dl, target))
+        length = min(length, limits.longest_after(out[k - 1 :: -1, 0] if k else ()))
         bound = min(turn, limits.turn_limit(length))
         dphi = rng.uniform(-bound, bound)
         outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
         side = outward * rng.uniform(0.0, limits.max_side) if rng.uniform() < 0.3 else 0.0
-        side = side if k >= limits.first_side_step and abs(length) <= limits.side_length else 0.0
+        calm = abs(length) <= limits.side_length and abs(previous) <= limits.side_length
+        side = side if k >= limits.first_side_step and calm else 0.0
         if side and bound > limits.side_turn:
             dphi *= limits.side_turn / bound  # uniform within side_turn instead
         out[k] = (dphi, length, side)
@@ -136,10 +139,12 @@ def sustained_step_commands(
                 length = previous - math.copysign(limits.max_length_change, previous)
             else:
                 length = min(previous + dl, max(previous - dl, target))
+            length = min(length, limits.longest_after(out[k - 1 :: -1, 0] if k else ()))
             length = 0.0 if abs(length) < 1e-12 else length
             held += abs(length - target) < 1e-12
             side = 0.0
-            if kind == 3 and k >= limits.first_side_step and abs(length) <= limits.side_length:
+            calm = abs(length) <= limits.side_length and abs(previous) <= limits.side_length
+            if kind == 3 and k >= limits.first_side_step and calm:
                 outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
                 side = outward * limits.max_side * (1.0 if rng.uniform() < 0.5 else rng.uniform())
             bound = min(turn, limits.turn_limit(length), limits.side_turn if side else turn)

@@ -20,9 +20,9 @@ from controllers.navigation.lattice import (
 from controllers.navigation.limits import StepLimits
 
 
-def _accepted(limits, dphi, length, side, swing, previous, first) -> bool:
+def _accepted(limits, dphi, length, side, swing, previous, first, turns=()) -> bool:
     try:
-        limits.check(dphi, length, side, swing, previous, step=0 if first else None)
+        limits.check(dphi, length, side, swing, previous, step=0 if first else None, turns=turns)
     except ParameterError:
         return False
     return True
@@ -48,6 +48,30 @@ def test_every_lattice_command_passes_check_exactly_when_admissible(limits, spec
                     length = 0.0 if lat.in_place[c] else lat.length[c]
                     want = _accepted(limits, lat.dphi[c], length, side[c], swing, prev, first)
                     assert mask[i, c] == want, (prev, first, swing, lat.take(np.array([c])))
+
+
+@pytest.mark.parametrize("spec", [FINE, COARSE])
+def test_after_turns_the_lattice_admits_exactly_what_check_accepts(spec):
+    # the settle rule: a step's turn limit at its length binds the two turns before it
+    limits = StepLimits()
+    lat = build_lattice(limits, 0.3, spec)
+    turns = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, -0.3], [0.256, 0.1], [-0.1, 0.15], [0.2, 0.2]])
+    previous = np.array([0.1, 0.12, 0.145, 0.1, 0.145, 0.11])
+    mask = admissible(lat, previous, limits, turns=turns)
+    pairs = admissible_pairs(lat.take(np.zeros(len(previous), int)), previous, limits, turns=turns)
+    for i, prev in enumerate(previous):
+        for c in range(len(lat)):
+            length = 0.0 if lat.in_place[c] else lat.length[c]
+            side = lat.signed_side("left")[c]
+            want = _accepted(limits, lat.dphi[c], length, side, "left", prev, False, turns[i])
+            assert mask[i, c] == want, (prev, turns[i], lat.take(np.array([c])))
+        want0 = _accepted(limits, lat.dphi[0], lat.length[0], 0.0, "left", prev, False, turns[i])
+        assert pairs[i] == want0
+    # after a 0.3 rad turn no admitted step is longer than full_turn_length; after calm ones
+    # the longest is
+    longest = [lat.length[mask[i] & ~lat.in_place].max() for i in range(len(previous))]
+    assert longest[1] <= limits.full_turn_length and longest[2] <= limits.full_turn_length
+    assert longest[0] == limits.max_length
 
 
 def test_every_built_command_passes_the_static_rules():

@@ -55,13 +55,16 @@ def _linear_model_footsteps(lin, u):
 def test_without_obstacles_the_mpc_walks_onto_the_path_within_the_walkers_limits(backend):
     mpc, limits = _mpc(backend), StepLimits()
     step, t, previous = Footstep(0.0, 0.3, 0.2, "left"), 0.0, FMAP.nominal_length
+    turns: list[float] = []
     for _ in range(40):
         plan = mpc.plan(step, t)
         assert plan.status == Status.OPTIMAL
         dphi, length, side = plan.commands[0]
         swing = "right" if step.side == "left" else "left"
-        limits.check(dphi, length, side, swing, previous)  # raises on a command it refuses
+        # raises on a command it refuses
+        limits.check(dphi, length, side, swing, previous, turns=turns)
         step, t, previous = plan.footsteps[0], t + FMAP.step_time, length
+        turns.insert(0, dphi)
     centre = FMAP.centre(step)
     assert abs(centre[1]) < 5e-3  # the line is y = 0
     assert abs(step.heading) < 5e-3
@@ -71,15 +74,17 @@ def test_without_obstacles_the_mpc_walks_onto_the_path_within_the_walkers_limits
 def test_among_obstacles_every_committed_command_is_one_the_walker_takes():
     mpc, limits = _mpc("clarabel", OBSTACLES), StepLimits()
     step, t, previous, sides = Footstep(0.0, 0.0, 0.0, "left"), 0.0, 0.0, []
+    turns: list[float] = []
     for i in range(25):
-        plan = mpc.plan(step, t, previous_length=previous, step_index=i)
+        plan = mpc.plan(step, t, previous_length=previous, step_index=i, previous_turns=turns)
         if plan.status != Status.OPTIMAL:
             break
         dphi, length, side = plan.commands[0]
         swing = "right" if step.side == "left" else "left"
-        limits.check(dphi, length, side, swing, previous, step=i)
+        limits.check(dphi, length, side, swing, previous, step=i, turns=turns)
         sides.append(side)
         step, t, previous = plan.footsteps[0], t + FMAP.step_time, length
+        turns.insert(0, dphi)
     assert i >= 10  # it planned a while before any infeasible program
     assert max(abs(s) for s in sides) > 1e-3  # near the obstacles it stepped aside
 

@@ -217,16 +217,16 @@ def _kicked_deviation(tracker: str) -> np.ndarray:
 
 
 def test_io_outputs_converge_after_a_kick_at_the_stated_rate():
-    # io mode, measured (0.39 s a step): the deviation peaks at 8.8 mrad 50 ms after the kick,
-    # stays within 0.1 mrad of it for 30 ms (the yaw moment bound holds the stance sole back),
-    # then decays monotonically (1.0 mrad, 11 % of the peak, at 0.25 s; 31 % of it 0.14 s
-    # after it). The servo mode: peak 7.1 mrad, below 1.6 mrad from 0.14 s on. So the io mode's
-    # outputs converge slower than the servo mode's, at the rate stated here.
+    # io mode, measured (0.39 s a step, the stride model identified with the settle rule): the
+    # deviation peaks at 15.6 mrad 60 ms after the kick, then decays monotonically (1.6 mrad,
+    # 10 % of the peak, at 0.25 s; 24 % of it 0.14 s after it). (With the stride model before
+    # it: 8.8 mrad, held within 0.1 mrad for 30 ms, 11 % at 0.25 s.) The servo mode: peak
+    # 7.1 mrad, below 1.6 mrad from 0.14 s on. So the io mode's outputs converge slower than
+    # the servo mode's, at the rate stated here.
     dev = _kicked_deviation("io")
     peak = int(np.argmax(dev))
     assert 0.003 < dev[peak] < 0.02 and peak <= 8
-    assert np.all(dev[peak : peak + 4] > 0.98 * dev[peak])
-    assert np.all(np.diff(dev[peak + 3 :]) < 0)
+    assert np.all(np.diff(dev[peak:]) < 0)
     assert dev[-1] < 0.15 * dev[peak]
     assert dev[peak + 14] < 0.5 * dev[peak]  # halves within 0.14 s of the peak
 

@@ -61,10 +61,12 @@ def test_the_walker_publishes_the_limits_it_enforces(biped):
         previous = 0.0
         for k, (dphi, length, side) in enumerate(commands):
             swing = "right" if k % 2 == 0 else "left"
-            lim.check(float(dphi), float(length), float(side), swing, previous, step=k)
+            turns = commands[k - 1 :: -1, 0] if k else ()
+            lim.check(float(dphi), float(length), float(side), swing, previous, step=k, turns=turns)
             previous = length
-        # and reach both ends of the length range, stops and side steps
-        assert commands[:, 1].max() == lim.max_length
+        # and reach both ends of the length range (the longest after calm turns), stops and
+        # side steps
+        assert make(1000, 5, lim)[:, 1].max() == lim.max_length
         assert commands[:, 1].min() == lim.min_length
         assert (commands[:, 1] == 0).any() and (commands[:, 2] != 0).any()
 

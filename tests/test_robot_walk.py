@@ -28,6 +28,7 @@ from robot.step_map import (
     run_step_commands,
     step_prediction_errors,
     sustained_step_commands,
+    validation_errors,
 )
 from robot.stride import StrideController
 
@@ -182,19 +183,26 @@ def test_footstep_map_bound_record_is_the_tail_level_of_the_identification():
     assert not set(range(25, 49)) & {0, *shipped.record["validation_seeds"]}
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="fresh seed 25 (sustained, steps 71-72) exceeds the 46.9 mm bound with 60.6 and 66.0 "
-    "mm: a stance-foot slip at 0.145 m after +0.30 and +0.26 rad turns; of 19,200 fresh steps "
-    "(seeds 25-48, python -m robot.fresh_seeds) 4 exceed it (README, robot section)",
-)
 def test_footstep_map_bound_holds_on_fresh_seeds(biped):
     # The acceptance check on a bounded subset: seeds 25-26 of both kinds, 1,600 steps that
-    # neither the fit nor the bound saw, none above the bound.
+    # neither the fit nor the bound saw, none above the bound. (Before the settle rule, seed
+    # 25's sustained run slipped to 60.6 and 66.0 mm at 0.145 m after +0.30 and +0.26 rad.)
     result = fresh_seed_errors(biped, (25, 26), 400)
     for kind in SEQUENCES:
         assert result[kind]["regions"]["all"]["n"] == 800
         assert result[kind]["above"] == 0, result[kind]["regions"]["all"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="fresh random seed 47, step 311, exceeds the 47.4 mm bound with 55.5 mm: a stance-foot "
+    "slip on a 0.109 m step after +0.26, +0.20 and +0.14 rad turns the same way (with the settle "
+    "rule; of 19,200 fresh steps, seeds 25-48, python -m robot.fresh_seeds, the one above the "
+    "bound; README, robot section)",
+)
+def test_footstep_map_bound_holds_on_fresh_seed_47(biped):
+    errors, _ = validation_errors(biped, biped.footstep_map, (47,), 400)["random"]
+    assert errors.max() <= biped.footstep_map.error_bound, errors.max()
 
 
 def _held(lim, length: float, turns: list[float]) -> list[tuple[float, float, float]]:

@@ -158,3 +158,73 @@ def test_the_planner_commands_the_fixed_length_and_predicts_with_it():
     dec = nominal.decide(Footstep(0.0, 0.0, 0.0, "left"), 0.0)
     assert dec.length is None and nominal.footstep_map is fmap
     assert dec.next_step == fmap.next(Footstep(0.0, 0.0, 0.0, "left"), dec.dphi)
+
+
+def test_a_side_step_right_after_a_long_step_is_refused_and_one_step_later_accepted():
+    # The rhythm the MuJoCo falls shared: 0.145 m steps alternating with ~0.09 m side steps.
+    lim = StepLimits()
+    with pytest.raises(ParameterError) as err:
+        lim.check(0.0, 0.09, 0.08, "left", 0.145)
+    assert str(err.value) == (
+        "side = 0.08: must be 0 after a step of 0.145 m (side steps only after steps up to "
+        "side_length = 0.1 m)"
+    )
+    lim.check(0.0, 0.09, 0.0, "left", 0.145)  # slowing down first is fine
+    lim.check(0.0, 0.09, 0.08, "left", 0.1)  # and a side step after a step up to side_length
+    lim.check(0.0, -0.01, -0.08, "right", -0.07)
+
+
+def test_the_biped_refuses_a_side_step_after_a_long_step_and_walks_it_after_a_short_one():
+    biped = BipedWalker().biped
+    lim = biped.limits
+
+    def outward() -> float:  # towards the next swing foot, the other one than the stance's
+        stance = biped.gait.steps[biped.gait.k].side
+        return lim.max_side if stance == "right" else -lim.max_side
+
+    for _ in range(lim.first_side_step):
+        biped.walk_step(0.0, length=0.06)
+    for length in (0.12, lim.max_length):  # accelerate within max_length_change
+        biped.walk_step(0.0, length=length)
+    with pytest.raises(ParameterError) as err:
+        biped.walk_step(0.0, length=0.09, side=outward())
+    assert str(err.value) == (
+        f"side = {outward()!r}: must be 0 after a step of 0.145 m (side steps only after steps "
+        "up to side_length = 0.1 m)"
+    )
+    assert biped.walk_step(0.0, length=0.09) is not None
+    assert biped.walk_step(0.0, length=0.09, side=outward()) is not None
+    assert not biped.fallen
+
+
+def test_a_long_step_waits_until_the_two_turns_before_it_are_within_its_turn_limit():
+    # The fresh-seed slips: 0.145 m steps within two steps of 0.26-0.3 rad turns.
+    lim = StepLimits()
+    with pytest.raises(ParameterError) as err:
+        lim.check(0.0, 0.145, 0.0, "left", 0.11, turns=(0.03, 0.256))
+    assert str(err.value) == (
+        "length = 0.145: must be at most 0.1099 m after turns of 0.03, 0.256 rad (the turn "
+        "limit at a step's length, 0.1 rad here, binds the settle_steps = 2 turns before it)"
+    )
+    assert lim.longest_after((0.03, 0.256)) == pytest.approx(0.1099)
+    lim.check(0.0, 0.1099, 0.0, "left", 0.11, turns=(0.03, 0.256))
+    lim.check(0.0, 0.145, 0.0, "left", 0.11, turns=(0.03, 0.1, 0.3))  # the third is past
+    lim.check(0.0, 0.145, 0.0, "left", 0.11, turns=(-0.1, 0.1))
+    assert lim.longest_after(()) == lim.max_length
+    assert lim.turn_limit(lim.longest_after((0.2,))) == pytest.approx(0.2)
+
+
+def test_the_biped_refuses_a_long_step_right_after_a_large_turn():
+    biped = BipedWalker().biped
+    lim = biped.limits
+    biped.walk_step(0.3, length=0.1)
+    assert biped.commanded_turns() == [0.3, 0.0]
+    with pytest.raises(ParameterError) as err:
+        biped.walk_step(0.0, length=0.145)
+    assert str(err.value).startswith("length = 0.145: must be at most 0.1 m after turns of 0.3, ")
+    assert biped.walk_step(0.0, length=0.1) is not None  # one calm step is not yet enough
+    with pytest.raises(ParameterError):
+        biped.walk_step(0.0, length=0.145)
+    assert biped.walk_step(0.0, length=0.1) is not None
+    assert biped.walk_step(0.0, length=lim.max_length) is not None
+    assert not biped.fallen

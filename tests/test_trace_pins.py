@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "0bd0cdb8aee5e26425631bac58d2cdb53c3c34ba80e45d3c24b507b859661ab3",
-        "a4d191e91d7bb7748cf53e40a4682e29c78765829d32b52b9f782d03261b06e3",
+        "af6ffbc154f4589026b54827efb4b23c14353f6ec84ed0c47d30a8556b23a74c",
+        "66b5a9b4ebb43e8c4f662d92ec28cbd03c63e4d64a2992008eb5bc3ea77a9c55",
     ),
     (
         "step",
@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "19225124783e4be07969f7c57c0ea290eb667f9911386f536fec36a0b0b31a33",
-        "e23f186b47292eac1a3fb69048bfa87ecb1bb91678e7db4ba96a56424010c54f",
+        "08b0ee208550530af4f9e09d77a54de64d484e70cb52a537140f6ff2b208fa8c",
+        "27e15e60f5f18360de0075f30afa6366f76ee6b5d6337ec9beb2f56afda3d85d",
     ),
 ]
 

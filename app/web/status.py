@@ -102,6 +102,7 @@ def limits_markdown(limits: StepLimits) -> str:
         f" steps, {lim.fast_turn:g} rad at {lim.max_length:g} m; step length "
         f"[{lim.min_length:g}, {lim.max_length:g}] m, changing <= {lim.max_length_change:g} m"
         f" per step; side step |s| <= {lim.max_side:g} m at |length| <= {lim.side_length:g} m"
+        f" after a step no longer; a step's turn limit binds the {lim.settle_steps} turns before it"
     )
 
 

@@ -116,6 +116,7 @@ class HorizonPlanner:
         """Forget the previous stance, step and plan (the next step is the first)."""
         self._previous: Footstep | None = None
         self._length = 0.0
+        self._turns: tuple[float, ...] = ()  # commanded dphi of the last steps, latest first
         self._decisions = 0
         self._plan: Lattice | None = None
         self._stance: Footstep | None = None
@@ -123,12 +124,28 @@ class HorizonPlanner:
         self._stall = Stall()  # the path progress, for the detour search (horizon_choice)
         self.last: Decision | None = None
 
-    def prime(self, *, previous: Footstep | None, length: float, first: bool) -> None:
+    def prime(
+        self,
+        *,
+        previous: Footstep | None,
+        length: float,
+        first: bool,
+        turns: tuple[float, ...] = (),
+    ) -> None:
         """Resume as if the walker had just taken a step of ``length`` [m] from ``previous``
         (the other foot's footstep; ``first``: no step taken yet, else well after the start:
-        side steps allowed, as ``StepLimits.check`` with ``step=None``)."""
+        side steps allowed, as ``StepLimits.check`` with ``step=None``) after the commanded
+        ``turns`` [rad] (latest first)."""
         self._previous, self._length = previous, float(length)
+        self._turns = tuple(float(t) for t in turns)
         self._decisions = 0 if first else max(self.limits.first_side_step, self._decisions)
+
+    def recent_turns(self) -> np.ndarray:
+        """(S,) the commanded ``dphi`` [rad] of the last ``settle_steps`` steps, latest first
+        (0 for steps not taken: standing)."""
+        out = np.zeros(self.limits.settle_steps)
+        out[: len(self._turns)] = self._turns[: len(out)]
+        return out
 
     def set_config(self, config: PlannerConfig) -> None:
         self.config = config
@@ -317,7 +334,9 @@ class HorizonPlanner:
         previous step length."""
         other = self.other_foot(step)
         here = (step.x, step.y, step.heading)
-        return root(problem, here, (other.x, other.y, other.heading), self._length)
+        return root(
+            problem, here, (other.x, other.y, other.heading), self._length, self.recent_turns()
+        )
 
     def other_foot(self, step: Footstep) -> Footstep:
         """Where the other foot stands: the previous stance if it is plausible, else beside."""
@@ -350,11 +369,18 @@ class HorizonPlanner:
         length = 0.0 if in_place else float(cmds.length[0])
         side = 0.0 if in_place else float(cmds.signed_side(other_side(step.side))[0])
         self.limits.check(
-            dphi, length, side, other_side(step.side), self._length, step=self._decisions
+            dphi,
+            length,
+            side,
+            other_side(step.side),
+            self._length,
+            step=self._decisions,
+            turns=self._turns,
         )
         nxt = next_footstep(self.footstep_map, step, cmds, 0)
         barriers = self.barrier_values(nxt, time + self.footstep_map.step_time)
         self._previous, self._length = step, length
+        self._turns = (dphi, *self._turns)[: self.limits.settle_steps]
         self._stance = step
         self._decisions += 1
         self._edited = False
@@ -400,7 +426,8 @@ class HorizonPlanner:
         last = self.last
         if not self._edited and last is not None and last.plan and last.next_step == step:
             return list(last.plan[1 : 1 + n])
-        names = ("_previous", "_length", "_decisions", "_plan", "last", "_stance", "_edited")
+        names = ("_previous", "_length", "_turns", "_decisions", "_plan", "last", "_stance")
+        names += ("_edited",)
         names += ("_stall",)
         saved = [getattr(self, k) for k in names]
         self._stall = replace(self._stall)  # a copy: the preview's decision updates it

@@ -9,9 +9,10 @@ offset is stored as a magnitude ``>= 0`` and applied towards the swing foot (lef
 
 :func:`build_lattice` gives every command of a grid that the limits accept after *some*
 previous step (the static rules: length range, turn limit at that length, side limits); what
-depends on the stance, the length change from the previous step and "no side step on the first
-step", is the mask :func:`admissible`, vectorized over stances. Together they accept exactly
-what :meth:`StepLimits.check` accepts (``tests/test_lattice.py`` checks every pair).
+depends on the stance (the length change from the previous step, no side step after a long
+one, the settle rule on the turns before, none on the first steps) is the mask
+:func:`admissible`, vectorized over stances. Together they accept exactly what
+:meth:`StepLimits.check` accepts (``tests/test_lattice.py`` checks every pair).
 """
 
 from __future__ import annotations
@@ -178,28 +179,67 @@ STOP = Lattice.of([(0.0, 0.0, 0.0, True)])
 
 
 def admissible(
-    lattice: Lattice, previous: np.ndarray, limits: StepLimits, *, first: bool = False
+    lattice: Lattice,
+    previous: np.ndarray,
+    limits: StepLimits,
+    *,
+    first: bool = False,
+    turns: np.ndarray | None = None,
 ) -> np.ndarray:
     """(M, L) bool: which commands the walker takes after a step of length ``previous`` (M,)
-    [m] (0 after an in-place step; ``first``: the first step from standing, no side step).
+    [m] (0 after an in-place step; ``first``: the first step from standing, no side step);
+    ``turns`` (M, S): the commanded ``dphi`` [rad] of the steps before, most recent first
+    (``settle_steps`` of them count; None: straight ones).
 
-    The length-change rule of :meth:`StepLimits.check`: ``|length - previous| <=
-    max_length_change``, or ``max(max_length_change, restart_change)`` from or to length 0.
-    The static rules hold for every command of :func:`build_lattice`; they are checked here
+    The rules of :meth:`StepLimits.check` on the previous step (:func:`transition_ok`). The
+    static rules hold for every command of :func:`build_lattice`; they are checked here
     too, so a hand-made lattice (a refinement) is masked the same way.
     """
     prev = np.asarray(previous, dtype=float)[:, None]
-    ok = length_change_ok(lattice.length[None, :], prev, limits)
+    ok = transition_ok(lattice.length[None, :], lattice.side[None, :], prev, limits)
+    if turns is not None:
+        ok &= settled(lattice.length[None, :], _worst(turns, limits)[:, None], limits)
     return ok & lattice.static_mask(limits, first)[None, :]
 
 
 def admissible_pairs(
-    lattice: Lattice, previous: np.ndarray, limits: StepLimits, *, first: bool = False
+    lattice: Lattice,
+    previous: np.ndarray,
+    limits: StepLimits,
+    *,
+    first: bool = False,
+    turns: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(L,) bool: command ``c`` after a step of length ``previous[c]`` (the diagonal of
-    :func:`admissible`)."""
-    ok = length_change_ok(lattice.length, np.asarray(previous, dtype=float), limits)
+    """(L,) bool: command ``c`` after a step of length ``previous[c]`` and the turns
+    ``turns[c]`` ((L, S) or None) (the diagonal of :func:`admissible`)."""
+    prev = np.asarray(previous, dtype=float)
+    ok = transition_ok(lattice.length, lattice.side, prev, limits)
+    if turns is not None:
+        ok &= settled(lattice.length, _worst(turns, limits), limits)
     return ok & static_ok(lattice, limits, first=first)
+
+
+def settled(length: np.ndarray, worst: np.ndarray, limits: StepLimits) -> np.ndarray:
+    """Whether a step of ``length`` [m] may follow turns whose largest magnitude over the
+    last ``settle_steps`` is ``worst`` [rad] (broadcast): the turn limit at that length
+    covers them (:meth:`StepLimits.check`)."""
+    return worst <= limits.turn_limits(length) + _TOL
+
+
+def _worst(turns: np.ndarray, limits: StepLimits) -> np.ndarray:
+    """(M,) the largest ``|dphi|`` of each row's last ``settle_steps`` turns ((M, S))."""
+    recent = np.abs(np.asarray(turns, dtype=float))[:, : limits.settle_steps]
+    return recent.max(axis=1) if recent.shape[1] else np.zeros(len(recent))
+
+
+def transition_ok(
+    length: np.ndarray, side: np.ndarray, previous: np.ndarray, limits: StepLimits
+) -> np.ndarray:
+    """Whether a step of ``length`` [m] and side offset ``side`` [m] may follow one of
+    ``previous`` [m] (broadcast): :func:`length_change_ok`, and a side step only after a step
+    of ``|previous| <= side_length``."""
+    calm = (np.abs(side) <= _TOL) | (np.abs(previous) <= limits.side_length + _TOL)
+    return length_change_ok(length, previous, limits) & calm
 
 
 def length_change_ok(length: np.ndarray, previous: np.ndarray, limits: StepLimits) -> np.ndarray:

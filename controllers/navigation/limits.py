@@ -15,6 +15,7 @@ message naming the limit, never clamped.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,8 +33,9 @@ LIMIT_FIELDS: dict[str, tuple[str, str]] = {
     "max_length_change": ("m", "largest change of the length from one step to the next"),
     "restart_change": ("m", "the same, from or to length 0"),
     "max_side": ("m", "largest |side| offset, towards the swing foot only"),
-    "side_length": ("m", "side steps only at |length| up to this"),
+    "side_length": ("m", "side steps only at |length| up to this, after a step up to this"),
     "side_turn": ("rad", "side steps only with |dphi| up to this"),
+    "settle_steps": ("steps", "a step's turn limit binds the turns of this many steps before it"),
     "first_side_step": ("steps", "no side step before this step from standing, 0 the first"),
     "command_deadline": ("s", "latest time after a touchdown a command sets the next footstep"),
 }
@@ -73,10 +75,19 @@ class StepLimits:
             side steps on the second or third gave map errors of 47-184 mm (none above 31 mm
             from the fourth on; 48 starts).
         side_length: side steps only at ``|length| <= side_length`` [m] (fast side steps with
-            turns fell, 1 run in 24).
+            turns fell, 1 run in 24), and only after a step of ``|length| <= side_length``:
+            a side step right after a longer one slipped the stance foot and fell (the three
+            MuJoCo falls of the planner sweeps, sessions 4-5, all alternated 0.145 m steps with
+            ~0.09 m side steps of 0.08 m).
         side_turn: side steps only with ``|dphi| <= side_turn`` [rad]: with larger turns the
             one-step map error reached 37-38 mm (all other steps: 30 mm at most; 0.2 rad: 27 mm;
             9,600 held-out steps).
+        settle_steps: a step's turn limit at its length binds the turns of this many steps
+            before it too: a long step comes only after the turning has settled. Without it
+            the stance foot yaw-slipped on 0.12-0.145 m steps taken within two steps of
+            0.2-0.3 rad turns: 4 of 19,200 fresh steps (seeds 25-48) at 59-67 mm map error,
+            9 of 39,200 (seeds 0-48) above 40 mm; a rule over the two steps before excludes
+            4.5 % of random steps and covers all 4 (one step before: 2 of the 4).
         command_deadline: latest time after a touchdown [s] a command still sets the next
             footstep; later ones apply from the following touchdown on. The swing foot lifts
             after the double support (0.09 s), and the ZMP preview then sees the footstep
@@ -99,6 +110,7 @@ class StepLimits:
     side_turn: float = 0.2
     command_deadline: float = 0.06
     first_side_step: int = 3
+    settle_steps: int = 2
 
     def __post_init__(self) -> None:
         for name in (
@@ -133,6 +145,12 @@ class StepLimits:
             "must be an integer in [0, 100]",
         )
         check(
+            isinstance(self.settle_steps, int) and 0 <= self.settle_steps <= 10,
+            "StepLimits.settle_steps",
+            self.settle_steps,
+            "must be an integer in [0, 10]",
+        )
+        check(
             self.fast_turn <= self.max_turn,
             "StepLimits.fast_turn",
             self.fast_turn,
@@ -158,6 +176,16 @@ class StepLimits:
         fast = self.max_turn + frac * (self.fast_turn - self.max_turn)
         return np.where(length <= full, self.max_turn, fast)
 
+    def longest_after(self, turns: Sequence[float]) -> float:
+        """The longest step length [m] whose turn limit covers every one of the last
+        ``settle_steps`` of ``turns`` (the commanded ``dphi`` of the steps before, most recent
+        first) [rad]; ``max_length`` after none or straight ones."""
+        worst = max((abs(t) for t in turns[: self.settle_steps]), default=0.0)
+        if worst <= self.fast_turn:
+            return self.max_length
+        frac = (self.max_turn - worst) / (self.max_turn - self.fast_turn)
+        return self.full_turn_length + max(0.0, frac) * (self.max_length - self.full_turn_length)
+
     def check(
         self,
         dphi: float,
@@ -167,10 +195,13 @@ class StepLimits:
         previous: float,
         *,
         step: int | None = None,
+        turns: Sequence[float] = (),
     ) -> None:
         """Refuse (``ParameterError`` naming the limit) a command for the step whose swing foot
         is ``swing``, after a step of length ``previous`` [m]; ``step``: its index from
-        standing (0 the first; ``None``: well after the start, see ``first_side_step``)."""
+        standing (0 the first; ``None``: well after the start, see ``first_side_step``);
+        ``turns``: the commanded ``dphi`` [rad] of the steps before, most recent first (the
+        first ``settle_steps`` count)."""
         tol = 1e-9
         check(math.isfinite(dphi), "dphi", dphi, "must be finite or None")
         check(math.isfinite(length), "length", length, "must be finite")
@@ -195,6 +226,15 @@ class StepLimits:
             f"{self.restart_change} from or to length 0)",
         )
         turn = self.turn_limit(length)
+        recent = [float(t) for t in turns[: self.settle_steps]]
+        check(
+            all(abs(t) <= turn + tol for t in recent),
+            "length",
+            length,
+            f"must be at most {self.longest_after(recent):.4g} m after turns of "
+            f"{', '.join(f'{t:.4g}' for t in recent)} rad (the turn limit at a step's length, "
+            f"{turn:.4g} rad here, binds the settle_steps = {self.settle_steps} turns before it)",
+        )
         check(
             abs(dphi) <= turn + tol,
             "dphi",
@@ -215,6 +255,13 @@ class StepLimits:
             side,
             f"must be 0 at length {length:.4g} m (side steps up to side_length = "
             f"{self.side_length} m)",
+        )
+        check(
+            abs(side) <= tol or abs(previous) <= self.side_length + tol,
+            "side",
+            side,
+            f"must be 0 after a step of {previous:.4g} m (side steps only after steps up to "
+            f"side_length = {self.side_length} m)",
         )
         check(
             abs(side) <= tol or abs(dphi) <= self.side_turn + tol,

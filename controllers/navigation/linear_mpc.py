@@ -16,8 +16,11 @@ footstep ``p_{j+1}`` lands at ``t_{j+1} = time + (j + 1) step_time``.
 - Limits (:class:`StepLimits`): boxes, the turn limit as two linear rows per side, the length
   change as linear rows (``restart_change`` only from a stop: an inner approximation), side
   steps towards the swing foot only, and only where the reference comes within ``side_zone``
-  of an obstacle (then the length is capped at ``side_length``: the walker's rule "side steps
-  only on short steps" is not convex, so the mode is taken from the reference).
+  of an obstacle (then the length of that step and of the one before it is capped at
+  ``side_length``: the walker's rule "side steps only on and after short steps" is not
+  convex, so the mode is taken from the reference); the settle rule (a step's turn limit at
+  its length binds the turns of the ``settle_steps`` before it) as linear rows within the
+  plan and as a cap on the length of its first steps after the turns before it.
 - Safety: one linear D-CBF row per obstacle per step, ``h(p_{j+1}) >= (1 - gamma) h(p_j)``
   (eq. 30 along the horizon) with ``h(p) = dist(p, E(t)) - radius`` linearized about the
   reference footstep (gradient: the outward normal, :func:`distance.distance_and_normal`),
@@ -45,7 +48,13 @@ from controllers.navigation.barrier import EllipseBarrier
 from controllers.navigation.distance import distance_and_normal, signed_distance
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.linear_mpc_qp import Linearization, MpcConfig, MpcSetup, solve_condensed
+from controllers.navigation.linear_mpc_qp import (
+    SETTLE_MARGIN,
+    Linearization,
+    MpcConfig,
+    MpcSetup,
+    solve_condensed,
+)
 from controllers.navigation.map_check import rollout
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
@@ -121,6 +130,7 @@ class LinearMpcDcbf:
         self.path = path
         self.tracker = path.tracker()
         self._previous: np.ndarray | None = None
+        self._turns: tuple[float, ...] = ()  # first commands' dphi, latest first
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = tuple(obstacles)
@@ -136,6 +146,7 @@ class LinearMpcDcbf:
         """Forget the previous plan and the progress along the path."""
         self.tracker.reset()
         self._previous = None
+        self._turns = ()
 
     def h(self, point: np.ndarray, t: float) -> np.ndarray:
         """(K,) true barrier ``dist(p, E_i(t)) - radius`` [m] at a (2,) point."""
@@ -159,9 +170,11 @@ class LinearMpcDcbf:
         *,
         previous_length: float,
         step_index: int | None = None,
+        previous_turns: Sequence[float] = (),
     ) -> Linearization:
         """The program's data at stance ``step``, time ``time`` [s], about the (N, 3)
-        ``reference`` commands; the tracker must be at this stance already."""
+        ``reference`` commands; the tracker must be at this stance already.
+        ``previous_turns``: the commanded ``dphi`` [rad] of the steps before, latest first."""
         fmap, lim, cfg = self.footstep_map, self.limits, self.config
         ref = np.asarray(reference, dtype=float).reshape(cfg.horizon, 3)
         n, k = len(ref), len(self.obstacles)
@@ -197,10 +210,18 @@ class LinearMpcDcbf:
         side_ok = near < cfg.side_zone
         if step_index is not None:  # no side step before first_side_step from standing
             side_ok &= step_index + np.arange(n) >= lim.first_side_step
+        # a side step only after a step up to side_length: the first one after the stance's
+        # own step, the others by capping the step before each side step
+        side_ok[0] &= abs(previous_length) <= lim.side_length + 1e-9
+        l_hi = np.where(side_ok | np.append(side_ok[1:], False), lim.side_length, lim.max_length)
+        # the settle rule on the turns taken before the plan (those within it are rows)
+        for j in range(min(n, lim.settle_steps)):
+            cap = lim.longest_after(previous_turns[: lim.settle_steps - j])
+            if cap < lim.max_length:  # kept inside by SETTLE_MARGIN (see there)
+                l_hi[j] = min(l_hi[j], cap - SETTLE_MARGIN)
         toward = np.array([-1.0 if s.side == "left" else 1.0 for s in stance])  # swing side
         s_lo = np.where(side_ok & (toward < 0), -lim.max_side, 0.0)
         s_hi = np.where(side_ok & (toward > 0), lim.max_side, 0.0)
-        l_hi = np.where(side_ok, lim.side_length, lim.max_length)
         change0 = (
             max(lim.max_length_change, lim.restart_change)
             if abs(previous_length) <= 1e-9
@@ -220,13 +241,15 @@ class LinearMpcDcbf:
         previous_length: float | None = None,
         step_index: int | None = None,
         reference: np.ndarray | None = None,
+        previous_turns: Sequence[float] | None = None,
     ) -> MpcPlan:
         """Plan N steps from touchdown ``step`` at ``time`` [s]; ``previous_length`` [m] is the
         step just taken (None: this planner's last first step, or the nominal length);
         ``step_index``: the next step's index from standing (0 the first; None: well after
         the start), for the walker's ``first_side_step``. ``reference`` (N, 3): the
         commands to linearize about instead of the shifted previous plan (e.g. this stance's
-        last solution: one more sequential-QP iteration)."""
+        last solution: one more sequential-QP iteration). ``previous_turns``: the commanded
+        ``dphi`` [rad] of the steps before, latest first (None: this planner's first steps)."""
         t0 = _time.perf_counter()
         fmap = self.footstep_map
         self.tracker.update(fmap.centre(step))
@@ -242,8 +265,14 @@ class LinearMpcDcbf:
             ref = self.nominal()
         else:  # the previous plan shifted by one step, its last command repeated
             ref = np.vstack((self._previous[1:], self._previous[-1:]))
+        turns = self._turns if previous_turns is None else tuple(previous_turns)
         lin = self.linearize(
-            step, time, ref, previous_length=previous_length, step_index=step_index
+            step,
+            time,
+            ref,
+            previous_length=previous_length,
+            step_index=step_index,
+            previous_turns=turns,
         )
         if self.backend == "cvxpy":
             status, u, objective = self._cvxpy_program().solve(lin)
@@ -253,6 +282,7 @@ class LinearMpcDcbf:
             self._previous = None
             return MpcPlan(status, None, (), math.nan, _time.perf_counter() - t0, lin)
         self._previous = u
+        self._turns = (float(u[0, 0]), *turns)[: self.limits.settle_steps]
         feet = tuple(rollout(fmap, step, u))
         return MpcPlan(status, u, feet, objective, _time.perf_counter() - t0, lin)
 

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from controllers.navigation.linear_mpc_qp import SETTLE_MARGIN
 from controllers.results import Status
 
 
@@ -69,6 +70,11 @@ class CvxpyMpcProgram:
         ]  # fmt: skip
         if n > 1:
             cons.append(cp.abs(cp.diff(length)) <= lim.max_length_change)
+        for lag in range(1, min(lim.settle_steps, n - 1) + 1):  # the turns lag steps before
+            cons.append(
+                cp.abs(dphi[:-lag])
+                <= lim.max_turn + slope * (length[lag:] - lim.full_turn_length) - SETTLE_MARGIN
+            )
         if k:
             nx, ny, off = param("nx", (n, k)), param("ny", (n, k)), param("off", (n, k))
             h0 = param("h0", k)

@@ -21,6 +21,11 @@ from controllers.navigation.limits import StepLimits
 from controllers.rates import check_gamma
 from controllers.results import Status
 
+SETTLE_MARGIN = 1e-6
+"""[m] (and [rad] in its rows) how far inside the settle rule's length cap the program keeps
+its steps: the solvers meet their rows to ~1e-9, and a length 1e-9 over the cap costs
+~4.4e-9 rad of the turn limit, more than the 1e-9 the walker's check grants."""
+
 
 @dataclass(frozen=True)
 class MpcConfig:
@@ -247,6 +252,10 @@ def solve_condensed(setup: MpcSetup, lin: Linearization):
         (length[1:] - length[:-1], np.full(n - 1, lim.max_length_change)),
         (length[:-1] - length[1:], np.full(n - 1, lim.max_length_change)),
     ]
+    for lag in range(1, min(lim.settle_steps, n - 1) + 1):  # the turns lag steps before
+        inner = turn_rhs[lag:] - SETTLE_MARGIN  # (rad here: the same small margin)
+        rows.append((dphi[:-lag] - slope * length[lag:], inner))
+        rows.append((-dphi[:-lag] - slope * length[lag:], inner))
     if k:
         hmat, hv = barrier_rows(setup, lin, m)
         shifted = np.vstack((np.zeros((k, 3 * n)), hmat[:-k]))

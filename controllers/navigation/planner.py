@@ -68,6 +68,8 @@ class NavigationPlanner:
         """the map the footsteps are predicted with: the walker's, at this step's length"""
         self._walker_map = footstep_map
         self._previous_length = 0.0  # [m] of the last decision (standing: 0)
+        self._turns: tuple[float, ...] = ()  # commanded dphi of the last steps, latest first
+        self._steps = 0  # decisions since standing
         self.limits = limits
         self._horizon: HorizonPlanner | None = None
         self.set_path(path)
@@ -79,7 +81,7 @@ class NavigationPlanner:
         """Forget the progress along the path (the last step's length and the horizon
         planner's previous plan)."""
         self._tracker.reset()
-        self._previous_length = 0.0
+        self._previous_length, self._turns, self._steps = 0.0, (), 0
         if self._horizon is not None:
             self._horizon.reset()
 
@@ -121,6 +123,11 @@ class NavigationPlanner:
                     obstacles=self.obstacles,
                     path=self.path,
                 )
+                # from the paper mode mid-run: the walker's rules on the previous steps hold
+                first = self.limits is None or self._steps < self.limits.first_side_step
+                self._horizon.prime(
+                    previous=None, length=self._previous_length, first=first, turns=self._turns
+                )
             else:
                 self._horizon.set_config(config)
         else:
@@ -133,6 +140,9 @@ class NavigationPlanner:
         length = self.config.step_length
         if length is not None and self.limits is not None:
             length = self.limits.reachable(self._previous_length, length)
+            # a long step only once the turns before it are within its turn limit (never
+            # below the previous length: that step met the same rule)
+            length = min(length, self.limits.longest_after(self._turns))
         self.footstep_map = self._walker_map.at_length(length)
         return length
 
@@ -239,7 +249,9 @@ class NavigationPlanner:
             "position and heading must be finite",
         )
         if self._horizon is not None:
-            return self._horizon.decide(step, time, self._tracker)
+            dec = self._horizon.decide(step, time, self._tracker)
+            self._remember(dec.dphi, 0.0 if dec.stop or dec.length is None else dec.length)
+            return dec
         self._plan_length()
         fmap, bar = self.footstep_map, self._barrier
         centre = fmap.centre(step)
@@ -295,7 +307,7 @@ class NavigationPlanner:
     ) -> Decision:
         barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
         length = None if self.config.step_length is None else self.footstep_map.nominal_length
-        self._previous_length = 0.0 if stop or length is None else length
+        self._remember(dphi, 0.0 if stop or length is None else length)
         return Decision(
             dphi=float(dphi),
             d=float(d),
@@ -312,6 +324,14 @@ class NavigationPlanner:
             **common,
         )
 
+    def _remember(self, dphi: float, length: float) -> None:
+        """Keep what the walker's rules on the previous steps read: the step's ``length``
+        [m] and the commanded turns [rad] (``StepLimits.settle_steps``)."""
+        keep = 0 if self.limits is None else self.limits.settle_steps
+        self._previous_length = float(length)
+        self._turns = (float(dphi), *self._turns)[:keep]
+        self._steps += 1
+
     def preview(self, step: Footstep, time: float, n: int) -> list[Footstep]:
         """Up to ``n`` footsteps planned ahead on the footstep map (fewer if the path ends);
         the planner's own state (the tracker) is left as it was. In horizon mode: the
@@ -323,6 +343,7 @@ class NavigationPlanner:
         # copy saves it without copying the path's tables
         saved = copy.copy(self._tracker)
         saved_length, saved_map = self._previous_length, self.footstep_map
+        saved_turns, saved_steps = self._turns, self._steps
         out: list[Footstep] = []
         try:
             for _ in range(n):
@@ -334,6 +355,7 @@ class NavigationPlanner:
         finally:
             self._tracker = saved
             self._previous_length, self.footstep_map = saved_length, saved_map
+            self._turns, self._steps = saved_turns, saved_steps
         return out
 
 

@@ -80,7 +80,7 @@ def advance(
     ok: np.ndarray | None = None,
 ) -> tuple[Stances, np.ndarray, np.ndarray, np.ndarray | None]:
     """Each ``parents[pidx[c]]`` (stance foot ``side``) a step further with the command whose
-    :class:`Moves` terms are ``moves[:, c]`` ((8, C)) at depth ``depth`` (1 = the first step);
+    :class:`Moves` terms are ``moves[:, c]`` ((9, C)) at depth ``depth`` (1 = the first step);
     ``command`` (C,) the commands' indices in their lattice, ``ok`` (C,) bool marks the commands
     the walker takes (False: :data:`REFUSED`). Returns the new stances, their walking
     centres' ``x``, ``y`` (C,) [m] and the route field's detour there (C,) [m] where the early
@@ -137,6 +137,9 @@ def advance(
         oy=py,
         oh=ph,
         length=length,
+        turns=np.column_stack((moves[8], parents.turns[pidx, :-1]))
+        if parents.turns.shape[1]
+        else parents.turns[pidx],
         bar=bar,
         other_bar=parents.bar[pidx],
         cost=parents.cost[pidx] + stage,
@@ -331,11 +334,12 @@ def beam_search(
         first = problem.step_index + depth - 1 < lim.first_side_step
         if last:  # terminal: a step in place from every last stance (a stance it holds)
             lat = STOP
-            ok = admissible(STOP, parents.length, lim)[:, 0]
+            ok = admissible(STOP, parents.length, lim, turns=parents.turns)[:, 0]
             pidx, cidx = np.arange(len(parents)), np.zeros(len(parents), int)
         else:
             lat = lattices[0] if depth == 1 else lattices[1]
-            pidx, cidx = np.nonzero(admissible(lat, parents.length, lim, first=first))
+            mask = admissible(lat, parents.length, lim, first=first, turns=parents.turns)
+            pidx, cidx = np.nonzero(mask)
             ok = None
         moves = Moves.of(lat, fmap, w).terms[:, cidx]
         kids, cx, cy, far = advance(problem, parents, side, pidx, moves, depth, cidx, ok)

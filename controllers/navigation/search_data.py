@@ -145,6 +145,7 @@ class Stances:
     oy: np.ndarray
     oh: np.ndarray
     length: np.ndarray
+    turns: np.ndarray  # (M, S) commanded dphi of the last S = settle_steps steps, latest first
     bar: np.ndarray  # (M, K) stance foot's capped barrier
     other_bar: np.ndarray  # (M, K) the other foot's
     cost: np.ndarray
@@ -243,9 +244,10 @@ def step_tier(unsafe: np.ndarray, decays: np.ndarray) -> np.ndarray:
 class Moves:
     """The terms of a step with each command of a lattice that do not depend on the stance
     (computed once per lattice and map: the search gathers them by command instead of
-    recomputing them for every stance). ``terms`` (8, L): forward advance [m], heading change
+    recomputing them for every stance). ``terms`` (9, L): forward advance [m], heading change
     (gain x dphi) [rad], heading bias [rad], lateral offset from a left / right stance [m],
-    step length [m], turn cost and side cost [m] (:class:`Weights`)."""
+    step length [m], turn cost and side cost [m] (:class:`Weights`), and the commanded
+    ``dphi`` [rad] (what the walker's ``settle_steps`` rule remembers)."""
 
     terms: np.ndarray
 
@@ -274,7 +276,8 @@ class Moves:
         rows.append(np.where(place, 0.0, cmds.length))
         rows.append(w.turn * np.abs(cmds.dphi))
         rows.append(w.side * cmds.side**2)  # (the sign of the offset squares away)
-        return Moves(np.array(rows, float).reshape(8, len(cmds)))
+        rows.append(cmds.dphi)
+        return Moves(np.array(rows, float).reshape(9, len(cmds)))
 
 
 def root(
@@ -282,9 +285,11 @@ def root(
     stance: tuple[float, float, float],
     other: tuple[float, float, float],
     length: float,
+    turns: np.ndarray,
 ) -> Stances:
     """The one-sequence batch at the current stance (``(x, y, heading)``), with the other
-    foot where it stands and the previous step's ``length`` [m]."""
+    foot where it stands, the previous step's ``length`` [m] and the commanded ``turns``
+    (S,) [rad] of the steps before, latest first (``StepLimits.settle_steps`` of them)."""
     t, cov, cap = problem.table, problem.cover, problem.cap
     a = [np.array([v], float) for v in (*stance, *other)]
     bar = sole_values(a[0], a[1], a[2], t, t.centres[0], problem.grow_sole[0], cov, cap)
@@ -292,6 +297,7 @@ def root(
     return Stances(
         *a,
         length=np.array([float(length)]),
+        turns=np.asarray(turns, dtype=float).reshape(1, problem.limits.settle_steps),
         bar=bar,
         other_bar=obar,
         cost=np.zeros(1),

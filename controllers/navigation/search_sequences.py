@@ -19,7 +19,7 @@ import numpy as np
 from controllers.angles import wrap
 from controllers.navigation.cover import sole_values, swing_values
 from controllers.navigation.footstep_map import Side, other_side
-from controllers.navigation.lattice import STOP, Lattice, length_change_ok, static_ok
+from controllers.navigation.lattice import STOP, Lattice, settled, static_ok, transition_ok
 from controllers.navigation.search_data import (
     NO_VIOLATION,
     REFUSED,
@@ -47,16 +47,23 @@ def evaluate_layers(
     fmap, w, lim, t = problem.fmap, problem.weights, problem.limits, problem.table
     n, depths = len(sequences[0]), len(sequences)
     allc = Lattice.concat(*sequences)  # (J n,), depth-major
-    terms = Moves.of(allc, fmap, w).terms.reshape(8, depths, n)
+    terms = Moves.of(allc, fmap, w).terms.reshape(9, depths, n)
     length = terms[5]
-    # admissible: the walker's static rules, then the length change from the previous step
+    # admissible: the walker's static rules, then its rules on the previous step
     first = problem.step_index + np.arange(depths) < lim.first_side_step
     ok = static_ok(allc, lim).reshape(depths, n)
     if first.any():
         ok = np.where(first[:, None], static_ok(allc, lim, first=True).reshape(depths, n), ok)
     root0 = np.zeros(n, int)
     prev = np.vstack((start.length[root0][None, :], length[:-1]))
-    ok &= length_change_ok(allc.length.reshape(depths, n), prev, lim)
+    ok &= transition_ok(allc.length.reshape(depths, n), allc.side.reshape(depths, n), prev, lim)
+    # the settle rule: each step's turn limit covers the commanded turns of the steps before
+    # (the root's remembered ones, oldest first, then the sequence's own)
+    mem = lim.settle_steps
+    if mem:
+        turns = np.vstack((start.turns[root0][:, ::-1].T, terms[8]))  # (mem + depths, n)
+        worst = np.stack([np.abs(turns[j : j + mem]).max(axis=0) for j in range(depths)])
+        ok &= settled(allc.length.reshape(depths, n), worst, lim)
     bad = np.logical_or.accumulate(~ok, axis=0)
     # the footholds and their walking centres' progress, step by step
     x, y, h = (np.empty((depths + 2, n)) for _ in range(3))  # rows: other foot, root, steps
@@ -153,6 +160,7 @@ def evaluate_layers(
             oy=y[j + 1],
             oh=h[j + 1],
             length=length[j],
+            turns=turns[j + 1 : j + 1 + mem][::-1].T if mem else start.turns[root0],
             bar=bars[j + 2],
             other_bar=bars[j + 1],
             cost=cost[j],
