@@ -78,6 +78,7 @@ def walk(
     step, t = start, 0.0
     other = fmap.next(start, 0.0, stop=True)  # the other foot stands beside the first
     prev_len, index = 0.0, 0  # the step's index from standing (StepLimits.first_side_step)
+    turns: list[float] = []  # the commanded turns, latest first (StepLimits.settle_steps)
     for o in obstacles:
         out.sole = min(out.sole, sole_distance(o, start, 0.0), sole_distance(o, other, 0.0))
     for _ in range(steps):
@@ -88,7 +89,9 @@ def walk(
             break
         length = 0.0 if dec.stop else (fmap.nominal_length if dec.length is None else dec.length)
         try:
-            LIMITS.check(dec.dphi, length, dec.side, other_side(step.side), prev_len, step=index)
+            LIMITS.check(
+                dec.dphi, length, dec.side, other_side(step.side), prev_len, step=index, turns=turns
+            )
         except ParameterError as err:  # recorded: the test fails on it
             out.refused.append(str(err))
         if dec.stop:
@@ -109,5 +112,6 @@ def walk(
             out.first_contact = len(out.decisions) - 1
         other, step, t = step, nxt, t1
         prev_len, index = length, index + 1
+        turns.insert(0, dec.dphi)
         out.steps.append(step)
     return out

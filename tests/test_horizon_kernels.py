@@ -34,7 +34,7 @@ from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.route import RouteField
 from controllers.navigation.search import beam_search, evaluate, evaluate_groups
-from controllers.navigation.search_data import hold_check
+from controllers.navigation.search_hold import hold_check
 from controllers.navigation.search_obstacles import body_values, layer_keep
 
 FMAP = FootstepMap(error_bound=0.01)

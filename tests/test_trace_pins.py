@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "af6ffbc154f4589026b54827efb4b23c14353f6ec84ed0c47d30a8556b23a74c",
-        "66b5a9b4ebb43e8c4f662d92ec28cbd03c63e4d64a2992008eb5bc3ea77a9c55",
+        "7d4c3c8a498f26039c9ea646a15ec1c942f3d3acf800b88051e27c930d28b290",
+        "2ff1e80ac7b4b316c5a04351ead407598d431d3fdb02c9ae05be4bddd0deec99",
     ),
     (
         "step",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.navigation.footstep_map import Side, other_side
 from controllers.navigation.lattice import FINE, STOP, Lattice
 from controllers.navigation.limits import StepLimits
 
@@ -16,11 +17,14 @@ REFINE = (5, 3)
 """The refinement grid: headings and lengths about the lattice optimum's first command."""
 
 
-def known_candidates(plan: Lattice | None, n: int) -> tuple[list[Lattice], dict[str, int]]:
+def known_candidates(
+    plan: Lattice | None, n: int, escapes: list[Lattice] | None = None
+) -> tuple[list[Lattice], dict[str, int]]:
     """Sequences known before the search (evaluated alongside it): the previous ``plan``
     shifted by one step and closed by a step in place (``"warm"``: for static obstacles again
-    a safe plan, docs/fidelity.md), and holding in place (``"hold"``). Returns them by depth
-    and their rows by name."""
+    a safe plan, docs/fidelity.md), holding in place (``"hold"``) and the ``escapes``
+    (:func:`escape_candidates`, ``"escape"`` the first of them). Returns them by depth and
+    their rows by name."""
     rows: list[Lattice] = []
     names: dict[str, int] = {}
     if plan is not None and len(plan) == n + 1:
@@ -28,7 +32,51 @@ def known_candidates(plan: Lattice | None, n: int) -> tuple[list[Lattice], dict[
         rows.append(Lattice.concat(plan.take(np.arange(1, n + 1)), STOP))
     names["hold"] = len(rows)
     rows.append(Lattice.concat(*([STOP] * (n + 1))))
+    if escapes:
+        names["escape"] = len(rows)
+        rows += escapes
     return by_depth(rows, n), names
+
+
+def escape_candidates(
+    limits: StepLimits, n: int, previous: float, dphi_max: float, swing: Side
+) -> list[Lattice]:
+    """Ways out of a moving obstacle's path, ``n`` steps each and a terminal step in place,
+    from a stance after a step of length ``previous`` [m] whose next swing foot is ``swing``:
+    side steps towards either side (slowing to a stop first, a side step of ``max_side`` each
+    time that side's foot swings), turning away to either side by ``dphi_max`` [rad] for three
+    steps and walking on at ``full_turn_length``, and backing off at ``min_length``, each
+    length approached within the walker's length change (``StepLimits.reachable``). The
+    beam's lattice holds these too, but its pruning ranks by path progress and keeps few that
+    leave the path; a command the walker refuses from this stance makes its sequence refused
+    when evaluated."""
+    turn = min(dphi_max, limits.max_turn)
+    walk = min(limits.full_turn_length, limits.max_length)
+    out = []
+    for toward in ("left", "right"):
+        cmds, prev, foot = [], previous, swing
+        for _ in range(n):
+            if abs(prev) > 1e-12:  # slow to a stop first
+                prev = limits.reachable(prev, 0.0)
+                cmds.append((0.0, prev, 0.0, prev == 0.0))
+            elif foot == toward:
+                cmds.append((0.0, 0.0, limits.max_side, False))
+            else:
+                cmds.append((0.0, 0.0, 0.0, True))
+            foot = other_side(foot)
+        out.append(cmds)
+    for sign in (1.0, -1.0):
+        cmds, prev = [], previous
+        for j in range(n):
+            prev = limits.reachable(prev, walk)
+            cmds.append((sign * turn if j < 3 else 0.0, prev, 0.0, False))
+        out.append(cmds)
+    cmds, prev = [], previous
+    for _ in range(n):
+        prev = limits.reachable(prev, limits.min_length)
+        cmds.append((0.0, prev, 0.0, False))
+    out.append(cmds)
+    return [Lattice.concat(Lattice.of(c), STOP) for c in out]
 
 
 def refinements(

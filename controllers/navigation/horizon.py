@@ -42,7 +42,7 @@ from controllers.navigation.body_cover import (
     BodyGeometry,
     BodyMotion,
 )
-from controllers.navigation.candidates import known_candidates, refinements
+from controllers.navigation.candidates import escape_candidates, known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
 from controllers.navigation.cover import ObstacleArrays, ObstacleTable, SoleCover
@@ -221,7 +221,12 @@ class HorizonPlanner:
         self._stall.update(here.progress)
         problem = self.build_problem(step, time, here.progress, error=here.error)
         start = self.start(problem, step)
-        ride, names = known_candidates(self._plan, n)
+        escapes = None
+        if problem.table.moving.any():  # ways out of a mover's path (search_hold)
+            escapes = escape_candidates(
+                self.limits, n, self._length, cfg.dphi_max, other_side(step.side)
+            )
+        ride, names = known_candidates(self._plan, n, escapes)
         result, _ = beam_search(problem, start, step.side, self._lattices, cfg.beam)
         post, post_names = refinements(
             result.commands(), n, self._lattices[0], self.limits, cfg.dphi_max
@@ -302,6 +307,7 @@ class HorizonPlanner:
                 self._half_width(),
                 path=self.path,
             )
+        ends = local.point_at(np.array([s0, s0 + 0.1]))  # the path's direction here
         return Problem(
             fmap=fmap,
             limits=lim,
@@ -321,6 +327,7 @@ class HorizonPlanner:
             half_width=self._half_width(),
             body=self.body,
             statics=None if self.body is None else StaticBody.of(table, sole, swing),
+            direction=float(np.arctan2(*(ends[1] - ends[0])[::-1])),
         )
 
     def _half_width(self) -> float:

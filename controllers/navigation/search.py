@@ -58,11 +58,11 @@ from controllers.navigation.search_data import (
     Weights,
     beyond,
     early_reward,
-    hold_check,
     root,
     stage_cost,
     step_tier,
 )
+from controllers.navigation.search_hold import hold_check
 from controllers.navigation.search_obstacles import body_values, layer_keep
 from controllers.navigation.search_sequences import evaluate_layers
 

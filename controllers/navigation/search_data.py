@@ -9,7 +9,7 @@ Tiers (best first): :data:`DECAYING` (every step safe and decaying), :data:`SAFE
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -17,7 +17,6 @@ from controllers.navigation.body_cover import BodyCover
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
-from controllers.navigation.horizon_growth import layer_obstacles
 from controllers.navigation.lattice import Lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
@@ -99,6 +98,7 @@ class Problem:
     hold: int = 0
     half_width: float = 0.0  # [m] the robot's half width about its walking centre
     body: BodyCover | None = None  # the body between the feet (None: soles and swings only)
+    direction: float = 0.0  # [rad] the path's direction at the robot (a mover's lane reads it)
     statics: StaticBody | None = None  # the body's obstacles, if the same at every depth
 
 
@@ -338,63 +338,6 @@ def beyond(problem: Problem, centre: np.ndarray, depth: int) -> np.ndarray:
         gap = np.hypot(px - u * d[None, :, 0], py - u * d[None, :, 1])
         out += np.maximum(r[None, :] - gap, 0.0).sum(axis=1)
     return out
-
-
-def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
-    """``st`` with the stance it ends in held (stepping in place) for ``problem.hold`` more
-    steps checked against the moving obstacles' predicted motion: a plan must not end where a
-    moving obstacle is headed (an unsafe held step makes a safe plan :data:`HELD_UNSAFE`, its
-    depth the violation's). Not a safety condition: the plan is re-made at every step."""
-    t = problem.table
-    moving = t.moving
-    if problem.hold <= 0 or not moving.any() or not len(st):
-        return st
-    m, h = len(st), problem.hold
-    feet_x, feet_y = np.concatenate((st.x, st.ox)), np.concatenate((st.y, st.oy))
-    feet_h = np.concatenate((st.h, st.oh))
-    steps = depth + 1 + np.arange(h)  # the held steps' depths
-    near = layer_obstacles(  # (the obstacles far from every held foot read the cap)
-        t,
-        steps,
-        (feet_x, feet_y),
-        grow_sole=problem.grow_sole[steps],
-        grow_swing=problem.grow_swing[steps],
-        cover=problem.cover,
-        body_reach=0.0,
-        cap=problem.cap,
-    )
-    if near is not None:  # (the obstacles dropped read the cap: far beyond it)
-        moving = moving & near
-        if not moving.any():
-            return st
-    sub = t.subset(moving)
-    k = len(sub)
-    ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
-    grow = np.repeat(problem.grow_sole[steps][:, moving], 2 * m, axis=0)
-    vals = (
-        sole_values(
-            np.tile(feet_x, h),
-            np.tile(feet_y, h),
-            np.tile(feet_h, h),
-            sub,
-            ctr,
-            grow,
-            problem.cover,
-            problem.cap,
-        )
-        .reshape(h, 2, m, k)
-        .min(axis=(1, 3))
-    )  # (h, m)
-    unsafe = vals < 0.0
-    bad = unsafe.any(axis=0)
-    first = steps[np.argmax(unsafe, axis=0)]
-    viol = np.where(bad & (st.viol == NO_VIOLATION), first, st.viol)
-    return replace(
-        st,
-        tier=np.where(bad & (st.tier < HELD_UNSAFE), HELD_UNSAFE, st.tier),
-        viol=viol,
-        worst=np.minimum(st.worst, vals.min(axis=0)),
-    )
 
 
 def concat_stances(a: Stances, b: Stances) -> Stances:

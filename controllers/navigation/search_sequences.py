@@ -28,10 +28,10 @@ from controllers.navigation.search_data import (
     Stances,
     beyond,
     early_reward,
-    hold_check,
     stage_cost,
     step_tier,
 )
+from controllers.navigation.search_hold import hold_check
 from controllers.navigation.search_obstacles import body_values, layer_keep
 
 __all__ = ["evaluate_layers"]

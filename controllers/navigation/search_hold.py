@@ -1,0 +1,143 @@
+"""Held stances: a plan's last stance, held by stepping in place, against the moving obstacles.
+
+:func:`hold_check` checks the held stance over ``hold_steps`` steps of the obstacles' predicted
+motion (the window), and then, with :func:`lane_values`, where each moving obstacle goes on
+after it. Over the window alone a mover still far off (a pedestrian walking down the path
+towards a robot waiting on it: ``moving_crowd`` seed 24, head-on at 0.95x the robot's top
+speed) is missed: every decision held again, safe for the window, until no plan escaped and
+the mover walked into the robot. Each moving obstacle now goes on in a straight line at its
+last predicted velocity for up to :data:`LANE_TIME` after the window; a held foot whose sole
+the ellipse would overlap where its centre passes that foot nearest (grown as at the window's
+end) makes the plan :data:`~controllers.navigation.search_data.HELD_UNSAFE` with that
+(negative) value as its worst, so the ranking prefers plans that end out of the mover's way,
+and further out. A ranking term, not a safety condition: the plan is re-made at every step,
+and a mover's path may turn.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from controllers.navigation.cover import sole_values
+from controllers.navigation.horizon_growth import layer_obstacles
+from controllers.navigation.search_data import HELD_UNSAFE, NO_VIOLATION, Problem, Stances
+
+LANE_TIME = 15.0
+"""[s] how long after the hold's window a moving obstacle's straight path is followed"""
+HEAD_ON_LANE_TIME = 60.0
+"""[s] the same for a mover coming down the path against the robot's direction (within 60
+degrees of it at the robot): with 15 s a robot that backed off faster than a slow mover came
+on left its lane by distance, and backed off for good instead of stepping aside"""
+
+
+def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
+    """``st`` with the stance it ends in held (stepping in place) for ``problem.hold`` more
+    steps checked against the moving obstacles' predicted motion: a plan must not end where a
+    moving obstacle is headed (an unsafe held step makes a safe plan :data:`HELD_UNSAFE`, its
+    depth the violation's). Not a safety condition: the plan is re-made at every step."""
+    t = problem.table
+    moving = t.moving
+    if problem.hold <= 0 or not moving.any() or not len(st):
+        return st
+    m, h = len(st), problem.hold
+    feet_x, feet_y = np.concatenate((st.x, st.ox)), np.concatenate((st.y, st.oy))
+    feet_h = np.concatenate((st.h, st.oh))
+    steps = depth + 1 + np.arange(h)  # the held steps' depths
+    last = int(steps[-1])
+    lane = lane_values(problem, feet_x, feet_y, feet_h, moving, last).reshape(2, m).min(axis=0)
+    near = layer_obstacles(  # (the obstacles far from every held foot read the cap)
+        t,
+        steps,
+        (feet_x, feet_y),
+        grow_sole=problem.grow_sole[steps],
+        grow_swing=problem.grow_swing[steps],
+        cover=problem.cover,
+        body_reach=0.0,
+        cap=problem.cap,
+    )
+    if near is not None:  # (the obstacles dropped read the cap: far beyond it)
+        moving = moving & near
+        if not moving.any():
+            return _held(st, np.zeros((0, m), bool), steps, lane, last)
+    sub = t.subset(moving)
+    k = len(sub)
+    ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
+    grow = np.repeat(problem.grow_sole[steps][:, moving], 2 * m, axis=0)
+    vals = (
+        sole_values(
+            np.tile(feet_x, h),
+            np.tile(feet_y, h),
+            np.tile(feet_h, h),
+            sub,
+            ctr,
+            grow,
+            problem.cover,
+            problem.cap,
+        )
+        .reshape(h, 2, m, k)
+        .min(axis=(1, 3))
+    )  # (h, m)
+    return _held(st, vals, steps, lane, last)
+
+
+def _held(st: Stances, vals: np.ndarray, steps: np.ndarray, lane: np.ndarray, last: int):
+    """``st`` marked by its held values ``vals`` (H, M) at the held steps' depths ``steps``
+    and its lane values ``lane`` (M,) (:func:`lane_values`, read as a violation after the
+    window, at ``last + 1``)."""
+    unsafe = vals < 0.0
+    in_lane = lane < 0.0
+    bad = unsafe.any(axis=0) | in_lane
+    first = np.where(unsafe.any(axis=0), steps[np.argmax(unsafe, axis=0)] if len(vals) else 0,
+                     last + 1)  # fmt: skip
+    viol = np.where(bad & (st.viol == NO_VIOLATION), first, st.viol)
+    worst = np.minimum(st.worst, lane)
+    if len(vals):
+        worst = np.minimum(worst, vals.min(axis=0))
+    return replace(
+        st,
+        tier=np.where(bad & (st.tier < HELD_UNSAFE), HELD_UNSAFE, st.tier),
+        viol=viol,
+        worst=worst,
+    )
+
+
+def lane_values(
+    problem: Problem,
+    feet_x: np.ndarray,
+    feet_y: np.ndarray,
+    feet_h: np.ndarray,
+    moving: np.ndarray,
+    last: int,
+) -> np.ndarray:
+    """(F,) the smallest sole value [m] of the feet ``(feet_x, feet_y, feet_h)`` (F,) [m, rad]
+    against every ``moving`` obstacle ((K,) bool of ``problem.table``) where its centre, going
+    on from depth ``last`` at its velocity there, passes each foot nearest within
+    :data:`LANE_TIME` (``problem.cap`` where none comes by)."""
+    t = problem.table
+    out = np.full(len(feet_x), float(problem.cap))
+    if not moving.any() or last < 1:
+        return out
+    sub = t.subset(moving)
+    c = sub.centres[last]  # (K, 2)
+    v = (sub.centres[last] - sub.centres[last - 1]) / problem.fmap.step_time
+    speed = np.hypot(v[:, 0], v[:, 1])
+    go = speed > 1e-6
+    if not go.any():
+        return out
+    u = v / np.maximum(speed, 1e-12)[:, None]
+    r = np.stack((feet_x, feet_y), axis=1)[:, None, :] - c[None, :, :]  # (F, K, 2)
+    along = r[..., 0] * u[None, :, 0] + r[..., 1] * u[None, :, 1]
+    tangent = np.array([np.cos(problem.direction), np.sin(problem.direction)])
+    head_on = u @ tangent < -0.5
+    reach = np.where(head_on, HEAD_ON_LANE_TIME, LANE_TIME) * speed
+    ahead = go[None, :] & (along > 0.0) & (along <= reach[None, :])
+    if not ahead.any():
+        return out
+    passing = c[None, :, :] + np.maximum(along, 0.0)[:, :, None] * u[None, :, :]
+    # grown as over one step (map error, margin, the step's motion): past the window the
+    # velocity uncertainty's growth would cover every way out
+    grow = np.broadcast_to(problem.grow_sole[0][moving], (len(feet_x), len(sub)))
+    vals = sole_values(feet_x, feet_y, feet_h, sub, passing, grow, problem.cover, problem.cap)
+    return np.where(ahead, vals, problem.cap).min(axis=1)
