@@ -12,7 +12,7 @@ from app.web import edits
 from controllers.errors import ParameterError
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.paths import FunctionPath
+from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from robot.gait_config import GaitConfig
 
@@ -228,3 +228,29 @@ def test_the_biped_refuses_a_long_step_right_after_a_large_turn():
     assert biped.walk_step(0.0, length=0.1) is not None
     assert biped.walk_step(0.0, length=lim.max_length) is not None
     assert not biped.fallen
+
+
+def test_a_paper_mode_edit_to_a_long_step_waits_for_the_turns_to_settle():
+    # A 0.3 rad turn at a corner, then an edit to 0.145 m (dphi_max 0.1): the planner
+    # approaches the new length within the length change and the settle rule, so the walker
+    # takes every command (it refuses 0.145 m within two steps of a 0.3 rad turn).
+    fmap = FootstepMap()
+    path = PolylinePath([(0.0, 0.0), (0.3, 0.0), (0.3, 3.0)])
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper", step_length=0.1, dphi_max=0.3),
+        footstep_map=fmap,
+        path=path,
+        limits=LIMITS,
+    )
+    step, previous, turns, lengths = Footstep(0.0, 0.0, 0.0, "left"), 0.0, [], []
+    for k in range(10):
+        if k == 4:
+            planner.set_config(PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.1))
+        dec = planner.decide(step, fmap.step_time * k)
+        swing = "right" if step.side == "left" else "left"
+        LIMITS.check(dec.dphi, dec.length, 0.0, swing, previous, step=k, turns=turns)
+        previous, lengths = dec.length, [*lengths, dec.length]
+        turns.insert(0, dec.dphi)
+        step = dec.next_step
+    assert turns[-4] == pytest.approx(0.3)  # the corner's turn, right before the edit
+    assert lengths == [0.1] * 6 + [0.145] * 4

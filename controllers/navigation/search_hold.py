@@ -6,12 +6,13 @@ after it. Over the window alone a mover still far off (a pedestrian walking down
 towards a robot waiting on it: ``moving_crowd`` seed 24, head-on at 0.95x the robot's top
 speed) is missed: every decision held again, safe for the window, until no plan escaped and
 the mover walked into the robot. Each moving obstacle now goes on in a straight line at its
-last predicted velocity for up to :data:`LANE_TIME` after the window; a held foot whose sole
-the ellipse would overlap where its centre passes that foot nearest (grown as at the window's
-end) makes the plan :data:`~controllers.navigation.search_data.HELD_UNSAFE` with that
-(negative) value as its worst, so the ranking prefers plans that end out of the mover's way,
-and further out. A ranking term, not a safety condition: the plan is re-made at every step,
-and a mover's path may turn.
+last predicted velocity for up to :data:`LANE_TIME` after the window (:data:`HEAD_ON_LANE_TIME`
+if it comes against the path's direction); a held foot whose sole the ellipse would overlap
+where its centre passes that foot nearest (grown as over one step) makes the plan
+:data:`~controllers.navigation.search_data.HELD_UNSAFE` with that (negative) value as its
+worst, so the ranking prefers plans that end out of the mover's way, and further out. A
+ranking term, not a safety condition: the plan is re-made at every step, and a mover's path
+may turn.
 """
 
 from __future__ import annotations
@@ -114,7 +115,8 @@ def lane_values(
     """(F,) the smallest sole value [m] of the feet ``(feet_x, feet_y, feet_h)`` (F,) [m, rad]
     against every ``moving`` obstacle ((K,) bool of ``problem.table``) where its centre, going
     on from depth ``last`` at its velocity there, passes each foot nearest within
-    :data:`LANE_TIME` (``problem.cap`` where none comes by)."""
+    :data:`LANE_TIME` (:data:`HEAD_ON_LANE_TIME` for a mover coming within 60 degrees of
+    against ``problem.direction``; ``problem.cap`` where none comes by)."""
     t = problem.table
     out = np.full(len(feet_x), float(problem.cap))
     if not moving.any() or last < 1:
