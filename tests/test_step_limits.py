@@ -12,6 +12,7 @@ from app.web import edits
 from controllers.errors import ParameterError
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from robot.gait_config import GaitConfig
@@ -254,3 +255,32 @@ def test_a_paper_mode_edit_to_a_long_step_waits_for_the_turns_to_settle():
         step = dec.next_step
     assert turns[-4] == pytest.approx(0.3)  # the corner's turn, right before the edit
     assert lengths == [0.1] * 6 + [0.145] * 4
+
+
+def test_a_paper_mode_fallback_after_a_long_fixed_step_slows_down_instead_of_stopping():
+    # At a fixed 0.145 m step before a wall the paper mode's fallback steps in place; the
+    # walker cannot stop from 0.145 m (restart_change 0.10 m), so the planner takes the
+    # slower step it accepts, and says so (the step's length), instead of a refused stop.
+    fmap = FootstepMap()
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.1),
+        footstep_map=fmap,
+        path=FunctionPath("line", x_end=6.0),
+        obstacles=[Obstacle(Ellipse((2.0, 0.0), (0.3, 0.8)))],
+        limits=LIMITS,
+    )
+    step, previous, turns, slowed = Footstep(0.0, 0.0, 0.0, "left"), 0.0, [], 0
+    for k in range(30):
+        dec = planner.decide(step, fmap.step_time * k)
+        length = 0.0 if dec.stop else dec.length
+        swing = "right" if step.side == "left" else "left"
+        LIMITS.check(dec.dphi, length, 0.0, swing, previous, step=k, turns=turns)
+        slowed += previous == 0.145 and dec.fallback != "none"
+        if dec.stop:
+            assert dec.next_step == fmap.turn_in_place(step, dec.dphi)
+        else:
+            assert dec.next_step == fmap.next(step, dec.dphi, length=dec.length)
+        previous = length
+        turns.insert(0, dec.dphi)
+        step = dec.next_step
+    assert slowed  # the fallback came right after a full-length step

@@ -278,9 +278,30 @@ class NavigationPlanner:
             solver=self._solver,
             decision=self._decision,
         )
+        previous = self._previous_length
         if self.config.barrier == "distance" and self.config.solver == "exact":
-            return paper.on_map(step, time, problem, common)
-        return paper.linearized(step, time, problem, now, common)
+            dec = paper.on_map(step, time, problem, common)
+        else:
+            dec = paper.linearized(step, time, problem, now, common)
+        return self._slowed(dec, step, time, previous)
+
+    def _slowed(self, dec: Decision, step: Footstep, time: float, previous: float) -> Decision:
+        """``dec``, or, when it steps in place (a fallback) after a step of ``previous`` [m]
+        too long for the walker to stop from (``restart_change``), the slower step the walker
+        takes instead (``StepLimits.reachable`` towards 0, at the fallback's ``dphi``): at a
+        fixed 0.145 m step the paper mode's stop was refused by the biped (a traceback-free
+        error that ended the run) and taken silently by the step model. The trace shows the
+        step's length; the status and fallback stay the fallback's."""
+        lim = self.limits
+        if not dec.stop or lim is None or abs(previous) <= lim.restart_change + 1e-9:
+            return dec
+        length = lim.reachable(previous, 0.0)
+        dphi = float(np.clip(dec.dphi, -lim.turn_limit(length), lim.turn_limit(length)))
+        nxt = self._walker_map.next(step, dphi, length=length)
+        self._previous_length = length
+        self._turns = (dphi, *self._turns[1:])
+        barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
+        return replace(dec, dphi=dphi, stop=False, length=length, next_step=nxt, barriers=barriers)
 
     def turn_in_place(self, step: Footstep, time: float) -> float | None:
         """The ``"turn_in_place"`` fallback's heading change at stance ``step``, time ``time``
