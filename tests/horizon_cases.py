@@ -13,13 +13,18 @@ from controllers.navigation.config import Decision, PlannerConfig
 from controllers.navigation.footprint import sole_distance, swing_distance
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.obstacles import Obstacle
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import NavigationPlanner
 
 FMAP = FootstepMap()
 LIMITS = StepLimits()
 START = Footstep(0.0, 0.1, 0.0, "left")
+
+
+def person(x: float, y: float, vx: float, vy: float, r: float = 0.3) -> Obstacle:
+    """A round pedestrian of radius ``r`` [m] at ``(x, y)`` walking at ``(vx, vy)`` [m/s]."""
+    return Obstacle(Ellipse((x, y), (r, r)), ConstantVelocity((vx, vy)))
 
 
 @dataclass

@@ -12,21 +12,17 @@ import math
 
 import numpy as np
 import pytest
-from horizon_cases import FMAP, LIMITS, START, walk
+from horizon_cases import FMAP, LIMITS, START, person, walk
 
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.horizon import HorizonPlanner
 from controllers.navigation.lattice import STOP, Lattice
-from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
+from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.search import beam_search
 from controllers.navigation.search_data import DECAYING
 from controllers.results import PlannerState, Status
-
-
-def person(x: float, y: float, vx: float, vy: float, r: float = 0.3) -> Obstacle:
-    return Obstacle(Ellipse((x, y), (r, r)), ConstantVelocity((vx, vy)))
 
 
 @pytest.mark.parametrize("speed", [0.1, 0.2, 0.3])

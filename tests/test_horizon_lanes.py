@@ -6,18 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from horizon_cases import FMAP, LIMITS, walk
+from horizon_cases import FMAP, LIMITS, person, walk
 
 from controllers.navigation.candidates import escape_candidates
 from controllers.navigation.footstep_map import other_side
 from controllers.navigation.lattice import admissible_pairs
-from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.results import PlannerState
-
-
-def person(x: float, y: float, vx: float, vy: float, r: float = 0.3) -> Obstacle:
-    return Obstacle(Ellipse((x, y), (r, r)), ConstantVelocity((vx, vy)))
-
 
 TOP = LIMITS.max_length / FMAP.step_time  # [m/s] the robot's top speed on this map
 

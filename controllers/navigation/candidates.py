@@ -50,8 +50,7 @@ def escape_candidates(
     beam's lattice holds these too, but its pruning ranks by path progress and keeps few that
     leave the path; a command the walker refuses from this stance makes its sequence refused
     when evaluated."""
-    turn = min(dphi_max, limits.max_turn)
-    walk = min(limits.full_turn_length, limits.max_length)
+    turn, walk = min(dphi_max, limits.max_turn), limits.full_turn_length
     out = []
     for toward in ("left", "right"):
         cmds, prev, foot = [], previous, swing

@@ -61,7 +61,7 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
     if near is not None:  # (the obstacles dropped read the cap: far beyond it)
         moving = moving & near
         if not moving.any():
-            return _held(st, np.zeros((0, m), bool), steps, lane, last)
+            return _held(st, np.zeros((0, m)), steps, lane, last)
     sub = t.subset(moving)
     k = len(sub)
     ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
@@ -87,15 +87,16 @@ def _held(st: Stances, vals: np.ndarray, steps: np.ndarray, lane: np.ndarray, la
     """``st`` marked by its held values ``vals`` (H, M) at the held steps' depths ``steps``
     and its lane values ``lane`` (M,) (:func:`lane_values`, read as a violation after the
     window, at ``last + 1``)."""
-    unsafe = vals < 0.0
-    in_lane = lane < 0.0
-    bad = unsafe.any(axis=0) | in_lane
-    first = np.where(unsafe.any(axis=0), steps[np.argmax(unsafe, axis=0)] if len(vals) else 0,
-                     last + 1)  # fmt: skip
-    viol = np.where(bad & (st.viol == NO_VIOLATION), first, st.viol)
     worst = np.minimum(st.worst, lane)
+    first = np.full(len(lane), last + 1)  # a lane's violation: after the window
+    bad = lane < 0.0
     if len(vals):
+        unsafe = vals < 0.0
+        hit = unsafe.any(axis=0)
+        first = np.where(hit, steps[np.argmax(unsafe, axis=0)], first)
+        bad |= hit
         worst = np.minimum(worst, vals.min(axis=0))
+    viol = np.where(bad & (st.viol == NO_VIOLATION), first, st.viol)
     return replace(
         st,
         tier=np.where(bad & (st.tier < HELD_UNSAFE), HELD_UNSAFE, st.tier),
