@@ -1,7 +1,8 @@
 """The horizon search's fast paths against plain references, float for float: the disc cover's
 barrier against every disc of every pair by ``signed_distance``, the swing's skipped rows, the
 obstacle table against ``Obstacle.center_at``, the explicit sequences' all-depths evaluation
-against the beam's own stances, the lazily held last layer against holding every stance, and
+against the beam's own stances, the lazily held last layer against holding every stance, the hold check's row limits against
+every value, and
 the route field against a per-obstacle, per-cell reference."""
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from controllers.navigation import horizon_growth, search, search_obstacles
+from controllers.navigation import horizon_growth, search, search_hold, search_obstacles
 from controllers.navigation.candidates import by_depth
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import (
@@ -34,6 +35,7 @@ from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.route import RouteField
 from controllers.navigation.search import beam_search, evaluate, evaluate_groups
+from controllers.navigation.search_data import HELD_UNSAFE, UNSAFE
 from controllers.navigation.search_hold import hold_check
 from controllers.navigation.search_obstacles import body_values, layer_keep
 
@@ -104,6 +106,49 @@ def test_sole_values_equal_every_disc_of_every_pair(seed):
             want[i, k] = min(d - COVER.radius - grow[k], cap)
     assert np.array_equal(got, want)
     assert (got < cap).any() and (got == cap).any()  # both kinds of pairs were met
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sole_values_below_a_row_limit_are_the_exact_ones(seed):
+    rng = np.random.default_rng(40 + seed)
+    obstacles = _obstacles(rng, 8, moving=0.0)
+    table = ObstacleTable.of(obstacles, 0.0, 0.45, 0)
+    m = 300
+    x, y = rng.uniform(-0.5, 2.0, m), rng.uniform(-1.0, 1.0, m)
+    h = rng.uniform(-3, 3, m)
+    grow = rng.uniform(0.0, 0.05, len(obstacles))
+    cap = 0.3
+    below = rng.choice([-0.05, 0.0, 0.1, 0.5], m)
+    full = sole_values(x, y, h, table, table.centres[0], grow, COVER, cap)
+    got = sole_values(x, y, h, table, table.centres[0], grow, COVER, cap, below)
+    top = np.minimum(cap, below)[:, None]
+    exact = full < top
+    assert exact.any() and (~exact).any()
+    assert np.array_equal(got[exact], full[exact])
+    assert (got[~exact] >= top.repeat(len(obstacles), axis=1)[~exact]).all()
+    assert (got[~exact] == cap).any()  # some pairs were not computed at all
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_hold_check_computing_only_what_can_change_a_plan_ranks_every_plan_the_same(
+    seed, monkeypatch
+):
+    planner, problem, start, _ = _decision(seed, True)
+    result, _ = beam_search(problem, start, "left", planner.lattices(), 16)
+    rows = by_depth([result.commands(i) for i in range(len(result.final))], problem.depth)
+    lazy = evaluate(problem, start, "left", rows).final
+    plain = search_hold.sole_values
+
+    def every_value(*args):  # the same values without the row limit
+        return plain(*args[:8])
+
+    monkeypatch.setattr(search_hold, "sole_values", every_value)
+    full = evaluate(problem, start, "left", rows).final
+    for f in ("tier", "viol"):
+        assert np.array_equal(getattr(lazy, f), getattr(full, f)), f
+    for a, b in zip(lazy.score(problem.progress0), full.score(problem.progress0), strict=True):
+        assert np.array_equal(a, b)
+    assert (full.tier == HELD_UNSAFE).any() or (full.tier >= UNSAFE).any()
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -249,11 +249,14 @@ def sole_values(
     grow: np.ndarray,
     cover: SoleCover,
     cap: float,
+    below: np.ndarray | None = None,
 ) -> np.ndarray:
     """(M, K) ``min(B, cap)``: each sole's (M,) barrier [m] to each obstacle, ``B = min over
     discs of signed_distance - radius - grow`` (``centres`` (K, 2) or per sole (M, K, 2),
     ``grow`` (K,) or (M, K) [m]: map error, margin, motion); exact wherever it is below
-    ``cap`` [m]."""
+    ``cap`` [m]. With ``below`` (M,) [m], exact only below ``min(cap, below)`` of each row;
+    a value at or above it may read ``cap`` (the pairs it rules out are not computed: for a
+    caller that needs only the values below it, e.g. only the negative ones)."""
     m, k = len(x), len(table)
     out = np.full((m, k), cap)
     if not (m and k):
@@ -263,14 +266,15 @@ def sole_values(
     cx = centres[..., 0] if per_row else centres[None, :, 0]
     cy = centres[..., 1] if per_row else centres[None, :, 1]
     lower = broad_gap(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
-    mi, ki = np.nonzero(lower < cap + BROAD_SLACK)
+    top = np.full(m, cap) if below is None else np.minimum(cap, below)
+    mi, ki = np.nonzero(lower < top[:, None] + BROAD_SLACK)
     if not len(mi):
         return out
     c, s = np.cos(heading[mi]), np.sin(heading[mi])
     px = x[mi, None] + c[:, None] * cover.offsets[None, :]
     py = y[mi, None] + s[:, None] * cover.offsets[None, :]
     ctr, g = _pairs(centres, grow, mi, ki)
-    d = disc_clearance(px, py, cover.radius, ctr, ki, table, cap + g + BROAD_SLACK)
+    d = disc_clearance(px, py, cover.radius, ctr, ki, table, top[mi] + g + BROAD_SLACK)
     out[mi, ki] = np.minimum(d - g, cap)
     return out
 

@@ -23,7 +23,13 @@ import numpy as np
 
 from controllers.navigation.cover import sole_values
 from controllers.navigation.horizon_growth import layer_obstacles
-from controllers.navigation.search_data import HELD_UNSAFE, NO_VIOLATION, Problem, Stances
+from controllers.navigation.search_data import (
+    HELD_UNSAFE,
+    NO_VIOLATION,
+    UNSAFE,
+    Problem,
+    Stances,
+)
 
 LANE_TIME = 15.0
 """[s] how long after the hold's window a moving obstacle's straight path is followed"""
@@ -47,7 +53,11 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
     feet_h = np.concatenate((st.h, st.oh))
     steps = depth + 1 + np.arange(h)  # the held steps' depths
     last = int(steps[-1])
-    lane = lane_values(problem, feet_x, feet_y, feet_h, moving, last).reshape(2, m).min(axis=0)
+    # only values below ``below`` can change a row (its tier, first violation or ranked
+    # worst value): a safe plan's negative ones, an unsafe plan's below its worst
+    below = np.tile(np.where(st.tier >= UNSAFE, st.worst, np.minimum(st.worst, 0.0)), 2)
+    lane = lane_values(problem, feet_x, feet_y, feet_h, moving, last, below)
+    lane = lane.reshape(2, m).min(axis=0)
     near = layer_obstacles(  # (the obstacles far from every held foot read the cap)
         t,
         steps,
@@ -76,6 +86,7 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
             grow,
             problem.cover,
             problem.cap,
+            np.tile(below, h),
         )
         .reshape(h, 2, m, k)
         .min(axis=(1, 3))
@@ -112,12 +123,14 @@ def lane_values(
     feet_h: np.ndarray,
     moving: np.ndarray,
     last: int,
+    below: np.ndarray | None = None,
 ) -> np.ndarray:
     """(F,) the smallest sole value [m] of the feet ``(feet_x, feet_y, feet_h)`` (F,) [m, rad]
     against every ``moving`` obstacle ((K,) bool of ``problem.table``) where its centre, going
     on from depth ``last`` at its velocity there, passes each foot nearest within
     :data:`LANE_TIME` (:data:`HEAD_ON_LANE_TIME` for a mover coming within 60 degrees of
-    against ``problem.direction``; ``problem.cap`` where none comes by)."""
+    against ``problem.direction``; ``problem.cap`` where none comes by); with ``below`` (F,)
+    [m], exact only below it (``cover.sole_values``)."""
     t = problem.table
     out = np.full(len(feet_x), float(problem.cap))
     if not moving.any() or last < 1:
@@ -142,5 +155,6 @@ def lane_values(
     # grown as over one step (map error, margin, the step's motion): past the window the
     # velocity uncertainty's growth would cover every way out
     grow = np.broadcast_to(problem.grow_sole[0][moving], (len(feet_x), len(sub)))
-    vals = sole_values(feet_x, feet_y, feet_h, sub, passing, grow, problem.cover, problem.cap)
+    cov, cap = problem.cover, problem.cap
+    vals = sole_values(feet_x, feet_y, feet_h, sub, passing, grow, cov, cap, below)
     return np.where(ahead, vals, problem.cap).min(axis=1)
