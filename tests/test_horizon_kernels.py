@@ -1,9 +1,9 @@
 """The horizon search's fast paths against plain references, float for float: the disc cover's
 barrier against every disc of every pair by ``signed_distance``, the swing's skipped rows, the
 obstacle table against ``Obstacle.center_at``, the explicit sequences' all-depths evaluation
-against the beam's own stances, the lazily held last layer against holding every stance, the hold check's row limits against
-every value, and
-the route field against a per-obstacle, per-cell reference."""
+against the beam's own stances, the lazily held last layer against holding every stance, the
+hold check's row limits against every value, and the route field against a per-obstacle,
+per-cell reference."""
 
 from __future__ import annotations
 
