@@ -2,8 +2,9 @@
 region, and how many steps exceed its bound (README's "fresh seeds" column).
 
 ``python -m robot.fresh_seeds [FIRST LAST] [--steps 400]`` walks seeds FIRST..LAST (default
-25..48, none of which the identification fitted or set the bound on: seed 0 and 1-24) of both
-sequence kinds (robot.step_map.SEQUENCES) from standing and prints JSON.
+49..72, none of which the identification fitted or set the bound on: seed 0 and
+``robot.step_map.VALIDATION_SEEDS``, 1-48) of both sequence kinds (robot.step_map.SEQUENCES)
+from standing and prints JSON.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ def fresh_seed_errors(biped: Biped, seeds: tuple[int, ...], steps: int) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m robot.fresh_seeds", description=__doc__)
-    parser.add_argument("first", type=int, nargs="?", default=25, help="first seed")
-    parser.add_argument("last", type=int, nargs="?", default=48, help="last seed (included)")
+    parser.add_argument("first", type=int, nargs="?", default=49, help="first seed")
+    parser.add_argument("last", type=int, nargs="?", default=72, help="last seed (included)")
     parser.add_argument("--steps", type=int, default=400, help="steps per run")
     args = parser.parse_args(argv)
     if args.last < args.first or args.steps < 1:

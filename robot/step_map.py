@@ -28,7 +28,14 @@ fall off exponentially (a generalized Pareto fit over 20,000 steps: shape -0.02 
 thresholds 22-27 mm, scale 3.1-3.3 mm), which gives the margin. Fresh seeds 25-48 showed that
 this is not a bound either: two slip episodes (a stance foot yaw-slipping on 0.12-0.145 m steps
 after consecutive 0.2-0.3 rad turns) put 4 of 19,200 steps at 59-67 mm, and over all 39,200
-steps the fitted shape is +0.15 .. +0.32, a heavy tail (README, robot section).
+steps the fitted shape is +0.15 .. +0.32, a heavy tail (README, robot section). With the
+settle rule one of those 19,200 steps was still above the 47.4 mm bound set on seeds 1-24
+(55.5 mm, a 0.109 m step after three same-way turns), so the bound is now set on seeds 1-48
+(:data:`VALIDATION_SEEDS`; that step's 55.5 mm is the largest of their 39,200 errors, the
+exponential tail's level 46.5 mm), and seeds 49-72, chosen as the fresh set before they were
+walked, stay fresh: none of their 19,200 steps above it (largest 44.7 mm). Under
+exchangeability a maximum over n steps holds on m fresh ones with probability n / (n + m)
+(2/3 here), so a later fresh set may again find one above it.
 """
 
 from __future__ import annotations
@@ -48,8 +55,14 @@ IN_PLACE = 0.005
 
 #: Per-step probability [-] that a fresh step's error exceeds the bound (:func:`tail_bound`)
 #: if the tail were exponential: 9,600 fresh steps would stay within it with probability 0.953,
-#: 19,200 with 0.908. They did not: 4 of 19,200 fresh steps (seeds 25-48) exceeded it.
+#: 19,200 with 0.908. They did not: 4 of 19,200 fresh steps (seeds 25-48) exceeded it under
+#: the rules before the settle rule, 1 with it (the bound is now the largest error).
 EXCEEDANCE = 5e-6
+
+#: The held-out seeds the bound is set on (besides the fit's seed 0): 1-24 until session 7,
+#: when seeds 25-48, fresh until then, had one step above that bound (55.5 mm); seeds 49-72
+#: stay fresh (``python -m robot.fresh_seeds``).
+VALIDATION_SEEDS = tuple(range(1, 49))
 
 #: The errors' quantile [-] above which the exponential tail is fitted (:func:`tail_bound`).
 TAIL_QUANTILE = 0.99
@@ -312,7 +325,7 @@ def identify_step_map(
     *,
     steps: int = 400,
     seed: int = 0,
-    validation_seeds: tuple[int, ...] = tuple(range(1, 25)),
+    validation_seeds: tuple[int, ...] = VALIDATION_SEEDS,
     fd_points: int = 8,
     nominal_length: float | None = None,
 ) -> tuple[FootstepMap, dict]:

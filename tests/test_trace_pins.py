@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "08b0ee208550530af4f9e09d77a54de64d484e70cb52a537140f6ff2b208fa8c",
-        "27e15e60f5f18360de0075f30afa6366f76ee6b5d6337ec9beb2f56afda3d85d",
+        "d452f49fe5f0dda67f9ccd545072d07586737907995237e5d32c7c22b86cf6fd",
+        "7dbb91d1f9efd8b41b7917c1431cca8e2a0c9b209124bd269ba732f4f904d32c",
     ),
 ]
 
