@@ -284,3 +284,47 @@ def test_a_paper_mode_fallback_after_a_long_fixed_step_slows_down_instead_of_sto
         turns.insert(0, dec.dphi)
         step = dec.next_step
     assert slowed  # the fallback came right after a full-length step
+
+
+def _walk_checked(planner, fmap, step, steps, k0, previous, turns, switch=None):
+    """``steps`` decisions from ``step``, each command checked against the walker's limits
+    with the true previous length and turns; ``switch``: {k: config} set before step k."""
+    lengths = []
+    for k in range(k0, k0 + steps):
+        if switch and k in switch:
+            planner.set_config(switch[k])
+        dec = planner.decide(step, fmap.step_time * k)
+        length = 0.0 if dec.stop else dec.length
+        swing = "right" if step.side == "left" else "left"
+        LIMITS.check(dec.dphi, length, dec.side, swing, previous, step=k, turns=turns)
+        previous, lengths = length, [*lengths, length]
+        turns.insert(0, dec.dphi)
+        step = dec.next_step
+    return step, previous, lengths
+
+
+def test_a_switch_to_the_horizon_mode_mid_run_keeps_the_walkers_rules_on_the_steps_before():
+    # The paper mode turns 0.3 rad a step round a corner, then the scene switches to the
+    # horizon planner, which wants the longest step on the straight after it: its first
+    # commands must respect the turns and the length the paper mode commanded (primed), and
+    # so must the paper mode's after a switch back (at a fixed 0.145 m).
+    fmap = FootstepMap()
+    path = PolylinePath([(0.0, 0.0), (0.2, 0.0), (0.2, 8.0)])
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper", step_length=0.1, dphi_max=0.3),
+        footstep_map=fmap,
+        path=path,
+        limits=LIMITS,
+    )
+    turns: list[float] = []
+    switch = {
+        5: PlannerConfig(mode="horizon"),
+        12: PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.1),
+    }
+    _, _, lengths = _walk_checked(
+        planner, fmap, Footstep(0.0, 0.0, 0.0, "left"), 16, 0, 0.0, turns, switch
+    )
+    timeline = turns[::-1]
+    assert timeline[3:5] == pytest.approx([0.3, 0.3])  # the corner, right before the switch
+    assert max(lengths[5:12]) == pytest.approx(LIMITS.max_length)  # the horizon hurried on
+    assert lengths[-1] == pytest.approx(0.145)
