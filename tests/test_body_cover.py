@@ -19,13 +19,14 @@ from controllers.navigation.body_cover import (
     band_clearance,
 )
 from controllers.navigation.config import PlannerConfig
-from controllers.navigation.cover import ObstacleTable, SoleCover
+from controllers.navigation.cover import SoleCover
 from controllers.navigation.distance import signed_distance
 from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.horizon import HorizonPlanner
 from controllers.navigation.lattice import STOP, Lattice
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacle_table import ObstacleTable
 from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import PolylinePath
 from controllers.navigation.search import advance, evaluate

@@ -18,19 +18,14 @@ from scipy.sparse.csgraph import dijkstra
 from controllers.navigation import horizon_growth, search, search_hold, search_obstacles
 from controllers.navigation.candidates import by_depth
 from controllers.navigation.config import PlannerConfig
-from controllers.navigation.cover import (
-    ObstacleTable,
-    SoleCover,
-    disc_clearance,
-    sole_values,
-    swing_values,
-)
+from controllers.navigation.cover import SoleCover, disc_clearance, sole_values, swing_values
 from controllers.navigation.distance import signed_distance
 from controllers.navigation.foot import BIPED_FOOT
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.horizon import HorizonPlanner
 from controllers.navigation.lattice import STOP
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacle_table import ObstacleTable
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Waypoints
 from controllers.navigation.paths import FunctionPath
 from controllers.navigation.route import RouteField
@@ -252,7 +247,7 @@ def test_groups_evaluated_together_equal_each_alone(seed):
 def test_lazily_held_last_layer_picks_what_holding_every_stance_picks(seed, monkeypatch):
     planner, problem, start, _ = _decision(seed, True)
     lazy, _ = beam_search(problem, start, "left", planner.lattices(), 16)
-    monkeypatch.setattr(search, "_hold_best", hold_check)
+    monkeypatch.setattr(search, "hold_best", hold_check)
     full, _ = beam_search(problem, start, "left", planner.lattices(), 16)
     assert lazy.best == full.best
     assert _same(lazy.commands(), full.commands())

@@ -272,9 +272,10 @@ class BodyCover:
         """(M,) the smallest clearance [m] of the body over (M,) steps from the ``stance``
         foot's ``(x, y, heading)`` [m, m, rad] (the ``other`` foot where it stood) to the
         ``new`` footstep: the pair and trunk bands against ``table`` (an
-        :class:`~controllers.navigation.cover.ObstacleTable`)'s centres at ``depth`` grown by
-        ``grow_pair`` (K,) [m], the knee band against the centres at the step's middle grown by
-        ``grow_path`` (K,) [m]. Exact where below ``cap`` [m], elsewhere ``>= cap``."""
+        :class:`~controllers.navigation.obstacle_table.ObstacleTable`)'s centres at ``depth``
+        grown by ``grow_pair`` (K,) [m], the knee band against the centres at the step's
+        middle grown by ``grow_path`` (K,) [m]. Exact where below ``cap`` [m], elsewhere
+        ``>= cap``."""
         a = np.column_stack(stance[:2])
         o = np.column_stack(other[:2])
         b = np.column_stack(new[:2])

@@ -45,7 +45,7 @@ from controllers.navigation.body_cover import (
 from controllers.navigation.candidates import escape_candidates, known_candidates, refinements
 from controllers.navigation.clf import PathClf
 from controllers.navigation.config import Decision, PlannerConfig
-from controllers.navigation.cover import ObstacleArrays, ObstacleTable, SoleCover
+from controllers.navigation.cover import SoleCover
 from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
@@ -56,6 +56,7 @@ from controllers.navigation.inflation import Inflation
 from controllers.navigation.lattice import COARSE, FINE, Lattice, build_lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
+from controllers.navigation.obstacle_table import ObstacleArrays, ObstacleTable
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.route import ROUTE_AHEAD, RouteCache

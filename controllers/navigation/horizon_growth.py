@@ -15,9 +15,10 @@ import math
 import numpy as np
 
 from controllers.navigation.config import PlannerConfig
-from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
+from controllers.navigation.cover import SoleCover, sole_values
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
+from controllers.navigation.obstacle_table import ObstacleTable
 
 __all__ = ["growth", "layer_obstacles", "near_obstacles", "step_barrier"]
 

@@ -32,13 +32,13 @@ number of calls per layer. A command's stance-free terms are computed once per l
 (:class:`~controllers.navigation.search_data.Moves`) and gathered; explicit sequences skip the
 beam and are evaluated over all depths at once (:mod:`~controllers.navigation.
 search_sequences`); the last layer's held stances are checked only as far as a row can still
-rank first (:func:`_hold_best`). Every shortcut gives the same floats as the plain
-computation (``tests/test_horizon_kernels.py``).
+rank first (:func:`~controllers.navigation.search_hold.hold_best`). Every shortcut gives the
+same floats as the plain computation (``tests/test_horizon_kernels.py``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -62,7 +62,7 @@ from controllers.navigation.search_data import (
     stage_cost,
     step_tier,
 )
-from controllers.navigation.search_hold import hold_check
+from controllers.navigation.search_hold import hold_best
 from controllers.navigation.search_obstacles import body_values, layer_keep
 from controllers.navigation.search_sequences import evaluate_layers
 
@@ -281,34 +281,6 @@ def _prune(
     return st.take(keep)
 
 
-def _hold_best(problem: Problem, st: Stances, depth: int, first: int = 16) -> Stances:
-    """``st`` (the last layer) with its held stances checked (:func:`hold_check`) in rank
-    order, best first, only as far as a row could still rank first: the hold only worsens a
-    row's sort keys (a safe plan becomes :data:`~controllers.navigation.search_data.
-    HELD_UNSAFE`; an unsafe one's violation comes no later and its worst value is no larger),
-    so once the next row's keys before the check rank after the best checked row's keys
-    after it, no row after it can rank first; those are left unchecked."""
-    if problem.hold <= 0 or not problem.table.moving.any() or not len(st):
-        return st
-    k2, k1, tr = st.score(problem.progress0)
-    order = np.lexsort((k2, k1, tr))
-    tier, viol, worst = st.tier.copy(), st.viol.copy(), st.worst.copy()
-    done, n, best = 0, first, None
-    while done < len(order):
-        i = order[done]
-        if best is not None and (tr[i], k1[i], k2[i]) > best:
-            break
-        idx = order[done : done + n]
-        held = hold_check(problem, st.take(idx), depth)
-        tier[idx], viol[idx], worst[idx] = held.tier, held.viol, held.worst
-        h2, h1, ht = held.score(problem.progress0)
-        j = int(np.lexsort((h2, h1, ht))[0])
-        top = (ht[j], h1[j], h2[j])
-        best = top if best is None else min(best, top)
-        done, n = done + len(idx), 4 * n
-    return replace(st, tier=tier, viol=viol, worst=worst)
-
-
 def beam_search(
     problem: Problem,
     start: Stances,
@@ -345,7 +317,7 @@ def beam_search(
         kids, cx, cy, far = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
         demoted = demoted or bool(np.any(kids.tier == SAFE))
         if last:
-            kids = _hold_best(problem, kids, depth)
+            kids = hold_best(problem, kids, depth)
         elif not constrained and len(kids):
             total = kids.cost - (kids.progress - problem.progress0)
             free = kids.tier == DECAYING

@@ -15,11 +15,12 @@ import numpy as np
 
 from controllers.navigation.body_cover import BodyCover
 from controllers.navigation.config import PlannerConfig
-from controllers.navigation.cover import ObstacleTable, SoleCover, sole_values
+from controllers.navigation.cover import SoleCover, sole_values
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
 from controllers.navigation.lattice import Lattice
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.local_path import LocalPath
+from controllers.navigation.obstacle_table import ObstacleTable
 from controllers.navigation.route import RouteField
 
 NO_VIOLATION = 1 << 20  # ``viol`` of a sequence that never violates

@@ -12,7 +12,8 @@ where its centre passes that foot nearest (grown as over one step) makes the pla
 :data:`~controllers.navigation.search_data.HELD_UNSAFE` with that (negative) value as its
 worst, so the ranking prefers plans that end out of the mover's way, and further out. A
 ranking term, not a safety condition: the plan is re-made at every step, and a mover's path
-may turn.
+may turn. :func:`hold_best` holds the beam's last layer only as far as a plan can still rank
+first.
 """
 
 from __future__ import annotations
@@ -92,6 +93,34 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
         .min(axis=(1, 3))
     )  # (h, m)
     return _held(st, vals, steps, lane, last)
+
+
+def hold_best(problem: Problem, st: Stances, depth: int, first: int = 16) -> Stances:
+    """``st`` (the last layer) with its held stances checked (:func:`hold_check`) in rank
+    order, best first, only as far as a row could still rank first: the hold only worsens a
+    row's sort keys (a safe plan becomes :data:`~controllers.navigation.search_data.
+    HELD_UNSAFE`; an unsafe one's violation comes no later and its worst value is no larger),
+    so once the next row's keys before the check rank after the best checked row's keys
+    after it, no row after it can rank first; those are left unchecked."""
+    if problem.hold <= 0 or not problem.table.moving.any() or not len(st):
+        return st
+    k2, k1, tr = st.score(problem.progress0)
+    order = np.lexsort((k2, k1, tr))
+    tier, viol, worst = st.tier.copy(), st.viol.copy(), st.worst.copy()
+    done, n, best = 0, first, None
+    while done < len(order):
+        i = order[done]
+        if best is not None and (tr[i], k1[i], k2[i]) > best:
+            break
+        idx = order[done : done + n]
+        held = hold_check(problem, st.take(idx), depth)
+        tier[idx], viol[idx], worst[idx] = held.tier, held.viol, held.worst
+        h2, h1, ht = held.score(problem.progress0)
+        j = int(np.lexsort((h2, h1, ht))[0])
+        top = (ht[j], h1[j], h2[j])
+        best = top if best is None else min(best, top)
+        done, n = done + len(idx), 4 * n
+    return replace(st, tier=tier, viol=viol, worst=worst)
 
 
 def _held(st: Stances, vals: np.ndarray, steps: np.ndarray, lane: np.ndarray, last: int):
