@@ -22,7 +22,8 @@ heading if that is as safe; with no safe plan at all (a faster obstacle aimed at
 step that puts the first violation latest, then the least violation, is taken and reported
 ``unavoidable``; a plan safe but not decaying is ``Fallback.DECAY_RELAXED``. The choice among
 the candidates and these fallback searches are :mod:`~controllers.navigation.horizon_choice`'s;
-the barriers' growth along a plan and the broad phase :mod:`~controllers.navigation.
+the search problem of a decision :mod:`~controllers.navigation.horizon_problem`'s, the
+barriers' growth along a plan and the broad phase :mod:`~controllers.navigation.
 horizon_growth`'s; the detour field's cache :class:`~controllers.navigation.route.RouteCache`.
 """
 
@@ -50,22 +51,21 @@ from controllers.navigation.foot import BIPED_FOOT, FootGeometry
 from controllers.navigation.footprint import obstacle_speed
 from controllers.navigation.footstep_map import Footstep, FootstepMap, other_side
 from controllers.navigation.horizon_choice import Stall, choose
-from controllers.navigation.horizon_growth import growth, near_obstacles, step_barrier
+from controllers.navigation.horizon_growth import step_barrier
+from controllers.navigation.horizon_problem import decision_problem
 from controllers.navigation.horizon_steps import next_footstep, plan_footsteps, stop_command
 from controllers.navigation.inflation import Inflation
 from controllers.navigation.lattice import COARSE, FINE, Lattice, build_lattice
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacle_table import ObstacleArrays, ObstacleTable
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.route import ROUTE_AHEAD, RouteCache
+from controllers.navigation.route import RouteCache
 from controllers.navigation.search import Result, beam_search, evaluate_groups
 from controllers.navigation.search_data import (
     SAFE,
     Problem,
     Stances,
-    StaticBody,
     Weights,
     root,
 )
@@ -268,67 +268,25 @@ class HorizonPlanner:
         self, step: Footstep, time: float, progress: float, *, error: float = 0.0
     ) -> Problem:
         """The search of the decision at ``step``, time ``time`` [s], with the path's progress
-        ``progress`` [m] and error ``error`` [m] (the tracker's): the obstacles that can come
-        within ``barrier_cap`` of the horizon's reach (a broad phase), their predicted centres
-        and growth, the local path."""
-        fmap, cfg, lim = self.footstep_map, self.config, self.limits
-        n = cfg.horizon
-        depth = n + 1 + cfg.hold_steps
-        table = ObstacleTable.of(self.obstacles, time, fmap.step_time, depth, self._arrays())
-        sole, swing = growth(
-            table, fmap, cfg.margin, cfg.speed_uncertainty, n + cfg.hold_steps, n + 1
-        )
-        table, sole, swing = near_obstacles(
-            table,
-            sole,
-            swing,
+        ``progress`` [m] and error ``error`` [m] (the tracker's)
+        (:func:`~controllers.navigation.horizon_problem.decision_problem`)."""
+        return decision_problem(
             step,
-            fmap=fmap,
-            limits=lim,
+            time,
+            progress,
+            error,
+            obstacles=self.obstacles,
+            arrays=self._arrays(),
+            fmap=self.footstep_map,
+            config=self.config,
+            limits=self.limits,
             cover=self.cover,
-            horizon=n,
-            cap=cfg.barrier_cap,
-        )
-        ahead = (n + 1) * lim.max_length + ROUTE_AHEAD + 1.0
-        # the local path reaches back at least twice the path error ``error`` [m]: a robot
-        # far off the path (walking round obstacles) may be nearest to a point behind the
-        # tracker's progress, and with the window's start nearer, every plan's progress
-        # would be that start's (no plan gains: blocked)
-        behind = max(0.5, 2.0 * abs(error))
-        local = LocalPath.around(self.path, progress, behind=behind, ahead=ahead, spacing=0.1)
-        s0 = float(local.project(fmap.centre(step)[None, :])[0][0])
-        route = None
-        if cfg.detour_weight > 0:  # the detour field (route), around the static obstacles
-            route = self._routes.field(
-                self.obstacles,
-                local,
-                s0,
-                fmap.centre(step),
-                (n + 1) * lim.max_length,
-                self._half_width(),
-                path=self.path,
-            )
-        ends = local.point_at(np.array([s0, s0 + 0.1]))  # the path's direction here
-        return Problem(
-            fmap=fmap,
-            limits=lim,
-            table=table,
-            cover=self.cover,
-            path=local,
-            progress0=s0,
-            gamma=cfg.gamma,
-            cap=cfg.barrier_cap,
-            grow_sole=sole,
-            grow_swing=swing,
-            weights=self._weights,
-            depth=n,
-            step_index=self._decisions,
-            route=route,
-            hold=cfg.hold_steps,
-            half_width=self._half_width(),
             body=self.body,
-            statics=None if self.body is None else StaticBody.of(table, sole, swing),
-            direction=float(np.arctan2(*(ends[1] - ends[0])[::-1])),
+            weights=self._weights,
+            path=self.path,
+            routes=self._routes,
+            step_index=self._decisions,
+            half_width=self._half_width(),
         )
 
     def _half_width(self) -> float:
