@@ -12,7 +12,7 @@ from app.web import edits
 from controllers.errors import ParameterError
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.limits import StepLimits
-from controllers.navigation.obstacles import Ellipse, Obstacle
+from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import NavigationPlanner, PlannerConfig
 from robot.gait_config import GaitConfig
@@ -294,7 +294,8 @@ def _walk_checked(planner, fmap, step, steps, k0, previous, turns, switch=None):
         if switch and k in switch:
             planner.set_config(switch[k])
         dec = planner.decide(step, fmap.step_time * k)
-        length = 0.0 if dec.stop else dec.length
+        length = fmap.nominal_length if dec.length is None else dec.length  # None: nominal
+        length = 0.0 if dec.stop else length
         swing = "right" if step.side == "left" else "left"
         LIMITS.check(dec.dphi, length, dec.side, swing, previous, step=k, turns=turns)
         previous, lengths = length, [*lengths, length]
@@ -328,3 +329,85 @@ def test_a_switch_to_the_horizon_mode_mid_run_keeps_the_walkers_rules_on_the_ste
     assert timeline[3:5] == pytest.approx([0.3, 0.3])  # the corner, right before the switch
     assert max(lengths[5:12]) == pytest.approx(LIMITS.max_length)  # the horizon hurried on
     assert lengths[-1] == pytest.approx(0.145)
+
+
+def test_a_switch_to_a_fixed_step_after_the_horizons_step_back_goes_through_zero():
+    # Backing off from a person coming head-on (-0.07 m steps), then a switch to the paper
+    # mode at a fixed 0.05 m: the approach is 0, then 0.05 m (it was -0.01 m, a fixed-length
+    # map the planner refused with a ParameterError, which ends a run or pauses the web app).
+    fmap = FootstepMap()
+    planner = NavigationPlanner(
+        PlannerConfig(mode="horizon"),
+        footstep_map=fmap,
+        path=FunctionPath("line", x_end=8.0),
+        obstacles=[Obstacle(Ellipse((1.6, 0.0), (0.3, 0.3)), ConstantVelocity((-0.3, 0.0)))],
+        limits=LIMITS,
+    )
+    turns: list[float] = []
+    switch = {3: PlannerConfig(mode="paper", step_length=0.05, dphi_max=0.3)}
+    _, _, lengths = _walk_checked(
+        planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 6, 0, 0.0, turns, switch
+    )
+    assert lengths[:3] == pytest.approx([-0.07] * 3)
+    assert lengths[3:] == pytest.approx([0.0, 0.05, 0.05])
+
+
+def test_an_edit_back_to_the_nominal_step_approaches_it_within_the_length_change():
+    # A fixed 0.01 m step, then the nominal one (step_length omitted): 0.07 m, then the
+    # nominal 0.10 m (it commanded 0.10 m at once, which the walker refuses).
+    fmap = FootstepMap()
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper", step_length=0.01, dphi_max=0.3),
+        footstep_map=fmap,
+        path=FunctionPath("line", x_end=8.0),
+        limits=LIMITS,
+    )
+    turns: list[float] = []
+    switch = {3: PlannerConfig(mode="paper", dphi_max=0.3)}
+    _, _, lengths = _walk_checked(
+        planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 6, 0, 0.0, turns, switch
+    )
+    nominal = fmap.nominal_length
+    assert lengths == pytest.approx([0.01, 0.01, 0.01, 0.07, nominal, nominal])
+
+
+@pytest.mark.parametrize(
+    ("dphi", "want", "status"),
+    [
+        (-0.30000000176502273, -0.3, "optimal"),  # Clarabel's answer the walker refused
+        (0.3 + 1e-7, 0.3, "optimal"),
+        (0.2, 0.2, "optimal"),
+        (0.3 + 1e-3, None, "solver_failure"),  # not a tolerance: a failed solve
+    ],
+)
+def test_a_solvers_answer_just_outside_the_box_is_taken_on_its_edge(dphi, want, status):
+    import numpy as np
+
+    from controllers.navigation.paper_mode import within_box
+    from controllers.navigation.problem import NavSolution
+
+    sol = within_box(NavSolution(dphi, 0.0, 0.0, "optimal", np.zeros(0, bool), 0.0), 0.3)
+    assert sol.status == status
+    if want is not None:
+        assert sol.dphi == want  # exactly the edge: the walker takes it
+        LIMITS.check(sol.dphi, 0.1, 0.0, "right", 0.1)
+
+
+def test_a_planner_primed_with_a_step_the_walker_cannot_take_is_refused_naming_it():
+    from controllers.navigation.horizon import HorizonPlanner
+
+    planner = HorizonPlanner(
+        PlannerConfig(),
+        footstep_map=FootstepMap(),
+        limits=LIMITS,
+        obstacles=[],
+        path=FunctionPath("line"),
+    )
+    with pytest.raises(
+        ParameterError,
+        match=r"^HorizonPlanner.prime turns = \(-0.3000001, 0.1\): must be turns the walker "
+        r"takes, within max_turn = 0.3 rad$",
+    ):
+        planner.prime(previous=None, length=0.1, first=False, turns=(-0.3000001, 0.1))
+    with pytest.raises(ParameterError, match=r"^HorizonPlanner.prime length = 0.2: must be"):
+        planner.prime(previous=None, length=0.2, first=False)

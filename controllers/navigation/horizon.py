@@ -137,6 +137,7 @@ class HorizonPlanner:
         (the other foot's footstep; ``first``: no step taken yet, else well after the start:
         side steps allowed, as ``StepLimits.check`` with ``step=None``) after the commanded
         ``turns`` [rad] (latest first)."""
+        self.limits.check_taken(length, turns, "HorizonPlanner.prime")
         self._previous, self._length = previous, float(length)
         self._turns = tuple(float(t) for t in turns)
         self._decisions = 0 if first else max(self.limits.first_side_step, self._decisions)

@@ -286,6 +286,25 @@ class StepLimits:
             " 0), the legs never cross",
         )
 
+    def check_taken(self, length: float, turns: Sequence[float], name: str) -> None:
+        """Refuse (``ParameterError``, ``name`` prefixing the field) a previous step the walker
+        cannot have taken: ``length`` [m] outside ``[min_length, max_length]`` or a turn of
+        ``turns`` [rad] beyond ``max_turn`` (a planner primed with one would find no command
+        the walker takes after it: the horizon search's every sequence refused)."""
+        tol = 1e-9
+        check(
+            math.isfinite(length) and self.min_length - tol <= length <= self.max_length + tol,
+            f"{name} length",
+            length,
+            f"must be a step the walker takes, in [{self.min_length}, {self.max_length}] m",
+        )
+        check(
+            all(math.isfinite(t) and abs(t) <= self.max_turn + tol for t in turns),
+            f"{name} turns",
+            tuple(turns),
+            f"must be turns the walker takes, within max_turn = {self.max_turn} rad",
+        )
+
     def check_turn(self, turn: float, name: str = "dphi") -> None:
         """Refuse a heading change ``|turn| > max_turn`` [rad], naming both numbers."""
         check(

@@ -29,6 +29,7 @@ map (it violates a row: there is no choice satisfying them all).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -95,7 +96,7 @@ class PaperStep:
         later = time + fmap.step_time
         solve_time, iterations = 0.0, 0
         for _ in range(self.config.relinearize + 1):
-            sol = self.solver(problem)
+            sol = within_box(self.solver(problem), self.config.dphi_max)
             solve_time += sol.solve_time
             iterations += 1
             if sol.status != Status.OPTIMAL:
@@ -129,6 +130,7 @@ class PaperStep:
         rows = ArcRows(bar, step, fmap, time, problem.barrier.rhs)
         objective = MapObjective(self.clf, fmap, step, self.tracker, common["V"], self.config.p)
         sol, _ = solve_on_map(objective, rows, self.config.dphi_max)
+        sol = within_box(sol, self.config.dphi_max)
         if sol.status == Status.OPTIMAL:  # its rows are checked on the map by the solve
             return self.decision(
                 fmap.next(step, sol.dphi),
@@ -217,3 +219,19 @@ class PaperStep:
             fallback=Fallback.MAX_MIN_BARRIER,
             **report,
         )
+
+
+BOX_SLACK = 1e-6
+"""[rad] how far outside ``|dphi| <= dphi_max`` a solver's answer may lie and still be taken,
+on the box's edge: interior-point solvers meet the box to their tolerance (Clarabel returned
+-0.3000000018 rad at ``dphi_max = 0.3``, which the walker refuses beyond its 1e-9 rad)"""
+
+
+def within_box(sol: NavSolution, dphi_max: float) -> NavSolution:
+    """``sol`` with its ``dphi`` on the box ``[-dphi_max, dphi_max]`` when it lies outside by at
+    most :data:`BOX_SLACK` [rad]; farther out it is a failed solve (``solver_failure``)."""
+    if sol.status != Status.OPTIMAL or abs(sol.dphi) <= dphi_max:
+        return sol
+    if abs(sol.dphi) > dphi_max + BOX_SLACK:
+        return replace(sol, status=Status.SOLVER_FAILURE)
+    return replace(sol, dphi=math.copysign(dphi_max, sol.dphi))

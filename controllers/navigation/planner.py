@@ -135,14 +135,29 @@ class NavigationPlanner:
 
     def _plan_length(self) -> float | None:
         """Set :attr:`footstep_map` to the walker's map at this step's length and return it:
-        ``config.step_length`` approached within the walker's per-step length change
-        (``StepLimits.reachable``), ``None`` for the nominal step."""
-        length = self.config.step_length
-        if length is not None and self.limits is not None:
-            length = self.limits.reachable(self._previous_length, length)
+        ``config.step_length`` (``None``: the nominal step) approached within the walker's
+        per-step length change (``StepLimits.reachable``), ``None`` once it is the nominal
+        step. (The approach to the nominal step too: after a fixed 0.01 m step, or the horizon
+        planner's, an edit back to the nominal step commanded 0.10 m at once, which the walker
+        refuses.)"""
+        target = self.config.step_length
+        nominal = target is None
+        length = target
+        if self.limits is not None:
+            if nominal:
+                target = self._walker_map.nominal_length
+            length = self.limits.reachable(self._previous_length, target)
+            # from a step back (the horizon planner's, before a switch to this mode) towards a
+            # forward length: through 0 (a fixed-length step is never backward; the walker
+            # takes 0 after any step back within restart_change), not -0.01 m (refused)
+            if length < 0.0 and abs(self._previous_length) <= self.limits.restart_change:
+                length = 0.0
             # a long step only once the turns before it are within its turn limit (never
             # below the previous length: that step met the same rule)
             length = min(length, self.limits.longest_after(self._turns))
+            if nominal and length == target:
+                length = None
+        self._length = length
         self.footstep_map = self._walker_map.at_length(length)
         return length
 
@@ -327,8 +342,9 @@ class NavigationPlanner:
         **common: float,
     ) -> Decision:
         barriers = self._footsteps.values(nxt.position, time + self.footstep_map.step_time)
-        length = None if self.config.step_length is None else self.footstep_map.nominal_length
-        self._remember(dphi, 0.0 if stop or length is None else length)
+        length = None if self._length is None else self.footstep_map.nominal_length
+        # the walker's step: the gait's nominal length when none is commanded
+        self._remember(dphi, 0.0 if stop else self.footstep_map.nominal_length)
         return Decision(
             dphi=float(dphi),
             d=float(d),
