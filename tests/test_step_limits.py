@@ -411,3 +411,24 @@ def test_a_planner_primed_with_a_step_the_walker_cannot_take_is_refused_naming_i
         planner.prime(previous=None, length=0.1, first=False, turns=(-0.3000001, 0.1))
     with pytest.raises(ParameterError, match=r"^HorizonPlanner.prime length = 0.2: must be"):
         planner.prime(previous=None, length=0.2, first=False)
+
+
+def test_a_switch_to_the_horizon_after_nominal_steps_knows_their_length():
+    # Nominal paper-mode steps (0.10 m, step_length omitted), then the horizon planner with a
+    # person coming head-on: it backs off, but only as fast as the walker slows from 0.10 m
+    # (primed with the nominal step's length; it was primed with 0 and stepped back at once).
+    fmap = FootstepMap()
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper", dphi_max=0.3),
+        footstep_map=fmap,
+        path=FunctionPath("line", x_end=8.0),
+        obstacles=[Obstacle(Ellipse((2.0, 0.0), (0.3, 0.3)), ConstantVelocity((-0.3, 0.0)))],
+        limits=LIMITS,
+    )
+    turns: list[float] = []
+    switch = {3: PlannerConfig(mode="horizon")}
+    _, _, lengths = _walk_checked(
+        planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 7, 0, 0.0, turns, switch
+    )
+    assert lengths[:3] == pytest.approx([fmap.nominal_length] * 3)
+    assert min(lengths[3:]) < 0.0  # it did back off
