@@ -40,7 +40,7 @@ def scenes(draw):
         else:
             obstacles.append(Obstacle(e))
     start = Footstep(0.0, draw(st.floats(-0.1, 0.1)), draw(st.floats(-0.4, 0.4)), "left")
-    previous = draw(st.sampled_from([0.0, 0.05, 0.1, 0.165]))
+    previous = draw(st.sampled_from([0.0, 0.05, 0.1, LIMITS.max_length]))
     return obstacles, start, previous
 
 

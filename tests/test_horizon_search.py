@@ -205,7 +205,7 @@ def test_beam_search_equals_brute_force_at_n_2(seed, moving):
     planner = HorizonPlanner(
         config, footstep_map=FMAP, limits=LIMITS, obstacles=obstacles, path=PATH
     )
-    previous = float(rng.choice([0.0, 0.089, 0.165]))
+    previous = float(rng.choice([0.0, 0.089, LIMITS.max_length]))
     first = previous == 0.0 and seed % 2 == 0
     planner.prime(previous=other, length=previous, first=first)
     time = float(rng.uniform(0, 2))
