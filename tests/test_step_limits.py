@@ -432,3 +432,29 @@ def test_a_switch_to_the_horizon_after_nominal_steps_knows_their_length():
     )
     assert lengths[:3] == pytest.approx([fmap.nominal_length] * 3)
     assert min(lengths[3:]) < 0.0  # it did back off
+
+
+def test_a_fixed_long_step_slows_down_to_stop_at_the_paths_end():
+    # At a fixed 0.12 m step the path's end is a stop the walker refuses from 0.12 m
+    # (restart_change 0.10 m): the planner takes the slower step first (the planner fuzz
+    # found it stopping at once).
+    fmap = FootstepMap()
+    planner = NavigationPlanner(
+        PlannerConfig(mode="paper", step_length=0.12, dphi_max=0.2),
+        footstep_map=fmap,
+        path=FunctionPath("line", x_end=1.0),
+        limits=LIMITS,
+    )
+    step, previous, turns, lengths = Footstep(0.0, 0.1, 0.0, "left"), 0.0, [], []
+    for k in range(20):
+        dec = planner.decide(step, fmap.step_time * k)
+        length = 0.0 if dec.stop else dec.length
+        swing = "right" if step.side == "left" else "left"
+        LIMITS.check(dec.dphi, length, 0.0, swing, previous, step=k, turns=turns)
+        previous, lengths = length, [*lengths, length]
+        turns.insert(0, dec.dphi)
+        step = dec.next_step
+        if dec.reached_end and dec.stop:
+            break
+    assert dec.reached_end and dec.stop
+    assert lengths[-3:] == pytest.approx([0.12, 0.06, 0.0])

@@ -276,10 +276,12 @@ class NavigationPlanner:
             "error": here.error,
             "progress": here.progress,
         }
-        if self._tracker.reached_end:
-            return self._decision(
+        if self._tracker.reached_end:  # stop, or slow down towards a stop the walker takes
+            previous = self._previous_length
+            dec = self._decision(
                 fmap.next(step, 0.0, stop=True), time, stop=True, reached_end=True, **common
             )
+            return self._slowed(dec, step, time, previous)
         now = bar.values(centre if bar.point == "centre" else step.position, time)
         problem = self.build_problem(step, time, centre=centre, now=now)
         paper = PaperStep(
@@ -301,12 +303,13 @@ class NavigationPlanner:
         return self._slowed(dec, step, time, previous)
 
     def _slowed(self, dec: Decision, step: Footstep, time: float, previous: float) -> Decision:
-        """``dec``, or, when it steps in place (a fallback) after a step of ``previous`` [m]
-        too long for the walker to stop from (``restart_change``), the slower step the walker
-        takes instead (``StepLimits.reachable`` towards 0, at the fallback's ``dphi``): at a
-        fixed 0.145 m step the paper mode's stop was refused by the biped (a traceback-free
-        error that ended the run) and taken silently by the step model. The trace shows the
-        step's length; the status and fallback stay the fallback's."""
+        """``dec``, or, when it steps in place (a fallback, or the stop at the path's end)
+        after a step of ``previous`` [m] too long for the walker to stop from
+        (``restart_change``), the slower step the walker takes instead
+        (``StepLimits.reachable`` towards 0, at the fallback's ``dphi``): at a fixed 0.145 m
+        step the paper mode's stop was refused by the biped (a traceback-free error that ended
+        the run) and taken silently by the step model. The trace shows the step's length; the
+        status and fallback stay the fallback's."""
         lim = self.limits
         if not dec.stop or lim is None or abs(previous) <= lim.restart_change + 1e-9:
             return dec
