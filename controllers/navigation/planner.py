@@ -107,6 +107,8 @@ class NavigationPlanner:
         check(isinstance(config, PlannerConfig), "config", config, "a PlannerConfig")
         if self.limits is not None:
             self.limits.admit(config)
+            if config.mode == "horizon" and self._horizon is None:  # (before any change)
+                self.limits.check_taken(self._previous_length, self._turns, "the previous step")
         self.config = config
         self._clf = PathClf(
             config.c3, heading_weight=config.heading_weight, lookahead=config.lookahead
@@ -143,7 +145,8 @@ class NavigationPlanner:
         target = self.config.step_length
         nominal = target is None
         length = target
-        if self.limits is not None:
+        # (the horizon planner chooses its lengths itself: its map here stays the nominal one)
+        if self.limits is not None and not (nominal and self.config.mode != "paper"):
             if nominal:
                 target = self._walker_map.nominal_length
             length = self.limits.reachable(self._previous_length, target)
