@@ -77,15 +77,20 @@ def test_obstacle_table_predicts_every_centre_as_center_at(seed):
             assert np.array_equal(table.mids[j, i], o.center_at(t - 0.5 * dt))
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_sole_values_equal_every_disc_of_every_pair(seed):
-    rng = np.random.default_rng(10 + seed)
+def _soles(rng, m: int = 300):
+    """8 static obstacles, their table, ``m`` random soles ``(x, y, heading)`` among them and
+    each obstacle's growth [m]."""
     obstacles = _obstacles(rng, 8, moving=0.0)
     table = ObstacleTable.of(obstacles, 0.0, 0.45, 0)
-    m = 300
     x, y = rng.uniform(-0.5, 2.0, m), rng.uniform(-1.0, 1.0, m)
     h = rng.uniform(-3, 3, m)
-    grow = rng.uniform(0.0, 0.05, len(obstacles))
+    return obstacles, table, (x, y, h), rng.uniform(0.0, 0.05, len(obstacles))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_sole_values_equal_every_disc_of_every_pair(seed):
+    obstacles, table, (x, y, h), grow = _soles(np.random.default_rng(10 + seed))
+    m = len(x)
     cap = 0.3
     got = sole_values(x, y, h, table, table.centres[0], grow, COVER, cap)
     want = np.empty_like(got)
@@ -106,12 +111,8 @@ def test_sole_values_equal_every_disc_of_every_pair(seed):
 @pytest.mark.parametrize("seed", range(4))
 def test_sole_values_below_a_row_limit_are_the_exact_ones(seed):
     rng = np.random.default_rng(40 + seed)
-    obstacles = _obstacles(rng, 8, moving=0.0)
-    table = ObstacleTable.of(obstacles, 0.0, 0.45, 0)
-    m = 300
-    x, y = rng.uniform(-0.5, 2.0, m), rng.uniform(-1.0, 1.0, m)
-    h = rng.uniform(-3, 3, m)
-    grow = rng.uniform(0.0, 0.05, len(obstacles))
+    obstacles, table, (x, y, h), grow = _soles(rng)
+    m = len(x)
     cap = 0.3
     below = rng.choice([-0.05, 0.0, 0.1, 0.5], m)
     full = sole_values(x, y, h, table, table.centres[0], grow, COVER, cap)

@@ -231,6 +231,28 @@ def test_the_biped_refuses_a_long_step_right_after_a_large_turn():
     assert not biped.fallen
 
 
+def _walk_checked(planner, fmap, step, steps, turns, switch=None, *, until_end=False):
+    """Up to ``steps`` decisions from ``step`` (standing), each command checked against the
+    walker's limits with the true previous length and ``turns`` (filled in, latest first);
+    ``switch``: {k: config} set before step k; ``until_end``: stop after the stop at the
+    path's end. Returns the commanded lengths [m] and the last decision."""
+    lengths, previous = [], 0.0
+    for k in range(steps):
+        if switch and k in switch:
+            planner.set_config(switch[k])
+        dec = planner.decide(step, fmap.step_time * k)
+        length = fmap.nominal_length if dec.length is None else dec.length  # None: nominal
+        length = 0.0 if dec.stop else length
+        swing = "right" if step.side == "left" else "left"
+        LIMITS.check(dec.dphi, length, dec.side, swing, previous, step=k, turns=turns)
+        previous, lengths = length, [*lengths, length]
+        turns.insert(0, dec.dphi)
+        step = dec.next_step
+        if until_end and dec.reached_end and dec.stop:
+            break
+    return lengths, dec
+
+
 def test_a_paper_mode_edit_to_a_long_step_waits_for_the_turns_to_settle():
     # A 0.3 rad turn at a corner, then an edit to 0.145 m (dphi_max 0.1): the planner
     # approaches the new length within the length change and the settle rule, so the walker
@@ -243,16 +265,9 @@ def test_a_paper_mode_edit_to_a_long_step_waits_for_the_turns_to_settle():
         path=path,
         limits=LIMITS,
     )
-    step, previous, turns, lengths = Footstep(0.0, 0.0, 0.0, "left"), 0.0, [], []
-    for k in range(10):
-        if k == 4:
-            planner.set_config(PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.1))
-        dec = planner.decide(step, fmap.step_time * k)
-        swing = "right" if step.side == "left" else "left"
-        LIMITS.check(dec.dphi, dec.length, 0.0, swing, previous, step=k, turns=turns)
-        previous, lengths = dec.length, [*lengths, dec.length]
-        turns.insert(0, dec.dphi)
-        step = dec.next_step
+    turns: list[float] = []
+    switch = {4: PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.1)}
+    lengths, _ = _walk_checked(planner, fmap, Footstep(0.0, 0.0, 0.0, "left"), 10, turns, switch)
     assert turns[-4] == pytest.approx(0.3)  # the corner's turn, right before the edit
     assert lengths == [0.1] * 6 + [0.145] * 4
 
@@ -286,24 +301,6 @@ def test_a_paper_mode_fallback_after_a_long_fixed_step_slows_down_instead_of_sto
     assert slowed  # the fallback came right after a full-length step
 
 
-def _walk_checked(planner, fmap, step, steps, k0, previous, turns, switch=None):
-    """``steps`` decisions from ``step``, each command checked against the walker's limits
-    with the true previous length and turns; ``switch``: {k: config} set before step k."""
-    lengths = []
-    for k in range(k0, k0 + steps):
-        if switch and k in switch:
-            planner.set_config(switch[k])
-        dec = planner.decide(step, fmap.step_time * k)
-        length = fmap.nominal_length if dec.length is None else dec.length  # None: nominal
-        length = 0.0 if dec.stop else length
-        swing = "right" if step.side == "left" else "left"
-        LIMITS.check(dec.dphi, length, dec.side, swing, previous, step=k, turns=turns)
-        previous, lengths = length, [*lengths, length]
-        turns.insert(0, dec.dphi)
-        step = dec.next_step
-    return step, previous, lengths
-
-
 def test_a_switch_to_the_horizon_mode_mid_run_keeps_the_walkers_rules_on_the_steps_before():
     # The paper mode turns 0.3 rad a step round a corner, then the scene switches to the
     # horizon planner, which wants the longest step on the straight after it: its first
@@ -322,9 +319,7 @@ def test_a_switch_to_the_horizon_mode_mid_run_keeps_the_walkers_rules_on_the_ste
         5: PlannerConfig(mode="horizon"),
         12: PlannerConfig(mode="paper", step_length=0.145, dphi_max=0.1),
     }
-    _, _, lengths = _walk_checked(
-        planner, fmap, Footstep(0.0, 0.0, 0.0, "left"), 16, 0, 0.0, turns, switch
-    )
+    lengths, _ = _walk_checked(planner, fmap, Footstep(0.0, 0.0, 0.0, "left"), 16, turns, switch)
     timeline = turns[::-1]
     assert timeline[3:5] == pytest.approx([0.3, 0.3])  # the corner, right before the switch
     assert max(lengths[5:12]) == pytest.approx(LIMITS.max_length)  # the horizon hurried on
@@ -345,9 +340,7 @@ def test_a_switch_to_a_fixed_step_after_the_horizons_step_back_goes_through_zero
     )
     turns: list[float] = []
     switch = {3: PlannerConfig(mode="paper", step_length=0.05, dphi_max=0.3)}
-    _, _, lengths = _walk_checked(
-        planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 6, 0, 0.0, turns, switch
-    )
+    lengths, _ = _walk_checked(planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 6, turns, switch)
     assert lengths[:3] == pytest.approx([-0.07] * 3)
     assert lengths[3:] == pytest.approx([0.0, 0.05, 0.05])
 
@@ -364,9 +357,7 @@ def test_an_edit_back_to_the_nominal_step_approaches_it_within_the_length_change
     )
     turns: list[float] = []
     switch = {3: PlannerConfig(mode="paper", dphi_max=0.3)}
-    _, _, lengths = _walk_checked(
-        planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 6, 0, 0.0, turns, switch
-    )
+    lengths, _ = _walk_checked(planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 6, turns, switch)
     nominal = fmap.nominal_length
     assert lengths == pytest.approx([0.01, 0.01, 0.01, 0.07, nominal, nominal])
 
@@ -427,9 +418,7 @@ def test_a_switch_to_the_horizon_after_nominal_steps_knows_their_length():
     )
     turns: list[float] = []
     switch = {3: PlannerConfig(mode="horizon")}
-    _, _, lengths = _walk_checked(
-        planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 7, 0, 0.0, turns, switch
-    )
+    lengths, _ = _walk_checked(planner, fmap, Footstep(0.0, 0.1, 0.0, "left"), 7, turns, switch)
     assert lengths[:3] == pytest.approx([fmap.nominal_length] * 3)
     assert min(lengths[3:]) < 0.0  # it did back off
 
@@ -445,16 +434,7 @@ def test_a_fixed_long_step_slows_down_to_stop_at_the_paths_end():
         path=FunctionPath("line", x_end=1.0),
         limits=LIMITS,
     )
-    step, previous, turns, lengths = Footstep(0.0, 0.1, 0.0, "left"), 0.0, [], []
-    for k in range(20):
-        dec = planner.decide(step, fmap.step_time * k)
-        length = 0.0 if dec.stop else dec.length
-        swing = "right" if step.side == "left" else "left"
-        LIMITS.check(dec.dphi, length, 0.0, swing, previous, step=k, turns=turns)
-        previous, lengths = length, [*lengths, length]
-        turns.insert(0, dec.dphi)
-        step = dec.next_step
-        if dec.reached_end and dec.stop:
-            break
+    start = Footstep(0.0, 0.1, 0.0, "left")
+    lengths, dec = _walk_checked(planner, fmap, start, 20, [], until_end=True)
     assert dec.reached_end and dec.stop
     assert lengths[-3:] == pytest.approx([0.12, 0.06, 0.0])
