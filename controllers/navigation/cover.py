@@ -145,15 +145,16 @@ def sole_values(
     cx = centres[..., 0] if per_row else centres[None, :, 0]
     cy = centres[..., 1] if per_row else centres[None, :, 1]
     lower = broad_gap(x[:, None] - cx, y[:, None] - cy) - table.reach[None, :] - cover.reach - grow2
-    top = np.full(m, cap) if below is None else np.minimum(cap, below)
-    mi, ki = np.nonzero(lower < top[:, None] + BROAD_SLACK)
+    top = cap if below is None else np.minimum(cap, below)[:, None]  # (the search: scalar)
+    mi, ki = np.nonzero(lower < top + BROAD_SLACK)
     if not len(mi):
         return out
     c, s = np.cos(heading[mi]), np.sin(heading[mi])
     px = x[mi, None] + c[:, None] * cover.offsets[None, :]
     py = y[mi, None] + s[:, None] * cover.offsets[None, :]
     ctr, g = _pairs(centres, grow, mi, ki)
-    d = disc_clearance(px, py, cover.radius, ctr, ki, table, top[mi] + g + BROAD_SLACK)
+    limit = (cap if below is None else top[mi, 0]) + g + BROAD_SLACK
+    d = disc_clearance(px, py, cover.radius, ctr, ki, table, limit)
     out[mi, ki] = np.minimum(d - g, cap)
     return out
 
