@@ -314,9 +314,12 @@ def test_loading_a_scene_reframes_the_camera_of_an_open_tab():
         tab = served.web.tabs[max(served.web.tabs)]
         for uuid, value in ((tab.ui.picker._impl.uuid, "corridor"), (tab.ui.load._impl.uuid, True)):
             await c.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
+        # viser's position setter also sends a look_at shifted with it, before ours: the
+        # browser keeps the last of each, so read until a quiet half second after both came.
         got: dict = {}
         end = time.monotonic() + 10.0
-        while time.monotonic() < end and len(got) < 2:
+        last = end
+        while time.monotonic() < end and not (len(got) == 2 and time.monotonic() > last + 0.5):
             for m in await c.receive(0.5) or ():
                 kind = m.get("type")
                 # This tab's own camera (``initial`` marks the default for new tabs).
@@ -324,6 +327,7 @@ def test_loading_a_scene_reframes_the_camera_of_an_open_tab():
                     "initial"
                 ):
                     got[kind] = m
+                    last = time.monotonic()
         await c.close()
         return got
 
