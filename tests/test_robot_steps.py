@@ -109,7 +109,8 @@ def test_commands_outside_the_limits_are_refused_naming_the_limit(biped):
         biped.command(0.0, length=0.08, side=-0.01)
     with pytest.raises(
         ParameterError,
-        match=r"^side = 0.05: must be 0 at length 0.13 m \(side steps up to side_length = 0.1 m\)$",
+        match=r"^side = 0.05: must be 0 at length 0.13 m "
+        r"\(side steps up to side_length = 0.08 m\)$",
     ):
         biped.command(0.0, length=0.13, side=0.05)
     with pytest.raises(

@@ -188,7 +188,7 @@ def test_footstep_map_bound_record_is_the_tail_level_of_the_identification():
 def test_footstep_map_bound_holds_on_fresh_seeds(biped):
     # The acceptance check on a bounded subset of the fresh seeds 49-72: seeds 70-71 of both
     # kinds, 1,600 steps that neither the fit nor the bound saw (seed 70's random run has the
-    # largest error of all 19,200 fresh steps, 44.7 mm), none above the bound.
+    # largest error of all 19,200 fresh steps, 46.7 mm), none above the bound.
     result = fresh_seed_errors(biped, (70, 71), 400)
     for kind in SEQUENCES:
         assert result[kind]["regions"]["all"]["n"] == 800

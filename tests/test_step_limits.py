@@ -165,13 +165,15 @@ def test_a_side_step_right_after_a_long_step_is_refused_and_one_step_later_accep
     # The rhythm the MuJoCo falls shared: 0.145 m steps alternating with ~0.09 m side steps.
     lim = StepLimits()
     with pytest.raises(ParameterError) as err:
-        lim.check(0.0, 0.09, 0.08, "left", 0.145)
+        lim.check(0.0, 0.08, 0.08, "left", 0.12)
     assert str(err.value) == (
-        "side = 0.08: must be 0 after a step of 0.145 m (side steps only after steps up to "
-        "side_length = 0.1 m)"
+        "side = 0.08: must be 0 after a step of 0.12 m (side steps only after steps up to "
+        "side_length = 0.08 m)"
     )
     lim.check(0.0, 0.09, 0.0, "left", 0.145)  # slowing down first is fine
-    lim.check(0.0, 0.09, 0.08, "left", 0.1)  # and a side step after a step up to side_length
+    lim.check(0.0, 0.08, 0.08, "left", 0.08)  # and a side step after a step up to side_length
+    with pytest.raises(ParameterError, match=r"^side = 0.08: must be 0 after a step of 0.09 m"):
+        lim.check(0.0, 0.08, 0.08, "left", 0.09)  # the stress runs' 0.09-0.10 m side steps
     lim.check(0.0, -0.01, -0.08, "right", -0.07)
 
 
@@ -185,16 +187,16 @@ def test_the_biped_refuses_a_side_step_after_a_long_step_and_walks_it_after_a_sh
 
     for _ in range(lim.first_side_step):
         biped.walk_step(0.0, length=0.06)
-    for length in (0.12, lim.max_length):  # accelerate within max_length_change
+    for length in (0.12, lim.max_length, 0.09):  # within max_length_change a step
         biped.walk_step(0.0, length=length)
     with pytest.raises(ParameterError) as err:
-        biped.walk_step(0.0, length=0.09, side=outward())
+        biped.walk_step(0.0, length=0.08, side=outward())
     assert str(err.value) == (
-        f"side = {outward()!r}: must be 0 after a step of 0.145 m (side steps only after steps "
-        "up to side_length = 0.1 m)"
+        f"side = {outward()!r}: must be 0 after a step of 0.09 m (side steps only after steps "
+        "up to side_length = 0.08 m)"
     )
-    assert biped.walk_step(0.0, length=0.09) is not None
-    assert biped.walk_step(0.0, length=0.09, side=outward()) is not None
+    assert biped.walk_step(0.0, length=0.08) is not None
+    assert biped.walk_step(0.0, length=0.08, side=outward()) is not None
     assert not biped.fallen
 
 

@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "7d4c3c8a498f26039c9ea646a15ec1c942f3d3acf800b88051e27c930d28b290",
-        "2ff1e80ac7b4b316c5a04351ead407598d431d3fdb02c9ae05be4bddd0deec99",
+        "6156bc4f762ac277dc777bb6489a78365e7a597dec8378e385305a0ca0fb6ea3",
+        "40902ba3bed6edb1dec378035414c61407f7f46604f709142d08a0cd9171c55c",
     ),
     (
         "step",
@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "d452f49fe5f0dda67f9ccd545072d07586737907995237e5d32c7c22b86cf6fd",
-        "7dbb91d1f9efd8b41b7917c1431cca8e2a0c9b209124bd269ba732f4f904d32c",
+        "0f8fe2153636abc3c9f06f5800c2f3f74ac7a1c5b06415ffa7c39f1979a8e005",
+        "2c0452e0a86132945dc199bd8802077e78724cfff9bc89bf3058e443f3d14c28",
     ),
 ]
 

@@ -266,7 +266,7 @@ def test_the_panel_shows_the_walkers_limits(served):
     assert tab.ui.limits_md.content == (
         "**Walker limits**: turn |dphi| <= 0.3 rad up to 0.1 m steps, 0.1 rad at 0.145 m; "
         "step length [-0.07, 0.145] m, changing <= 0.06 m per step; side step |s| <= 0.08 m "
-        "at |length| <= 0.1 m after a step no longer; a step's turn limit binds the 2 turns "
+        "at |length| <= 0.08 m after a step no longer; a step's turn limit binds the 2 turns "
         "before it"
     )
 

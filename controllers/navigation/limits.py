@@ -78,7 +78,11 @@ class StepLimits:
             turns fell, 1 run in 24), and only after a step of ``|length| <= side_length``:
             a side step right after a longer one slipped the stance foot and fell (the three
             MuJoCo falls of the planner sweeps, sessions 4-5, all alternated 0.145 m steps with
-            ~0.09 m side steps of 0.08 m).
+            ~0.09 m side steps of 0.08 m). 0.08, not 0.10: under adversarial in-limit
+            commands (``python -m robot.stress``: sustained side steps with turns, spins and
+            restarts, stop-and-go, extremes) side steps at 0.09-0.10 m and the step after them
+            held 16 of the 19 one-step map errors above 40 mm in 45,583 steps, and 0.10 fell 3
+            times in 3,000 runs of 60 steps; at 0.08, 0 falls in 3,000 fresh runs.
         side_turn: side steps only with ``|dphi| <= side_turn`` [rad]: with larger turns the
             one-step map error reached 37-38 mm (all other steps: 30 mm at most; 0.2 rad: 27 mm;
             9,600 held-out steps).
@@ -106,7 +110,7 @@ class StepLimits:
     max_length_change: float = 0.06
     restart_change: float = 0.10
     max_side: float = 0.08
-    side_length: float = 0.10
+    side_length: float = 0.08
     side_turn: float = 0.2
     command_deadline: float = 0.06
     first_side_step: int = 3
