@@ -35,7 +35,10 @@ settle rule one of those 19,200 steps was still above the 47.4 mm bound set on s
 exponential tail's level 46.5 mm), and seeds 49-72, chosen as the fresh set before they were
 walked, stay fresh: none of their 19,200 steps above it (largest 44.7 mm). Under
 exchangeability a maximum over n steps holds on m fresh ones with probability n / (n + m)
-(2/3 here), so a later fresh set may again find one above it.
+(2/3 here), so a later fresh set may again find one above it. Session 8 lowered
+``StepLimits.side_length`` to 0.08 m (robot.stress) and re-identified: the bound is 53.8 mm
+(the largest of the 39,200 errors, a step longer than 0.10 m), and the fresh seeds' largest
+46.7 mm.
 """
 
 from __future__ import annotations
