@@ -17,8 +17,9 @@ walker's published limits (:func:`nearest_legal`) and then checked by the walker
 
 ``python -m robot.stress [--runs 3000] [--first 0] [--steps 60] [--workers 2]`` prints the
 falls (seed, pattern, step) and the map errors' p99, maximum and count above the shipped
-bound, per pattern, as JSON. Session 8 measured 3 falls in 3,000 runs with ``side_length``
-0.10 m and 0 with 0.08 m (``StepLimits.side_length``).
+bound, per pattern, as JSON. With an earlier version of these patterns session 8 measured 3
+falls in 3,000 runs with ``side_length`` 0.10 m and 0 in 3,000 fresh ones with 0.08 m
+(``StepLimits.side_length``; README, robot section).
 """
 
 from __future__ import annotations

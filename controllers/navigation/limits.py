@@ -79,10 +79,11 @@ class StepLimits:
             a side step right after a longer one slipped the stance foot and fell (the three
             MuJoCo falls of the planner sweeps, sessions 4-5, all alternated 0.145 m steps with
             ~0.09 m side steps of 0.08 m). 0.08, not 0.10: under adversarial in-limit
-            commands (``python -m robot.stress``: sustained side steps with turns, spins and
-            restarts, stop-and-go, extremes) side steps at 0.09-0.10 m and the step after them
-            held 16 of the 19 one-step map errors above 40 mm in 45,583 steps, and 0.10 fell 3
-            times in 3,000 runs of 60 steps; at 0.08, 0 falls in 3,000 fresh runs.
+            commands (the patterns of ``python -m robot.stress``, an earlier version: held
+            side steps with turns, spins and restarts, stop-and-go, extremes) side steps at
+            0.09-0.10 m and the step after them held 16 of the 19 one-step map errors above
+            40 mm in 45,583 steps, and 0.10 fell 3 times in 3,000 runs of 60 steps; at 0.08,
+            0 falls in 3,000 fresh runs.
         side_turn: side steps only with ``|dphi| <= side_turn`` [rad]: with larger turns the
             one-step map error reached 37-38 mm (all other steps: 30 mm at most; 0.2 rad: 27 mm;
             9,600 held-out steps).
