@@ -105,8 +105,7 @@ def random_step_commands(
         dphi = rng.uniform(-bound, bound)
         outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
         side = outward * rng.uniform(0.0, limits.max_side) if rng.uniform() < 0.3 else 0.0
-        calm = abs(length) <= limits.side_length and abs(previous) <= limits.side_length
-        side = side if k >= limits.first_side_step and calm else 0.0
+        side = side if limits.side_allowed(length, previous, k) else 0.0
         if side and bound > limits.side_turn:
             dphi *= limits.side_turn / bound  # uniform within side_turn instead
         out[k] = (dphi, length, side)
@@ -159,8 +158,7 @@ def sustained_step_commands(
             length = 0.0 if abs(length) < 1e-12 else length
             held += abs(length - target) < 1e-12
             side = 0.0
-            calm = abs(length) <= limits.side_length and abs(previous) <= limits.side_length
-            if kind == 3 and k >= limits.first_side_step and calm:
+            if kind == 3 and limits.side_allowed(length, previous, k):
                 outward = -1.0 if k % 2 == 0 else 1.0  # right swing first: side <= 0
                 side = outward * limits.max_side * (1.0 if rng.uniform() < 0.5 else rng.uniform())
             bound = min(turn, limits.turn_limit(length), limits.side_turn if side else turn)

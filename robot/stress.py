@@ -62,8 +62,7 @@ def nearest_legal(
     dphi = min(max(dphi, -bound), bound)
     outward = 1.0 if swing == "left" else -1.0
     side = outward * min(max(side * outward, 0.0), lim.max_side)
-    calm = abs(length) <= lim.side_length and abs(previous) <= lim.side_length
-    if not calm or step < lim.first_side_step:
+    if not lim.side_allowed(length, previous, step):
         side = 0.0
     if side:
         dphi = min(max(dphi, -lim.side_turn), lim.side_turn)

@@ -4,6 +4,7 @@ import dataclasses
 import math
 from importlib import resources
 
+import numpy as np
 import pytest
 
 from app.runs.session import BipedWalker, StepWalker
@@ -440,3 +441,22 @@ def test_a_fixed_long_step_slows_down_to_stop_at_the_paths_end():
     lengths, dec = _walk_checked(planner, fmap, start, 20, [], until_end=True)
     assert dec.reached_end and dec.stop
     assert lengths[-3:] == pytest.approx([0.12, 0.06, 0.0])
+
+
+def test_side_allowed_is_what_check_accepts_for_a_straight_side_step():
+    # the generators' question (robot.step_map, robot.stress) answered as check() rules it
+    rng = np.random.default_rng(3)
+    lim = StepLimits()
+    seen = set()
+    for _ in range(5000):
+        previous = float(rng.choice([0.0, 0.05, lim.side_length, 0.09, 0.12]))
+        length = float(lim.reachable(previous, rng.uniform(lim.min_length, lim.max_length)))
+        step = int(rng.integers(0, 6))
+        try:
+            lim.check(0.0, length, 0.04, "left", previous, step=step)
+            accepted = True
+        except ParameterError:
+            accepted = False
+        assert lim.side_allowed(length, previous, step) == accepted, (length, previous, step)
+        seen.add(accepted)
+    assert seen == {True, False}

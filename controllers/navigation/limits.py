@@ -291,6 +291,14 @@ class StepLimits:
             " 0), the legs never cross",
         )
 
+    def side_allowed(self, length: float, previous: float, step: int | None = None) -> bool:
+        """Whether a side step may come with a step of ``length`` [m] after one of
+        ``previous`` [m], ``step`` steps from standing (0 the first; ``None``: well after the
+        start): ``side_length`` and ``first_side_step``, as :meth:`check` applies them (the
+        generators of commands ask this; the turn is ``side_turn``'s business)."""
+        calm = abs(length) <= self.side_length and abs(previous) <= self.side_length
+        return calm and (step is None or step >= self.first_side_step)
+
     def check_taken(self, length: float, turns: Sequence[float], name: str) -> None:
         """Refuse (``ParameterError``, ``name`` prefixing the field) a previous step the walker
         cannot have taken: ``length`` [m] outside ``[min_length, max_length]`` or a turn of
