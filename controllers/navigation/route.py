@@ -47,7 +47,13 @@ TIGHT_COST = 4.0
 """[-] the extra cost per metre of a cell within :data:`ROUTE_MARGIN` of being blocked"""
 ROUTE_AHEAD = 1.5  # [m] the route field's goal: this far along the path past the horizon
 _ROUTE_PAD = 1.5  # [m] the route field's box: this much around the robot and the goal
-_ROUTE_MOVE = 0.3  # [m] the route field is rebuilt when its goal lags by this much
+ROUTE_MOVE = 0.3
+"""[m] the route field is rebuilt when its goal lags this far behind the target along the path;
+a goal ahead of the target is kept, and a rebuilt field's goal is never behind the last one's.
+(A rule both ways, within 0.3 m of the target, made detour cycles: backing out of a pocket
+moved the target back, the rebuilt field's goal came before an obstacle covering the path,
+whose shorter way round was the other side; walking that way moved the goal past it again.
+On MuJoCo, static_clutter seeds 113 and 482 stalled 104 and 117 steps that way.)"""
 ROUTE_MARGIN = 0.04
 """[m] the route field's cells within this of being blocked are *tight* (slow, at
 :data:`TIGHT_COST`): the field prefers a way round to a channel only a few millimetres wider
@@ -285,14 +291,19 @@ class RouteCache:
         target = s0 + reach + ROUTE_AHEAD
         field = self._field
         if field is not None:
+            # the goal only moves on (see ROUTE_MOVE): a robot that walks back along the
+            # path (a detour out of a pocket) keeps it, and a new one is never behind it
             goal = field.origin + field.spacing * field.goal_cell[::-1]
+            reached = float(local.project(goal[None, :])[0][0])
+            wanted = reached  # the target the field was built for
             if self._wanted is not None:  # a goal further on: kept while the target is near
-                goal = self._wanted
+                wanted = float(local.project(self._wanted[None, :])[0][0])
             inside = np.all(centre - field.origin > reach) and np.all(
                 field.origin + field.spacing * (np.array(field.shape[::-1]) - 1) - centre > reach
             )
-            if inside and np.hypot(*(goal - local.point_at([target])[0])) < _ROUTE_MOVE:
+            if inside and target - wanted < ROUTE_MOVE:
                 return field
+            target = max(target, reached)
         goals = local.point_at(target + 0.1 * np.arange(20))
         self._wanted = None
         if path is not None and _clearance(static, goals).max() < half_width + _GOAL_SLACK:
