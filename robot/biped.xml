@@ -48,12 +48,16 @@
     <default class="foot">
       <!-- Box feet: mesh feet give oscillating contact forces. contype 2 / conaffinity 0 means
            feet collide with the floor (conaffinity 2) but never with each other. condim 4
-           adds torsional friction (0.03 m: torque up to 0.03 N m per N of normal force at each
+           adds torsional friction (0.06 m: torque up to 0.06 N m per N of normal force at each
            contact) for the sole's contact patch, which four corner points alone lack: without
            it the stance foot yaw-slipped during fast long steps (0.145 m per 0.38 s: 45 mrad
-           s.d. a step, up to 73 mrad; with it 1.2 mrad s.d.). -->
+           s.d. a step, up to 73 mrad; with 0.03 m 1.2 mrad s.d.). 0.06 m is about what a flat
+           rubber sole this size resists (friction 1 times the patch's mean radius, ~0.07 m);
+           at 0.03 m the sweeps' rare falls were yaw slips under sustained alternating turns:
+           three fall-prone command sequences replayed from 20 starts each, 5 mm / 0.01 rad
+           apart, fell in 17 of 60 runs at 0.03 m and in 0 of 60 at 0.06 m (session 9). -->
       <geom type="box" size="0.12 0.065 0.02" contype="2" conaffinity="0" condim="4"
-            friction="1.0 0.03 0.0001" rgba="0.2 0.2 0.25 1"/>
+            friction="1.0 0.06 0.0001" rgba="0.2 0.2 0.25 1"/>
     </default>
     <default class="trunk">
       <geom contype="4" conaffinity="0"/>

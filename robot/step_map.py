@@ -38,7 +38,9 @@ exchangeability a maximum over n steps holds on m fresh ones with probability n 
 (2/3 here), so a later fresh set may again find one above it. Session 8 lowered
 ``StepLimits.side_length`` to 0.08 m (robot.stress) and re-identified: the bound is 53.8 mm
 (the largest of the 39,200 errors, a step longer than 0.10 m), and the fresh seeds' largest
-46.7 mm.
+46.7 mm. Session 9 doubled the feet's torsional friction (robot/biped.xml: the sweeps' rare
+falls were yaw slips) and re-identified: the bound is 45.4 mm (a step in place), the fresh
+seeds' largest 42.5 mm.
 """
 
 from __future__ import annotations

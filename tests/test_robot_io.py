@@ -160,9 +160,11 @@ def test_io_walks_20_steps_straight_with_bounded_outputs(io_biped):
     # 20 nominal 0.10 m steps: measured x 2.27 m (2.24 m without the yaw moment bound; the
     # servo mode 2.20 m, the 0.110 m a step of its map), y 0.10 m.
     assert abs(tds[-1].x - 2.2) < 0.15 and abs(tds[-1].y) < 0.2
-    # Outputs against the tracked (filtered) reference: measured max 0.024 rad; against the raw
-    # pattern, which the filter lags by ~2/30 s, max 0.158 rad (servo mode: 0.070 rad).
-    assert tracked.max() < 0.05
+    # Outputs against the tracked (filtered) reference: measured max 0.051 rad, a start-up
+    # transient at the 7th tick (0.024 with the soles' torsional friction at 0.03 m, before
+    # session 9); against the raw pattern, which the filter lags by ~2/30 s, max 0.158 rad
+    # (servo mode: 0.070 rad).
+    assert tracked.max() < 0.06
     assert pattern.max() < 0.25
 
 
@@ -185,9 +187,10 @@ def test_io_turns_by_the_commanded_amount(io_biped, dphi):
 def test_io_falls_under_fast_turns_without_the_yaw_moment_bound():
     # So the bound is what makes the turns above hold (the test can fail): unbounded, the
     # computed torque asks the stance sole for yaw moments of 0.08-0.18 N m per N of normal
-    # force against the 0.03 m torsional friction (robot/biped.xml).
+    # force against its 0.06 m torsional friction (robot/biped.xml), and the robot falls at
+    # +0.2 rad/step (step 3; +-0.3 held 30 steps; at 0.03 m friction it fell at +0.3 too).
     biped = Biped(tracker="io", io_config=IoConfig(yaw_moment=0.0))
-    _walk(biped, 0.3, 12)
+    _walk(biped, 0.2, 12)
     assert biped.fallen
 
 

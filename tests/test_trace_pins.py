@@ -36,8 +36,8 @@ PINS = [
     (
         "mujoco",
         "fig8",
-        "0f8fe2153636abc3c9f06f5800c2f3f74ac7a1c5b06415ffa7c39f1979a8e005",
-        "2c0452e0a86132945dc199bd8802077e78724cfff9bc89bf3058e443f3d14c28",
+        "64cc8b2b70498b4707211271dbde67a19896a853a38f45be3f5142922171633c",
+        "2d90c277abebe84a63ab65b12a2b5eaf5b34b3cc03265b70eb5c8258d5e99a81",
     ),
 ]
 
