@@ -33,8 +33,9 @@ low ``omega`` (10 rad/s) plus a joint PD at a third of the servo mode's stiffnes
 
 The soles also bound the yaw moment about their centre, ``|M_z| <= yaw_moment F_z`` with
 ``yaw_moment`` 0.03 m, the soles' torsional friction until session 9 and half of it since
-(0.06 m, robot/biped.xml: a margin; the figures below were measured at 0.03 m; at 0.06 m the
-bound is still what the +0.3 rad/step turns need, tests/test_robot_io.py). Unbounded, the rigid
+(0.06 m, robot/biped.xml: a margin; the figures below were measured at 0.03 m; at 0.06 m,
+unbounded, the robot held +-0.3 rad/step for 30 steps but fell at +0.2 at step 3,
+tests/test_robot_io.py). Unbounded, the rigid
 contact hands a turning step's swing-leg reaction to the stance sole as yaw moments of
 0.08-0.18 N m per N of normal force; at 0.39 s a step the stance foot spun at up to 5 rad/s and
 the robot fell under constant turns of +0.2 (step 16) and +0.3 rad/step (step 7). Bounded, it
