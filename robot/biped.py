@@ -34,7 +34,7 @@ from robot import balance
 from robot.biped_state import BipedState
 from robot.clearance import WholeBodyClearance, step_observed
 from robot.gait import Gait, GaitConfig
-from robot.identified import load_identified
+from robot.identified import kinematic_map, load_identified
 from robot.io_tracker import IoConfig, IoTracker, io_model
 from robot.mjcf import foot_geometry, model_path
 from robot.stride import StrideConfig, StrideController, StrideModel
@@ -117,10 +117,7 @@ class Biped(BipedState):
 
     def kinematic_map(self) -> FootstepMap:
         """The nominal gait's footstep map (before identification)."""
-        cfg = self.gait.config
-        return FootstepMap(
-            step_length=cfg.step_length, step_width=cfg.step_width, step_time=cfg.step_time
-        )
+        return kinematic_map(self.gait.config)
 
     # -- episode -------------------------------------------------------------------------------
     def reset(self, x: float = 0.0, y: float = 0.0, heading: float = 0.0) -> Footstep:

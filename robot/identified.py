@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from functools import cache
 from importlib.resources import files
 from pathlib import Path
 
 from controllers.errors import StepsafeError
 from controllers.navigation.footstep_map import FootstepMap
+from robot.gait_config import GaitConfig
 from robot.stride import StrideModel
 
 FILE_NAME = "identified_map.json"
@@ -44,6 +46,28 @@ def load_identified(path: Path | None = None) -> Identified | None:
         return Identified(FootstepMap(**raw["footstep_map"]), StrideModel(**stride), raw["record"])
     except (KeyError, TypeError, ValueError) as exc:
         raise StepsafeError(f"{path}: not an identification file ({exc})") from exc
+
+
+def kinematic_map(gait: GaitConfig | None = None) -> FootstepMap:
+    """The nominal gait's footstep map (before identification): its step length, width and
+    time, unit heading gain, no bias and no error bound."""
+    cfg = gait or GaitConfig()
+    return FootstepMap(
+        step_length=cfg.step_length,
+        step_width=cfg.step_width,
+        step_time=cfg.step_time,
+        nominal_length=cfg.step_length,
+    )
+
+
+@cache
+def walker_map() -> FootstepMap:
+    """The biped's footstep map: the shipped identification's, or the kinematic map without
+    one. The step model walks it and the scene format's ``[footstep_map]`` defaults to it, so a
+    scene behaves the same on both models within its ``error_bound``. Read once (the map is
+    frozen); ``stepsafe robot identify`` writes a new one for the next process."""
+    identified = load_identified()
+    return identified.footstep_map if identified else kinematic_map()
 
 
 def save_identified(identified: Identified, path: Path | None = None) -> Path:

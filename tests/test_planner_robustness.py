@@ -209,8 +209,9 @@ def test_in_place_steps_with_creep_do_not_creep_into_an_obstacle():
     assert scene.planner.fallback == "turn_in_place"  # the default
     trace = run_scenario(scene, walker=StepWalker(scene.footstep_map, creep=0.003))
     rows = trace.rows
-    # (the paper mode on the map walks back out of the pocket and round it: 258 steps)
-    assert len(rows) <= 300 and sum(r.fallback == "turn_in_place" for r in rows) > 40
+    # (the paper mode on the biped's map walks back out of the pocket and round it in 220
+    # steps, 32 of them turns in place)
+    assert len(rows) <= 300 and sum(r.fallback == "turn_in_place" for r in rows) >= 30
     assert trace.summary()["collisions"] == 0
     assert min(r.min_barrier for r in rows) > 0.0  # never inside an inflated obstacle
     # the creep happened: in-place steps did not land where the map predicts

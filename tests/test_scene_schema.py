@@ -9,8 +9,8 @@ import pytest
 from app.scenes.format import SCENE
 from app.scenes.schema import SceneError, json_schema, validate
 from controllers.navigation.config import HORIZON_GAMMA, PAPER_GAMMA
-from controllers.navigation.footstep_map import FootstepMap
 from controllers.navigation.planner import PlannerConfig
+from robot.identified import walker_map
 
 MINIMAL = {"steps": 5, "path": {"kind": "line"}}
 
@@ -76,7 +76,7 @@ def test_defaults_are_filled_in():
     assert PlannerConfig(**out["planner"]).gamma == HORIZON_GAMMA == 0.3
     paper = validate({**MINIMAL, "planner": {"mode": "paper"}}, SCENE, source="x.toml")
     assert PlannerConfig(**paper["planner"]).gamma == PAPER_GAMMA == 0.3  # the paper's
-    fmap = FootstepMap()
+    fmap = walker_map()  # the biped's identified map: the step model walks what MuJoCo walks
     assert out["footstep_map"] == {k: getattr(fmap, k) for k in out["footstep_map"]}
     assert out["robot"] == {"x": 0.0, "y": 0.0, "heading": 0.0, "side": "left"}
     assert out["obstacles"] == []

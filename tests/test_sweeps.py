@@ -70,9 +70,10 @@ def test_shipped_generation_is_stable():
     # (The hashes moved when scene files gained the planner's `barrier` key, whose absence
     # hashed to the earlier 26d9bd562c68b97a / e96f6c7d5ae2d3bd; moving_crowd's when its speeds
     # were widened to 0.2-1.6x for issue 14's 0.8x-top-speed split; both again with the
-    # planner's new keys: step_length, mode, horizon, beam, ... .)
-    assert scene_hash(generate(load_sweep("static_clutter"), 0)) == "fd04f6ad5e085150"
-    assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "53c32041cad096ab"
+    # planner's new keys: step_length, mode, horizon, beam, ...; both when the step model's
+    # map became the biped's identified one.)
+    assert scene_hash(generate(load_sweep("static_clutter"), 0)) == "b72d2e2d3c75b93f"
+    assert scene_hash(generate(load_sweep("moving_crowd"), 7)) == "00b371ffc231f788"
 
 
 def test_an_overlapping_start_is_redrawn_or_refused():

@@ -19,14 +19,15 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from controllers.navigation.config import HORIZON_GAMMA, PAPER_GAMMA, PLANNER_RANGES
-from controllers.navigation.footstep_map import MAP_RANGES, FootstepMap
+from controllers.navigation.footstep_map import MAP_RANGES
 from controllers.navigation.obstacles import SEMI_AXIS, SPEED, VELOCITY
 from controllers.navigation.paths import FUNCTION_PATH_RANGES
 from controllers.navigation.planner import PlannerConfig
 from controllers.ranges import Range
+from robot.identified import walker_map
 
 _PC = PlannerConfig()
-_FM = FootstepMap()
+_FM = walker_map()  # the step model walks the biped's own map unless a scene says otherwise
 _COORD = 1.0e4
 SCENE_AXIS_MAX = _COORD
 """Largest semi-axis a scene may give [m] (the library has none: inflation grows ellipses)."""
@@ -234,7 +235,8 @@ class Planner(_Table):
 
 
 class Map(_Table):
-    """footstep map of the step model (the MuJoCo model identifies its own)"""
+    """footstep map of the step model; each key defaults to the biped's identified map
+    (robot/identified_map.json), the one the MuJoCo model walks"""
 
     step_length: float = _num("advance per step [m]", _FM.step_length, _M["step_length"])
     step_width: float = _num("lateral foot spacing [m]", _FM.step_width, _M["step_width"])

@@ -30,6 +30,7 @@ from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import PlannerConfig
 from robot.gait_config import GaitConfig
+from robot.identified import walker_map
 
 Model = Literal["step", "mujoco"]
 Path_ = FunctionPath | PolylinePath
@@ -177,7 +178,7 @@ def scene_from_document(doc: dict[str, Any], *, source: str) -> Scene:
     except StepsafeError as exc:
         raise SceneError(f"{source}: {exc}") from None
     with _field(source, "footstep_map"):
-        footstep_map = FootstepMap(**doc["footstep_map"], source="scene")
+        footstep_map = _scene_map(doc["footstep_map"])
     # Both feet stand at t = 0: the stance foot and, beside it, the other one.
     # Their soles (rectangles), not only their centres, must be clear.
     other = footstep_map.next(start, 0.0, stop=True)
@@ -206,6 +207,15 @@ def scene_from_document(doc: dict[str, Any], *, source: str) -> Scene:
         seed=doc["seed"],
         footstep_noise=doc["footstep_noise"],
     )
+
+
+def _scene_map(given: dict[str, float]) -> FootstepMap:
+    """The step model's map: the biped's (:func:`robot.identified.walker_map`, with its
+    step-length and side-step terms) with the scene's keys; ``source`` says which."""
+    biped = walker_map()
+    if all(getattr(biped, k) == v for k, v in given.items()):
+        return biped
+    return biped.with_(**given, source="scene")
 
 
 def scene_to_document(scene: Scene) -> dict[str, Any]:

@@ -30,9 +30,9 @@ from app.scenes.schema import SceneError, format_value, validate
 from app.sweeps.draw import Arc, Draw, draw_obstacles, draw_path, near_start, start_footstep
 from app.sweeps.format import SWEEP
 from controllers.errors import StepsafeError
-from controllers.navigation.footstep_map import FootstepMap
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
 from controllers.navigation.planner import PlannerConfig
+from robot.identified import walker_map
 
 SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 _MAX_REDRAWS = 1000
@@ -169,7 +169,7 @@ def generate(sweep: Sweep, seed: int) -> Scene:
     what its TOML file, :func:`dump_scene`, reads back as)."""
     doc = sweep.doc
     draw = Draw(seed, sweep.name)
-    fmap = FootstepMap()
+    fmap = walker_map()
     path = draw_path(draw, doc["path"])
     arc = Arc(path)
     start = start_footstep(arc, fmap)

@@ -35,11 +35,12 @@ from app.scenes import format as scene_format
 from app.scenes.scene import Scene, scene_to_document
 from app.scenes.schema import validate
 from controllers.errors import ParameterError
-from controllers.navigation.footstep_map import Footstep, FootstepMap
+from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Obstacle, Waypoints
 from controllers.navigation.paths import FunctionPath, PolylinePath
 from controllers.navigation.planner import PlannerConfig
+from robot.identified import walker_map
 
 MAX_OBSTACLE_SPEED = 10.0
 """Fastest obstacle a live edit may set [m/s] (see the module docstring)."""
@@ -71,7 +72,7 @@ _TEMPLATE = Scene(
     path=PolylinePath(points=((0.0, 0.0), (1.0, 0.0))),
     obstacles=(),
     planner=PlannerConfig(),
-    footstep_map=FootstepMap(),
+    footstep_map=walker_map(),
     steps=1,
 )
 
