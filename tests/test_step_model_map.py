@@ -2,6 +2,7 @@
 ``[footstep_map]`` plans and walks on ``robot/identified_map.json`` on both models, so a scene
 behaves the same on both within the map's error bound."""
 
+import itertools
 import math
 
 import pytest
@@ -45,7 +46,7 @@ def test_mujoco_touchdowns_are_within_the_bound_of_the_step_models_prediction(na
     rows = session.trace.rows
     fmap = make_walker(scene, "step").footstep_map
     errors = []
-    for a, b in zip(rows, rows[1:], strict=False):
+    for a, b in itertools.pairwise(rows):
         here = Footstep(a.x, a.y, a.heading, a.side)
         if a.stop:
             nxt = fmap.turn_in_place(here, a.dphi)
