@@ -40,12 +40,13 @@ def measure(k: int, scenes: int, steps: int, mode: str = "horizon") -> dict:
     import numpy as np
 
     from controllers.navigation.footprint import sole_distance, swing_distance
-    from controllers.navigation.footstep_map import Footstep, FootstepMap
+    from controllers.navigation.footstep_map import Footstep
     from controllers.navigation.limits import StepLimits
     from controllers.navigation.paths import FunctionPath
     from controllers.navigation.planner import NavigationPlanner, PlannerConfig
+    from robot.identified import walker_map
 
-    fmap = FootstepMap()
+    fmap = walker_map()
     path = FunctionPath("sine", amplitude=0.5, x_start=-1.0, x_end=60.0)
     cpu, wall, collisions = [], [], 0
     for seed in range(scenes):

@@ -49,12 +49,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _problems(k: int, n: int, rng) -> tuple[list, list, list]:
     """``n`` programs with ``k`` obstacles each, the row-building times [s] and the
     ``(planner, stance step)`` pairs they were built from."""
-    from controllers.navigation.footstep_map import Footstep, FootstepMap
+    from controllers.navigation.footstep_map import Footstep
     from controllers.navigation.obstacles import Ellipse, Obstacle
     from controllers.navigation.paths import FunctionPath
     from controllers.navigation.planner import NavigationPlanner, PlannerConfig
+    from robot.identified import walker_map
 
-    fmap = FootstepMap()
+    fmap = walker_map()
     path = FunctionPath("sine", amplitude=0.5, x_start=-50.0, x_end=50.0)
     half = 0.75 * math.sqrt(k) + 1.0  # keeps the obstacle density about constant
     out, build, scenes = [], [], []

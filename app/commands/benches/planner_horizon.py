@@ -59,11 +59,12 @@ def default_horizon() -> int:
 def _situations(k: int, n: int, moving: bool, rng) -> list:
     """``n`` pairs ``(stance step, obstacles)`` with ``k`` obstacles each."""
     from controllers.navigation.distance import signed_distance
-    from controllers.navigation.footstep_map import Footstep, FootstepMap
+    from controllers.navigation.footstep_map import Footstep
     from controllers.navigation.linear_mpc_qp import MpcConfig
     from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle, Static
+    from robot.identified import walker_map
 
-    fmap, radius = FootstepMap(), MpcConfig().radius
+    fmap, radius = walker_map(), MpcConfig().radius
     half = 0.75 * math.sqrt(k) + 1.0  # keeps the obstacle density about constant
     out = []
     while len(out) < n:
@@ -128,15 +129,15 @@ class _Tally:
 def _case(situations, horizon: int, mpcs: dict, repeat: int) -> dict:
     """Every method on the situations of one (K, motion) case."""
     from controllers.navigation.config import PlannerConfig
-    from controllers.navigation.footstep_map import FootstepMap
     from controllers.navigation.limits import StepLimits
     from controllers.navigation.linear_mpc_qp import MpcConfig
     from controllers.navigation.map_check import MapCheck, check_on_map
     from controllers.navigation.paths import FunctionPath
     from controllers.navigation.planner import NavigationPlanner
     from controllers.results import Status
+    from robot.identified import walker_map
 
-    fmap, limits = FootstepMap(), StepLimits()
+    fmap, limits = walker_map(), StepLimits()
     path = FunctionPath("sine", amplitude=0.5, x_start=-50.0, x_end=50.0)
     cfg = MpcConfig(horizon=horizon)
     modes = {"paper": {}}
@@ -214,16 +215,16 @@ def measure(situations_per_case: int, horizon: int, seed: int, repeat: int = 1) 
     """The section's result (see the module docstring); JSON-ready."""
     import numpy as np
 
-    from controllers.navigation.footstep_map import FootstepMap
     from controllers.navigation.linear_mpc import LinearMpcDcbf
     from controllers.navigation.linear_mpc_qp import MpcConfig
     from controllers.navigation.paths import FunctionPath
+    from robot.identified import walker_map
 
     rng = np.random.default_rng(seed + 1)  # apart from the first section's scenes
     path = FunctionPath("line")
     mpcs = {
         backend: LinearMpcDcbf(
-            footstep_map=FootstepMap(),
+            footstep_map=walker_map(),
             path=path,
             config=MpcConfig(horizon=horizon),
             backend=backend,
