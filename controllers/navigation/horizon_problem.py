@@ -5,6 +5,7 @@ the detour field round the static obstacles."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -103,4 +104,5 @@ def decision_problem(
         body=body,
         statics=None if body is None else StaticBody.of(table, sole, swing),
         direction=float(np.arctan2(*(ends[1] - ends[0])[::-1])),
+        path_end=math.inf if isinstance(path, PolylinePath) and path.closed else path.length,
     )

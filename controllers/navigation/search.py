@@ -83,8 +83,10 @@ def advance(
     :class:`Moves` terms are ``moves[:, c]`` ((9, C)) at depth ``depth`` (1 = the first step);
     ``command`` (C,) the commands' indices in their lattice, ``ok`` (C,) bool marks the commands
     the walker takes (False: :data:`REFUSED`). Returns the new stances, their walking
-    centres' ``x``, ``y`` (C,) [m] and the route field's detour there (C,) [m] where the early
-    reward or the beam's pruning reads it (else None)."""
+    centres' ``x``, ``y`` (C,) [m] and, before the horizon's last step, their cost to go (C,)
+    [m] the beam's pruning ranks by (the route field's detour there, weighted, and the cost of
+    facing away from the path, :meth:`~controllers.navigation.search_data.Problem.facing`;
+    else None)."""
     fmap, w, t = problem.fmap, problem.weights, problem.table
     fwd, turn, bias = moves[0], moves[1], moves[2]
     oy_ = moves[3] if side == "left" else moves[4]
@@ -109,8 +111,15 @@ def advance(
         far = problem.route.detour(np.column_stack((cx, cy)))
     if w.early > 0.0 and depth <= problem.depth:  # progress sooner is better (Weights)
         stage = stage - early_reward(problem, prog, cx, cy, far)
-    if depth == problem.depth + 1 and w.detour > 0.0:
-        stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
+    if depth == problem.depth + 1:  # the cost beyond the horizon
+        stage = stage + problem.facing(phi, path_heading, prog)
+        if w.detour > 0.0:
+            stage = stage + w.detour * beyond(problem, np.column_stack((cx, cy)), depth)
+    ahead = None  # the cost to go the beam's pruning ranks by
+    if depth < problem.depth:
+        ahead = problem.facing(phi, path_heading, prog)
+        if far is not None and w.detour > 0.0:
+            ahead = ahead + w.detour * far
     ox, oy = parents.ox[pidx], parents.oy[pidx]
     feet = (  # every foot of the layer: new, stance and previous (the parents' all)
         (np.concatenate((x, parents.x, parents.ox)), np.concatenate((y, parents.y, parents.oy)))
@@ -150,7 +159,7 @@ def advance(
         parent=pidx,
         command=command,
     )
-    return out, cx, cy, far
+    return out, cx, cy, ahead
 
 
 def _layer_checks(
@@ -250,19 +259,17 @@ def _prune(
     cx: np.ndarray,
     cy: np.ndarray,
     beam: int,
-    far: np.ndarray | None,
+    ahead: np.ndarray | None,
 ) -> Stances:
     """The best ``beam`` of ``st`` (all of them if no more), one per state bin (``cx``, ``cy``
-    (M,) the walking centres [m]), ranked as finished plans are: with the route field's
-    detour at their walking centre (``far`` (M,) [m], from :func:`advance`) as the cost to
-    go, which a finished plan pays at its end (:func:`~controllers.navigation.search_data.
-    beyond`). Without it a plan that walks back
+    (M,) the walking centres [m]), ranked as finished plans are: with ``ahead`` (M,) [m] (from
+    :func:`advance`: the route field's detour at their walking centre and the cost of facing
+    away from the path) as the cost to go, which a finished plan pays at its end
+    (:func:`~controllers.navigation.search_data.beyond`, ``Problem.facing``). Without the detour
+    a plan that walks back
     along the way round a wall ranks by its lost path progress alone until the last layer,
     and the beam has dropped it by then (the detour search then shuffled in place for good
     in front of a wall with a 20 cm wide way round in the field)."""
-    ahead = None
-    if far is not None and problem.weights.detour > 0.0:
-        ahead = problem.weights.detour * far
     order = np.lexsort(st.score(problem.progress0, ahead))
     if len(st) <= beam:
         return st.take(order)
@@ -314,7 +321,7 @@ def beam_search(
             pidx, cidx = np.nonzero(mask)
             ok = None
         moves = Moves.of(lat, fmap, w).terms[:, cidx]
-        kids, cx, cy, far = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
+        kids, cx, cy, ahead = advance(problem, parents, side, pidx, moves, depth, cidx, ok)
         demoted = demoted or bool(np.any(kids.tier == SAFE))
         if last:
             kids = hold_best(problem, kids, depth)
@@ -325,7 +332,7 @@ def beam_search(
                 constrained = True
         side = other_side(side)
         if depth < problem.depth:
-            kids = _prune(problem, kids, cx, cy, beam, far)
+            kids = _prune(problem, kids, cx, cy, beam, ahead)
         layers.append((kids, lat))
         parents = kids
     best = int(_order(parents, problem.progress0)[0]) if len(parents) else -1

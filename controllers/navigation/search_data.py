@@ -9,6 +9,7 @@ Tiers (best first): :data:`DECAYING` (every step safe and decaying), :data:`SAFE
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -16,6 +17,7 @@ import numpy as np
 from controllers.navigation.body_cover import BodyCover
 from controllers.navigation.config import PlannerConfig
 from controllers.navigation.cover import SoleCover, sole_values
+from controllers.navigation.facing import facing_cost
 from controllers.navigation.footstep_map import FootstepMap, Side, other_side
 from controllers.navigation.lattice import Lattice
 from controllers.navigation.limits import StepLimits
@@ -101,6 +103,20 @@ class Problem:
     body: BodyCover | None = None  # the body between the feet (None: soles and swings only)
     direction: float = 0.0  # [rad] the path's direction at the robot (a mover's lane reads it)
     statics: StaticBody | None = None  # the body's obstacles, if the same at every depth
+    path_end: float = math.inf  # [m] the path's arc length at its end (inf: closed)
+
+    def facing(self, heading: np.ndarray, path_heading: np.ndarray, progress: np.ndarray):
+        """The cost to go [m] of ending at ``heading`` where the path runs at ``path_heading``,
+        at ``progress`` [m] (any shape; :func:`~controllers.navigation.facing.facing_cost`)."""
+        return facing_cost(
+            heading,
+            path_heading,
+            progress,
+            fmap=self.fmap,
+            limits=self.limits,
+            turn_weight=self.weights.turn,
+            path_end=self.path_end,
+        )
 
 
 @dataclass(frozen=True)

@@ -89,9 +89,11 @@ def evaluate_layers(
     if w.early > 0.0:  # progress sooner is better (Weights), on the horizon's steps
         for j in range(min(depths, problem.depth)):
             stage[j] = stage[j] - early_reward(problem, prog[j], cx[j], cy[j])
-    if depths == problem.depth + 1 and w.detour > 0.0:  # the cost beyond the horizon
-        centre = np.column_stack((cx[-1], cy[-1]))
-        stage[-1] = stage[-1] + w.detour * beyond(problem, centre, depths)
+    if depths == problem.depth + 1:  # the cost beyond the horizon
+        stage[-1] = stage[-1] + problem.facing(phi[-1], head[-1], prog[-1])
+        if w.detour > 0.0:
+            centre = np.column_stack((cx[-1], cy[-1]))
+            stage[-1] = stage[-1] + w.detour * beyond(problem, centre, depths)
     cost = np.add.accumulate(np.vstack((start.cost[root0][None, :], stage)), axis=0)[1:]
     ks = np.arange(1, depths + 1)
     xs, ys, hs = x[2:].ravel(), y[2:].ravel(), phi.ravel()  # depth-major, as ``allc``
