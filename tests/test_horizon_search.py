@@ -1,7 +1,7 @@
 """The horizon search against brute force: N = 2 on a coarse lattice, every sequence
 enumerated and scored by an independent scalar implementation of the planner's definitions
 (disc-covered soles and swings, the per-foot barrier decay, the walker's limits, the terminal
-step in place, the cost)."""
+step in place, the cost, the end heading's cost to go)."""
 
 from __future__ import annotations
 
@@ -174,6 +174,14 @@ def reference(config, obstacles, start, other, time, previous, first, seq):
         feet.append(nxt)
         bars.append(bar)
         prev = length
+    # the cost to go of the end heading (facing.py): the turn back to the path (along x), or
+    # backing the rest of its 25 m, whichever is less
+    a = abs(wrap(feet[-1].heading))
+    turn_back = config.turn_weight * a + FMAP.step_length * (a - math.sin(a)) / LIMITS.max_turn
+    fwd = FMAP.step_length + (LIMITS.max_length - FMAP.nominal_length)
+    back = -(FMAP.step_length + (LIMITS.min_length - FMAP.nominal_length))
+    rest = max(25.0 - (FMAP.centre(feet[-1])[0] + 5.0), 0.0)
+    cost += min(turn_back, rest * (fwd / back - 1.0))
     total = cost - (FMAP.centre(feet[-1])[0] + 5.0 - prog0)
     return tier, (total if tier < 3 else (-(viol or 0), -worst))
 

@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "d7a9f75a98439b0533513e2fd70d743b0a9f212f10027f3767ba8554a3b33f74",
-        "74956623fcee34cc58209758302f5b9d94e8bd60abffe46f34ba9848b31f49a6",
+        "d6a645911da1e697dd5028465f1497685a9281e817e64b7ac67150c8917c345a",
+        "07fd71cffb13ffdb20f839496ece9fe7651fe4322dfcd534943671ae55945166",
     ),
     (
         "step",
@@ -30,8 +30,8 @@ PINS = [
     (
         "step",
         "narrow_passage",
-        "916633e2117956f1b3207011af762f079a3a1595013c6842f4f41122a35083ec",
-        "3a3c11884c2806e116975f4200ee003a9938aac55b0507b8750e9b385176fb86",
+        "f0d4c61570de2ee115c223c364934c722d179bf077c748ae3c15c6e9ff277c39",
+        "195f144eb49f551f2b8418ad6b1b449bacc698988793c4dfa8306481fa2cb600",
     ),
     (
         "mujoco",
