@@ -6,8 +6,9 @@ only the obstacles' signed distance (:func:`controllers.navigation.distance.sign
 tested against brute force in ``tests/test_distance.py``) and the path's geometry.
 
 **Robot model.** The robot is a disc of radius ``r = step_width / 2 + sole width / 2 + map
-error`` [m] about its walking centre (:func:`half_width`; the shipped biped on the kinematic map:
-0.10 + 0.065 + 0 = 0.165 m). Across its direction of travel the disc is exactly as wide as the
+error`` [m] about its walking centre (:func:`half_width`; the shipped biped on its identified
+map, which scenes default to: 0.0955 + 0.065 + 0.0454 = 0.206 m; on the kinematic map 0.10 +
+0.065 + 0 = 0.165 m). Across its direction of travel the disc is exactly as wide as the
 two soles; along it, the disc reaches ``r`` ahead of the centre where a sole reaches
 ``sole length / 2 = 0.12`` m beyond its footstep point (the disc is the more conservative
 there); turning in place sweeps the sole corners out to ``hypot(step_width / 2 + sole width /
