@@ -46,9 +46,12 @@ def facing_cost(
     path_end: float,
 ) -> np.ndarray:
     """The cost to go [m] (the shape of ``heading``) of ending at walking ``heading`` [rad]
-    where the path runs at ``path_heading`` [rad], at arc length ``progress`` [m] of a path
-    ending at ``path_end`` [m] (``inf``: closed) on ``fmap`` within ``limits``."""
-    a = np.abs(wrap(np.asarray(heading, float) - path_heading))
+    where the path runs at ``path_heading`` [rad] (``nan``: unknown, no cost), at arc length
+    ``progress`` [m] of a path ending at ``path_end`` [m] (``inf``: closed) on ``fmap`` within
+    ``limits``. (The horizon planner's detour search passes the route field's way and its
+    ``-`` distance to the goal, :class:`~controllers.navigation.route.RouteProgress`.)"""
+    # (a path heading of nan, no way known, costs nothing)
+    a = np.nan_to_num(np.abs(wrap(np.asarray(heading, float) - path_heading)), nan=0.0)
     nominal = fmap.step_length  # the turns are taken at the nominal step
     turn_back = turn_weight * a + nominal * (a - np.sin(a)) / limits.max_turn
     fwd = fmap.step_length + fmap.length_gain * (limits.max_length - fmap.nominal_length)

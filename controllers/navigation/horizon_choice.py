@@ -263,7 +263,15 @@ def _detour(
     centre = np.array([[0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])]])
     p0 = float(follow.progress(centre)[0])
     weights = replace(problem.weights, track=0.0, early=EARLY)
-    detour = replace(problem, path=follow, progress0=p0, route=None, gamma=1.0, weights=weights)
+    detour = replace(
+        problem,
+        path=follow,
+        progress0=p0,
+        route=None,
+        gamma=1.0,
+        weights=weights,
+        path_end=RouteProgress.END,  # the end heading's cost reads the route's way and length
+    )
     root = replace(start, progress=np.array([p0]))
     found, _ = beam_search(detour, root, side, lattices, DETOUR_BEAM * beam)
     i = found.best

@@ -358,8 +358,14 @@ def _free_goal(
 class RouteProgress:
     """The route field as the detour search's progress: ``-`` the walking distance to the
     goal round the static obstacles (:meth:`RouteField.distance`), with the interface of
-    :meth:`~controllers.navigation.local_path.LocalPath.project_xy` (no cross-track error or
-    path heading: the detour search does not track the path)."""
+    :meth:`~controllers.navigation.local_path.LocalPath.project_xy` (no cross-track error: the
+    detour search does not track the path). Its "path heading" is the way the route goes, the
+    direction in which the distance falls fastest (central differences a cell apart; ``nan``
+    where the field is flat or unreachable, where no way is known), and the route's end, where
+    that progress reaches 0, is :data:`END`."""
+
+    END = 0.0
+    """[m] the progress at the goal (``-`` its distance)"""
 
     def __init__(self, field: RouteField) -> None:
         self.field = field
@@ -371,8 +377,16 @@ class RouteProgress:
     def project_xy(
         self, x: np.ndarray, y: np.ndarray, near: np.ndarray | None = None, window: int = 3
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(progress, 0, 0)`` at the points ``(x, y)`` (same shapes) [m]."""
+        """``(progress, 0, heading)`` at the points ``(x, y)`` (same shapes) [m], [m], [rad]."""
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-        prog = self.progress(np.column_stack((x.ravel(), y.ravel()))).reshape(x.shape)
-        zero = np.zeros_like(prog)
-        return prog, zero, zero
+        pts = np.column_stack((x.ravel(), y.ravel()))
+        prog = self.progress(pts).reshape(x.shape)
+        h = self.field.spacing
+        off = np.array([[h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
+        d = self.field.distance((pts[None, :, :] + off[:, None, :]).reshape(-1, 2))
+        n = len(pts)
+        gx, gy = (d[:n] - d[n : 2 * n]) / (2 * h), (d[2 * n : 3 * n] - d[3 * n :]) / (2 * h)
+        # a distance field falls at 1 m/m; much less is a flat or unreachable stretch
+        known = (np.hypot(gx, gy) > 0.5) & (np.max(d.reshape(4, n), axis=0) < UNREACHABLE)
+        heading = np.where(known, np.arctan2(-gy, -gx), np.nan).reshape(x.shape)
+        return prog, np.zeros_like(prog), heading

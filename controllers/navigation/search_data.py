@@ -242,12 +242,10 @@ def stage_cost(
     """A step's stage cost [m] (:class:`Weights`), any shape: cross-track ``err`` [m] and
     heading error ``psi`` [rad] at its walking centre, the command's turn and side costs
     (:class:`Moves`) and its length change [m]."""
-    return (
-        w.track * (err * err + w.heading * psi * psi)
-        + turn_cost
-        + side_cost
-        + w.length_change * length_change**2
-    )
+    # (no tracking term at all without its weight: the detour search's route has no path
+    # heading where its field is flat, nan there)
+    track = w.track * (err * err + w.heading * psi * psi) if w.track else 0.0
+    return track + turn_cost + side_cost + w.length_change * length_change**2
 
 
 def step_tier(unsafe: np.ndarray, decays: np.ndarray) -> np.ndarray:
