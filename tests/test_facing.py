@@ -77,3 +77,41 @@ def test_on_mujoco_a_robot_facing_back_turns_round_without_a_fall():
     summary = trace.summary()
     assert summary["reached_end"] and summary["falls"] == 0 and len(trace.rows) <= 50
     assert abs(trace.rows[-1].heading) < 0.5
+
+
+def test_the_detour_searchs_way_is_the_routes_not_the_world_x_axis():
+    # RouteProgress gives the end-heading cost the way the route goes: round a wall across
+    # x = 1 the way from behind it leads to one of the wall's ends, and nowhere is known where
+    # the field cannot reach the goal (the detour search's heading used to be 0: world x).
+    from controllers.navigation.obstacles import Ellipse, Obstacle
+    from controllers.navigation.route import RouteField, RouteProgress
+
+    wall = Obstacle(Ellipse((1.0, 0.0), (0.05, 1.0), 0.0))
+    field = RouteField(
+        [wall], np.array([[3.0, 0.0]]), np.array([-1.0, -2.5]), np.array([4.0, 2.5]), 0.2
+    )
+    follow = RouteProgress(field)
+    x = np.array([2.5, 0.0, 0.6, 0.6])
+    y = np.array([0.0, 0.0, 0.6, -0.6])
+    prog, err, heading = follow.project_xy(x, y)
+    assert np.all(err == 0.0) and np.allclose(prog, -field.distance(np.column_stack((x, y))))
+    assert abs(heading[0]) < 0.1  # in the open before the goal: straight at it
+    # behind the wall: to one of its ends (~1.25 m out; the grid's octile metric rounds the
+    # way to 45 degrees), from above it to the upper end, from below to the lower
+    assert 0.5 < abs(heading[1]) < 1.2
+    assert 0.5 < heading[2] < 1.5 and -1.5 < heading[3] < -0.5
+    # inside the wall's blocked cells the field does not reach the goal: no way known
+    _, _, inside = follow.project_xy(np.array([1.0]), np.array([0.0]))
+    assert np.isnan(inside[0])
+    assert (
+        facing_cost(
+            np.array([1.0]),
+            inside,
+            np.array([-3.0]),
+            fmap=FMAP,
+            limits=LIM,
+            turn_weight=0.3,
+            path_end=RouteProgress.END,
+        )[0]
+        == 0.0
+    )
