@@ -115,3 +115,17 @@ def test_the_detour_searchs_way_is_the_routes_not_the_world_x_axis():
         )[0]
         == 0.0
     )
+
+
+def test_a_walker_as_fast_backwards_pays_nothing_for_facing_away():
+    fast_back = StepLimits(min_length=-LIM.max_length - 0.2)  # (beyond the biped's own)
+    c = facing_cost(
+        np.array([math.pi, 1.0]),
+        0.0,
+        0.0,
+        fmap=FMAP,
+        limits=fast_back,
+        turn_weight=0.3,
+        path_end=math.inf,
+    )
+    assert np.all(c == 0.0)

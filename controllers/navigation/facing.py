@@ -58,5 +58,8 @@ def facing_cost(
     back = -(fmap.step_length + fmap.length_gain * (limits.min_length - fmap.nominal_length))
     if fwd <= 0.0 or back <= 0.0:  # no backward walk to compare with
         return turn_back
+    slower = fwd / back - 1.0  # what backing a metre costs more than walking it forward
+    if slower <= 0.0:  # backing is as fast: facing away costs nothing
+        return np.zeros_like(turn_back)
     rest = np.maximum(path_end - np.asarray(progress, float), 0.0)
-    return np.minimum(turn_back, rest * max(fwd / back - 1.0, 0.0))
+    return np.minimum(turn_back, rest * slower)
