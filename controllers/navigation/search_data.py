@@ -105,7 +105,9 @@ class Problem:
     statics: StaticBody | None = None  # the body's obstacles, if the same at every depth
     path_end: float = math.inf  # [m] the path's arc length at its end (inf: closed)
 
-    def facing(self, heading: np.ndarray, path_heading: np.ndarray, progress: np.ndarray):
+    def facing(
+        self, heading: np.ndarray, path_heading: np.ndarray, progress: np.ndarray
+    ) -> np.ndarray:
         """The cost to go [m] of ending at ``heading`` where the path runs at ``path_heading``,
         at ``progress`` [m] (any shape; :func:`~controllers.navigation.facing.facing_cost`)."""
         return facing_cost(
