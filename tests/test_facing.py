@@ -43,8 +43,7 @@ def test_the_cost_is_the_turn_back_far_from_the_end():
 
 
 def test_near_the_end_the_cost_is_at_most_backing_the_rest():
-    fwd = FMAP.step_length + FMAP.length_gain * (LIM.max_length - FMAP.nominal_length)
-    back = -(FMAP.step_length + FMAP.length_gain * (LIM.min_length - FMAP.nominal_length))
+    fwd, back = FMAP.forward(LIM.max_length), -FMAP.forward(LIM.min_length)
     for rest in (0.0, 0.05, 0.2):
         assert cost(math.pi, progress=5.0 - rest, end=5.0) == pytest.approx(
             rest * (fwd / back - 1.0)

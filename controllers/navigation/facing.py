@@ -54,8 +54,7 @@ def facing_cost(
     a = np.nan_to_num(np.abs(wrap(np.asarray(heading, float) - path_heading)), nan=0.0)
     nominal = fmap.step_length  # the turns are taken at the nominal step
     turn_back = turn_weight * a + nominal * (a - np.sin(a)) / limits.max_turn
-    fwd = fmap.step_length + fmap.length_gain * (limits.max_length - fmap.nominal_length)
-    back = -(fmap.step_length + fmap.length_gain * (limits.min_length - fmap.nominal_length))
+    fwd, back = fmap.forward(limits.max_length), -fmap.forward(limits.min_length)
     if fwd <= 0.0 or back <= 0.0:  # no backward walk to compare with
         return turn_back
     slower = fwd / back - 1.0  # what backing a metre costs more than walking it forward
