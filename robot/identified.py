@@ -7,6 +7,7 @@ so the planner never re-runs the identification.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import asdict, dataclass
 from functools import cache
 from importlib.resources import files
@@ -77,5 +78,9 @@ def save_identified(identified: Identified, path: Path | None = None) -> Path:
         "stride": asdict(identified.stride),
         "record": identified.record,
     }
-    path.write_text(json.dumps(data, indent=2) + "\n")
+    # Written beside it, then moved over it in one step: every command reads this file (the
+    # scene format's defaults), so an interrupted identification must not leave half of it.
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    os.replace(tmp, path)
     return path

@@ -55,3 +55,14 @@ def test_mujoco_touchdowns_are_within_the_bound_of_the_step_models_prediction(na
         errors.append(math.hypot(b.x - nxt.x, b.y - nxt.y))
     assert len(errors) == 39 and not any(r.fallen for r in rows)
     assert 0.0 < max(errors) <= fmap.error_bound, max(errors)
+
+
+def test_an_identification_is_saved_whole_and_reads_back(tmp_path):
+    from robot.identified import save_identified
+
+    path = tmp_path / "identified_map.json"
+    path.write_text("an earlier file\n")
+    shipped = load_identified()
+    assert save_identified(shipped, path) == path
+    assert load_identified(path) == shipped
+    assert [p.name for p in tmp_path.iterdir()] == ["identified_map.json"]  # no temp file left
