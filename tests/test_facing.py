@@ -90,8 +90,10 @@ def test_the_detour_searchs_way_is_the_routes_not_the_world_x_axis():
         [wall], np.array([[3.0, 0.0]]), np.array([-1.0, -2.5]), np.array([4.0, 2.5]), 0.2
     )
     follow = RouteProgress(field)
+    # (0, 0.1), not (0, 0): on the line of symmetry both ends are as far and the way is
+    # rightly unknown (nan) where the cells either side fall alike
     x = np.array([2.5, 0.0, 0.6, 0.6])
-    y = np.array([0.0, 0.0, 0.6, -0.6])
+    y = np.array([0.0, 0.1, 0.6, -0.6])
     prog, err, heading = follow.project_xy(x, y)
     assert np.all(err == 0.0) and np.allclose(prog, -field.distance(np.column_stack((x, y))))
     assert abs(heading[0]) < 0.1  # in the open before the goal: straight at it

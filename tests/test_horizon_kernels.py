@@ -273,6 +273,15 @@ def test_route_field_matches_a_per_obstacle_reference(seed, tight):
     for o in obstacles:
         e = o.ellipse
         clear = np.minimum(clear, signed_distance(cells, e.center, e.semi_axes, e.yaw))
+    # a cell is free where the robot fits at one of its 25 points (a lattice a fifth of a cell
+    # apart); a cell whose centre fits keeps the centre's clearance for the tight test
+    off = h / 5.0 * np.array([(i, j) for i in range(-2, 3) for j in range(-2, 3)], float)
+    inside = np.full((len(cells), len(off)), np.inf)
+    for o in obstacles:
+        e = o.ellipse
+        pts = cells[:, None, :] + off[None, :, :]
+        inside = np.minimum(inside, signed_distance(pts, e.center, e.semi_axes, e.yaw))
+    clear = np.where(clear >= radius, clear, inside.max(axis=1))
     assert np.array_equal(field.free.ravel(), clear >= radius)
     slow = np.where((clear >= radius) & (clear < radius + margin), 1.0 + cost, 1.0).reshape(ny, nx)
     # the distances: the same graph built edge by edge, searched undirected

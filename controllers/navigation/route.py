@@ -10,11 +10,16 @@ octile distance), so the detour is exactly 0 where nothing is in the way and the
 metrication error cancels.
 
 A cell is free when the robot's half width ``radius`` (half the step width plus half the sole,
-map error and margin) fits at its centre: the signed distance of the centre is at least
-``radius``. (It used to be free when the walking centre fitted *anywhere* in the cell, ``radius``
-less the half diagonal: at 0.1 m cells that opened gaps 14 cm narrower than the robot, and the
-field led the robot into pockets it then could not leave, ``blocked`` where the route check
-saw a way round.) Cells that fit it by less than ``margin`` are *tight*: crossing them costs
+map error and margin) fits somewhere in it: the signed distance of its centre, or of one of a
+lattice of points inside it, is at least ``radius`` (:mod:`~controllers.navigation.route_cells`;
+with the centre alone a channel narrower than a cell was open or shut by where the grid's rows
+fell). (It used to be free when the walking centre fitted *anywhere* by a Lipschitz bound,
+``radius`` less the half diagonal: at 0.1 m cells that opened gaps 14 cm narrower than the
+robot, and the field led the robot into pockets it then could not leave, ``blocked`` where the
+route check saw a way round; the points inside are exact: every free cell has a point the
+robot fits at.) The grid lies on the world's: a field rebuilt as the robot moves reads the
+same cells.
+Cells that fit it by less than ``margin`` are *tight*: crossing them costs
 ``1 + tight_cost`` times their length, so the field prefers a way round to a channel barely as
 wide as the robot, and where the robot stands close to an obstacle its detour falls away from
 it (the grid is 5 cm: at 0.1 m the robot standing a sole's width from an obstacle had blocked
@@ -34,10 +39,11 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from controllers.navigation.distance import BROAD_SLACK, broad_gap, signed_distance
+from controllers.navigation.distance import signed_distance
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
+from controllers.navigation.route_cells import best_in_cells, near_cells
 
 UNREACHABLE = 100.0  # [m] the detour reported where the goal cannot be reached
 ROUTE_SPACING = 0.05
@@ -98,9 +104,13 @@ class RouteField:
         ys = self.origin[1] + h * np.arange(ny)
         clear = np.full(ny * nx, np.inf)  # signed distance to the nearest obstacle [m]
         if obstacles:
-            ci, d = _near_cells(obstacles, xs, ys, radius + margin)
-            np.minimum.at(clear, ci, d)
-        # blocked: the robot does not fit at the cell's centre; tight: it fits, narrowly
+            # (pairs far enough for the tight band and for the points inside a cell)
+            pairs = near_cells(obstacles, xs, ys, radius + max(margin, h))
+            np.minimum.at(clear, pairs[0], pairs[2])
+            # a cell is free where the robot fits somewhere in it, not only at its centre
+            # (route_cells.py: a channel narrower than a cell open or shut by the grid's offset)
+            clear = np.maximum(clear, best_in_cells(obstacles, xs, ys, clear, radius, pairs))
+        # blocked: the robot fits nowhere in the cell; tight: it fits, narrowly
         self.free = (clear >= radius).reshape(ny, nx)
         self.tight = (self.free & (clear < radius + margin).reshape(ny, nx)) if margin > 0 else None
         self.tight_cost = tight_cost
@@ -218,42 +228,6 @@ def _grid_graph(free: np.ndarray, h: float, slow: np.ndarray | None = None) -> c
     return csr_matrix((w, cols, indptr), shape=(n, n))
 
 
-def _near_cells(
-    obstacles: Sequence[Obstacle], xs: np.ndarray, ys: np.ndarray, need: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The cells of the (obstacle, cell) pairs of the grid ``xs`` (nx,) x ``ys`` (ny,) [m]
-    (cell ``i nx + j`` at ``(xs[j], ys[i])``) whose centre distance less the larger semi-axis
-    is below ``need`` [m] (+ ``BROAD_SLACK``), and their exact signed distances [m]. Only each
-    obstacle's window of cells within reach is looked at (the grid is regular)."""
-    h = xs[1] - xs[0] if len(xs) > 1 else 1.0
-    ctr = np.array([o.ellipse.center for o in obstacles], float)
-    axes = np.array([o.ellipse.semi_axes for o in obstacles], float)
-    yaw = np.array([o.ellipse.yaw for o in obstacles], float)
-    big = axes.max(axis=1)
-    reach = max(float(big.max()) + need, 0.0) + BROAD_SLACK
-    w = math.ceil(2.0 * reach / h) + 4  # cells a window spans, with a cell of slack each side
-    ny, nx = len(ys), len(xs)
-    if w >= max(nx, ny):  # windows as large as the grid: every cell
-        jj, ii = (
-            np.broadcast_to(np.arange(nx), (len(ctr), nx)),
-            np.broadcast_to(np.arange(ny), (len(ctr), ny)),
-        )
-    else:
-        j0 = np.floor((ctr[:, 0] - reach - xs[0]) / h).astype(int) - 1
-        i0 = np.floor((ctr[:, 1] - reach - ys[0]) / h).astype(int) - 1
-        jj, ii = j0[:, None] + np.arange(w), i0[:, None] + np.arange(w)
-    inside = ((jj >= 0) & (jj < nx))[:, None, :] & ((ii >= 0) & (ii < ny))[:, :, None]
-    jc, ic = np.clip(jj, 0, nx - 1), np.clip(ii, 0, ny - 1)
-    dx = xs[jc] - ctr[:, 0, None]  # (K, wx)
-    dy = ys[ic] - ctr[:, 1, None]  # (K, wy)
-    gap = broad_gap(dx[:, None, :], dy[:, :, None])  # (K, wy, wx)
-    near = inside & (gap - big[:, None, None] < need + BROAD_SLACK)
-    ki, a, b = np.nonzero(near)
-    ci = ic[ki, a] * nx + jc[ki, b]
-    cells = np.column_stack((xs[jc[ki, b]], ys[ic[ki, a]]))
-    return ci, signed_distance(cells, ctr[ki], axes[ki], yaw[ki])
-
-
 class RouteCache:
     """The horizon planner's detour field (a :class:`RouteField`), kept between decisions."""
 
@@ -310,6 +284,8 @@ class RouteCache:
             self._wanted = goals[0]
             goals = _free_goal(static, path, target, half_width + _GOAL_SLACK, goals)
         lo = np.minimum(centre, goals.min(axis=0)) - reach - _ROUTE_PAD
+        # cells on the world's grid: a field rebuilt a few mm over reads the same cells
+        lo = ROUTE_SPACING * np.floor(lo / ROUTE_SPACING)
         hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
         self._field = RouteField(
             static, goals, lo, hi, half_width, margin=ROUTE_MARGIN, tight_cost=TIGHT_COST
