@@ -25,7 +25,13 @@ and obstacles far from a layer's feet are not checked), so only the soles' cappe
 :func:`beam_search` expands every stance by every admissible command of the depth's lattice
 and keeps the best ``beam`` (by tier, then partial cost, then, among unsafe ones, the latest
 violation; one per bin of centre, heading and length when it has to prune); the last stance is
-followed by a step in place (the terminal condition: the plan ends in a stance it can hold).
+followed by a step in place (the terminal condition: the plan ends in a stance it can hold),
+and the body is checked over holding it: each foot stepping in place on the spot, the trunk
+swaying towards the other (the terminal step itself may move its foot, catching up with the
+stance foot). Without these a plan shifted by one step and closed by a stop, whose new steps
+are those, was found unsafe by 0.7-1.6 mm where every step of the plan it came from was safe
+(``tests/test_horizon.py``, the warm start), and the previous plan is what the recursive
+feasibility argument keeps.
 
 Cost: a search is NumPy calls on arrays of a few hundred stances, so what it costs is the
 number of calls per layer. A command's stance-free terms are computed once per lattice
@@ -198,10 +204,12 @@ def _layer_checks(
     )
     safety = np.minimum(bar.min(axis=1, initial=np.inf), clear)
     if problem.body is not None:  # the trunk and legs between the feet (body_cover.py)
-        body = body_values(
-            problem, (px, py, parents.h[pidx]), (ox, oy, parents.oh[pidx]), new, depth, keep
-        )
+        stance_pose = (px, py, parents.h[pidx])
+        body = body_values(problem, stance_pose, (ox, oy, parents.oh[pidx]), new, depth, keep)
         safety = np.minimum(safety, body)
+        if depth == problem.depth + 1:  # the stance held: each foot's step in place on it
+            for a, b in ((new, stance_pose), (stance_pose, new)):
+                safety = np.minimum(safety, body_values(problem, a, b, b, depth, keep))
     return bar, safety
 
 

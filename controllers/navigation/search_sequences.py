@@ -143,6 +143,12 @@ def evaluate_layers(
             )
             body = body_values(problem, *step, j + 1, keep)
             safety[j] = np.minimum(safety[j], body)
+    if problem.body is not None and depths == problem.depth + 1:
+        # the stance held: each foot's step in place on it (search.py's terminal condition)
+        last, stance = (x[-1], y[-1], h[-1]), (x[-2], y[-2], h[-2])
+        depth = 0 if problem.statics is not None else depths
+        for a, b in ((last, stance), (stance, last)):
+            safety[-1] = np.minimum(safety[-1], body_values(problem, a, b, b, depth, keep))
     decays = np.all(bars[2:] >= (1.0 - problem.gamma) * bars[:-2], axis=2)
     unsafe = safety < 0.0
     tier = np.maximum.accumulate(
