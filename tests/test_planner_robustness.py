@@ -14,6 +14,7 @@ import pytest
 
 from app.runs.session import Session, StepWalker, run_scenario
 from app.scenes.scene import load_shipped, loads_scene
+from controllers.navigation.config import PAPER_GAMMA
 from controllers.navigation.footstep_map import Footstep, FootstepMap
 from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
@@ -168,7 +169,7 @@ def test_a_safe_grid_heading_is_taken_where_the_linearized_rows_found_none():
     scene = load_shipped("drawn_path")
     fmap = scene.footstep_map
     planner = NavigationPlanner(
-        replace(scene.planner, mode="paper", barrier="containment"),
+        replace(scene.planner, mode="paper", gamma=PAPER_GAMMA, barrier="containment"),
         footstep_map=fmap,
         path=scene.path,
         obstacles=scene.obstacles,

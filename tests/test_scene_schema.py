@@ -73,7 +73,7 @@ def test_defaults_are_filled_in():
     ]
     defaults = PlannerConfig()  # the schema's defaults are the planner's own
     assert out["planner"] == {k: getattr(defaults, k) for k in out["planner"]}
-    assert PlannerConfig(**out["planner"]).gamma == HORIZON_GAMMA == 0.3
+    assert PlannerConfig(**out["planner"]).gamma == HORIZON_GAMMA == 0.6
     paper = validate({**MINIMAL, "planner": {"mode": "paper"}}, SCENE, source="x.toml")
     assert PlannerConfig(**paper["planner"]).gamma == PAPER_GAMMA == 0.3  # the paper's
     fmap = walker_map()  # the biped's identified map: the step model walks what MuJoCo walks

@@ -5,6 +5,7 @@ error row, and a saved failing scene replays byte for byte with ``stepsafe play`
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -93,7 +94,7 @@ def test_a_saved_failing_scene_replays_byte_for_byte(local_run, tmp_path, capsys
 def test_a_failing_scene_becomes_an_error_row(tmp_path):
     jobs = sweep_jobs(loads_sweep(SMALL, source="small.toml"), n=2)
     # The worker meets a scene that does not load: the row says why, the others run.
-    toml = jobs[1].scene_toml.replace("gamma = 0.3", "gamma = 7.0")
+    toml = re.sub(r"gamma = [0-9.]+", "gamma = 7.0", jobs[1].scene_toml, count=1)
     broken = dataclasses.replace(jobs[1], scene_toml=toml)
     result = run_sweep([jobs[0], broken, *jobs[2:]], tmp_path, workers=2)
     rows = {r["key"]: r for r in read_rows(tmp_path)}

@@ -18,8 +18,8 @@ PINS = [
     (
         "step",
         "crowd",
-        "d6a645911da1e697dd5028465f1497685a9281e817e64b7ac67150c8917c345a",
-        "07fd71cffb13ffdb20f839496ece9fe7651fe4322dfcd534943671ae55945166",
+        "c1fee048fb92345400e134baf039999afb1001ec5d9c8aa98219895b10d31b4f",
+        "e60e8aa230f44d5c5c1b466fcb255d926d98629b3bbb8dea7ce0db2e61336aa1",
     ),
     (
         "step",
@@ -31,7 +31,7 @@ PINS = [
         "step",
         "narrow_passage",
         "f0d4c61570de2ee115c223c364934c722d179bf077c748ae3c15c6e9ff277c39",
-        "195f144eb49f551f2b8418ad6b1b449bacc698988793c4dfa8306481fa2cb600",
+        "a21ec07dac2b61c01cf3bbb56f2be5989cd06114db0045002264cc3c82fa224b",
     ),
     (
         "mujoco",

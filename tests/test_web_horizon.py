@@ -24,7 +24,7 @@ from app.web.planner_fields import planner_fields
 from app.web.scene_view import _Batch
 from app.web.status import inflation_text, state_markdown
 from controllers.errors import ParameterError
-from controllers.navigation.config import PlannerConfig
+from controllers.navigation.config import HORIZON_GAMMA, PAPER_GAMMA, PlannerConfig
 from controllers.navigation.footstep_map import Footstep
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacles import ConstantVelocity, Ellipse, Obstacle
@@ -361,6 +361,17 @@ def test_the_planner_fields_follow_the_config_new_fields_included():
     assert (new.mode, new.horizon) == ("paper", 8)
     with pytest.raises(edits.EditError, match=r"^horizon = 8.0: must be a whole number$"):
         edits.SetParameters(horizon=8.0).config(Future())
+
+
+def test_a_mode_switch_brings_its_default_gamma_unless_the_user_set_one():
+    paper = edits.SetParameters(mode="paper").config(Future(), StepLimits())
+    assert (paper.mode, paper.gamma) == ("paper", PAPER_GAMMA)
+    back = edits.SetParameters(mode="horizon").config(paper, StepLimits())
+    assert (back.mode, back.gamma) == ("horizon", HORIZON_GAMMA)
+    mine = edits.SetParameters(gamma=0.45).config(Future(), StepLimits())
+    assert edits.SetParameters(mode="paper").config(mine, StepLimits()).gamma == 0.45
+    both = edits.SetParameters(mode="paper", gamma=0.8).config(Future(), StepLimits())
+    assert both.gamma == 0.8
 
 
 def test_choices_apply_with_the_form_and_bad_ones_are_refused(served):

@@ -31,6 +31,7 @@ from app.web.obstacle_edits import (
 )
 from app.web.planner_fields import planner_fields
 from controllers.errors import ParameterError
+from controllers.navigation.config import default_gamma
 from controllers.navigation.limits import StepLimits
 from controllers.navigation.paths import PolylinePath
 from controllers.navigation.planner import PlannerConfig
@@ -101,8 +102,17 @@ class SetParameters:
             problem = known[k].kind_problem(v)
             if problem is not None:
                 raise EditError(f"{k} = {bounds.short(v)}: {problem}")
+        changes = dict(self.changes)
+        if (
+            "mode" in changes
+            and "gamma" not in changes
+            and config.gamma == default_gamma(config.mode)
+        ):
+            # a decay rate at its mode's default follows the mode (the paper's 0.3, the
+            # horizon planner's 0.6); one the user set stays
+            changes["gamma"] = default_gamma(str(changes["mode"]))
         try:
-            new = replace(config, **dict(self.changes))
+            new = replace(config, **changes)
             if limits is not None:
                 limits.admit(new)
             return new

@@ -51,13 +51,20 @@ PLANNER_RANGES: dict[str, Range] = {
 them too)."""
 
 
+def default_gamma(mode: str) -> float:
+    """The decay rate a planner of ``mode`` gets without one: :data:`PAPER_GAMMA` in the paper
+    mode, :data:`HORIZON_GAMMA` otherwise."""
+    return PAPER_GAMMA if mode == "paper" else HORIZON_GAMMA
+
+
 PAPER_GAMMA = 0.3
 """The paper mode's default decay rate (the paper's figures use it)."""
-HORIZON_GAMMA = 0.3
-"""The horizon planner's default decay rate. 0.7 brings the robot to within a few centimetres
-of its barrier instead of the 7-27 cm 0.3 keeps (docs/fidelity.md, "Measured tightness"), but
-a wall across the path is then walked along for 60 steps instead of reported ``blocked``
-(``tests/test_sweeps_outcome.py``), so 0.3 stays the default until that is solved."""
+HORIZON_GAMMA = 0.6
+"""The horizon planner's default decay rate. At 0.3 the per-foot decay let a foot close on an
+obstacle by only 30 % of its barrier per two steps, and the robot passed obstacles 7-27 cm
+farther out than its barrier needed (docs/fidelity.md, "Measured tightness"). It was held at
+0.3 while a wall across the path was then held before for good reported ``evading`` (the plans
+kept putting a short step off), which ``horizon_choice._dead_end`` now reports ``blocked``."""
 
 
 @dataclass(frozen=True)
@@ -156,8 +163,7 @@ class PlannerConfig:
 
     def __post_init__(self) -> None:
         if self.gamma is None:  # the mode's default (frozen: set once, here)
-            default = PAPER_GAMMA if self.mode == "paper" else HORIZON_GAMMA
-            object.__setattr__(self, "gamma", default)
+            object.__setattr__(self, "gamma", default_gamma(self.mode))
         for name, rng in PLANNER_RANGES.items():
             if getattr(self, name) is not None:  # step_length: None is the nominal step
                 rng.check(f"PlannerConfig.{name}", getattr(self, name))

@@ -183,7 +183,9 @@ def choose(
     if tier >= UNSAFE:
         status, state = Status.UNAVOIDABLE, PlannerState.UNAVOIDABLE
         fallback = Fallback.MAX_TIME_TO_COLLISION
-    elif tier <= SAFE and gain <= progress_epsilon and result.constrained:
+    elif tier <= SAFE and (
+        (gain <= progress_epsilon and result.constrained) or _dead_end(problem, start, stall)
+    ):
         # (unconstrained, little progress is the walker turning round a sharp corner)
         # no decaying plan progresses: blocked only if no safe one does either (the decay
         # B' >= (1 - gamma) B forbids entering a channel a few mm wider than the robot at
@@ -214,6 +216,17 @@ def choose(
                 chosen, index = cands[hold]
                 fallback = Fallback.HOLD
     return Choice(chosen, index, status, state, fallback, tiers)
+
+
+def _dead_end(problem: Problem, start: Stances, stall: Stall | None) -> bool:
+    """Whether the robot is stuck (:attr:`Stall.stuck`) where the route field (of the static
+    obstacles) has a free goal but sees no way to it: then a plan's promised progress is no
+    progress. Before a wall across the path at ``gamma = 0.6`` the plans ended in a 3 cm step
+    after six steps in place, each decision again, and the robot held 55 steps reporting
+    ``evading`` (its gain, 3 cm, was above ``progress_epsilon``)."""
+    if stall is None or not stall.stuck or problem.route is None or not problem.route.reachable:
+        return False  # (no static obstacles, or no free goal: the field cannot tell)
+    return not _route_open(problem, start)
 
 
 def _route_open(problem: Problem, start: Stances) -> bool:
