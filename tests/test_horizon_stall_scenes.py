@@ -20,8 +20,11 @@ from controllers.navigation.route import RouteCache
 # On main before this test: 38 blocked (the field's goal inside obstacles covering 2 m of the
 # path), 184 stuck (a detour shuffling in place: the beam ranked unfinished plans without the
 # field's detour), 259 blocked (the way out of a pocket walks back along the path, which the
-# arc-length progress ranked below holding).
-STALLED = (38, 184, 259)
+# arc-length progress ranked below holding). Session 12: 727 and 886 blocked (the route
+# field's diagonal channel of tight cells a cell wide, which the footsteps could not thread:
+# the detour search found no plan along it), and once that channel was shut 886 shuffled 36
+# steps in a channel (the detour re-ranked afresh every decision, no previous plan kept).
+STALLED = (38, 184, 259, 727, 886)
 
 
 @pytest.mark.parametrize("seed", STALLED)

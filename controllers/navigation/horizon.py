@@ -246,6 +246,7 @@ class HorizonPlanner:
             checked=checked,
             names=names,
             stall=self._stall,
+            reroute=self._routes.shut,
         )
         cmds = pick.result.commands(pick.index)
         b = 1 + len(known.final) + post_names["backup"]

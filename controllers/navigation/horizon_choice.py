@@ -28,21 +28,29 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
   (progress sooner is rewarded, ``Weights.early``; ``gamma = 1``). A safe plan of it that
   brings the walking centre more than ``progress_epsilon`` nearer that goal is taken
   (``Fallback.DETOUR``), and the detour goes on until the path progress passes the stall's best
-  by :data:`PAST`. It is tried only where the route field sees a way from the robot to its
-  goal (:func:`_route_open`), so a static dead end is ``blocked`` exactly when the route
-  field sees no way round.
+  by :data:`PAST`. If the cheapest plan gains too little, the safe plan that gains most is
+  taken if it gains enough and does not step in place first (a way out of a pocket costs
+  more effort than it gains within the horizon; one that puts its gain off would hold). It is
+  tried only where the route field sees a way from the robot to its goal
+  (:func:`_route_open`), so a static dead end is ``blocked`` exactly when the route field
+  sees no way round. Where the field sees a way but the search finds none along it, the
+  field's tight cells about the robot are shut (``reroute``,
+  :meth:`~controllers.navigation.route.RouteCache.shut`: a diagonal channel barely wider
+  than the robot that the footsteps cannot thread) and the search runs once more on the field
+  so changed.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from controllers.navigation.footstep_map import Side
 from controllers.navigation.lattice import STOP, Lattice
-from controllers.navigation.route import UNREACHABLE, RouteProgress
+from controllers.navigation.route import UNREACHABLE, RouteField, RouteProgress
 from controllers.navigation.search import Result, beam_search, evaluate
 from controllers.navigation.search_data import HELD_UNSAFE, SAFE, UNSAFE, Problem, Stances
 from controllers.results import Fallback, PlannerState, Status
@@ -59,6 +67,8 @@ PAST = 0.5
 """[m] a detour goes on until the path progress exceeds the stall's best by this"""
 EARLY = 0.2
 """[-] the detour search's reward per step for the gain made so far (``Weights.early``)"""
+DETOUR_HYSTERESIS = 0.05
+"""[m of cost] a detour's previous plan (shifted) is kept unless a new one is this much cheaper"""
 DETOUR_BEAM = 4
 """the detour search keeps this many times the beam (it runs only when stalled)"""
 
@@ -136,12 +146,15 @@ def choose(
     checked: Result,
     names: dict[str, int],
     stall: Stall | None = None,
+    reroute: Callable[[np.ndarray], RouteField | None] | None = None,
 ) -> Choice:
     """The plan to commit among the candidates of one decision (see the module docstring):
     ``result`` the beam's, ``known`` the known plans (indexed by ``names``: ``"warm"``,
     ``"hold"``), ``checked`` the refinements; ``start`` the root at stance foot ``side``,
     ``lattices`` the first and later steps' commands, ``beam`` the beam width; ``stall`` the
-    planner's progress memory (None: no detour search)."""
+    planner's progress memory (None: no detour search); ``reroute`` shuts the route field's
+    tight channel at a walking centre [m] when the detour search finds no way along it
+    (:meth:`~controllers.navigation.route.RouteCache.shut`; it returns the changed field)."""
     n = problem.depth
     # every candidate: (result, index in its last batch), ranked as the beam ranks
     cands = [(result, result.best)]
@@ -164,8 +177,25 @@ def choose(
             pick = w  # keep the previous plan unless clearly beaten (no dithering)
     chosen, index = cands[pick]
     tier = int(tiers[pick])
-    if stall is not None and stall.stalled and tier <= SAFE and _route_open(problem, start):
-        found = _detour(problem, start, side, lattices, beam, progress_epsilon)
+    searched: list[tuple[Result, int] | None] = []
+
+    # a detour going on keeps to its plan (shifted) unless clearly beaten: re-ranked afresh
+    # each decision, the detour flipped between ways out (turning left, then right, stepping
+    # forward, then back: static_clutter seed 886 shuffled 36 steps in a channel)
+    warm = None
+    if stall is not None and stall.until is not None and "warm" in names:
+        warm = known.commands(names["warm"])
+
+    def way_round() -> tuple[Result, int] | None:
+        # the detour search, once per decision
+        if not searched:
+            searched.append(
+                _way_round(problem, start, side, lattices, beam, progress_epsilon, reroute, warm)
+            )
+        return searched[0]
+
+    if stall is not None and stall.stalled and tier <= SAFE:
+        found = way_round()
         if found is not None:
             stall.detour()
             state = PlannerState.EVADING
@@ -201,11 +231,7 @@ def choose(
         if int(rf.tier[relaxed.best]) <= SAFE and r_gain > progress_epsilon and not postponed:
             chosen, index = relaxed, relaxed.best
             state, fallback = PlannerState.EVADING, Fallback.DECAY_RELAXED
-        elif (
-            stall is not None
-            and _route_open(problem, start)
-            and (found := _detour(problem, start, side, lattices, beam, progress_epsilon))
-        ):
+        elif stall is not None and (found := way_round()):
             stall.detour()
             chosen, index = found
             state, fallback = PlannerState.EVADING, Fallback.DETOUR
@@ -236,7 +262,7 @@ def _route_open(problem: Problem, start: Stances) -> bool:
     route = problem.route
     if route is None or not route.reachable:
         return False
-    here = np.array([0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])])
+    here = _centre(start)
     # the robot's own cell may be blocked (it stands nearer an obstacle than the cells' rule
     # lets a centre: a free cell is one the robot fits in with room to spare); the way round
     # then starts from a free cell a short step away
@@ -255,6 +281,38 @@ _NEAR = np.vstack(
 field's way round: the centre and rings of 5, 10 and 15 cm (within a step)"""
 
 
+def _way_round(
+    problem: Problem,
+    start: Stances,
+    side: Side,
+    lattices: tuple[Lattice, Lattice],
+    beam: int,
+    epsilon: float,
+    reroute: Callable[[np.ndarray], RouteField | None] | None,
+    warm: Lattice | None = None,
+) -> tuple[Result, int] | None:
+    """The detour search's plan (:func:`_detour`) where the route field sees a way round
+    (:func:`_route_open`); if it finds none, the field's tight channel here is shut
+    (``reroute``) and the search runs once more on the field so changed. ``warm``: the
+    detour's previous plan, shifted (kept unless clearly beaten)."""
+    for _ in range(2):
+        if not _route_open(problem, start):
+            return None
+        found = _detour(problem, start, side, lattices, beam, epsilon, warm)
+        if found is not None or reroute is None:
+            return found
+        field = reroute(_centre(start))
+        if field is None:
+            return None  # (no tight channel here: the field's way is one the search fails)
+        problem = replace(problem, route=field)
+    return None
+
+
+def _centre(start: Stances) -> np.ndarray:
+    """(2,) [m] the root's walking centre (midway between the feet)."""
+    return np.array([0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])])
+
+
 def _detour(
     problem: Problem,
     start: Stances,
@@ -262,9 +320,12 @@ def _detour(
     lattices: tuple[Lattice, Lattice],
     beam: int,
     epsilon: float,
+    warm: Lattice | None = None,
 ) -> tuple[Result, int] | None:
     """The detour search (module docstring): its best plan if safe and bringing the walking
-    centre more than ``epsilon`` [m] nearer the route field's goal, else None.
+    centre more than ``epsilon`` [m] nearer the route field's goal, else None; ``warm`` (the
+    previous detour plan, shifted) is kept if it still does and costs at most
+    :data:`DETOUR_HYSTERESIS` more.
 
     Its progress is the route field's walking distance to the goal (:class:`RouteProgress`),
     not the path's arc length less the field's detour: the way out of a pocket walks back
@@ -273,8 +334,7 @@ def _detour(
     length falls), so every plan ranked below stepping in place and the robot held, blocked,
     with a way round in the field (static_clutter seed 259)."""
     follow = RouteProgress(problem.route)
-    centre = np.array([[0.5 * (start.x[0] + start.ox[0]), 0.5 * (start.y[0] + start.oy[0])]])
-    p0 = float(follow.progress(centre)[0])
+    p0 = float(follow.progress(_centre(start)[None, :])[0])
     weights = replace(problem.weights, track=0.0, early=EARLY)
     detour = replace(
         problem,
@@ -287,9 +347,45 @@ def _detour(
     )
     root = replace(start, progress=np.array([p0]))
     found, _ = beam_search(detour, root, side, lattices, DETOUR_BEAM * beam)
-    i = found.best
-    if i < 0 or int(found.final.tier[i]) > SAFE:
+    pick = _way_out(found, p0, epsilon)
+    if warm is not None:
+        rows = [warm.take(np.array([j])) for j in range(len(warm))]
+        again = evaluate(detour, root, side, rows)
+        kept = None if _first_in_place(again)[0] else _way_out(again, p0, epsilon)
+        if kept is not None and (
+            pick is None or _total(kept, p0) <= _total(pick, p0) + DETOUR_HYSTERESIS
+        ):
+            return kept
+    return pick
+
+
+def _way_out(found: Result, p0: float, epsilon: float) -> tuple[Result, int] | None:
+    """The plan of ``found`` the detour takes: its best if safe and gaining more than
+    ``epsilon`` [m] on the progress ``p0``; if the best gains too little (effort outweighs a
+    slow way out of a pocket), the safe plan that gains most, if it gains enough and does
+    not step in place first (one that puts its gain off is no way out); else None."""
+    i, fi = found.best, found.final
+    if i < 0 or int(fi.tier[i]) > SAFE:
         return None
-    if float(found.final.progress[i]) - p0 <= epsilon:
-        return None
+    if float(fi.progress[i]) - p0 <= epsilon:
+        gain = np.where(fi.tier <= SAFE, fi.progress - p0, -np.inf)
+        gain[_first_in_place(found)] = -np.inf
+        i = int(np.argmax(gain))
+        if gain[i] <= epsilon:
+            return None
     return found, i
+
+
+def _total(pick: tuple[Result, int], p0: float) -> float:
+    """The plan's cost less its progress from ``p0`` [m] (as the beam ranks safe plans)."""
+    found, i = pick
+    return float(found.final.cost[i] - (found.final.progress[i] - p0))
+
+
+def _first_in_place(found: Result) -> np.ndarray:
+    """(M,) whether each plan of the last batch of ``found`` steps in place first."""
+    first = np.arange(len(found.final.tier))
+    for stances, _ in reversed(found.layers[2:]):  # back to the first step's batch
+        first = stances.parent[first]
+    stances, lattice = found.layers[1]
+    return np.asarray(lattice.in_place)[stances.command[first]]

@@ -32,6 +32,7 @@ still fit.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 
@@ -65,6 +66,9 @@ ROUTE_MARGIN = 0.04
 :data:`TIGHT_COST`): the field prefers a way round to a channel only a few millimetres wider
 than the soles' cover (where the footsteps, turning, with their swing boxes widening as the
 soles yaw, stall), and its cost falls away from the obstacles where the robot stands close"""
+SHUT_RADIUS = 0.4
+"""[m] how far from the walking centre :meth:`RouteCache.shut` blocks tight cells: the
+channel the robot stalled before (it stalls a step or two short of one) and its mouth"""
 _SQRT2 = math.sqrt(2.0)
 
 
@@ -81,6 +85,7 @@ class RouteField:
         margin: cells within ``radius + margin`` [m] of an obstacle are *tight*: crossing
             them costs ``1 + tight_cost`` times their length [m/m].
         tight_cost: the extra cost of a tight cell [-].
+        shut: discs ``(x, y, r)`` [m] whose tight cells are blocked (:meth:`RouteCache.shut`).
     """
 
     def __init__(
@@ -93,6 +98,7 @@ class RouteField:
         spacing: float = ROUTE_SPACING,
         margin: float = 0.0,
         tight_cost: float = 0.0,
+        shut: Sequence[np.ndarray] = (),
     ) -> None:
         self.spacing = h = spacing
         self.origin = np.asarray(lo, dtype=float)
@@ -114,15 +120,45 @@ class RouteField:
         self.free = (clear >= radius).reshape(ny, nx)
         self.tight = (self.free & (clear < radius + margin).reshape(ny, nx)) if margin > 0 else None
         self.tight_cost = tight_cost
-        goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
+        self.goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
+        self._xy = (xs, ys)
+        self.shut = ()
+        self._solve(tuple(shut))
+
+    def _solve(self, shut: tuple[np.ndarray, ...]) -> None:
+        """Block the tight cells in the discs ``shut`` (each ``(x, y, r)`` [m]), pick the goal
+        cell and run the search."""
+        if shut and self.tight is not None:
+            xs, ys = self._xy
+            for x, y, r in shut:
+                near = (xs[None, :] - x) ** 2 + (ys[:, None] - y) ** 2 <= r * r
+                self.free = self.free & ~(near & self.tight)
+            self.tight = self.tight & self.free
+        self.shut = shut
+        goals = self.goals
         ok = self.free[goals[:, 0], goals[:, 1]]
         self.goal_cell = goals[int(np.argmax(ok))] if ok.any() else goals[0]
         self.dist = self._dijkstra()
+        ny, nx, h = *self.shape, self.spacing
         gi, gj = self.goal_cell
         dx = np.abs(np.arange(nx) - gj)[None, :]  # (the cells' offsets from the goal's)
         dy = np.abs(np.arange(ny) - gi)[:, None]
         octile = h * (np.maximum(dx, dy) + (_SQRT2 - 1.0) * np.minimum(dx, dy))
         self.detour_grid = np.where(np.isfinite(self.dist), self.dist - octile, np.inf)
+
+    def shut_tight(self, disc: np.ndarray) -> RouteField | None:
+        """A copy with the tight cells within the disc ``(x, y, r)`` [m] blocked too, or None
+        if none of them is free (nothing would change). See :meth:`RouteCache.shut`."""
+        if self.tight is None:
+            return None
+        xs, ys = self._xy
+        x, y, r = disc
+        near = (xs[None, :] - x) ** 2 + (ys[:, None] - y) ** 2 <= r * r
+        if not np.any(near & self.tight):
+            return None
+        out = copy.copy(self)
+        out._solve((*self.shut, np.asarray(disc, dtype=float)))  # noqa: SLF001 (its own class)
+        return out
 
     def _cell(self, points: np.ndarray) -> np.ndarray:
         """(M, 2) the ``(row, column)`` of the nearest cell centre, clamped to the grid."""
@@ -234,11 +270,34 @@ class RouteCache:
     def __init__(self) -> None:
         self._field: RouteField | None = None
         self._wanted: np.ndarray | None = None  # the target point, when the goal is further
+        self._shut: tuple[np.ndarray, ...] = ()
 
     def clear(self) -> None:
-        """Forget the field (the obstacles, path or parameters changed)."""
+        """Forget the field and its shut channels (the obstacles, path or parameters
+        changed)."""
         self._field = None
         self._wanted = None
+        self._shut = ()
+
+    def shut(self, centre: np.ndarray) -> RouteField | None:
+        """Block the tight cells within :data:`SHUT_RADIUS` of the walking centre ``centre``
+        ((2,) [m]) in the field and every field built after it (until :meth:`clear`); the
+        field so changed, or None if no free tight cell is there.
+
+        The planner calls it where the field sees a way round but the detour search finds
+        no safe plan along it: a diagonal channel of tight cells a cell wide, open to the
+        walking centre's disc, that the footsteps (turning into it, the feet alternating
+        either side of the centre) cannot thread. The robot held ``blocked`` before it with
+        the way round the obstacles open (static_clutter seeds 727 and 886); with the channel
+        shut the field leads round it, or, if no other way is left, says so."""
+        if self._field is None:
+            return None
+        disc = np.array([centre[0], centre[1], SHUT_RADIUS])
+        field = self._field.shut_tight(disc)
+        if field is not None:
+            self._shut += (disc,)
+            self._field = field
+        return field
 
     def field(
         self,
@@ -288,7 +347,14 @@ class RouteCache:
         lo = ROUTE_SPACING * np.floor(lo / ROUTE_SPACING)
         hi = np.maximum(centre, goals.max(axis=0)) + reach + _ROUTE_PAD
         self._field = RouteField(
-            static, goals, lo, hi, half_width, margin=ROUTE_MARGIN, tight_cost=TIGHT_COST
+            static,
+            goals,
+            lo,
+            hi,
+            half_width,
+            margin=ROUTE_MARGIN,
+            tight_cost=TIGHT_COST,
+            shut=self._shut,
         )
         return self._field
 
