@@ -15,7 +15,7 @@ from app.sweeps.family import generate, load_sweep
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
-from controllers.navigation.route import RouteCache
+from controllers.navigation.route_cache import RouteCache
 
 # On main before this test: 38 blocked (the field's goal inside obstacles covering 2 m of the
 # path), 184 stuck (a detour shuffling in place: the beam ranked unfinished plans without the

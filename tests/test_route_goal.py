@@ -1,5 +1,6 @@
-"""The route field's goal between decisions (:class:`controllers.navigation.route.RouteCache`):
-it only moves on along the path. A goal that followed the robot both ways made detour cycles on
+"""The route field's goal between decisions
+(:class:`~controllers.navigation.route_cache.RouteCache`): it only moves on along the path. A
+goal that followed the robot both ways made detour cycles on
 MuJoCo (static_clutter seeds 113 and 482 stalled 104 and 117 steps): backing out of a pocket
 moved the goal back before an obstacle covering the path, whose shorter way round was the
 other side, and walking that way moved it past again."""
@@ -12,13 +13,8 @@ import pytest
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
-from controllers.navigation.route import (
-    ROUTE_AHEAD,
-    ROUTE_MOVE,
-    ROUTE_SPACING,
-    RouteCache,
-    RouteField,
-)
+from controllers.navigation.route import ROUTE_SPACING, RouteField
+from controllers.navigation.route_cache import ROUTE_AHEAD, ROUTE_MOVE, RouteCache
 
 HALF_WIDTH = 0.2  # [m]
 REACH = 1.0  # [m] how far the horizon's steps go

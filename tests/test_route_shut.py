@@ -10,14 +10,8 @@ import numpy as np
 from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacles import Ellipse, Obstacle
 from controllers.navigation.paths import FunctionPath
-from controllers.navigation.route import (
-    ROUTE_MARGIN,
-    SHUT_RADIUS,
-    TIGHT_COST,
-    UNREACHABLE,
-    RouteCache,
-    RouteField,
-)
+from controllers.navigation.route import ROUTE_MARGIN, TIGHT_COST, UNREACHABLE, RouteField
+from controllers.navigation.route_cache import SHUT_RADIUS, RouteCache
 
 RADIUS = 0.2059  # the biped's half width on its identified map, bound included [m]
 
@@ -108,3 +102,20 @@ def test_the_cache_keeps_the_shut_channel_until_cleared():
     assert fresh.shut == () and np.array_equal(fresh.origin, rebuilt.origin)
     assert np.array_equal(rebuilt.free, fresh.shut_tight(rebuilt.shut[0]).free)
     assert fresh.free.sum() > rebuilt.free.sum()
+
+
+def test_reopen_forgets_the_channels_shut_after_a_mark():
+    # (the web preview's decision shuts nothing for good: HorizonPlanner.preview)
+    posts = _posts(2 * RADIUS + 0.03)
+    path = FunctionPath("line", x_end=12.0)
+    local = LocalPath.around(path, 0.0, behind=0.5, ahead=5.0)
+    cache = RouteCache()
+    first = cache.field(posts, local, 0.0, np.array([-1.0, 0.0]), 1.3, RADIUS, path=path)
+    mark = cache.shut_count
+    cache.reopen(mark)  # nothing shut since: the field is kept
+    assert cache.field(posts, local, 0.0, np.array([-1.0, 0.0]), 1.3, RADIUS) is first
+    assert cache.shut(np.array([-0.1, 0.0])) is not None and cache.shut_count == mark + 1
+    cache.reopen(mark)
+    again = cache.field(posts, local, 0.0, np.array([-1.0, 0.0]), 1.3, RADIUS, path=path)
+    assert cache.shut_count == mark and again.shut == ()
+    assert np.array_equal(again.free, first.free)

@@ -24,7 +24,7 @@ step that puts the first violation latest, then the least violation, is taken an
 the candidates and these fallback searches are :mod:`~controllers.navigation.horizon_choice`'s;
 the search problem of a decision :mod:`~controllers.navigation.horizon_problem`'s, the
 barriers' growth along a plan and the broad phase :mod:`~controllers.navigation.
-horizon_growth`'s; the detour field's cache :class:`~controllers.navigation.route.RouteCache`.
+horizon_growth`'s; the detour field's cache :class:`~controllers.navigation.route_cache.RouteCache`.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ from controllers.navigation.limits import StepLimits
 from controllers.navigation.obstacle_table import ObstacleArrays, ObstacleTable
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.route import RouteCache
+from controllers.navigation.route_cache import RouteCache
 from controllers.navigation.search import Result, beam_search, evaluate_groups
 from controllers.navigation.search_data import (
     SAFE,
@@ -399,6 +399,7 @@ class HorizonPlanner:
         names += ("_stall",)
         saved = [getattr(self, k) for k in names]
         self._stall = replace(self._stall)  # a copy: the preview's decision updates it
+        shut = self._routes.shut_count  # (and it may shut a route channel)
         try:
             if last is not None:
                 self._previous, self._decisions = self._stance, max(1, self._decisions)
@@ -406,6 +407,7 @@ class HorizonPlanner:
         finally:
             for k, v in zip(names, saved, strict=True):
                 setattr(self, k, v)
+            self._routes.reopen(shut)
         return [dec.next_step, *dec.plan[1:]][:n] if dec.plan else []
 
 

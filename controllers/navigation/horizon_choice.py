@@ -35,7 +35,7 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
   (:func:`_route_open`), so a static dead end is ``blocked`` exactly when the route field
   sees no way round. Where the field sees a way but the search finds none along it, the
   field's tight cells about the robot are shut (``reroute``,
-  :meth:`~controllers.navigation.route.RouteCache.shut`: a diagonal channel barely wider
+  :meth:`~controllers.navigation.route_cache.RouteCache.shut`: a diagonal channel barely wider
   than the robot that the footsteps cannot thread) and the search runs once more on the field
   so changed.
 """
@@ -154,7 +154,7 @@ def choose(
     ``lattices`` the first and later steps' commands, ``beam`` the beam width; ``stall`` the
     planner's progress memory (None: no detour search); ``reroute`` shuts the route field's
     tight channel at a walking centre [m] when the detour search finds no way along it
-    (:meth:`~controllers.navigation.route.RouteCache.shut`; it returns the changed field)."""
+    (:meth:`~controllers.navigation.route_cache.RouteCache.shut`; it returns the changed field)."""
     n = problem.depth
     # every candidate: (result, index in its last batch), ranked as the beam ranks
     cands = [(result, result.best)]

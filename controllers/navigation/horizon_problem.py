@@ -20,7 +20,7 @@ from controllers.navigation.local_path import LocalPath
 from controllers.navigation.obstacle_table import ObstacleArrays, ObstacleTable
 from controllers.navigation.obstacles import Obstacle
 from controllers.navigation.paths import FunctionPath, PolylinePath
-from controllers.navigation.route import ROUTE_AHEAD, RouteCache
+from controllers.navigation.route_cache import ROUTE_AHEAD, RouteCache
 from controllers.navigation.search_data import Problem, StaticBody, Weights
 
 
