@@ -30,11 +30,12 @@ best (:func:`~controllers.navigation.candidates.refinements`). The fallback sear
   (``Fallback.DETOUR``), and the detour goes on until the path progress passes the stall's best
   by :data:`PAST`. If the cheapest plan gains too little, the safe plan that gains most is
   taken if it gains enough and does not step in place first (a way out of a pocket costs
-  more effort than it gains within the horizon; one that puts its gain off would hold). It is
-  tried only where the route field sees a way from the robot to its goal
-  (:func:`_route_open`), so a static dead end is ``blocked`` exactly when the route field
-  sees no way round. Where the field sees a way but the search finds none along it, the
-  field's tight cells about the robot are shut (``reroute``,
+  more effort than it gains within the horizon; one that puts its gain off would hold), and a
+  detour going on keeps its previous plan, shifted, unless a new one is
+  :data:`DETOUR_HYSTERESIS` cheaper. It is tried only where the route field sees a way from
+  the robot to its goal (:func:`_route_open`), so a static dead end is ``blocked`` exactly
+  when the route field sees no way round. Where the field sees a way but the search finds
+  none along it, the field's tight cells about the robot are shut (``reroute``,
   :meth:`~controllers.navigation.route_cache.RouteCache.shut`: a diagonal channel barely wider
   than the robot that the footsteps cannot thread) and the search runs once more on the field
   so changed.
