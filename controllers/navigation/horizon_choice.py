@@ -187,12 +187,13 @@ def choose(
     if stall is not None and stall.until is not None and "warm" in names:
         warm = known.commands(names["warm"])
 
+    def search(p: Problem) -> tuple[Result, int] | None:
+        return _detour(p, start, side, lattices, beam, progress_epsilon, warm)
+
     def way_round() -> tuple[Result, int] | None:
         # the detour search, once per decision
         if not searched:
-            searched.append(
-                _way_round(problem, start, side, lattices, beam, progress_epsilon, reroute, warm)
-            )
+            searched.append(_way_round(problem, start, search, reroute))
         return searched[0]
 
     if stall is not None and stall.stalled and tier <= SAFE:
@@ -285,21 +286,16 @@ field's way round: the centre and rings of 5, 10 and 15 cm (within a step)"""
 def _way_round(
     problem: Problem,
     start: Stances,
-    side: Side,
-    lattices: tuple[Lattice, Lattice],
-    beam: int,
-    epsilon: float,
+    search: Callable[[Problem], tuple[Result, int] | None],
     reroute: Callable[[np.ndarray], RouteField | None] | None,
-    warm: Lattice | None = None,
 ) -> tuple[Result, int] | None:
-    """The detour search's plan (:func:`_detour`) where the route field sees a way round
-    (:func:`_route_open`); if it finds none, the field's tight channel here is shut
-    (``reroute``) and the search runs once more on the field so changed. ``warm``: the
-    detour's previous plan, shifted (kept unless clearly beaten)."""
+    """The detour search's plan (``search``: :func:`_detour` on a problem) where the route
+    field sees a way round (:func:`_route_open`); if it finds none, the field's tight channel
+    here is shut (``reroute``) and the search runs once more on the field so changed."""
     for _ in range(2):
         if not _route_open(problem, start):
             return None
-        found = _detour(problem, start, side, lattices, beam, epsilon, warm)
+        found = search(problem)
         if found is not None or reroute is None:
             return found
         field = reroute(_centre(start))

@@ -108,17 +108,14 @@ class RouteField:
         self.tight_cost = tight_cost
         self.goals = self._cell(np.atleast_2d(np.asarray(goal, dtype=float)))
         self._xy = (xs, ys)
-        self.shut = ()
         self._solve(tuple(shut))
 
     def _solve(self, shut: tuple[np.ndarray, ...]) -> None:
         """Block the tight cells in the discs ``shut`` (each ``(x, y, r)`` [m]), pick the goal
         cell and run the search."""
         if shut and self.tight is not None:
-            xs, ys = self._xy
-            for x, y, r in shut:
-                near = (xs[None, :] - x) ** 2 + (ys[:, None] - y) ** 2 <= r * r
-                self.free = self.free & ~(near & self.tight)
+            for disc in shut:
+                self.free = self.free & ~(self._in_disc(disc) & self.tight)
             self.tight = self.tight & self.free
         self.shut = shut
         goals = self.goals
@@ -136,16 +133,16 @@ class RouteField:
         """A copy with the tight cells within the disc ``(x, y, r)`` [m] blocked too, or None
         if none of them is free (nothing would change). See
         :meth:`~controllers.navigation.route_cache.RouteCache.shut`."""
-        if self.tight is None:
-            return None
-        xs, ys = self._xy
-        x, y, r = disc
-        near = (xs[None, :] - x) ** 2 + (ys[:, None] - y) ** 2 <= r * r
-        if not np.any(near & self.tight):
+        if self.tight is None or not np.any(self._in_disc(disc) & self.tight):
             return None
         out = copy.copy(self)
         out._solve((*self.shut, np.asarray(disc, dtype=float)))  # noqa: SLF001 (its own class)
         return out
+
+    def _in_disc(self, disc: np.ndarray) -> np.ndarray:
+        """(ny, nx) whether each cell's centre lies in the disc ``(x, y, r)`` [m]."""
+        (xs, ys), (x, y, r) = self._xy, disc
+        return (xs[None, :] - x) ** 2 + (ys[:, None] - y) ** 2 <= r * r
 
     def _cell(self, points: np.ndarray) -> np.ndarray:
         """(M, 2) the ``(row, column)`` of the nearest cell centre, clamped to the grid."""
