@@ -72,7 +72,7 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
     if near is not None:  # (the obstacles dropped read the cap: far beyond it)
         moving = moving & near
         if not moving.any():
-            return _held(st, np.zeros((0, m)), steps, lane, last)
+            return _held(st, *_walk_on(problem, st, depth, np.zeros((0, m)), lane), steps, last)
     sub = t.subset(moving)
     k = len(sub)
     ctr = np.repeat(sub.centres[steps], 2 * m, axis=0)  # (h * 2m, k, 2)
@@ -92,7 +92,7 @@ def hold_check(problem: Problem, st: Stances, depth: int) -> Stances:
         .reshape(h, 2, m, k)
         .min(axis=(1, 3))
     )  # (h, m)
-    return _held(st, vals, steps, lane, last)
+    return _held(st, *_walk_on(problem, st, depth, vals, lane), steps, last)
 
 
 def hold_best(problem: Problem, st: Stances, depth: int, first: int = 16) -> Stances:
@@ -123,7 +123,74 @@ def hold_best(problem: Problem, st: Stances, depth: int, first: int = 16) -> Sta
     return replace(st, tier=tier, viol=viol, worst=worst)
 
 
-def _held(st: Stances, vals: np.ndarray, steps: np.ndarray, lane: np.ndarray, last: int):
+def _walk_on(
+    problem: Problem, st: Stances, depth: int, vals: np.ndarray, lane: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The held values ``vals`` (H, M) and lane values ``lane`` (M,) of the plans ``st`` ending
+    at depth ``depth``, those of a plan unsafe held (a negative one) set to the cap where
+    walking on is safe instead: both feet carried straight on along the last stance's heading,
+    ``fmap.step_length`` a step for the ``problem.hold`` steps of the window, each foot clear
+    of every obstacle's predicted, grown pose at each step (the sole values of the hold) and
+    out of every moving obstacle's lane at the end (:func:`lane_values`).
+
+    A plan that ends crossing a slow mover's lane is no hold there if the robot walking on
+    leaves the lane before the mover comes. Held, every plan walking on ended, 8 steps out, in
+    some lane followed for 15 s, and the robot stood still in the open until the mover had come
+    by (in 87 of the 96 ``moving_crowd`` runs of 2,000 counted stuck, the median sole clearance
+    over the stall was above 0.5 m). A mover coming down the path is not walked out of along
+    it: its lane stays.
+    Like the hold, a ranking term, not a safety condition."""
+    bad = lane < 0.0
+    if len(vals):
+        bad = bad | (vals < 0.0).any(axis=0)
+    if not bad.any():
+        return vals, lane
+    t, fmap = problem.table, problem.fmap
+    idx = np.flatnonzero(bad)
+    n = len(idx)
+    heading = np.concatenate((st.h[idx], st.h[idx]))
+    fx = np.concatenate((st.x[idx], st.ox[idx]))
+    fy = np.concatenate((st.y[idx], st.oy[idx]))
+    ux, uy = np.cos(heading), np.sin(heading)
+    h = problem.hold
+    walk = np.full((h, n), np.inf)
+    for j in range(h):
+        d = depth + 1 + j  # (the held steps' depths)
+        ahead = (j + 1) * fmap.step_length
+        v = sole_values(
+            fx + ahead * ux,
+            fy + ahead * uy,
+            heading,
+            t,
+            t.centres[d],
+            np.broadcast_to(problem.grow_sole[d], (2 * n, len(t))),
+            problem.cover,
+            problem.cap,
+            np.zeros(2 * n),
+        )
+        walk[j] = v.min(axis=1).reshape(2, n).min(axis=0)
+    ahead = h * fmap.step_length
+    end = lane_values(
+        problem,
+        fx + ahead * ux,
+        fy + ahead * uy,
+        heading,
+        t.moving,
+        depth + h,
+        np.zeros(2 * n),
+    )
+    end = end.reshape(2, n).min(axis=0)
+    ok = (walk.min(axis=0) >= 0.0) & (end >= 0.0)
+    if not ok.any():
+        return vals, lane
+    vals, lane = vals.copy(), lane.copy()
+    keep = idx[ok]  # (read as no mover near, as a hold with none near reads)
+    lane[keep] = problem.cap
+    vals[:, keep] = problem.cap
+    return vals, lane
+
+
+def _held(st: Stances, vals: np.ndarray, lane: np.ndarray, steps: np.ndarray, last: int):
     """``st`` marked by its held values ``vals`` (H, M) at the held steps' depths ``steps``
     and its lane values ``lane`` (M,) (:func:`lane_values`, read as a violation after the
     window, at ``last + 1``)."""
