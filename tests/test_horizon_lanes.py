@@ -1,6 +1,7 @@
 """A held stance in a moving obstacle's lane (controllers.navigation.search_hold) and the
 planner's ways out of it (candidates.escape_candidates): a person walking down the path
-towards the robot, too far off for the hold's window, is stepped round instead of waited for."""
+towards the robot, too far off for the hold's window, is stepped round instead of waited for;
+a slow person crossing ahead is crossed in front of (walking on leaves its lane in time)."""
 
 from __future__ import annotations
 
@@ -51,3 +52,46 @@ def test_every_escape_is_a_sequence_the_walker_takes(previous):
         left = rows[0]
         if previous == 0.0:
             assert np.count_nonzero(left.side) == n // 2
+
+
+@pytest.mark.parametrize(
+    ("y0", "vy"), [(-1.0, 0.05), (-2.5, 0.15), (2.5, -0.15), (-1.2, 0.05), (-2.0, 0.1)]
+)
+def test_a_slow_person_crossing_ahead_is_crossed_in_front_of_not_waited_for(y0, vy):
+    # A person crossing the path 2.5 m ahead at 0.05-0.15 m/s: its lane is followed for 15 s
+    # after the hold, so every plan walking on ended, 8 steps out, inside it, unsafe held,
+    # and the robot stood before the lane until the person had crossed (from y0 = -1.0 at
+    # 0.05 m/s: 31 decisions blocked, x = 4 m not passed in 66 steps; from -2.5 at 0.15 m/s
+    # not in 60). Walking straight on leaves the lane before the person comes, so such a plan
+    # is no hold there (search_hold._walk_on) and the robot crosses in front, clear of it.
+    w = walk([person(2.5, y0, 0.0, vy)], steps=60)
+    assert not w.refused, w.refused
+    assert w.sole >= 0.0 and w.swing >= 0.0, (w.sole, w.swing)
+    states = w.states()
+    assert PlannerState.BLOCKED not in states and PlannerState.UNAVOIDABLE not in states
+    passed = next(i for i, s in enumerate(w.steps) if s.x > 4.0)
+    assert passed <= 32, passed  # 28-30 steps: the pace of the open path
+
+
+def test_walking_on_does_not_excuse_a_person_coming_down_the_path():
+    # Head-on, walking straight on never leaves the lane: its hold stays unsafe, so the robot
+    # still steps out of the way (the test above it) instead of walking on towards the person.
+    w = walk([person(5.0, 0.0, -0.5 * TOP, 0.0)], steps=60)
+    assert w.sole >= 0.0 and w.swing >= 0.0, (w.sole, w.swing)
+    assert max(abs(s.y) for s in w.steps) > 0.3
+
+
+@pytest.mark.parametrize("seed", [108, 155])
+def test_a_generated_crowd_the_robot_stood_before_is_walked_through(seed):
+    # moving_crowd seeds whose runs were stuck (stalls of 48 and 36 steps: the robot stood
+    # before a slow crossing mover's lane, about 0.5 m from everything); walking on now counts
+    # as a way out of the lane, and each reaches its end without a long stall or a contact
+    from app.sweeps.family import load_sweep
+    from app.sweeps.jobs import run_job, sweep_jobs
+
+    jobs = sweep_jobs(load_sweep("moving_crowd"), seed + 1, ("step",), planners=("horizon",))
+    row = run_job(next(j for j in jobs if j.seed == seed))
+    row = row.get("row", row)
+    assert row["reached_end"] and row["collisions"] == 0 and row["falls"] == 0, row
+    assert not row["stuck"] and not row["blocked"], row
+    assert row["longest_stall_steps"] < 20, row["longest_stall_steps"]

@@ -12,8 +12,10 @@ where its centre passes that foot nearest (grown as over one step) makes the pla
 :data:`~controllers.navigation.search_data.HELD_UNSAFE` with that (negative) value as its
 worst, so the ranking prefers plans that end out of the mover's way, and further out. A
 ranking term, not a safety condition: the plan is re-made at every step, and a mover's path
-may turn. :func:`hold_best` holds the beam's last layer only as far as a plan can still rank
-first.
+may turn. A plan unsafe held is not held unsafe where walking straight on instead is safe
+(:func:`_walk_on`: out of the lane before the mover comes), so a plan crossing a slow mover's
+lane may end inside it. :func:`hold_best` holds the beam's last layer only as far as a plan
+can still rank first.
 """
 
 from __future__ import annotations
