@@ -61,8 +61,8 @@ def test_a_slow_person_crossing_ahead_is_crossed_in_front_of_not_waited_for(y0, 
     # A person crossing the path 2.5 m ahead at 0.05-0.15 m/s: its lane is followed for 15 s
     # after the hold, so every plan walking on ended, 8 steps out, inside it, unsafe held,
     # and the robot stood before the lane until the person had crossed (from y0 = -1.0 at
-    # 0.05 m/s: 31 decisions blocked, x = 4 m not passed in 66 steps; from -2.5 at 0.15 m/s
-    # not in 60). Walking straight on leaves the lane before the person comes, so such a plan
+    # 0.05 m/s: 31 decisions blocked, x = 4 m passed after 66 steps; from -2.5 at 0.15 m/s
+    # after 60). Walking straight on leaves the lane before the person comes, so such a plan
     # is no hold there (search_hold._walk_on) and the robot crosses in front, clear of it.
     w = walk([person(2.5, y0, 0.0, vy)], steps=60)
     assert not w.refused, w.refused
