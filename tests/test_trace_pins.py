@@ -18,8 +18,10 @@ PINS = [
     (
         "step",
         "crowd",
-        "c1fee048fb92345400e134baf039999afb1001ec5d9c8aa98219895b10d31b4f",
-        "e60e8aa230f44d5c5c1b466fcb255d926d98629b3bbb8dea7ce0db2e61336aa1",
+        # session 13: walking on out of a mover's lane (search_hold._walk_on) changes the
+        # crowd's run: 77 -> 73 steps, both to the end, sole clearance 0.123 -> 0.128 m
+        "47d21c3a66138a854860a6c504aa653f1ce4cbee7427c32a59a5cbf6fbf39560",
+        "86e9076cd367bb26188f50e340af872520b5cbd10eed2399f261e1895d7b7f32",
     ),
     (
         "step",
