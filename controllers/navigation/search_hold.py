@@ -183,6 +183,14 @@ def _walk_on(
     )
     end = end.reshape(2, n).min(axis=0)
     ok = (walk.min(axis=0) >= 0.0) & (end >= 0.0)
+    # a mover coming down the path keeps its lane: walking on would put the side step off
+    # until too late (head_on seed 128: the robot walked on towards the person, backed off and
+    # stepped round the other side, 59 steps against 37)
+    last = depth + h
+    come = head_on_movers(problem, last)
+    if come.any():
+        held = lane_values(problem, fx, fy, heading, come, last, np.zeros(2 * n))
+        ok &= held.reshape(2, n).min(axis=0) >= 0.0
     if not ok.any():
         return vals, lane
     vals, lane = vals.copy(), lane.copy()
@@ -190,6 +198,18 @@ def _walk_on(
     lane[keep] = problem.cap
     vals[:, keep] = problem.cap
     return vals, lane
+
+
+def head_on_movers(problem: Problem, last: int) -> np.ndarray:
+    """(K,) the moving obstacles of ``problem.table`` coming against the path's direction
+    (within 60 degrees of it at the robot) at their velocity at depth ``last``, as
+    :func:`lane_values` tells them."""
+    t = problem.table
+    v = (t.centres[last] - t.centres[last - 1]) / problem.fmap.step_time  # (K, 2)
+    speed = np.hypot(v[:, 0], v[:, 1])
+    tangent = np.array([np.cos(problem.direction), np.sin(problem.direction)])
+    come = (v @ tangent) < -0.5 * speed
+    return t.moving & (speed > 1e-6) & come
 
 
 def _held(st: Stances, vals: np.ndarray, lane: np.ndarray, steps: np.ndarray, last: int):
