@@ -139,8 +139,8 @@ def _walk_on(
     leaves the lane before the mover comes. Held, every plan walking on ended, 8 steps out, in
     some lane followed for 15 s, and the robot stood still in the open until the mover had come
     by (in 87 of the 96 ``moving_crowd`` runs of 2,000 counted stuck, the median sole clearance
-    over the stall was above 0.5 m). A mover coming down the path is not walked out of along
-    it: its lane stays.
+    over the stall was above 0.5 m). A held stance in the lane of a mover coming down the path
+    (:func:`head_on_movers`) is never excused so: that lane is left by stepping aside early.
     Like the hold, a ranking term, not a safety condition."""
     bad = lane < 0.0
     if len(vals):
