@@ -147,56 +147,45 @@ def _walk_on(
         bad = bad | (vals < 0.0).any(axis=0)
     if not bad.any():
         return vals, lane
-    t, fmap = problem.table, problem.fmap
+    t, fmap, h = problem.table, problem.fmap, problem.hold
+    last = depth + h
+    # (the cheap tests first, each on the plans still in: the outcome is their conjunction)
     idx = np.flatnonzero(bad)
-    n = len(idx)
-    heading = np.concatenate((st.h[idx], st.h[idx]))
-    fx = np.concatenate((st.x[idx], st.ox[idx]))
-    fy = np.concatenate((st.y[idx], st.oy[idx]))
-    ux, uy = np.cos(heading), np.sin(heading)
-    h = problem.hold
-    walk = np.full((h, n), np.inf)
-    for j in range(h):
-        d = depth + 1 + j  # (the held steps' depths)
-        ahead = (j + 1) * fmap.step_length
-        v = sole_values(
-            fx + ahead * ux,
-            fy + ahead * uy,
-            heading,
-            t,
-            t.centres[d],
-            np.broadcast_to(problem.grow_sole[d], (2 * n, len(t))),
-            problem.cover,
-            problem.cap,
-            np.zeros(2 * n),
-        )
-        walk[j] = v.min(axis=1).reshape(2, n).min(axis=0)
-    ahead = h * fmap.step_length
-    end = lane_values(
-        problem,
-        fx + ahead * ux,
-        fy + ahead * uy,
-        heading,
-        t.moving,
-        depth + h,
-        np.zeros(2 * n),
-    )
-    end = end.reshape(2, n).min(axis=0)
-    ok = (walk.min(axis=0) >= 0.0) & (end >= 0.0)
+
+    def feet(ahead: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Both feet of the plans ``idx``, carried ``ahead`` [m] on: x, y, heading, count."""
+        hd = np.concatenate((st.h[idx], st.h[idx]))
+        x = np.concatenate((st.x[idx], st.ox[idx])) + ahead * np.cos(hd)
+        y = np.concatenate((st.y[idx], st.oy[idx])) + ahead * np.sin(hd)
+        return x, y, hd, len(idx)
+
     # a mover coming down the path keeps its lane: walking on would put the side step off
     # until too late (head_on seed 128: the robot walked on towards the person, backed off and
     # stepped round the other side, 59 steps against 37)
-    last = depth + h
     come = head_on_movers(problem, last)
     if come.any():
-        held = lane_values(problem, fx, fy, heading, come, last, np.zeros(2 * n))
-        ok &= held.reshape(2, n).min(axis=0) >= 0.0
-    if not ok.any():
+        x, y, hd, n = feet(0.0)
+        held = lane_values(problem, x, y, hd, come, last, np.zeros(2 * n))
+        idx = idx[held.reshape(2, n).min(axis=0) >= 0.0]
+    if len(idx):  # out of every lane at the walk's end
+        x, y, hd, n = feet(h * fmap.step_length)
+        end = lane_values(problem, x, y, hd, t.moving, last, np.zeros(2 * n))
+        idx = idx[end.reshape(2, n).min(axis=0) >= 0.0]
+    for j in range(h):  # clear of every obstacle at each step of the walk
+        if not len(idx):
+            break
+        d = depth + 1 + j  # (the held steps' depths)
+        x, y, hd, n = feet((j + 1) * fmap.step_length)
+        grow = np.broadcast_to(problem.grow_sole[d], (2 * n, len(t)))
+        v = sole_values(
+            x, y, hd, t, t.centres[d], grow, problem.cover, problem.cap, np.zeros(2 * n)
+        )
+        idx = idx[v.min(axis=1).reshape(2, n).min(axis=0) >= 0.0]
+    if not len(idx):
         return vals, lane
     vals, lane = vals.copy(), lane.copy()
-    keep = idx[ok]  # (read as no mover near, as a hold with none near reads)
-    lane[keep] = problem.cap
-    vals[:, keep] = problem.cap
+    lane[idx] = problem.cap  # (read as no mover near, as a hold with none near reads)
+    vals[:, idx] = problem.cap
     return vals, lane
 
 
