@@ -196,9 +196,9 @@ def head_on_movers(problem: Problem, last: int) -> np.ndarray:
     t = problem.table
     v = (t.centres[last] - t.centres[last - 1]) / problem.fmap.step_time  # (K, 2)
     speed = np.hypot(v[:, 0], v[:, 1])
+    u = v / np.maximum(speed, 1e-12)[:, None]
     tangent = np.array([np.cos(problem.direction), np.sin(problem.direction)])
-    come = (v @ tangent) < -0.5 * speed
-    return t.moving & (speed > 1e-6) & come
+    return t.moving & (speed > 1e-6) & (u @ tangent < -0.5)
 
 
 def _held(st: Stances, vals: np.ndarray, lane: np.ndarray, steps: np.ndarray, last: int):
@@ -252,8 +252,7 @@ def lane_values(
     u = v / np.maximum(speed, 1e-12)[:, None]
     r = np.stack((feet_x, feet_y), axis=1)[:, None, :] - c[None, :, :]  # (F, K, 2)
     along = r[..., 0] * u[None, :, 0] + r[..., 1] * u[None, :, 1]
-    tangent = np.array([np.cos(problem.direction), np.sin(problem.direction)])
-    head_on = u @ tangent < -0.5
+    head_on = head_on_movers(problem, last)[moving]
     reach = np.where(head_on, HEAD_ON_LANE_TIME, LANE_TIME) * speed
     ahead = go[None, :] & (along > 0.0) & (along <= reach[None, :])
     if not ahead.any():
