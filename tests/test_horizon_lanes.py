@@ -95,18 +95,3 @@ def test_a_generated_crowd_the_robot_stood_before_is_walked_through(seed):
     assert row["reached_end"] and row["collisions"] == 0 and row["falls"] == 0, row
     assert not row["stuck"] and not row["blocked"], row
     assert row["longest_stall_steps"] < 20, row["longest_stall_steps"]
-
-
-def test_a_person_coming_down_the_path_is_stepped_round_early_not_walked_on_to():
-    # head_on seed 128: a person at 0.33 m/s coming down the path. Walking on out of its lane
-    # let plans end turned a little, to leave the lane later: the robot walked on towards the
-    # person, backed off and went round the other side (59 steps, 6 decisions blocked). A
-    # held stance in a head-on lane is never excused by walking on: 37 steps, never blocked.
-    from app.sweeps.family import load_sweep
-    from app.sweeps.jobs import run_job, sweep_jobs
-
-    jobs = sweep_jobs(load_sweep("head_on"), 129, ("step",), planners=("horizon",))
-    row = run_job(next(j for j in jobs if j.seed == 128))
-    row = row.get("row", row)
-    assert row["reached_end"] and row["collisions"] == 0, row
-    assert row["blocked_steps"] == 0 and row["steps"] <= 42, (row["steps"], row["blocked_steps"])

@@ -139,9 +139,7 @@ def _walk_on(
     leaves the lane before the mover comes. Held, every plan walking on ended, 8 steps out, in
     some lane followed for 15 s, and the robot stood still in the open until the mover had come
     by (in 87 of the 96 ``moving_crowd`` runs of 2,000 counted stuck, the median sole clearance
-    over the stall was above 0.5 m). A held stance in the lane of a mover coming down the path
-    (:func:`head_on_movers`) is never excused so: that lane is left by stepping aside early.
-    Like the hold, a ranking term, not a safety condition."""
+    over the stall was above 0.5 m). Like the hold, a ranking term, not a safety condition."""
     bad = lane < 0.0
     if len(vals):
         bad = bad | (vals < 0.0).any(axis=0)
@@ -159,14 +157,6 @@ def _walk_on(
         y = np.concatenate((st.y[idx], st.oy[idx])) + ahead * np.sin(hd)
         return x, y, hd, len(idx)
 
-    # a mover coming down the path keeps its lane: walking on would put the side step off
-    # until too late (head_on seed 128: the robot walked on towards the person, backed off and
-    # stepped round the other side, 59 steps against 37)
-    come = head_on_movers(problem, last)
-    if come.any():
-        x, y, hd, n = feet(0.0)
-        held = lane_values(problem, x, y, hd, come, last, np.zeros(2 * n))
-        idx = idx[held.reshape(2, n).min(axis=0) >= 0.0]
     if len(idx):  # out of every lane at the walk's end
         x, y, hd, n = feet(h * fmap.step_length)
         end = lane_values(problem, x, y, hd, t.moving, last, np.zeros(2 * n))
