@@ -73,9 +73,10 @@ def test_a_slow_person_crossing_ahead_is_crossed_in_front_of_not_waited_for(y0, 
     assert passed <= 32, passed  # 28-30 steps: the pace of the open path
 
 
-def test_walking_on_does_not_excuse_a_person_coming_down_the_path():
-    # Head-on, walking straight on never leaves the lane: its hold stays unsafe, so the robot
-    # still steps out of the way (the test above it) instead of walking on towards the person.
+def test_with_walking_on_a_person_coming_down_the_path_is_still_stepped_round():
+    # Head-on, walking straight on along the path never leaves the lane, so the robot still
+    # steps out of the way (as in the first test here) instead of walking into the person;
+    # walking on may put the side step off a little (README: head_on +7 % steps).
     w = walk([person(5.0, 0.0, -0.5 * TOP, 0.0)], steps=60)
     assert w.sole >= 0.0 and w.swing >= 0.0, (w.sole, w.swing)
     assert max(abs(s.y) for s in w.steps) > 0.3
