@@ -146,7 +146,6 @@ def _walk_on(
     if not bad.any():
         return vals, lane
     t, fmap, h = problem.table, problem.fmap, problem.hold
-    last = depth + h
     # (the cheap tests first, each on the plans still in: the outcome is their conjunction)
     idx = np.flatnonzero(bad)
 
@@ -157,10 +156,9 @@ def _walk_on(
         y = np.concatenate((st.y[idx], st.oy[idx])) + ahead * np.sin(hd)
         return x, y, hd, len(idx)
 
-    if len(idx):  # out of every lane at the walk's end
-        x, y, hd, n = feet(h * fmap.step_length)
-        end = lane_values(problem, x, y, hd, t.moving, last, np.zeros(2 * n))
-        idx = idx[end.reshape(2, n).min(axis=0) >= 0.0]
+    x, y, hd, n = feet(h * fmap.step_length)  # out of every lane at the walk's end
+    end = lane_values(problem, x, y, hd, t.moving, depth + h, np.zeros(2 * n))
+    idx = idx[end.reshape(2, n).min(axis=0) >= 0.0]
     for j in range(h):  # clear of every obstacle at each step of the walk
         if not len(idx):
             break
@@ -177,18 +175,6 @@ def _walk_on(
     lane[idx] = problem.cap  # (read as no mover near, as a hold with none near reads)
     vals[:, idx] = problem.cap
     return vals, lane
-
-
-def head_on_movers(problem: Problem, last: int) -> np.ndarray:
-    """(K,) the moving obstacles of ``problem.table`` coming against the path's direction
-    (within 60 degrees of it at the robot) at their velocity at depth ``last``, as
-    :func:`lane_values` tells them."""
-    t = problem.table
-    v = (t.centres[last] - t.centres[last - 1]) / problem.fmap.step_time  # (K, 2)
-    speed = np.hypot(v[:, 0], v[:, 1])
-    u = v / np.maximum(speed, 1e-12)[:, None]
-    tangent = np.array([np.cos(problem.direction), np.sin(problem.direction)])
-    return t.moving & (speed > 1e-6) & (u @ tangent < -0.5)
 
 
 def _held(st: Stances, vals: np.ndarray, lane: np.ndarray, steps: np.ndarray, last: int):
@@ -242,7 +228,8 @@ def lane_values(
     u = v / np.maximum(speed, 1e-12)[:, None]
     r = np.stack((feet_x, feet_y), axis=1)[:, None, :] - c[None, :, :]  # (F, K, 2)
     along = r[..., 0] * u[None, :, 0] + r[..., 1] * u[None, :, 1]
-    head_on = head_on_movers(problem, last)[moving]
+    tangent = np.array([np.cos(problem.direction), np.sin(problem.direction)])
+    head_on = u @ tangent < -0.5
     reach = np.where(head_on, HEAD_ON_LANE_TIME, LANE_TIME) * speed
     ahead = go[None, :] & (along > 0.0) & (along <= reach[None, :])
     if not ahead.any():
